@@ -1,0 +1,270 @@
+//! A minimal glTF 2.0 / GLB writer: named meshes of triangles, materials and one camera.
+//!
+//! It writes exactly the subset of glTF that ../shared/SCENES.md reads, so the scenes in
+//! `scenes/` and the scenes tests build on the fly come from one piece of code.
+
+use serde_json::{json, Map, Value};
+
+/// A material as SCENES.md describes it, written as glTF core fields plus Khronos extensions.
+#[derive(Clone, Debug)]
+pub struct MaterialDef {
+    pub name: String,
+    pub base_color: [f32; 3],
+    /// Emitted radiance (W/m^2/sr per channel); written as `emissiveFactor` times
+    /// `KHR_materials_emissive_strength` so that the factor stays within [0, 1].
+    pub emission: [f32; 3],
+    pub double_sided: bool,
+    pub metallic: f32,
+    pub roughness: f32,
+    /// Extra JSON placed into the material's `extensions` object.
+    pub extensions: Map<String, Value>,
+}
+
+impl MaterialDef {
+    /// A one-sided Lambertian material.
+    pub fn diffuse(name: &str, base_color: [f32; 3]) -> Self {
+        MaterialDef {
+            name: name.to_string(),
+            base_color,
+            emission: [0.0; 3],
+            double_sided: false,
+            metallic: 0.0,
+            roughness: 1.0,
+            extensions: Map::new(),
+        }
+    }
+
+    /// A one-sided diffuse emitter of radiance `emission`.
+    pub fn emitter(name: &str, base_color: [f32; 3], emission: [f32; 3]) -> Self {
+        MaterialDef { emission, ..Self::diffuse(name, base_color) }
+    }
+
+    pub fn double_sided(mut self) -> Self {
+        self.double_sided = true;
+        self
+    }
+}
+
+/// A perspective camera placed at `position`, looking along `forward` with `up` roughly up.
+#[derive(Clone, Debug)]
+pub struct CameraDef {
+    pub name: String,
+    pub position: [f32; 3],
+    pub forward: [f32; 3],
+    pub up: [f32; 3],
+    pub yfov: f32,
+    pub aspect_ratio: f32,
+}
+
+struct MeshDef {
+    name: String,
+    positions: Vec<[f32; 3]>,
+    indices: Vec<u32>,
+    material: Option<usize>,
+}
+
+/// Collects meshes, materials and a camera and serialises them as one GLB file.
+#[derive(Default)]
+pub struct GltfBuilder {
+    materials: Vec<MaterialDef>,
+    meshes: Vec<MeshDef>,
+    cameras: Vec<CameraDef>,
+}
+
+impl GltfBuilder {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds a material and returns its index.
+    pub fn material(&mut self, material: MaterialDef) -> usize {
+        self.materials.push(material);
+        self.materials.len() - 1
+    }
+
+    /// Adds a named mesh (one node, one primitive) of indexed triangles.
+    pub fn mesh(&mut self, name: &str, positions: Vec<[f32; 3]>, indices: Vec<u32>, material: Option<usize>) {
+        self.meshes.push(MeshDef { name: name.to_string(), positions, indices, material });
+    }
+
+    /// Adds a mesh of planar quads, each given counter-clockwise as seen from its front.
+    pub fn quads(&mut self, name: &str, quads: &[[[f32; 3]; 4]], material: Option<usize>) {
+        let mut positions = Vec::new();
+        let mut indices = Vec::new();
+        for quad in quads {
+            let base = positions.len() as u32;
+            positions.extend_from_slice(quad);
+            indices.extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
+        }
+        self.mesh(name, positions, indices, material);
+    }
+
+    pub fn camera(&mut self, camera: CameraDef) {
+        self.cameras.push(camera);
+    }
+
+    /// The glTF JSON document and its binary buffer.
+    pub fn to_json_and_bin(&self) -> (Value, Vec<u8>) {
+        let mut bin: Vec<u8> = Vec::new();
+        let mut buffer_views = Vec::new();
+        let mut accessors = Vec::new();
+        let mut meshes = Vec::new();
+        let mut nodes = Vec::new();
+        for (i, mesh) in self.meshes.iter().enumerate() {
+            let (min, max) = bounds(&mesh.positions);
+            let pos_offset = bin.len();
+            for p in &mesh.positions {
+                for c in p {
+                    bin.extend_from_slice(&c.to_le_bytes());
+                }
+            }
+            buffer_views.push(json!({"buffer": 0, "byteOffset": pos_offset, "byteLength": bin.len() - pos_offset, "target": 34962}));
+            accessors.push(json!({"bufferView": buffer_views.len() - 1, "componentType": 5126, "count": mesh.positions.len(), "type": "VEC3", "min": min, "max": max}));
+            let idx_offset = bin.len();
+            for index in &mesh.indices {
+                bin.extend_from_slice(&index.to_le_bytes());
+            }
+            buffer_views.push(json!({"buffer": 0, "byteOffset": idx_offset, "byteLength": bin.len() - idx_offset, "target": 34963}));
+            accessors.push(json!({"bufferView": buffer_views.len() - 1, "componentType": 5125, "count": mesh.indices.len(), "type": "SCALAR"}));
+            let mut primitive = json!({"attributes": {"POSITION": accessors.len() - 2}, "indices": accessors.len() - 1, "mode": 4});
+            if let Some(m) = mesh.material {
+                primitive["material"] = json!(m);
+            }
+            meshes.push(json!({"name": mesh.name, "primitives": [primitive]}));
+            nodes.push(json!({"name": mesh.name, "mesh": i}));
+        }
+        let mut cameras = Vec::new();
+        for (i, cam) in self.cameras.iter().enumerate() {
+            cameras.push(json!({"name": cam.name, "type": "perspective", "perspective": {"yfov": cam.yfov, "aspectRatio": cam.aspect_ratio, "znear": 0.001}}));
+            nodes.push(json!({"name": cam.name, "camera": i, "translation": cam.position, "rotation": look_rotation(cam.forward, cam.up)}));
+        }
+        let mut extensions_used: Vec<String> = Vec::new();
+        let materials: Vec<Value> = self
+            .materials
+            .iter()
+            .map(|m| {
+                let mut ext = m.extensions.clone();
+                let strength = m.emission.iter().cloned().fold(0.0f32, f32::max);
+                let mut value = json!({
+                    "name": m.name,
+                    "doubleSided": m.double_sided,
+                    "pbrMetallicRoughness": {
+                        "baseColorFactor": [m.base_color[0], m.base_color[1], m.base_color[2], 1.0],
+                        "metallicFactor": m.metallic,
+                        "roughnessFactor": m.roughness,
+                    },
+                });
+                if strength > 0.0 {
+                    value["emissiveFactor"] = json!(m.emission.map(|c| c / strength));
+                    if strength != 1.0 {
+                        ext.insert("KHR_materials_emissive_strength".into(), json!({"emissiveStrength": strength}));
+                    }
+                }
+                for key in ext.keys() {
+                    if !extensions_used.contains(key) {
+                        extensions_used.push(key.clone());
+                    }
+                }
+                if !ext.is_empty() {
+                    value["extensions"] = Value::Object(ext);
+                }
+                value
+            })
+            .collect();
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+        let mut doc = json!({
+            "asset": {"version": "2.0", "generator": "radray-scenegen"},
+            "scene": 0,
+            "scenes": [{"nodes": (0..nodes.len()).collect::<Vec<_>>()}],
+            "nodes": nodes,
+            "meshes": meshes,
+            "materials": materials,
+            "accessors": accessors,
+            "bufferViews": buffer_views,
+            "buffers": [{"byteLength": bin.len()}],
+        });
+        if !cameras.is_empty() {
+            doc["cameras"] = json!(cameras);
+        }
+        if !extensions_used.is_empty() {
+            doc["extensionsUsed"] = json!(extensions_used);
+        }
+        (doc, bin)
+    }
+
+    /// The scene as a binary glTF (GLB) file.
+    pub fn to_glb(&self) -> Vec<u8> {
+        let (doc, bin) = self.to_json_and_bin();
+        glb_from_parts(&doc, &bin)
+    }
+}
+
+/// Packs a glTF JSON document and its binary chunk into GLB container bytes.
+pub fn glb_from_parts(doc: &Value, bin: &[u8]) -> Vec<u8> {
+    let mut json_bytes = serde_json::to_vec(doc).expect("a JSON value always serialises");
+    while json_bytes.len() % 4 != 0 {
+        json_bytes.push(b' ');
+    }
+    let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json_bytes);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(bin);
+    out
+}
+
+fn bounds(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
+    let mut min = [f32::INFINITY; 3];
+    let mut max = [f32::NEG_INFINITY; 3];
+    for p in points {
+        for k in 0..3 {
+            min[k] = min[k].min(p[k]);
+            max[k] = max[k].max(p[k]);
+        }
+    }
+    (min, max)
+}
+
+/// The unit quaternion [x, y, z, w] that turns glTF's camera frame (looking down -Z, +Y up) to
+/// look along `forward` with `up` as near as possible to up.
+fn look_rotation(forward: [f32; 3], up: [f32; 3]) -> [f32; 4] {
+    let f = normalize(forward);
+    let z = [-f[0], -f[1], -f[2]];
+    let x = normalize(cross(up, z));
+    let y = cross(z, x);
+    // Rotation matrix with columns x, y, z to quaternion (Shepperd's method).
+    let (m00, m11, m22) = (x[0], y[1], z[2]);
+    let trace = m00 + m11 + m22;
+    let q = if trace > 0.0 {
+        let s = (trace + 1.0).sqrt() * 2.0;
+        [(y[2] - z[1]) / s, (z[0] - x[2]) / s, (x[1] - y[0]) / s, 0.25 * s]
+    } else if m00 > m11 && m00 > m22 {
+        let s = (1.0 + m00 - m11 - m22).sqrt() * 2.0;
+        [0.25 * s, (y[0] + x[1]) / s, (z[0] + x[2]) / s, (y[2] - z[1]) / s]
+    } else if m11 > m22 {
+        let s = (1.0 + m11 - m00 - m22).sqrt() * 2.0;
+        [(y[0] + x[1]) / s, 0.25 * s, (z[1] + y[2]) / s, (z[0] - x[2]) / s]
+    } else {
+        let s = (1.0 + m22 - m00 - m11).sqrt() * 2.0;
+        [(z[0] + x[2]) / s, (z[1] + y[2]) / s, 0.25 * s, (x[1] - y[0]) / s]
+    };
+    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+    q.map(|c| c / n)
+}
+
+fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+fn normalize(a: [f32; 3]) -> [f32; 3] {
+    let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    a.map(|c| c / n)
+}

@@ -1,0 +1,167 @@
+//! The named scenes of `scenes/`, each a function returning a [`GltfBuilder`].
+
+use crate::{CameraDef, GltfBuilder, MaterialDef};
+
+/// Every scene written to `scenes/`, by file name.
+pub fn all() -> Vec<(&'static str, GltfBuilder)> {
+    vec![
+        ("cornell.glb", cornell()),
+        ("furnace.glb", furnace(0.5, 1.0)),
+        ("parallel-plates.glb", parallel_plates()),
+        ("perpendicular-plates.glb", perpendicular_plates()),
+    ]
+}
+
+fn mm(points: [[f32; 3]; 4]) -> [[f32; 3]; 4] {
+    points.map(|p| p.map(|c| c * 0.001))
+}
+
+/// The Cornell box as published by the Cornell Program of Computer Graphics
+/// (graphics.cornell.edu/online/box/data.html), millimetres converted to metres.
+///
+/// Reflectances are the RGB set used by Mitsuba's and pbrt-v4's Cornell box scenes
+/// (white 0.725 0.71 0.68, red 0.63 0.065 0.05, green 0.14 0.45 0.091), and the light's radiance
+/// is (17, 12, 4), as in those scenes. The published light lies in the ceiling plane; so that the
+/// two do not overlap, the ceiling is four quads around a hole the light's size (which is how the
+/// real box is built: the lamp shines through an opening in the ceiling).
+pub fn cornell() -> GltfBuilder {
+    let mut b = GltfBuilder::new();
+    let white = b.material(MaterialDef::diffuse("white", [0.725, 0.71, 0.68]));
+    let red = b.material(MaterialDef::diffuse("red", [0.63, 0.065, 0.05]));
+    let green = b.material(MaterialDef::diffuse("green", [0.14, 0.45, 0.091]));
+    let light = b.material(MaterialDef::emitter("light", [0.78, 0.78, 0.78], [17.0, 12.0, 4.0]));
+
+    b.quads("floor", &[mm([[552.8, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 559.2], [549.6, 0.0, 559.2]])], Some(white));
+    // Ceiling, seen from below (front faces down), with the light's opening x 213..343, z 227..332.
+    let y = 548.8;
+    b.quads(
+        "ceiling",
+        &[
+            mm([[556.0, y, 0.0], [556.0, y, 227.0], [0.0, y, 227.0], [0.0, y, 0.0]]),
+            mm([[556.0, y, 332.0], [556.0, y, 559.2], [0.0, y, 559.2], [0.0, y, 332.0]]),
+            mm([[556.0, y, 227.0], [556.0, y, 332.0], [343.0, y, 332.0], [343.0, y, 227.0]]),
+            mm([[213.0, y, 227.0], [213.0, y, 332.0], [0.0, y, 332.0], [0.0, y, 227.0]]),
+        ],
+        Some(white),
+    );
+    b.quads("light", &[mm([[343.0, y, 227.0], [343.0, y, 332.0], [213.0, y, 332.0], [213.0, y, 227.0]])], Some(light));
+    b.quads("back_wall", &[mm([[549.6, 0.0, 559.2], [0.0, 0.0, 559.2], [0.0, 548.8, 559.2], [556.0, 548.8, 559.2]])], Some(white));
+    b.quads("green_wall", &[mm([[0.0, 0.0, 559.2], [0.0, 0.0, 0.0], [0.0, 548.8, 0.0], [0.0, 548.8, 559.2]])], Some(green));
+    b.quads("red_wall", &[mm([[552.8, 0.0, 0.0], [549.6, 0.0, 559.2], [556.0, 548.8, 559.2], [556.0, 548.8, 0.0]])], Some(red));
+    b.quads(
+        "short_block",
+        &[
+            mm([[130.0, 165.0, 65.0], [82.0, 165.0, 225.0], [240.0, 165.0, 272.0], [290.0, 165.0, 114.0]]),
+            mm([[290.0, 0.0, 114.0], [290.0, 165.0, 114.0], [240.0, 165.0, 272.0], [240.0, 0.0, 272.0]]),
+            mm([[130.0, 0.0, 65.0], [130.0, 165.0, 65.0], [290.0, 165.0, 114.0], [290.0, 0.0, 114.0]]),
+            mm([[82.0, 0.0, 225.0], [82.0, 165.0, 225.0], [130.0, 165.0, 65.0], [130.0, 0.0, 65.0]]),
+            mm([[240.0, 0.0, 272.0], [240.0, 165.0, 272.0], [82.0, 165.0, 225.0], [82.0, 0.0, 225.0]]),
+        ],
+        Some(white),
+    );
+    b.quads(
+        "tall_block",
+        &[
+            mm([[423.0, 330.0, 247.0], [265.0, 330.0, 296.0], [314.0, 330.0, 456.0], [472.0, 330.0, 406.0]]),
+            mm([[423.0, 0.0, 247.0], [423.0, 330.0, 247.0], [472.0, 330.0, 406.0], [472.0, 0.0, 406.0]]),
+            mm([[472.0, 0.0, 406.0], [472.0, 330.0, 406.0], [314.0, 330.0, 456.0], [314.0, 0.0, 456.0]]),
+            mm([[314.0, 0.0, 456.0], [314.0, 330.0, 456.0], [265.0, 330.0, 296.0], [265.0, 0.0, 296.0]]),
+            mm([[265.0, 0.0, 296.0], [265.0, 330.0, 296.0], [423.0, 330.0, 247.0], [423.0, 0.0, 247.0]]),
+        ],
+        Some(white),
+    );
+    // Published camera: at (278, 273, -800) mm looking down +z, focal length 35 mm, 25 mm film.
+    b.camera(CameraDef {
+        name: "camera".into(),
+        position: [0.278, 0.273, -0.8],
+        forward: [0.0, 0.0, 1.0],
+        up: [0.0, 1.0, 0.0],
+        yfov: 2.0 * (12.5f32 / 35.0).atan(),
+        aspect_ratio: 1.0,
+    });
+    b
+}
+
+/// The six inward-facing faces of the axis-aligned cube [-h, h]^3, counter-clockwise seen from
+/// inside, in the order -x, +x, -y, +y, -z, +z.
+pub fn inward_cube_faces(h: f32) -> [[[f32; 3]; 4]; 6] {
+    let faces = [
+        [[-h, -h, -h], [-h, -h, h], [-h, h, h], [-h, h, -h]],
+        [[h, -h, -h], [h, -h, h], [h, h, h], [h, h, -h]],
+        [[-h, -h, -h], [h, -h, -h], [h, -h, h], [-h, -h, h]],
+        [[-h, h, -h], [h, h, -h], [h, h, h], [-h, h, h]],
+        [[-h, -h, -h], [h, -h, -h], [h, h, -h], [-h, h, -h]],
+        [[-h, -h, h], [h, -h, h], [h, h, h], [-h, h, h]],
+    ];
+    faces.map(|f| facing(f, [0.0; 3]))
+}
+
+/// The quad `q`, reversed if need be so that its front (counter-clockwise) side faces `towards`.
+pub fn facing(q: [[f32; 3]; 4], towards: [f32; 3]) -> [[f32; 3]; 4] {
+    let sub = |a: [f32; 3], b: [f32; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let (e1, e2, d) = (sub(q[1], q[0]), sub(q[2], q[0]), sub(towards, q[0]));
+    let n = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]];
+    if n[0] * d[0] + n[1] * d[1] + n[2] * d[2] >= 0.0 {
+        q
+    } else {
+        [q[3], q[2], q[1], q[0]]
+    }
+}
+
+/// The white furnace: a closed unit cube, every face of reflectance `reflectance` emitting radiance
+/// `radiance`, so that every pixel seen from inside has radiance `radiance / (1 - reflectance)`.
+pub fn furnace(reflectance: f32, radiance: f32) -> GltfBuilder {
+    let mut b = GltfBuilder::new();
+    let wall = b.material(MaterialDef::emitter("furnace_wall", [reflectance; 3], [radiance; 3]));
+    let names = ["wall_-x", "wall_+x", "floor", "ceiling", "wall_-z", "wall_+z"];
+    for (face, name) in inward_cube_faces(0.5).iter().zip(names) {
+        b.quads(name, &[*face], Some(wall));
+    }
+    b.camera(CameraDef {
+        name: "camera".into(),
+        position: [0.0, 0.0, 0.3],
+        forward: [0.0, -0.2, -1.0],
+        up: [0.0, 1.0, 0.0],
+        yfov: 1.4,
+        aspect_ratio: 1.0,
+    });
+    b
+}
+
+/// Two directly opposed unit squares one metre apart: `emitter` (radiance 1, black) facing down
+/// onto `receiver` (black). The receiver's irradiance divided by pi is the form factor 0.199825.
+pub fn parallel_plates() -> GltfBuilder {
+    let mut b = GltfBuilder::new();
+    let emitter = b.material(MaterialDef::emitter("emitter", [0.0; 3], [1.0; 3]));
+    let black = b.material(MaterialDef::diffuse("receiver", [0.0; 3]));
+    b.quads("receiver", &[[[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 0.0, 0.0]]], Some(black));
+    b.quads("emitter", &[[[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]]], Some(emitter));
+    b.camera(CameraDef {
+        name: "camera".into(),
+        position: [0.5, 0.5, 3.0],
+        forward: [0.0, 0.0, -1.0],
+        up: [0.0, 1.0, 0.0],
+        yfov: 0.6,
+        aspect_ratio: 1.0,
+    });
+    b
+}
+
+/// Two unit squares sharing an edge at right angles: the floor `receiver` (black) and the wall
+/// `emitter` (radiance 1, black). The receiver's irradiance over pi is the form factor 0.200044.
+pub fn perpendicular_plates() -> GltfBuilder {
+    let mut b = GltfBuilder::new();
+    let emitter = b.material(MaterialDef::emitter("emitter", [0.0; 3], [1.0; 3]));
+    let black = b.material(MaterialDef::diffuse("receiver", [0.0; 3]));
+    b.quads("receiver", &[[[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 0.0, 0.0]]], Some(black));
+    b.quads("emitter", &[[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]]], Some(emitter));
+    b.camera(CameraDef {
+        name: "camera".into(),
+        position: [2.5, 1.5, 2.5],
+        forward: [-2.0, -1.2, -2.0],
+        up: [0.0, 1.0, 0.0],
+        yfov: 0.7,
+        aspect_ratio: 1.0,
+    });
+    b
+}
