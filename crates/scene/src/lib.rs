@@ -1,0 +1,101 @@
+//! radray-scene: glTF 2.0 in, a validated [`Scene`] out.
+//!
+//! This is the only crate that reads scene files. Input is read in two stages, as pbrt does:
+//! the raw glTF document (the `gltf` crate), then a validated [`Scene`] of world-space
+//! [`Triangle`]s, named [`Surface`]s, typed [`Material`]s and an optional [`Camera`], built by
+//! [`load`] / [`load_slice`], which report what they ignored as [`Scene::warnings`]. Every error
+//! is an [`Error`] that names the file and the glTF object at fault. The meanings of glTF fields
+//! are those of the scene contract, `../shared/SCENES.md`.
+
+mod camera;
+mod error;
+mod load;
+mod material;
+mod texture;
+
+pub use camera::Camera;
+pub use error::{Error, ErrorKind};
+pub use load::{load, load_slice};
+pub use material::{Material, MaterialKind};
+pub use texture::Texture;
+
+use glam::{Vec2, Vec3};
+
+/// One world-space triangle of the scene, counter-clockwise seen from its front face.
+#[derive(Clone, Copy, Debug)]
+pub struct Triangle {
+    pub positions: [Vec3; 3],
+    /// Texture coordinates of the base-colour texture's set, where the material has one.
+    pub uvs: Option<[Vec2; 3]>,
+    /// Index into [`Scene::surfaces`].
+    pub surface: u32,
+}
+
+impl Triangle {
+    /// The unnormalised geometric normal (its length is twice the area).
+    pub fn cross(&self) -> Vec3 {
+        let [a, b, c] = self.positions;
+        (b - a).cross(c - a)
+    }
+}
+
+/// A named piece of geometry with one material: one primitive of one mesh placed by one node.
+#[derive(Clone, Debug)]
+pub struct Surface {
+    /// The glTF node's name, else the mesh's, else a path such as `nodes[4]`.
+    pub name: String,
+    /// Where it came from, for messages: `nodes[4] (meshes[2].primitives[0])`.
+    pub location: String,
+    /// Index into [`Scene::materials`].
+    pub material: u32,
+}
+
+/// A validated scene: what every later stage reads.
+#[derive(Clone, Debug, Default)]
+pub struct Scene {
+    /// The file it came from (or a name given to [`load_slice`]).
+    pub source: String,
+    pub triangles: Vec<Triangle>,
+    pub surfaces: Vec<Surface>,
+    pub materials: Vec<Material>,
+    pub textures: Vec<Texture>,
+    /// Every perspective camera of the default scene, in traversal order; the first is the view.
+    pub cameras: Vec<Camera>,
+    /// What was ignored or changed while loading, one line each, in the order found.
+    pub warnings: Vec<String>,
+}
+
+impl Scene {
+    /// The axis-aligned bounds of all triangles, `(min, max)`; a zero box at the origin if empty.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        let mut min = Vec3::splat(f32::INFINITY);
+        let mut max = Vec3::splat(f32::NEG_INFINITY);
+        for t in &self.triangles {
+            for p in t.positions {
+                min = min.min(p);
+                max = max.max(p);
+            }
+        }
+        if self.triangles.is_empty() {
+            (Vec3::ZERO, Vec3::ZERO)
+        } else {
+            (min, max)
+        }
+    }
+
+    /// The length of the bounding box's diagonal: the unit that every relative size refers to.
+    pub fn diagonal(&self) -> f32 {
+        let (min, max) = self.bounds();
+        (max - min).length()
+    }
+
+    /// The material of a triangle.
+    pub fn material_of(&self, triangle: &Triangle) -> &Material {
+        &self.materials[self.surfaces[triangle.surface as usize].material as usize]
+    }
+
+    /// Whether any surface emits light.
+    pub fn has_emitters(&self) -> bool {
+        self.triangles.iter().any(|t| self.material_of(t).is_emitter())
+    }
+}

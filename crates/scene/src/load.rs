@@ -1,0 +1,453 @@
+//! Reading a glTF/GLB file into a validated [`Scene`].
+
+use std::path::Path;
+
+use glam::{Mat3, Mat4, Vec2, Vec3};
+use gltf::mesh::Mode;
+
+use crate::texture::srgb_to_linear;
+use crate::{Camera, Error, ErrorKind, Material, MaterialKind, Scene, Surface, Texture, Triangle};
+
+/// The most triangles radray loads: beyond this the form factors and the BVH would not fit in
+/// the memory of the machines it runs on, so the file is refused before anything is allocated.
+pub const MAX_TRIANGLES: u64 = 20_000_000;
+
+/// Extensions a file may list in `extensionsRequired`.
+const SUPPORTED_EXTENSIONS: &[&str] = &[
+    "KHR_materials_emissive_strength",
+    "KHR_materials_ior",
+    "KHR_materials_transmission",
+    "KHR_materials_volume",
+    "KHR_materials_diffuse_transmission",
+];
+
+/// Loads a `.gltf` (with its buffers and images beside it) or `.glb` file.
+pub fn load(path: &Path) -> Result<Scene, Error> {
+    let file = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| Error::new(ErrorKind::Io, &file, format!("cannot read the scene: {e}")))?;
+    load_slice(&bytes, &file, path.parent())
+}
+
+/// Loads a scene from the bytes of a `.gltf` or `.glb` file; `source` names it in messages and
+/// `base_dir` is where external buffers and images are looked for.
+pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result<Scene, Error> {
+    let err = |kind, what: &str, msg: String| Error::new(kind, format!("{source}: {what}"), msg);
+    let located = |what: &str| format!("{source}: {what}");
+
+    check_required_extensions(bytes, source)?;
+    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| Error::new(ErrorKind::Parse, source, describe_gltf_error(&e)))?;
+    let doc = &gltf.document;
+    check_views(doc, gltf.blob.as_deref(), source)?;
+    let buffers = gltf::import_buffers(doc, base_dir, gltf.blob.clone()).map_err(|e| Error::new(import_kind(&e), source, describe_gltf_error(&e)))?;
+    check_buffer_lengths(doc, &buffers, source)?;
+
+    let mut scene = Scene { source: source.to_string(), ..Scene::default() };
+    let warnings = &mut scene.warnings;
+
+    // Materials first; primitives refer to them by index.
+    for (i, m) in doc.materials().enumerate() {
+        let what = match m.name() {
+            Some(n) => format!("materials[{i}] '{n}'"),
+            None => format!("materials[{i}]"),
+        };
+        scene.materials.push(read_material(&m, &located(&what), warnings)?);
+    }
+    let textures = read_textures(doc, base_dir, &buffers, &scene.materials, source)?;
+    scene.textures = textures;
+
+    if doc.animations().next().is_some() {
+        warnings.push("animations are ignored; the scene is rendered in its rest pose".into());
+    }
+    if doc.skins().next().is_some() {
+        warnings.push("skins are ignored; skinned meshes are rendered in their bind pose".into());
+    }
+    if doc.extensions_used().any(|e| e == "KHR_lights_punctual") {
+        warnings.push("KHR_lights_punctual lights are ignored; only emissive surfaces light the scene".into());
+    }
+
+    let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {
+        Some(s) => s.nodes().collect(),
+        None => {
+            warnings.push("the file has no scene; every root node is placed".into());
+            let mut child = vec![false; doc.nodes().len()];
+            for n in doc.nodes() {
+                for c in n.children() {
+                    child[c.index()] = true;
+                }
+            }
+            doc.nodes().filter(|n| !child[n.index()]).collect()
+        }
+    };
+
+    let mut total_triangles: u64 = 0;
+    let mut default_material: Option<u32> = None;
+    let mut degenerate = 0usize;
+    let mut morph_warned = false;
+    let mut ortho_warned = false;
+    let mut stack: Vec<(gltf::Node, Mat4, usize)> = roots.into_iter().rev().map(|n| (n, Mat4::IDENTITY, 0)).collect();
+    while let Some((node, parent, depth)) = stack.pop() {
+        if depth > 256 {
+            return Err(err(ErrorKind::Invalid, &format!("nodes[{}]", node.index()), "node hierarchy deeper than 256 (a cycle?)".into()));
+        }
+        let local = Mat4::from_cols_array_2d(&node.transform().matrix());
+        let world = parent * local;
+        let node_what = format!("nodes[{}]", node.index());
+        if !world.is_finite() {
+            return Err(err(ErrorKind::Invalid, &node_what, "transform is not finite".into()));
+        }
+        if let Some(cam) = node.camera() {
+            match cam.projection() {
+                gltf::camera::Projection::Perspective(p) => {
+                    let name = node.name().map(str::to_string).unwrap_or_else(|| node_what.clone());
+                    let yfov = p.yfov();
+                    if !(yfov.is_finite() && yfov > 0.0 && yfov < std::f32::consts::PI) {
+                        return Err(err(ErrorKind::Invalid, &format!("cameras[{}]", cam.index()), format!("yfov {yfov} is not in (0, pi)")));
+                    }
+                    scene.cameras.push(camera_from(name, world, yfov, p.aspect_ratio()));
+                }
+                gltf::camera::Projection::Orthographic(_) => {
+                    if !ortho_warned {
+                        warnings.push("orthographic cameras are ignored".into());
+                        ortho_warned = true;
+                    }
+                }
+            }
+        }
+        if let Some(mesh) = node.mesh() {
+            let flip = Mat3::from_mat4(world).determinant() < 0.0;
+            for prim in mesh.primitives() {
+                let what = format!("meshes[{}].primitives[{}]", mesh.index(), prim.index());
+                if prim.mode() != Mode::Triangles {
+                    return Err(err(ErrorKind::Unsupported, &what, format!("primitive mode {:?} is not supported; only triangles (mode 4) are", prim.mode())));
+                }
+                if !morph_warned && prim.morph_targets().next().is_some() {
+                    warnings.push("morph targets are ignored".into());
+                    morph_warned = true;
+                }
+                let positions = prim.get(&gltf::Semantic::Positions).ok_or_else(|| err(ErrorKind::Invalid, &what, "has no POSITION attribute".into()))?;
+                let count = prim.indices().map(|a| a.count()).unwrap_or(positions.count()) as u64;
+                if count % 3 != 0 {
+                    return Err(err(ErrorKind::Invalid, &what, format!("{count} vertices do not make whole triangles")));
+                }
+                total_triangles += count / 3;
+                if total_triangles > MAX_TRIANGLES {
+                    return Err(err(ErrorKind::TooLarge, &what, format!("the scene has more than {MAX_TRIANGLES} triangles, more than radray can hold in memory")));
+                }
+                let material_index = match prim.material().index() {
+                    Some(i) => i as u32,
+                    None => *default_material.get_or_insert_with(|| {
+                        warnings.push(format!("{what} has no material; it is diffuse with reflectance 0.8"));
+                        scene.materials.push(Material::default_diffuse());
+                        (scene.materials.len() - 1) as u32
+                    }),
+                };
+                let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.0.as_slice()));
+                let local_positions: Vec<Vec3> = reader.read_positions().ok_or_else(|| err(ErrorKind::Invalid, &what, "POSITION cannot be read".into()))?.map(Vec3::from).collect();
+                if let Some(bad) = local_positions.iter().position(|p| !p.is_finite()) {
+                    return Err(err(ErrorKind::Invalid, &what, format!("POSITION[{bad}] is not finite ({:?})", local_positions[bad])));
+                }
+                let world_positions: Vec<Vec3> = local_positions.iter().map(|&p| world.transform_point3(p)).collect();
+                let material = &scene.materials[material_index as usize];
+                let uvs: Option<Vec<Vec2>> = match (material.base_color_texture, tex_coord_set(doc, material_index as usize)) {
+                    (Some(_), Some(set)) => match reader.read_tex_coords(set) {
+                        Some(tc) => Some(tc.into_f32().map(Vec2::from).collect()),
+                        None => {
+                            warnings.push(format!("{what} has a textured material but no TEXCOORD_{set}; its texture is not applied"));
+                            None
+                        }
+                    },
+                    _ => None,
+                };
+                let indices: Vec<u32> = match reader.read_indices() {
+                    Some(i) => i.into_u32().collect(),
+                    None => (0..world_positions.len() as u32).collect(),
+                };
+                if let Some(bad) = indices.iter().find(|&&i| i as usize >= world_positions.len()) {
+                    return Err(err(ErrorKind::Invalid, &what, format!("index {bad} is past the {} vertices", world_positions.len())));
+                }
+                let surface = scene.surfaces.len() as u32;
+                scene.surfaces.push(Surface {
+                    name: node.name().or(mesh.name()).map(str::to_string).unwrap_or_else(|| node_what.clone()),
+                    location: format!("{node_what} ({what})"),
+                    material: material_index,
+                });
+                for tri in indices.chunks_exact(3) {
+                    let mut idx = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
+                    if flip {
+                        idx.swap(1, 2);
+                    }
+                    let positions = idx.map(|i| world_positions[i]);
+                    let t = Triangle { positions, uvs: uvs.as_ref().map(|uv| idx.map(|i| uv.get(i).copied().unwrap_or(Vec2::ZERO))), surface };
+                    if is_degenerate(&t) {
+                        degenerate += 1;
+                        continue;
+                    }
+                    scene.triangles.push(t);
+                }
+            }
+        }
+        for child in node.children() {
+            stack.push((child, world, depth + 1));
+        }
+    }
+    if degenerate > 0 {
+        scene.warnings.push(format!("{degenerate} degenerate triangle(s) (zero area or a repeated vertex) were dropped"));
+    }
+    if scene.triangles.is_empty() {
+        scene.warnings.push("the scene holds no triangles".into());
+    } else if !scene.has_emitters() {
+        scene.warnings.push("the scene has no emitter; it renders black".into());
+    }
+    Ok(scene)
+}
+
+/// A triangle whose area is zero, or so small against its longest edge that its normal means
+/// nothing (aspect ratio beyond 1e7).
+fn is_degenerate(t: &Triangle) -> bool {
+    let [a, b, c] = t.positions;
+    let longest = (b - a).length_squared().max((c - b).length_squared()).max((a - c).length_squared());
+    let twice_area = t.cross().length();
+    !(twice_area > 1e-7 * longest) || !twice_area.is_finite()
+}
+
+fn camera_from(name: String, world: Mat4, yfov: f32, aspect_ratio: Option<f32>) -> Camera {
+    let position = world.transform_point3(Vec3::ZERO);
+    let forward = world.transform_vector3(-Vec3::Z).normalize();
+    let up_hint = world.transform_vector3(Vec3::Y);
+    let right = forward.cross(up_hint).normalize();
+    let up = right.cross(forward);
+    Camera { name, position, right, up, forward, yfov, aspect_ratio }
+}
+
+fn tex_coord_set(doc: &gltf::Document, material: usize) -> Option<u32> {
+    doc.materials().nth(material)?.pbr_metallic_roughness().base_color_texture().map(|t| t.tex_coord())
+}
+
+fn read_material(m: &gltf::Material, what: &str, warnings: &mut Vec<String>) -> Result<Material, Error> {
+    let invalid = |msg: String| Error::new(ErrorKind::Invalid, what, msg);
+    let finite_nonneg = |name: &str, v: &[f32]| -> Result<(), Error> {
+        if v.iter().all(|x| x.is_finite() && *x >= 0.0) {
+            Ok(())
+        } else {
+            Err(invalid(format!("{name} {v:?} must be finite and non-negative")))
+        }
+    };
+    let pbr = m.pbr_metallic_roughness();
+    let base = pbr.base_color_factor();
+    finite_nonneg("baseColorFactor", &base)?;
+    let metallic = pbr.metallic_factor();
+    let roughness = pbr.roughness_factor();
+    finite_nonneg("metallicFactor", &[metallic])?;
+    finite_nonneg("roughnessFactor", &[roughness])?;
+    let emissive = m.emissive_factor();
+    finite_nonneg("emissiveFactor", &emissive)?;
+    let strength = m.emissive_strength().unwrap_or(1.0);
+    finite_nonneg("emissiveStrength", &[strength])?;
+    let ior = m.ior().unwrap_or(1.5);
+    if !(ior.is_finite() && ior >= 1.0) {
+        return Err(invalid(format!("ior {ior} must be finite and at least 1")));
+    }
+
+    let diffuse_transmission = m.extension_value("KHR_materials_diffuse_transmission");
+    let kind = if let Some(ext) = diffuse_transmission {
+        let t = ext.get("diffuseTransmissionFactor").and_then(|v| v.as_f64()).unwrap_or(0.0) as f32;
+        let c = match ext.get("diffuseTransmissionColorFactor").and_then(|v| v.as_array()) {
+            Some(a) if a.len() == 3 => [0, 1, 2].map(|k| a[k].as_f64().unwrap_or(f64::NAN) as f32),
+            Some(_) => return Err(invalid("diffuseTransmissionColorFactor must have 3 numbers".into())),
+            None => [1.0; 3],
+        };
+        finite_nonneg("diffuseTransmissionFactor", &[t])?;
+        finite_nonneg("diffuseTransmissionColorFactor", &c)?;
+        if t > 1.0 {
+            return Err(invalid(format!("diffuseTransmissionFactor {t} exceeds 1")));
+        }
+        MaterialKind::Translucent { transmission: t, color: Vec3::from(c) }
+    } else if let Some(tr) = m.transmission().filter(|t| t.transmission_factor() > 0.0) {
+        let _ = tr;
+        let thick = m.volume().map(|v| v.thickness_factor()).unwrap_or(0.0);
+        if thick > 0.0 {
+            MaterialKind::Glass { ior }
+        } else {
+            MaterialKind::ThinWindow { ior }
+        }
+    } else if metallic >= 1.0 && roughness == 0.0 {
+        MaterialKind::Mirror
+    } else if metallic >= 1.0 && roughness < 0.5 {
+        MaterialKind::GlossyMetal { roughness }
+    } else {
+        if metallic > 0.0 {
+            warnings.push(format!("{what}: metallicFactor {metallic} is ignored; the material is diffuse"));
+        }
+        MaterialKind::Diffuse
+    };
+
+    let mut base_color = Vec3::new(base[0], base[1], base[2]);
+    // Energy: reflected plus diffusely transmitted must not exceed 1 in any channel.
+    let transmitted = match kind {
+        MaterialKind::Translucent { transmission, color } => color * transmission,
+        _ => Vec3::ZERO,
+    };
+    let reflected = match kind {
+        MaterialKind::Translucent { transmission, .. } => base_color * (1.0 - transmission),
+        _ => base_color,
+    };
+    if (reflected + transmitted).max_element() > 1.0 {
+        warnings.push(format!("{what}: reflectance {:?} (reflected plus transmitted) exceeds 1 and is clamped", (reflected + transmitted).to_array()));
+        base_color = base_color.min(Vec3::ONE);
+        if let MaterialKind::Translucent { transmission, color } = kind {
+            let total = base_color * (1.0 - transmission) + color * transmission;
+            let scale = Vec3::ONE / total.max(Vec3::ONE);
+            base_color *= scale;
+            return Ok(Material {
+                name: m.name().unwrap_or(what).to_string(),
+                kind: MaterialKind::Translucent { transmission, color: color * scale },
+                base_color,
+                base_color_texture: pbr.base_color_texture().map(|t| t.texture().index() as u32),
+                emission: Vec3::from(emissive) * strength,
+                double_sided: m.double_sided(),
+            });
+        }
+    }
+    Ok(Material {
+        name: m.name().map(str::to_string).unwrap_or_else(|| what.rsplit(": ").next().unwrap_or(what).to_string()),
+        kind,
+        base_color,
+        base_color_texture: pbr.base_color_texture().map(|t| t.texture().index() as u32),
+        emission: Vec3::from(emissive) * strength,
+        double_sided: m.double_sided(),
+    })
+}
+
+/// Decodes the images that base-colour textures use, sRGB to linear; others stay undecoded.
+fn read_textures(doc: &gltf::Document, base_dir: Option<&Path>, buffers: &[gltf::buffer::Data], materials: &[Material], source: &str) -> Result<Vec<Texture>, Error> {
+    let used = materials.iter().any(|m| m.base_color_texture.is_some());
+    if !used {
+        return Ok(Vec::new());
+    }
+    let images = gltf::import_images(doc, base_dir, buffers).map_err(|e| Error::new(import_kind(&e), format!("{source}: images"), describe_gltf_error(&e)))?;
+    let mut textures = Vec::new();
+    for t in doc.textures() {
+        let img = &images[t.source().index()];
+        let channels = match img.format {
+            gltf::image::Format::R8 => 1,
+            gltf::image::Format::R8G8 => 2,
+            gltf::image::Format::R8G8B8 => 3,
+            gltf::image::Format::R8G8B8A8 => 4,
+            other => {
+                return Err(Error::new(ErrorKind::Unsupported, format!("{source}: textures[{}]", t.index()), format!("image format {other:?} is not supported for base colour")));
+            }
+        };
+        let texels = img
+            .pixels
+            .chunks_exact(channels)
+            .map(|px| {
+                let c = |k: usize| srgb_to_linear(px[k.min(channels - 1).min(2)] as f32 / 255.0);
+                if channels < 3 {
+                    Vec3::splat(c(0))
+                } else {
+                    Vec3::new(c(0), c(1), c(2))
+                }
+            })
+            .collect();
+        textures.push(Texture { width: img.width, height: img.height, texels });
+    }
+    Ok(textures)
+}
+
+/// Refuses `extensionsRequired` entries radray cannot honour, before the gltf crate's own
+/// validation turns them into a less specific message.
+fn check_required_extensions(bytes: &[u8], source: &str) -> Result<(), Error> {
+    let json: Option<serde_json::Value> = if bytes.starts_with(b"glTF") {
+        gltf::Glb::from_slice(bytes).ok().and_then(|glb| serde_json::from_slice(&glb.json).ok())
+    } else {
+        serde_json::from_slice(bytes).ok()
+    };
+    let Some(required) = json.as_ref().and_then(|j| j.get("extensionsRequired")).and_then(|r| r.as_array()) else {
+        return Ok(());
+    };
+    for (i, e) in required.iter().enumerate() {
+        let name = e.as_str().unwrap_or("?");
+        if !SUPPORTED_EXTENSIONS.contains(&name) {
+            return Err(Error::new(
+                ErrorKind::Unsupported,
+                format!("{source}: extensionsRequired[{i}]"),
+                format!("required extension {name} is not supported (radray supports {})", SUPPORTED_EXTENSIONS.join(", ")),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Buffer views and accessors must lie inside their buffers; the gltf crate's readers would
+/// otherwise index out of range. Checked against declared lengths before anything is read.
+fn check_views(doc: &gltf::Document, blob: Option<&[u8]>, source: &str) -> Result<(), Error> {
+    for view in doc.views() {
+        let end = view.offset() as u64 + view.length() as u64;
+        if end > view.buffer().length() as u64 {
+            return Err(Error::new(
+                ErrorKind::Invalid,
+                format!("{source}: bufferViews[{}]", view.index()),
+                format!("ends at byte {end}, past the end of buffers[{}] ({} bytes)", view.buffer().index(), view.buffer().length()),
+            ));
+        }
+    }
+    if let (Some(blob), Some(first)) = (blob, doc.buffers().next()) {
+        if matches!(first.source(), gltf::buffer::Source::Bin) && (blob.len() as u64) < first.length() as u64 {
+            return Err(Error::new(ErrorKind::Invalid, format!("{source}: buffers[0]"), format!("declares {} bytes but the GLB's BIN chunk holds {} (truncated file?)", first.length(), blob.len())));
+        }
+    }
+    for acc in doc.accessors() {
+        let Some(view) = acc.view() else { continue };
+        let elem = acc.size() as u64;
+        let stride = view.stride().map(|s| s as u64).unwrap_or(elem);
+        let count = acc.count() as u64;
+        if count == 0 {
+            continue;
+        }
+        if count > 3 * MAX_TRIANGLES {
+            return Err(Error::new(ErrorKind::TooLarge, format!("{source}: accessors[{}]", acc.index()), format!("count {count} would need more memory than radray will allocate")));
+        }
+        let end = acc.offset() as u64 + stride * (count - 1) + elem;
+        if end > view.length() as u64 {
+            return Err(Error::new(
+                ErrorKind::Invalid,
+                format!("{source}: accessors[{}]", acc.index()),
+                format!("{count} elements end at byte {end}, past the end of bufferViews[{}] ({} bytes)", view.index(), view.length()),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn check_buffer_lengths(doc: &gltf::Document, buffers: &[gltf::buffer::Data], source: &str) -> Result<(), Error> {
+    for (b, data) in doc.buffers().zip(buffers) {
+        if (data.0.len() as u64) < b.length() as u64 {
+            return Err(Error::new(ErrorKind::Invalid, format!("{source}: buffers[{}]", b.index()), format!("declares {} bytes but holds {}", b.length(), data.0.len())));
+        }
+    }
+    Ok(())
+}
+
+fn import_kind(e: &gltf::Error) -> ErrorKind {
+    match e {
+        gltf::Error::Io(_) | gltf::Error::ExternalReferenceInSliceImport => ErrorKind::Io,
+        gltf::Error::UnsupportedScheme | gltf::Error::UnsupportedImageEncoding => ErrorKind::Unsupported,
+        gltf::Error::Deserialize(_) | gltf::Error::Binary(_) => ErrorKind::Parse,
+        _ => ErrorKind::Invalid,
+    }
+}
+
+fn describe_gltf_error(e: &gltf::Error) -> String {
+    match e {
+        gltf::Error::Deserialize(j) => format!("invalid glTF JSON: {j}"),
+        gltf::Error::Binary(b) => format!("invalid GLB container: {b:?}"),
+        gltf::Error::Validation(list) => {
+            let items: Vec<String> = list.iter().take(5).map(|(path, err)| format!("{}: {err}", path)).collect();
+            format!("invalid glTF: {}", items.join("; "))
+        }
+        gltf::Error::Io(io) => format!("cannot read a referenced file: {io}"),
+        gltf::Error::BufferLength { buffer, expected, actual } => format!("buffers[{buffer}] should hold {expected} bytes but holds {actual}"),
+        gltf::Error::MissingBlob => "buffers[0] refers to the GLB's BIN chunk, which is missing".into(),
+        other => other.to_string(),
+    }
+}
