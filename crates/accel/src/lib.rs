@@ -1,0 +1,204 @@
+//! radray-accel: ray queries over the scene's input triangles, on obvhs BVHs.
+//!
+//! [`Accel`] owns a compressed-wide BVH (obvhs `CwBvh`) for rays and a binary BVH (`Bvh2`) for
+//! box-overlap queries, both built over the *input* triangles (never over radiosity elements:
+//! many small coplanar triangles traverse several times slower). Queries are in world space;
+//! inside, everything is traced in coordinates scaled so the bounding-box diagonal is
+//! [`NORMALISED_DIAGONAL`], which makes obvhs's absolute node-entry clamp of 1e-4 about 1e-7 of the
+//! scene, i.e. float precision, at any scene scale. Triangles are tested with the watertight
+//! algorithm of Woop, Benthin and Wald (2013), since obvhs's own test lets rays slip through
+//! shared edges. Triangle ids in and out are the caller's (input order), not obvhs's.
+//!
+//! Self-intersection is avoided without ray offsets: callers pass a filter that skips the
+//! triangles of the surfaces a ray leaves from and aims at (planar polygons cannot occlude rays
+//! between their own points), so an occluder 1e-6 of the scene away still occludes.
+
+mod watertight;
+
+use std::time::Duration;
+
+use glam::{Vec2, Vec3, Vec3A};
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::Bvh2;
+use obvhs::cwbvh::CwBvh;
+use obvhs::ray::Ray;
+use obvhs::triangle::Triangle as ObvhsTriangle;
+use obvhs::BvhBuildParams;
+
+pub use watertight::WatertightRay;
+
+/// The bounding-box diagonal of the coordinates rays are traced in.
+pub const NORMALISED_DIAGONAL: f32 = 1024.0;
+
+/// A closest hit: the caller's triangle id, the distance along the (unit, world-space) ray and the
+/// barycentric weights of vertices 1 and 2.
+#[derive(Clone, Copy, Debug)]
+pub struct Hit {
+    pub triangle: u32,
+    pub t: f32,
+    pub barycentric: Vec2,
+}
+
+/// Counts of what a query did, for benchmarks and reports.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BuildStats {
+    pub triangles: usize,
+    pub build_time: Duration,
+}
+
+/// Ray and box queries over a fixed set of triangles.
+pub struct Accel {
+    cwbvh: CwBvh,
+    bvh2: Bvh2,
+    /// Normalised triangles in `cwbvh.primitive_indices` order.
+    ordered: Vec<[Vec3A; 3]>,
+    /// The caller's id of each entry of `ordered`.
+    ordered_ids: Vec<u32>,
+    /// The caller's id of each of `bvh2`'s primitives is its index; normalised triangles.
+    tris: Vec<[Vec3A; 3]>,
+    /// The triangles as given, in world space.
+    world: Vec<[Vec3; 3]>,
+    origin: Vec3,
+    scale: f32,
+    pub stats: BuildStats,
+}
+
+impl Accel {
+    /// Builds the BVHs over `triangles` (world space; ids are their indices).
+    pub fn new(triangles: &[[Vec3; 3]]) -> Accel {
+        let mut min = Vec3::splat(f32::INFINITY);
+        let mut max = Vec3::splat(f32::NEG_INFINITY);
+        for t in triangles {
+            for p in t {
+                min = min.min(*p);
+                max = max.max(*p);
+            }
+        }
+        if triangles.is_empty() {
+            (min, max) = (Vec3::ZERO, Vec3::ONE);
+        }
+        let diagonal = (max - min).length().max(f32::MIN_POSITIVE * 1e6);
+        let origin = (min + max) * 0.5;
+        let scale = NORMALISED_DIAGONAL / diagonal;
+        let tris: Vec<[Vec3A; 3]> = triangles.iter().map(|t| t.map(|p| Vec3A::from((p - origin) * scale))).collect();
+        let obvhs_tris: Vec<ObvhsTriangle> = tris.iter().map(|t| ObvhsTriangle { v0: t[0], v1: t[1], v2: t[2] }).collect();
+        let mut build_time = Duration::default();
+        let (cwbvh, bvh2) = if obvhs_tris.is_empty() {
+            (CwBvh::default(), Bvh2::default())
+        } else {
+            let cw = obvhs::cwbvh::builder::build_cwbvh_from_tris(&obvhs_tris, BvhBuildParams::fast_build(), &mut build_time);
+            let b2 = obvhs::bvh2::builder::build_bvh2_from_tris(&obvhs_tris, BvhBuildParams::fast_build(), &mut build_time);
+            (cw, b2)
+        };
+        let ordered_ids: Vec<u32> = cwbvh.primitive_indices.clone();
+        let ordered = ordered_ids.iter().map(|&i| tris[i as usize]).collect();
+        Accel { cwbvh, bvh2, ordered, ordered_ids, tris, world: triangles.to_vec(), origin, scale, stats: BuildStats { triangles: triangles.len(), build_time } }
+    }
+
+    fn to_local(&self, p: Vec3) -> Vec3A {
+        Vec3A::from((p - self.origin) * self.scale)
+    }
+
+    /// Whether the open segment from `from` to `to` hits a triangle for which `consider` is true.
+    pub fn occluded(&self, from: Vec3, to: Vec3, consider: impl Fn(u32) -> bool) -> bool {
+        if self.ordered.is_empty() {
+            return false;
+        }
+        let a = self.to_local(from);
+        let d = self.to_local(to) - a;
+        let len = d.length();
+        if !(len > 0.0) {
+            return false;
+        }
+        let dir = d / len;
+        let wray = WatertightRay::new(a, dir);
+        // Hits within a relative 1e-6 of either end are the endpoints' own surfaces (or touch them).
+        let (tmin, tmax) = (len * 1e-6, len * (1.0 - 1e-6));
+        let ray = Ray::new(a, dir, tmin, tmax);
+        !self.cwbvh.ray_traverse_miss(ray, |_, i| {
+            if !consider(self.ordered_ids[i]) {
+                return f32::INFINITY;
+            }
+            match wray.intersect(&self.ordered[i]) {
+                Some((t, _)) if t > tmin && t < tmax => t,
+                _ => f32::INFINITY,
+            }
+        })
+    }
+
+    /// The world-space vertices of triangle `t`.
+    pub fn triangle(&self, t: u32) -> [Vec3; 3] {
+        self.world[t as usize]
+    }
+
+    /// Whether the open segment from `from` to `to` hits one of `candidates` (sorted ids): a
+    /// shaft's short candidate list is tested directly, a long one through the BVH.
+    pub fn occluded_among(&self, from: Vec3, to: Vec3, candidates: &[u32]) -> bool {
+        if candidates.is_empty() {
+            return false;
+        }
+        if candidates.len() > 24 {
+            return self.occluded(from, to, |t| candidates.binary_search(&t).is_ok());
+        }
+        let a = self.to_local(from);
+        let d = self.to_local(to) - a;
+        let len = d.length();
+        if !(len > 0.0) {
+            return false;
+        }
+        let wray = WatertightRay::new(a, d / len);
+        let (tmin, tmax) = (len * 1e-6, len * (1.0 - 1e-6));
+        candidates.iter().any(|&c| matches!(wray.intersect(&self.tris[c as usize]), Some((t, _)) if t > tmin && t < tmax))
+    }
+
+    /// The closest hit along the world-space ray `origin + t * direction` (`direction` unit) with
+    /// `t` in `(0, tmax)`, among triangles for which `consider` is true.
+    pub fn intersect(&self, origin: Vec3, direction: Vec3, tmax: f32, consider: impl Fn(u32) -> bool) -> Option<Hit> {
+        if self.ordered.is_empty() {
+            return None;
+        }
+        let a = self.to_local(origin);
+        let dir = Vec3A::from(direction.normalize());
+        let wray = WatertightRay::new(a, dir);
+        let local_tmax = if tmax.is_finite() { tmax * self.scale } else { f32::INFINITY };
+        let ray = Ray::new(a, dir, 0.0, local_tmax);
+        let mut hit = obvhs::ray::RayHit::none();
+        let mut best_bary = Vec2::ZERO;
+        let found = self.cwbvh.ray_traverse(ray, &mut hit, |r, i| {
+            if !consider(self.ordered_ids[i]) {
+                return f32::INFINITY;
+            }
+            match wray.intersect(&self.ordered[i]) {
+                Some((t, bary)) if t > 0.0 && t < r.tmax => {
+                    best_bary = bary;
+                    t
+                }
+                _ => f32::INFINITY,
+            }
+        });
+        // `best_bary` is from the last accepted candidate, which is the closest: each accepted
+        // candidate shrinks tmax, so a later acceptance is always nearer.
+        found.then(|| Hit { triangle: self.ordered_ids[hit.primitive_id as usize], t: hit.t / self.scale, barycentric: best_bary })
+    }
+
+    /// Calls `f` with the id of every triangle whose bounding box overlaps the world-space box
+    /// `(min, max)` (a superset of the triangles that intersect it).
+    pub fn overlapping(&self, min: Vec3, max: Vec3, mut f: impl FnMut(u32)) {
+        if self.tris.is_empty() {
+            return;
+        }
+        let query = Aabb::new(self.to_local(min), self.to_local(max));
+        self.bvh2.aabb_traverse(query, |bvh, node_index| {
+            let node = &bvh.nodes[node_index as usize];
+            for k in node.first_index..node.first_index + node.prim_count {
+                let id = bvh.primitive_indices[k as usize];
+                let t = &self.tris[id as usize];
+                let tb = Aabb::from_points(t);
+                if tb.intersect_aabb(&query) {
+                    f(id);
+                }
+            }
+            true
+        });
+    }
+}
