@@ -1,0 +1,86 @@
+//! Smooth display of constant elements: radiosity at element vertices by area-weighted
+//! averaging of the elements that meet there, interpolated bilinearly across each element
+//! (Gouraud shading of the radiosity mesh, as Cohen & Greenberg 1985 display it).
+//!
+//! Vertices are shared only within one surface, one face and one plane, so light never bleeds
+//! round a crease (the Cornell box's corners stay sharp). Where refinement leaves a vertex in the
+//! middle of a coarser neighbour's edge (a T-junction), its value is replaced by the coarse edge's
+//! interpolation, so the displayed function is continuous: no cracks.
+
+use std::collections::HashMap;
+
+use glam::{DVec3, Vec3};
+
+use crate::mesh::{Face, Mesh, MAX_LEVEL};
+
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+struct VertexKey {
+    surface: u32,
+    face: Face,
+    normal: [i32; 3],
+    position: [i64; 3],
+}
+
+fn key(mesh: &Mesh, polygon: u32, p: DVec3) -> VertexKey {
+    let poly = &mesh.polygons[polygon as usize];
+    let q = mesh.diagonal * 1e-7;
+    VertexKey {
+        surface: poly.surface,
+        face: poly.face,
+        normal: (poly.normal * 1000.0).round().as_ivec3().to_array(),
+        position: [(p.x / q).round() as i64, (p.y / q).round() as i64, (p.z / q).round() as i64],
+    }
+}
+
+/// Corner values `[c00, c10, c11, c01]` of every leaf (indexed like `leaves`).
+pub fn corner_values(mesh: &Mesh, leaves: &[u32], radiosity: &[DVec3]) -> Vec<[Vec3; 4]> {
+    let mut sums: HashMap<VertexKey, (DVec3, f64)> = HashMap::new();
+    let corner_keys: Vec<[VertexKey; 4]> = leaves
+        .iter()
+        .map(|&e| {
+            let el = &mesh.elements[e as usize];
+            mesh.rect_corners(el.polygon, el.rect).map(|p| key(mesh, el.polygon, p))
+        })
+        .collect();
+    for (k, keys) in corner_keys.iter().enumerate() {
+        let area = mesh.elements[leaves[k] as usize].area;
+        for key in keys {
+            let s = sums.entry(*key).or_insert((DVec3::ZERO, 0.0));
+            s.0 += radiosity[k] * area;
+            s.1 += area;
+        }
+    }
+    let mut values: HashMap<VertexKey, DVec3> = sums.into_iter().map(|(k, (s, a))| (k, if a > 0.0 { s / a } else { DVec3::ZERO })).collect();
+
+    let max_level = leaves.iter().map(|&e| mesh.elements[e as usize].level).max().unwrap_or(0);
+    if max_level > 0 {
+        // Constrain T-junction vertices, coarsest edges first so chains of them resolve in order.
+        let step = 1u32 << (MAX_LEVEL - max_level);
+        let mut order: Vec<usize> = (0..leaves.len()).collect();
+        order.sort_by_key(|&k| mesh.elements[leaves[k] as usize].level);
+        for k in order {
+            let el = &mesh.elements[leaves[k] as usize];
+            if el.level == max_level {
+                continue;
+            }
+            let [u0, v0, u1, v1] = el.rect;
+            let edges = [((u0, v0), (u1, v0)), ((u1, v0), (u1, v1)), ((u0, v1), (u1, v1)), ((u0, v0), (u0, v1))];
+            for ((au, av), (bu, bv)) in edges {
+                let va = values[&key(mesh, el.polygon, mesh.lattice_point(el.polygon, au, av))];
+                let vb = values[&key(mesh, el.polygon, mesh.lattice_point(el.polygon, bu, bv))];
+                let len = (bu - au).max(bv - av);
+                let mut s = step;
+                while s < len {
+                    let (iu, iv) = if bu > au { (au + s, av) } else { (au, av + s) };
+                    let kk = key(mesh, el.polygon, mesh.lattice_point(el.polygon, iu, iv));
+                    if let Some(v) = values.get_mut(&kk) {
+                        let t = s as f64 / len as f64;
+                        *v = va * (1.0 - t) + vb * t;
+                    }
+                    s += step;
+                }
+            }
+        }
+    }
+    corner_keys.iter().map(|keys| keys.map(|k| values[&k].as_vec3())).collect()
+}

@@ -1,0 +1,297 @@
+//! Form factors from patches to elements: F_ej, the fraction of the light leaving patch j that
+//! element e receives per unit of its area, divided by B_j, i.e. e's irradiance from j is
+//! F_ej * B_j. By reciprocity A_e F_ej = A_j F_je, so F_ej is also the form factor from e to j.
+//!
+//! Three methods, each an area average over the receiving element (never a centre-point value):
+//! - [`Method::RayCast`]: stratified point pairs with visibility rays (Wallace, Elmquist &
+//!   Haines 1989), disc-regularised near contact: `raycast.rs`;
+//! - [`Method::Hemicube`]: item-buffer hemicubes with exact delta form factors and rotated
+//!   supersampling (Cohen & Greenberg 1985): `hemicube.rs`;
+//! - [`Method::Analytic`]: Lambert's contour integral from each point to the patch polygon
+//!   (Baum, Rushmeier & Winget 1989), times a ray-sampled visible fraction only where the shaft
+//!   between the two holds a possible occluder: `analytic.rs`.
+//!
+//! Visibility is culled by shafts (after Haines & Wallace 1991): for each pair of patches the
+//! triangles that could block a segment between them are listed once ([`Shaft`]); an empty
+//! list means the pair is unoccluded and no ray is cast.
+
+mod analytic;
+mod hemicube;
+mod raycast;
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use glam::DVec3;
+use radray_accel::Accel;
+use rayon::prelude::*;
+
+use crate::mesh::Mesh;
+use crate::sampling::{stratified, Rng};
+
+pub use analytic::point_polygon_form_factor;
+pub use hemicube::HemicubeTables;
+
+/// How form factors are computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    RayCast,
+    Hemicube,
+    Analytic,
+}
+
+impl Method {
+    pub const ALL: [Method; 3] = [Method::RayCast, Method::Hemicube, Method::Analytic];
+
+    pub fn label(&self) -> &'static str {
+        match self {
+            Method::RayCast => "raycast",
+            Method::Hemicube => "hemicube",
+            Method::Analytic => "analytic",
+        }
+    }
+}
+
+/// Sampling settings of the form-factor methods.
+#[derive(Clone, Copy, Debug)]
+pub struct FormFactorSettings {
+    pub method: Method,
+    /// Receiver points per element along each axis (points = n^2; each hemicube method point
+    /// renders one hemicube).
+    pub receiver_samples: u32,
+    /// Points per source patch along each axis, for each receiver point (ray casting's kernel
+    /// samples, and the analytic method's visibility rays where a pair may be occluded).
+    pub source_samples: u32,
+    /// Hemicube top-face resolution in pixels (side faces are half as tall).
+    pub hemicube_resolution: u32,
+}
+
+/// A sparse row of form factors of one element: `(patch, F)` with F > 0.
+pub type Row = Vec<(u32, f32)>;
+
+/// What computing form factors cost.
+#[derive(Debug, Default)]
+pub struct Counters {
+    pub rays: AtomicU64,
+    pub pairs: AtomicU64,
+    pub unoccluded_pairs: AtomicU64,
+}
+
+impl Counters {
+    pub fn rays(&self) -> u64 {
+        self.rays.load(Ordering::Relaxed)
+    }
+}
+
+/// The triangles that might block a segment between two patches.
+pub struct Shaft {
+    pub candidates: Vec<u32>,
+}
+
+/// Everything the methods read.
+pub struct Context<'a> {
+    pub mesh: &'a Mesh,
+    pub accel: &'a Accel,
+    pub settings: FormFactorSettings,
+    pub counters: &'a Counters,
+    pub hemicube: Option<&'a HemicubeTables>,
+}
+
+impl Context<'_> {
+    /// The triangles that can occlude segments from patch `i` to patch `j`: those whose bounding
+    /// box meets the pair's and that reach into the front half-space of both, other than the
+    /// two polygons' own triangles.
+    pub fn shaft(&self, i: u32, j: u32) -> Shaft {
+        let mesh = self.mesh;
+        let (pi, pj) = (&mesh.patches[i as usize], &mesh.patches[j as usize]);
+        let (poly_i, poly_j) = (&mesh.polygons[pi.polygon as usize], &mesh.polygons[pj.polygon as usize]);
+        let mut min = DVec3::splat(f64::INFINITY);
+        let mut max = DVec3::splat(f64::NEG_INFINITY);
+        for p in pi.corners.iter().chain(pj.corners.iter()) {
+            min = min.min(*p);
+            max = max.max(*p);
+        }
+        let pad = (max - min).max_element() * 1e-6 + mesh.diagonal * 1e-9;
+        let own = |t: u32| poly_i.triangles.contains(&t) || poly_j.triangles.contains(&t);
+        let eps = mesh.diagonal * 1e-9;
+        let mut candidates = Vec::new();
+        self.accel.overlapping((min - pad).as_vec3(), (max + pad).as_vec3(), |t| {
+            if own(t) {
+                return;
+            }
+            let verts = self.accel_triangle(t);
+            let in_front = |n: DVec3, o: DVec3| verts.iter().any(|v| n.dot(*v - o) > eps);
+            if in_front(poly_i.normal, pi.corners[0]) && in_front(poly_j.normal, pj.corners[0]) {
+                candidates.push(t);
+            }
+        });
+        candidates.sort_unstable();
+        Shaft { candidates }
+    }
+
+    fn accel_triangle(&self, t: u32) -> [DVec3; 3] {
+        self.accel.triangle(t).map(|p| p.as_dvec3())
+    }
+
+    /// Whether the segment between two points is blocked by one of the shaft's candidates.
+    pub fn occluded(&self, shaft: &Shaft, from: DVec3, to: DVec3) -> bool {
+        self.counters.rays.fetch_add(1, Ordering::Relaxed);
+        self.accel.occluded_among(from.as_vec3(), to.as_vec3(), &shaft.candidates)
+    }
+}
+
+/// Receiver quadrature of element `e`: points, their normal-space weights (summing to 1).
+pub fn receiver_points(mesh: &Mesh, e: u32, n: u32, salt: u64) -> Vec<(DVec3, f64)> {
+    let el = &mesh.elements[e as usize];
+    let poly = &mesh.polygons[el.polygon as usize];
+    let [u0, v0, u1, v1] = mesh.uv_rect(el.polygon, el.rect);
+    let mut rng = Rng::new(e as u64, 0, salt);
+    let pts: Vec<(DVec3, f64)> = stratified(n, &mut rng)
+        .into_iter()
+        .map(|s| {
+            let (u, v) = (u0 + s.x * (u1 - u0), v0 + s.y * (v1 - v0));
+            (poly.point(u, v), poly.jacobian(u, v))
+        })
+        .collect();
+    let total: f64 = pts.iter().map(|p| p.1).sum();
+    if total > 0.0 {
+        pts.into_iter().map(|(p, w)| (p, w / total)).collect()
+    } else {
+        let k = pts.len() as f64;
+        pts.into_iter().map(|(p, _)| (p, 1.0 / k)).collect()
+    }
+}
+
+/// Source quadrature of patch `j` for receiver point `k` of element `e`: points and their areas
+/// (summing to the patch's area).
+pub fn source_points(mesh: &Mesh, j: u32, n: u32, e: u32, k: u32) -> Vec<(DVec3, f64)> {
+    let patch = &mesh.patches[j as usize];
+    let poly = &mesh.polygons[patch.polygon as usize];
+    let [u0, v0, u1, v1] = mesh.uv_rect(patch.polygon, patch.rect);
+    let mut rng = Rng::new(e as u64, ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
+    let pts: Vec<(DVec3, f64)> = stratified(n, &mut rng)
+        .into_iter()
+        .map(|s| {
+            let (u, v) = (u0 + s.x * (u1 - u0), v0 + s.y * (v1 - v0));
+            (poly.point(u, v), poly.jacobian(u, v))
+        })
+        .collect();
+    let total: f64 = pts.iter().map(|p| p.1).sum();
+    pts.into_iter().map(|(p, w)| (p, if total > 0.0 { w / total * patch.area } else { patch.area / (n * n) as f64 })).collect()
+}
+
+/// Whether any point of patch `j` can be in front of element `e` and vice versa (a cheap
+/// conservative test on corners); pairs failing it exchange no light.
+pub fn facing(mesh: &Mesh, e: u32, ce: &[DVec3; 4], j: u32) -> bool {
+    let el = &mesh.elements[e as usize];
+    let patch = &mesh.patches[j as usize];
+    if patch.polygon == el.polygon {
+        return false;
+    }
+    let pe = &mesh.polygons[el.polygon as usize];
+    let pj = &mesh.polygons[patch.polygon as usize];
+    let eps = mesh.diagonal * 1e-12;
+    let j_in_front_of_e = patch.corners.iter().any(|p| pe.normal.dot(*p - ce[0]) > eps);
+    let e_in_front_of_j = ce.iter().any(|p| pj.normal.dot(*p - patch.corners[0]) > eps);
+    j_in_front_of_e && e_in_front_of_j
+}
+
+/// Computes the rows of `elements` (all leaves of their patches' polygons), in parallel over
+/// receiving patches so that shafts are shared by a patch's elements.
+pub fn compute_rows(ctx: &Context, elements: &[u32], renormalize: bool, progress: &dyn crate::Progress) -> Vec<Row> {
+    // Group the elements by receiving patch, keeping each element's output position.
+    let mut by_patch: std::collections::BTreeMap<u32, Vec<(usize, u32)>> = std::collections::BTreeMap::new();
+    for (k, &e) in elements.iter().enumerate() {
+        by_patch.entry(ctx.mesh.elements[e as usize].patch).or_default().push((k, e));
+    }
+    let groups: Vec<(u32, Vec<(usize, u32)>)> = by_patch.into_iter().collect();
+    let computed: Vec<Vec<(usize, Row)>> = groups
+        .par_iter()
+        .map(|(patch_i, members)| {
+            let mut shafts: Vec<Option<Shaft>> = Vec::new();
+            if ctx.settings.method != Method::Hemicube {
+                shafts.resize_with(ctx.mesh.patches.len(), || None);
+            }
+            members
+                .iter()
+                .map(|&(k, e)| {
+                    let mut row = match ctx.settings.method {
+                        Method::Hemicube => hemicube::row(ctx, e),
+                        Method::RayCast => raycast::row(ctx, e, *patch_i, &mut shafts),
+                        Method::Analytic => analytic::row(ctx, e, *patch_i, &mut shafts),
+                    };
+                    if renormalize {
+                        let sum: f64 = row.iter().map(|r| r.1 as f64).sum();
+                        if sum > 0.0 {
+                            for r in &mut row {
+                                r.1 = (r.1 as f64 / sum) as f32;
+                            }
+                        }
+                    }
+                    (k, row)
+                })
+                .collect::<Vec<_>>()
+        })
+        .inspect(|group| progress.advance(group.len() as u64))
+        .collect();
+    let mut rows = vec![Row::new(); elements.len()];
+    for group in computed {
+        for (k, row) in group {
+            rows[k] = row;
+        }
+    }
+    rows
+}
+
+/// The shaft of a patch pair, computed on first use within one receiving patch's work.
+pub(crate) fn shaft_for<'s>(ctx: &Context, shafts: &'s mut [Option<Shaft>], i: u32, j: u32) -> &'s Shaft {
+    let slot = &mut shafts[j as usize];
+    if slot.is_none() {
+        let s = ctx.shaft(i, j);
+        ctx.counters.pairs.fetch_add(1, Ordering::Relaxed);
+        if s.candidates.is_empty() {
+            ctx.counters.unoccluded_pairs.fetch_add(1, Ordering::Relaxed);
+        }
+        *slot = Some(s);
+    }
+    slot.as_ref().unwrap()
+}
+
+/// The radiometric point-to-point kernel cos(theta_x) cos(theta_y) / (pi r^2), with the
+/// cosines clamped at zero; and r^2.
+#[inline]
+pub(crate) fn kernel(x: DVec3, nx: DVec3, y: DVec3, ny: DVec3) -> (f64, f64) {
+    let d = y - x;
+    let r2 = d.length_squared();
+    if r2 <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let cx = nx.dot(d);
+    let cy = -ny.dot(d);
+    if cx <= 0.0 || cy <= 0.0 {
+        return (0.0, r2);
+    }
+    (cx * cy / (std::f64::consts::PI * r2 * r2), r2)
+}
+
+/// A row from a dense accumulator, keeping only positive, finite entries.
+pub(crate) fn sparse(acc: &[(u32, f64)]) -> Row {
+    acc.iter().filter(|(_, f)| *f > 0.0 && f.is_finite()).map(|&(j, f)| (j, f as f32)).collect()
+}
+
+/// The corners of a patch as a polygon, without the repeated apex of a triangle.
+pub(crate) fn patch_polygon(corners: &[DVec3; 4]) -> Vec<DVec3> {
+    let mut out: Vec<DVec3> = Vec::with_capacity(4);
+    for &c in corners {
+        if out.last().map_or(true, |l: &DVec3| *l != c) {
+            out.push(c);
+        }
+    }
+    if out.len() > 1 && out[0] == out[out.len() - 1] {
+        out.pop();
+    }
+    out
+}
+
+/// Salts naming the purpose of each random stream.
+pub(crate) const SALT_RECEIVER: u64 = 0x5EED_0001;

@@ -1,0 +1,430 @@
+//! The radiosity mesh: input triangles merged into planar polygons, each polygon split into a
+//! grid of patches, each patch into a grid of elements, and elements refined as a quadtree.
+//!
+//! This is the two-level patch/element scheme of Cohen, Greenberg, Immel and Brock (1986,
+//! "An efficient radiosity approach for realistic image synthesis"): light is gathered by
+//! elements from patches, so form factors cost O(elements x patches), not O(elements^2).
+//!
+//! Every polygon has a bilinear parametrisation p(u, v) over the unit square with corners
+//! c0 = p(0,0), c1 = p(1,0), c2 = p(1,1), c3 = p(0,1), counter-clockwise seen from its front.
+//! A triangle (a, b, c) is the quad with c2 = c3 = c. Patches and elements are axis-aligned
+//! rectangles of (u, v), held as integers on a lattice fine enough for [`MAX_LEVEL`] levels of
+//! refinement, so neighbours and shared vertices are found exactly.
+
+use std::collections::HashMap;
+
+use glam::{DVec2, DVec3, Vec3};
+use radray_scene::{MaterialKind, Scene};
+
+/// The most quadtree levels an element may be refined below its starting size.
+pub const MAX_LEVEL: u32 = 8;
+
+/// Which face of a surface: the front is the one its counter-clockwise winding faces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Face {
+    Front,
+    Back,
+}
+
+/// One face of one planar polygon of the input: the unit that carries patches and elements.
+#[derive(Clone, Debug)]
+pub struct Polygon {
+    /// Bilinear corners (see the module docs); identical for the front and back polygon of a face.
+    pub corners: [DVec3; 4],
+    /// Unit normal of the face this polygon is (the front's normal negated for the back).
+    pub normal: DVec3,
+    pub face: Face,
+    pub surface: u32,
+    /// The input triangles it was made of (the second is `u32::MAX` for a lone triangle).
+    pub triangles: [u32; 2],
+    /// Mean diffuse reflectance of this face (base colour, textures averaged per element later).
+    pub reflectance: Vec3,
+    /// Emitted radiosity E = pi * L_e (front faces of emitters only).
+    pub emission: Vec3,
+    pub area: f64,
+    /// Patches along u and v.
+    pub patches_uv: [u32; 2],
+    /// Starting elements per patch along u and v.
+    pub elements_per_patch: [u32; 2],
+    pub first_patch: u32,
+    /// Index of the first of this polygon's starting elements (row-major over the element grid).
+    pub first_element: u32,
+}
+
+impl Polygon {
+    /// Elements along u and v at level 0.
+    pub fn element_grid(&self) -> [u32; 2] {
+        [self.patches_uv[0] * self.elements_per_patch[0], self.patches_uv[1] * self.elements_per_patch[1]]
+    }
+
+    /// Lattice units along u and v: `element_grid << MAX_LEVEL`.
+    pub fn lattice(&self) -> [u32; 2] {
+        let g = self.element_grid();
+        [g[0] << MAX_LEVEL, g[1] << MAX_LEVEL]
+    }
+
+    /// The point at parameters (u, v).
+    pub fn point(&self, u: f64, v: f64) -> DVec3 {
+        let [c0, c1, c2, c3] = self.corners;
+        (c0 * (1.0 - u) + c1 * u) * (1.0 - v) + (c3 * (1.0 - u) + c2 * u) * v
+    }
+
+    /// |dp/du x dp/dv| at (u, v): the area density of the parametrisation.
+    pub fn jacobian(&self, u: f64, v: f64) -> f64 {
+        let [c0, c1, c2, c3] = self.corners;
+        let du = (c1 - c0) * (1.0 - v) + (c2 - c3) * v;
+        let dv = (c3 - c0) * (1.0 - u) + (c2 - c1) * u;
+        du.cross(dv).length()
+    }
+
+    /// The area of the parameter rectangle [u0, u1] x [v0, v1]. For a planar polygon the signed
+    /// Jacobian is bilinear, so its mean over the rectangle is its value at the centre: exact.
+    pub fn rect_area(&self, u0: f64, v0: f64, u1: f64, v1: f64) -> f64 {
+        self.jacobian(0.5 * (u0 + u1), 0.5 * (v0 + v1)) * (u1 - u0) * (v1 - v0)
+    }
+
+    /// The parameters (u, v) of a point on (or near) the polygon's plane.
+    pub fn uv_of(&self, p: DVec3) -> DVec2 {
+        let [c0, c1, c2, c3] = self.corners;
+        if (c2 - c3).length_squared() == 0.0 {
+            // Triangle (a, b, c): barycentric weights give v = w_c and u = w_b / (1 - v).
+            let (e1, e2, d) = (c1 - c0, c2 - c0, p - c0);
+            let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+            let (d1, d2) = (d.dot(e1), d.dot(e2));
+            let det = d11 * d22 - d12 * d12;
+            let wb = (d22 * d1 - d12 * d2) / det;
+            let wc = (d11 * d2 - d12 * d1) / det;
+            let v = wc.clamp(0.0, 1.0);
+            let u = if v < 1.0 { (wb / (1.0 - v)).clamp(0.0, 1.0) } else { 0.5 };
+            return DVec2::new(u, v);
+        }
+        // Quad: Newton's method on the bilinear map, projected into the plane.
+        let mut uv = DVec2::splat(0.5);
+        for _ in 0..12 {
+            let (u, v) = (uv.x, uv.y);
+            let r = self.point(u, v) - p;
+            let du = (c1 - c0) * (1.0 - v) + (c2 - c3) * v;
+            let dv = (c3 - c0) * (1.0 - u) + (c2 - c1) * u;
+            // Solve [du dv] * delta = -r in the least-squares sense (normal equations).
+            let (a, b, c) = (du.dot(du), du.dot(dv), dv.dot(dv));
+            let (ru, rv) = (du.dot(r), dv.dot(r));
+            let det = a * c - b * b;
+            if det.abs() < 1e-300 {
+                break;
+            }
+            let step = DVec2::new((c * ru - b * rv) / det, (a * rv - b * ru) / det);
+            uv = (uv - step).clamp(DVec2::ZERO, DVec2::ONE);
+            if step.length_squared() < 1e-24 {
+                break;
+            }
+        }
+        uv
+    }
+}
+
+/// A patch: a rectangle of a polygon's element grid that shoots or is gathered from as a whole.
+#[derive(Clone, Debug)]
+pub struct Patch {
+    pub polygon: u32,
+    /// Its rectangle in lattice units: `[u0, v0, u1, v1]`.
+    pub rect: [u32; 4],
+    pub area: f64,
+    /// The patch's four corners (c2 = c3 where it touches a triangle's apex).
+    pub corners: [DVec3; 4],
+    pub center: DVec3,
+}
+
+/// An element: a node of a patch's quadtree; the leaves receive light and are displayed.
+#[derive(Clone, Debug)]
+pub struct Element {
+    pub polygon: u32,
+    pub patch: u32,
+    /// Its rectangle in lattice units: `[u0, v0, u1, v1]`.
+    pub rect: [u32; 4],
+    pub level: u32,
+    /// The first of its four children (u-low v-low, u-high v-low, u-low v-high, u-high v-high),
+    /// or `None` for a leaf.
+    pub children: Option<u32>,
+    pub area: f64,
+    pub reflectance: Vec3,
+    pub emission: Vec3,
+}
+
+/// The whole mesh with lookups from input triangles.
+#[derive(Clone, Debug)]
+pub struct Mesh {
+    pub polygons: Vec<Polygon>,
+    pub patches: Vec<Patch>,
+    pub elements: Vec<Element>,
+    /// For each input triangle: its front polygon and its back polygon (`u32::MAX` if the back
+    /// face is black and receives nothing).
+    pub triangle_polygons: Vec<[u32; 2]>,
+    /// For each input triangle: the input triangles of the same geometric polygon (itself and its
+    /// merged partner), which never occlude rays between that polygon's own points.
+    pub triangle_partner: Vec<u32>,
+    /// Each geometric polygon as `[front polygon, back polygon or u32::MAX]`.
+    pub geometry: Vec<[u32; 2]>,
+    /// The scene's bounding-box diagonal (m): every relative size refers to it.
+    pub diagonal: f64,
+    /// Triangle pairs merged into quads.
+    pub merged_quads: usize,
+}
+
+/// Sizes of the mesh, relative to the scene's bounding-box diagonal.
+#[derive(Clone, Copy, Debug)]
+pub struct MeshSizes {
+    pub patch: f64,
+    pub element: f64,
+}
+
+impl Mesh {
+    /// Builds polygons, patches and level-0 elements for `scene`.
+    pub fn build(scene: &Scene, sizes: MeshSizes) -> Mesh {
+        let diagonal = (scene.diagonal() as f64).max(1e-30);
+        let patch_len = sizes.patch * diagonal;
+        let element_len = sizes.element.min(sizes.patch) * diagonal;
+        let geometric = merge_triangles(scene);
+        let merged_quads = geometric.iter().filter(|g| g.triangles[1] != u32::MAX).count();
+        let mut mesh = Mesh {
+            polygons: Vec::new(),
+            patches: Vec::new(),
+            elements: Vec::new(),
+            triangle_polygons: vec![[u32::MAX; 2]; scene.triangles.len()],
+            triangle_partner: (0..scene.triangles.len() as u32).collect(),
+            geometry: Vec::with_capacity(geometric.len()),
+            diagonal,
+            merged_quads,
+        };
+        for g in &geometric {
+            let tri = &scene.triangles[g.triangles[0] as usize];
+            let surface = tri.surface;
+            let material = scene.material_of(tri);
+            let reflectance = match material.kind {
+                MaterialKind::Translucent { transmission, .. } => material.base_color * (1.0 - transmission),
+                _ => material.base_color,
+            };
+            let [c0, c1, c2, c3] = g.corners;
+            let front_normal = (c1 - c0).cross(c2 - c0).normalize();
+            let lu = (c1 - c0).length().max((c2 - c3).length());
+            let lv = (c3 - c0).length().max((c2 - c1).length());
+            let nu = ((lu / patch_len).ceil() as u32).clamp(1, 4096);
+            let nv = ((lv / patch_len).ceil() as u32).clamp(1, 4096);
+            let mu = ((lu / nu as f64 / element_len).ceil() as u32).clamp(1, 4096);
+            let mv = ((lv / nv as f64 / element_len).ceil() as u32).clamp(1, 4096);
+            let faces: &[Face] = if material.two_faced() { &[Face::Front, Face::Back] } else { &[Face::Front] };
+            mesh.geometry.push([mesh.polygons.len() as u32, if faces.len() == 2 { mesh.polygons.len() as u32 + 1 } else { u32::MAX }]);
+            for &face in faces {
+                let emission = if face == Face::Front { material.emission * std::f32::consts::PI } else { Vec3::ZERO };
+                let normal = if face == Face::Front { front_normal } else { -front_normal };
+                let poly_index = mesh.polygons.len() as u32;
+                let mut poly = Polygon {
+                    corners: g.corners,
+                    normal,
+                    face,
+                    surface,
+                    triangles: g.triangles,
+                    reflectance,
+                    emission,
+                    area: 0.0,
+                    patches_uv: [nu, nv],
+                    elements_per_patch: [mu, mv],
+                    first_patch: mesh.patches.len() as u32,
+                    first_element: mesh.elements.len() as u32,
+                };
+                poly.area = poly.rect_area(0.0, 0.0, 1.0, 1.0);
+                mesh.add_patches_and_elements(&poly, poly_index);
+                for &t in g.triangles.iter().filter(|&&t| t != u32::MAX) {
+                    mesh.triangle_polygons[t as usize][(face == Face::Back) as usize] = poly_index;
+                }
+                mesh.polygons.push(poly);
+            }
+            if g.triangles[1] != u32::MAX {
+                mesh.triangle_partner[g.triangles[0] as usize] = g.triangles[1];
+                mesh.triangle_partner[g.triangles[1] as usize] = g.triangles[0];
+            }
+        }
+        mesh
+    }
+
+    fn add_patches_and_elements(&mut self, poly: &Polygon, poly_index: u32) {
+        let [nu, nv] = poly.patches_uv;
+        let [mu, mv] = poly.elements_per_patch;
+        let [gu, gv] = poly.element_grid();
+        let [lu, lv] = poly.lattice();
+        let step = 1u32 << MAX_LEVEL;
+        for pv in 0..nv {
+            for pu in 0..nu {
+                let rect = [pu * mu * step, pv * mv * step, (pu + 1) * mu * step, (pv + 1) * mv * step];
+                let (u0, v0, u1, v1) = (rect[0] as f64 / lu as f64, rect[1] as f64 / lv as f64, rect[2] as f64 / lu as f64, rect[3] as f64 / lv as f64);
+                let corners = [poly.point(u0, v0), poly.point(u1, v0), poly.point(u1, v1), poly.point(u0, v1)];
+                self.patches.push(Patch {
+                    polygon: poly_index,
+                    rect,
+                    area: poly.rect_area(u0, v0, u1, v1),
+                    corners,
+                    center: poly.point(0.5 * (u0 + u1), 0.5 * (v0 + v1)),
+                });
+            }
+        }
+        for ev in 0..gv {
+            for eu in 0..gu {
+                let patch = poly.first_patch + (ev / mv) * nu + eu / mu;
+                let rect = [eu * step, ev * step, (eu + 1) * step, (ev + 1) * step];
+                self.elements.push(Element {
+                    polygon: poly_index,
+                    patch,
+                    rect,
+                    level: 0,
+                    children: None,
+                    area: rect_area(poly, rect),
+                    reflectance: poly.reflectance,
+                    emission: poly.emission,
+                });
+            }
+        }
+    }
+
+    /// Splits leaf `e` into four children and returns the index of the first.
+    pub fn subdivide(&mut self, e: u32) -> u32 {
+        let parent = self.elements[e as usize].clone();
+        debug_assert!(parent.children.is_none() && parent.level < MAX_LEVEL);
+        let [u0, v0, u1, v1] = parent.rect;
+        let (um, vm) = ((u0 + u1) / 2, (v0 + v1) / 2);
+        let first = self.elements.len() as u32;
+        let poly = &self.polygons[parent.polygon as usize];
+        for rect in [[u0, v0, um, vm], [um, v0, u1, vm], [u0, vm, um, v1], [um, vm, u1, v1]] {
+            let area = rect_area(poly, rect);
+            self.elements.push(Element { rect, level: parent.level + 1, children: None, area, ..parent.clone() });
+        }
+        self.elements[e as usize].children = Some(first);
+        first
+    }
+
+    /// The leaf elements, in index order.
+    pub fn leaves(&self) -> Vec<u32> {
+        (0..self.elements.len() as u32).filter(|&e| self.elements[e as usize].children.is_none()).collect()
+    }
+
+    /// The rectangle of an element or patch in (u, v) parameters.
+    pub fn uv_rect(&self, polygon: u32, rect: [u32; 4]) -> [f64; 4] {
+        let [lu, lv] = self.polygons[polygon as usize].lattice();
+        [rect[0] as f64 / lu as f64, rect[1] as f64 / lv as f64, rect[2] as f64 / lu as f64, rect[3] as f64 / lv as f64]
+    }
+
+    /// The leaf element of `polygon` containing parameters `uv`.
+    pub fn leaf_at(&self, polygon: u32, uv: DVec2) -> u32 {
+        let poly = &self.polygons[polygon as usize];
+        let [gu, gv] = poly.element_grid();
+        let [lu, lv] = poly.lattice();
+        let iu = ((uv.x * lu as f64) as i64).clamp(0, lu as i64 - 1) as u32;
+        let iv = ((uv.y * lv as f64) as i64).clamp(0, lv as i64 - 1) as u32;
+        let top = (iv >> MAX_LEVEL).min(gv - 1) * gu + (iu >> MAX_LEVEL).min(gu - 1);
+        let mut e = poly.first_element + top;
+        while let Some(first) = self.elements[e as usize].children {
+            let [u0, v0, u1, v1] = self.elements[e as usize].rect;
+            let quadrant = (iu >= (u0 + u1) / 2) as u32 + 2 * (iv >= (v0 + v1) / 2) as u32;
+            e = first + quadrant;
+        }
+        e
+    }
+
+    /// The leaf containing the lattice point (iu, iv) of `polygon`, if it lies inside.
+    pub fn leaf_at_lattice(&self, polygon: u32, iu: i64, iv: i64) -> Option<u32> {
+        let [lu, lv] = self.polygons[polygon as usize].lattice();
+        if iu < 0 || iv < 0 || iu >= lu as i64 || iv >= lv as i64 {
+            return None;
+        }
+        Some(self.leaf_at(polygon, DVec2::new((iu as f64 + 0.5) / lu as f64, (iv as f64 + 0.5) / lv as f64)))
+    }
+
+    /// The world-space point of lattice coordinates (iu, iv) of `polygon`.
+    pub fn lattice_point(&self, polygon: u32, iu: u32, iv: u32) -> DVec3 {
+        let poly = &self.polygons[polygon as usize];
+        let [lu, lv] = poly.lattice();
+        poly.point(iu as f64 / lu as f64, iv as f64 / lv as f64)
+    }
+
+    /// The corners of a lattice rectangle of `polygon`.
+    pub fn rect_corners(&self, polygon: u32, rect: [u32; 4]) -> [DVec3; 4] {
+        let [u0, v0, u1, v1] = rect;
+        [self.lattice_point(polygon, u0, v0), self.lattice_point(polygon, u1, v0), self.lattice_point(polygon, u1, v1), self.lattice_point(polygon, u0, v1)]
+    }
+}
+
+fn rect_area(poly: &Polygon, rect: [u32; 4]) -> f64 {
+    let [lu, lv] = poly.lattice();
+    poly.rect_area(rect[0] as f64 / lu as f64, rect[1] as f64 / lv as f64, rect[2] as f64 / lu as f64, rect[3] as f64 / lv as f64)
+}
+
+/// A planar polygon of the input before faces are split: corners and source triangles.
+struct GeometricPolygon {
+    corners: [DVec3; 4],
+    triangles: [u32; 2],
+}
+
+/// Merges pairs of triangles of one surface that share their longest edge, lie in one plane and
+/// form a convex quad (as exporters split quads); every other triangle stays a triangle.
+fn merge_triangles(scene: &Scene) -> Vec<GeometricPolygon> {
+    let tris: Vec<[DVec3; 3]> = scene.triangles.iter().map(|t| t.positions.map(|p| p.as_dvec3())).collect();
+    let diagonal = (scene.diagonal() as f64).max(1e-30);
+    let quantum = diagonal * 1e-9;
+    let key = |p: DVec3| ((p.x / quantum).round() as i64, (p.y / quantum).round() as i64, (p.z / quantum).round() as i64);
+    let longest_edge = |t: &[DVec3; 3]| (0..3).max_by(|&a, &b| (t[(a + 1) % 3] - t[a]).length_squared().total_cmp(&(t[(b + 1) % 3] - t[b]).length_squared())).unwrap();
+    // Directed longest edge -> triangle.
+    let mut by_edge: HashMap<((i64, i64, i64), (i64, i64, i64)), u32> = HashMap::new();
+    for (i, t) in tris.iter().enumerate() {
+        let e = longest_edge(t);
+        by_edge.insert((key(t[e]), key(t[(e + 1) % 3])), i as u32);
+    }
+    let mut used = vec![false; tris.len()];
+    let mut out = Vec::with_capacity(tris.len());
+    for (i, t) in tris.iter().enumerate() {
+        if used[i] {
+            continue;
+        }
+        used[i] = true;
+        let e = longest_edge(t);
+        let (a, b) = (t[e], t[(e + 1) % 3]);
+        let c = t[(e + 2) % 3];
+        let partner = by_edge.get(&(key(b), key(a))).copied().filter(|&j| {
+            let j = j as usize;
+            !used[j] && scene.triangles[j].surface == scene.triangles[i].surface
+        });
+        if let Some(j) = partner {
+            let u = &tris[j as usize];
+            let ej = longest_edge(u);
+            let d = u[(ej + 2) % 3];
+            // Quad b, c, a, d counter-clockwise: the shared edge a-b is its diagonal.
+            let quad = [b, c, a, d];
+            if is_planar_convex(&quad) {
+                used[j as usize] = true;
+                out.push(GeometricPolygon { corners: quad, triangles: [i as u32, j] });
+                continue;
+            }
+        }
+        out.push(GeometricPolygon { corners: [t[0], t[1], t[2], t[2]], triangles: [i as u32, u32::MAX] });
+    }
+    out
+}
+
+fn is_planar_convex(q: &[DVec3; 4]) -> bool {
+    let n = (q[2] - q[0]).cross(q[3] - q[1]);
+    let scale = (q[2] - q[0]).length() * (q[3] - q[1]).length();
+    if !(n.length() > 1e-12 * scale) {
+        return false;
+    }
+    let n = n.normalize();
+    let size = (q[2] - q[0]).length().max((q[3] - q[1]).length());
+    for k in 0..4 {
+        let edge = q[(k + 1) % 4] - q[k];
+        let next = q[(k + 2) % 4] - q[(k + 1) % 4];
+        if edge.cross(next).dot(n) <= 1e-9 * edge.length() * next.length() {
+            return false;
+        }
+        if (q[k] - q[0]).dot(n).abs() > 1e-6 * size {
+            return false;
+        }
+    }
+    true
+}

@@ -1,0 +1,36 @@
+//! Gauss-Seidel gathering: each leaf in turn gathers from the current patch radiosities, and its
+//! patch's radiosity is updated at once, so later leaves of the same sweep see the new value.
+
+use glam::DVec3;
+
+use super::{Solution, SolveSettings, System};
+
+pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Option<&[DVec3]>) -> Solution {
+    let mut b: Vec<DVec3> = match start {
+        Some(s) => s.to_vec(),
+        None => sys.emission.clone(),
+    };
+    let mut pb = sys.patch_radiosity(&b);
+    let gain = sys.bounce_gain();
+    let mut error = f64::INFINITY;
+    let mut iterations = 0;
+    while iterations < settings.max_iterations {
+        iterations += 1;
+        let mut change = 0.0;
+        for k in 0..b.len() {
+            let gathered: DVec3 = sys.row(k).iter().map(|&(j, f)| pb[j as usize] * f as f64).sum();
+            let new = sys.emission[k] + sys.reflectance[k] * gathered;
+            let delta = new - b[k];
+            let p = sys.patch_of[k] as usize;
+            pb[p] += delta * (sys.area[k] / sys.patch_area[p]);
+            change += delta.abs().element_sum() * sys.area[k];
+            b[k] = new;
+        }
+        let total = sys.total_power(&b);
+        error = if total > 0.0 { change / total * gain } else { 0.0 };
+        if error < settings.tolerance {
+            break;
+        }
+    }
+    Solution { radiosity: b, iterations, error_estimate: error, converged: error < settings.tolerance }
+}

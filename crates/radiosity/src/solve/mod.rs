@@ -1,0 +1,157 @@
+//! Solving B_e = E_e + rho_e * sum_j F_ej B_j for the leaf elements e, where a patch's
+//! radiosity B_j is the area-weighted mean of its leaves'. Three solvers, each on the same
+//! [`System`]: Gauss-Seidel gathering (`gauss_seidel.rs`), progressive refinement shooting with
+//! the ambient term (`progressive.rs`, Cohen, Chen, Wallace & Greenberg 1988) and a dense direct
+//! solve for small systems, used as the tests' oracle (`direct.rs`).
+//!
+//! Iterative solvers stop when their estimate of the remaining relative error, the last sweep's
+//! relative change (or the unshot power over the total) divided by 1 - mean reflectance, is below
+//! the tolerance, so bright rooms converge as far as dark ones. All sums are in f64.
+
+mod direct;
+mod gauss_seidel;
+mod progressive;
+
+use glam::DVec3;
+
+use crate::formfactor::Row;
+use crate::mesh::Mesh;
+
+pub use direct::DIRECT_MAX_ELEMENTS;
+
+/// Which solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Solver {
+    GaussSeidel,
+    Progressive,
+    Direct,
+}
+
+impl Solver {
+    pub const ALL: [Solver; 3] = [Solver::GaussSeidel, Solver::Progressive, Solver::Direct];
+
+    pub fn label(&self) -> &'static str {
+        match self {
+            Solver::GaussSeidel => "gauss-seidel",
+            Solver::Progressive => "progressive",
+            Solver::Direct => "direct",
+        }
+    }
+}
+
+/// Solver settings.
+#[derive(Clone, Copy, Debug)]
+pub struct SolveSettings {
+    pub solver: Solver,
+    /// Target relative error of the solution (estimated, see the module docs).
+    pub tolerance: f64,
+    /// Sweeps (Gauss-Seidel) or shots per patch (progressive) at most.
+    pub max_iterations: usize,
+    /// Progressive refinement only: add the ambient term to the displayed result.
+    pub ambient: bool,
+}
+
+/// The linear system over the leaf elements.
+pub struct System<'a> {
+    pub mesh: &'a Mesh,
+    /// Leaf element ids; every per-element vector below is indexed like this.
+    pub leaves: &'a [u32],
+    /// Form-factor rows indexed by element id (only leaves' are read).
+    pub rows_by_element: &'a [Row],
+    pub reflectance: Vec<DVec3>,
+    pub emission: Vec<DVec3>,
+    pub area: Vec<f64>,
+    /// For each leaf position: its patch.
+    pub patch_of: Vec<u32>,
+    pub patch_area: Vec<f64>,
+}
+
+/// What a solver returns.
+#[derive(Clone, Debug)]
+pub struct Solution {
+    /// Radiosity of each leaf (W/m^2), ambient term included where asked for.
+    pub radiosity: Vec<DVec3>,
+    pub iterations: usize,
+    /// The final estimate of the remaining relative error.
+    pub error_estimate: f64,
+    pub converged: bool,
+}
+
+impl<'a> System<'a> {
+    pub fn new(mesh: &'a Mesh, leaves: &'a [u32], rows: &'a [Row]) -> System<'a> {
+        let el = |e: u32| &mesh.elements[e as usize];
+        let mut patch_area = vec![0.0; mesh.patches.len()];
+        for &e in leaves {
+            patch_area[el(e).patch as usize] += el(e).area;
+        }
+        System {
+            mesh,
+            leaves,
+            rows_by_element: rows,
+            reflectance: leaves.iter().map(|&e| el(e).reflectance.as_dvec3()).collect(),
+            emission: leaves.iter().map(|&e| el(e).emission.as_dvec3()).collect(),
+            area: leaves.iter().map(|&e| el(e).area).collect(),
+            patch_of: leaves.iter().map(|&e| el(e).patch).collect(),
+            patch_area,
+        }
+    }
+
+    /// The form-factor row of the leaf at position `k`.
+    pub fn row(&self, k: usize) -> &Row {
+        &self.rows_by_element[self.leaves[k] as usize]
+    }
+
+    /// Patch radiosities from leaf radiosities (area-weighted means).
+    pub fn patch_radiosity(&self, b: &[DVec3]) -> Vec<DVec3> {
+        let mut out = vec![DVec3::ZERO; self.patch_area.len()];
+        for (k, v) in b.iter().enumerate() {
+            out[self.patch_of[k] as usize] += *v * self.area[k];
+        }
+        for (o, a) in out.iter_mut().zip(&self.patch_area) {
+            if *a > 0.0 {
+                *o /= *a;
+            }
+        }
+        out
+    }
+
+    /// Irradiance of each leaf from patch radiosities: H_e = sum_j F_ej B_j.
+    pub fn irradiance(&self, b: &[DVec3]) -> Vec<DVec3> {
+        let pb = self.patch_radiosity(b);
+        (0..self.leaves.len()).map(|k| self.row(k).iter().map(|&(j, f)| pb[j as usize] * f as f64).sum()).collect()
+    }
+
+    /// Area-weighted mean reflectance, per channel.
+    pub fn mean_reflectance(&self) -> DVec3 {
+        let total: f64 = self.area.iter().sum();
+        if total <= 0.0 {
+            return DVec3::ZERO;
+        }
+        self.reflectance.iter().zip(&self.area).map(|(r, a)| *r * *a).sum::<DVec3>() / total
+    }
+
+    /// 1 / (1 - mean reflectance) of the brightest channel: how much a remaining change grows
+    /// through further bounces. Kept finite for lossless scenes.
+    pub fn bounce_gain(&self) -> f64 {
+        let rho = self.mean_reflectance().max_element().min(0.9999);
+        1.0 / (1.0 - rho)
+    }
+
+    /// Σ_e A_e |B_e|_1: the scale against which changes are measured.
+    pub fn total_power(&self, b: &[DVec3]) -> f64 {
+        b.iter().zip(&self.area).map(|(v, a)| v.abs().element_sum() * a).sum()
+    }
+
+    pub fn solve(&self, settings: &SolveSettings, start: Option<&[DVec3]>) -> Result<Solution, crate::Error> {
+        let solution = match settings.solver {
+            Solver::GaussSeidel => gauss_seidel::solve(self, settings, start),
+            Solver::Progressive => progressive::solve(self, settings),
+            Solver::Direct => direct::solve(self)?,
+        };
+        if let Some(k) = solution.radiosity.iter().position(|b| !b.is_finite()) {
+            return Err(crate::Error::NonFinite(format!("radiosity of element {} is {:?}", self.leaves[k], solution.radiosity[k])));
+        }
+        Ok(solution)
+    }
+}

@@ -1,0 +1,63 @@
+//! Progressive refinement (Cohen, Chen, Wallace & Greenberg 1988): the patch with the most
+//! unshot power shoots it to every element that sees it, until the unshot power is a small
+//! enough share of the total. The ambient term, (1 / (1 - mean reflectance)) times the
+//! area-weighted mean unshot radiosity, stands in for the light not yet shot, for display only.
+
+use glam::DVec3;
+
+use super::{Solution, SolveSettings, System};
+
+pub(super) fn solve(sys: &System, settings: &SolveSettings) -> Solution {
+    let patches = sys.patch_area.len();
+    // Columns of the form-factor matrix: for each patch, who receives from it.
+    let mut columns: Vec<Vec<(u32, f32)>> = vec![Vec::new(); patches];
+    for k in 0..sys.leaves.len() {
+        for &(j, f) in sys.row(k) {
+            columns[j as usize].push((k as u32, f));
+        }
+    }
+    let mut b = sys.emission.clone();
+    let mut unshot = sys.patch_radiosity(&b);
+    let power = |u: &DVec3, a: f64| u.abs().element_sum() * a;
+    let gain = sys.bounce_gain();
+    let max_shots = settings.max_iterations.saturating_mul(patches.max(1));
+    let mut shots = 0;
+    let mut error;
+    loop {
+        // Measure now and then: the full sums cost as much as a shot.
+        if shots % 16 == 0 {
+            let unshot_power: f64 = unshot.iter().zip(&sys.patch_area).map(|(u, a)| power(u, *a)).sum();
+            let total = sys.total_power(&b);
+            error = if total > 0.0 { unshot_power / total * gain } else { 0.0 };
+            if error < settings.tolerance || shots >= max_shots {
+                break;
+            }
+        }
+        let (j, _) = unshot
+            .iter()
+            .zip(&sys.patch_area)
+            .enumerate()
+            .map(|(j, (u, a))| (j, power(u, *a)))
+            .fold((0, -1.0), |best, cur| if cur.1 > best.1 { cur } else { best });
+        let shoot = unshot[j];
+        unshot[j] = DVec3::ZERO;
+        for &(k, f) in &columns[j] {
+            let k = k as usize;
+            let received = sys.reflectance[k] * shoot * f as f64;
+            b[k] += received;
+            let p = sys.patch_of[k] as usize;
+            unshot[p] += received * (sys.area[k] / sys.patch_area[p]);
+        }
+        shots += 1;
+    }
+    if settings.ambient {
+        let total_area: f64 = sys.patch_area.iter().sum();
+        let rho = sys.mean_reflectance();
+        let mean_unshot = unshot.iter().zip(&sys.patch_area).map(|(u, a)| *u * *a).sum::<DVec3>() / total_area.max(f64::MIN_POSITIVE);
+        let ambient = mean_unshot / (DVec3::ONE - rho).max(DVec3::splat(1e-4));
+        for (k, v) in b.iter_mut().enumerate() {
+            *v += sys.reflectance[k] * ambient;
+        }
+    }
+    Solution { radiosity: b, iterations: shots, error_estimate: error, converged: error < settings.tolerance }
+}
