@@ -1,0 +1,80 @@
+//! radray-image: images in and out.
+//!
+//! [`Image`] is a linear-RGB float image; [`exr_io`] writes single-part OpenEXR files whose
+//! channels are named `layer.R/G/B` (Nuke's and Blender's convention) and reads them back;
+//! [`png`] writes tone-mapped previews; [`metrics`] compares images as the reference tests do.
+//! Every file is written to a temporary name beside its target and renamed into place, so an
+//! interrupted write never leaves a truncated file and an existing output is only replaced by a
+//! complete new one ([`atomic_write`]).
+
+pub mod exr_io;
+pub mod metrics;
+pub mod png;
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+
+/// A linear-RGB image, row-major, top row first.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    pub width: usize,
+    pub height: usize,
+    pub pixels: Vec<Vec3>,
+}
+
+impl Image {
+    pub fn new(width: usize, height: usize) -> Image {
+        Image { width, height, pixels: vec![Vec3::ZERO; width * height] }
+    }
+
+    pub fn get(&self, x: usize, y: usize) -> Vec3 {
+        self.pixels[y * self.width + x]
+    }
+
+    /// The per-channel mean.
+    pub fn mean(&self) -> Vec3 {
+        let sum = self.pixels.iter().fold([0.0f64; 3], |acc, p| [acc[0] + p.x as f64, acc[1] + p.y as f64, acc[2] + p.z as f64]);
+        let n = self.pixels.len().max(1) as f64;
+        Vec3::new((sum[0] / n) as f32, (sum[1] / n) as f32, (sum[2] / n) as f32)
+    }
+
+    /// Averages of `k x k` blocks (the size must divide evenly; a remainder is dropped).
+    pub fn downsample(&self, k: usize) -> Image {
+        let (w, h) = (self.width / k, self.height / k);
+        let mut out = Image::new(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                let mut s = Vec3::ZERO;
+                for j in 0..k {
+                    for i in 0..k {
+                        s += self.get(x * k + i, y * k + j);
+                    }
+                }
+                out.pixels[y * w + x] = s / (k * k) as f32;
+            }
+        }
+        out
+    }
+}
+
+/// Writes a file by writing `path`'s temporary sibling with `write` and renaming it into place.
+/// On any error the temporary file is removed and `path` is untouched.
+pub fn atomic_write<E: From<std::io::Error>>(path: &Path, write: impl FnOnce(&Path) -> Result<(), E>) -> Result<(), E> {
+    let tmp = temporary_sibling(path);
+    let result = write(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(E::from));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+fn temporary_sibling(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "output".into());
+    // Keep the extension last: some writers pick the format from it.
+    let tmp_name = match name.rsplit_once('.') {
+        Some((stem, ext)) => format!(".{stem}.partial-{}.{ext}", std::process::id()),
+        None => format!(".{name}.partial-{}", std::process::id()),
+    };
+    path.with_file_name(tmp_name)
+}

@@ -1,0 +1,458 @@
+//! The `radray` command line: parses arguments, runs the pipeline crates, reports and exits.
+//!
+//! Exit codes: 0 success; 1 for every user error (bad arguments included); 2 for an internal
+//! error (a panic), with a request to report it.
+
+mod progress;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use radray_radiosity::formfactor::Method;
+use radray_radiosity::solve::Solver;
+use radray_radiosity::{Renormalize, Settings};
+use radray_scene::{Camera, MaterialKind, Scene};
+
+/// The Cornell box, rendered when no scene is given.
+const DEFAULT_SCENE: &[u8] = include_bytes!("../scenes/cornell.glb");
+
+#[derive(Parser)]
+#[command(name = "radray", version, about = "Two-pass global illumination: radiosity for diffuse interreflection, ray tracing for specular paths")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+    /// Worker threads (default: all cores).
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    /// Print only warnings and errors.
+    #[arg(long, short, global = true)]
+    quiet: bool,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Solve a scene and render the camera's view to an EXR file and a PNG preview.
+    Render(RenderArgs),
+    /// Solve a scene and write per-surface figures (JSON, or CSV if the name ends in .csv).
+    Solve(SolveArgs),
+    /// Describe a scene: meshes, triangles, materials, emitters, camera and what would be simulated.
+    Info {
+        /// The glTF scene (.gltf or .glb); the embedded Cornell box if omitted.
+        scene: Option<PathBuf>,
+    },
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    /// The glTF scene (.gltf or .glb); the embedded Cornell box if omitted.
+    scene: Option<PathBuf>,
+    /// Output EXR file; a tone-mapped PNG preview is written beside it.
+    #[arg(short, long, default_value = "radray.exr")]
+    output: PathBuf,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 512)]
+    width: usize,
+    /// Image height in pixels (default: from the camera's aspect ratio).
+    #[arg(long)]
+    height: Option<usize>,
+    /// Samples per pixel (rounded up to a square number; stratified, box filter).
+    #[arg(long, default_value_t = 9)]
+    spp: u32,
+    /// Display of the radiosity mesh: smooth (vertex interpolation) or none (constant elements).
+    #[arg(long, value_enum, default_value_t = Interpolate::Smooth)]
+    interpolate: Interpolate,
+    /// Exposure multiplier applied to the PNG preview only.
+    #[arg(long, default_value_t = 1.0)]
+    exposure: f32,
+    #[command(flatten)]
+    solve: SolveOptions,
+}
+
+#[derive(Args)]
+struct SolveArgs {
+    /// The glTF scene (.gltf or .glb); the embedded Cornell box if omitted.
+    scene: Option<PathBuf>,
+    /// Where to write the per-surface report (.json or .csv); printed to stdout if omitted.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    #[command(flatten)]
+    solve: SolveOptions,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Interpolate {
+    Smooth,
+    None,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FormFactors {
+    Raycast,
+    Hemicube,
+    Analytic,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SolverArg {
+    GaussSeidel,
+    Progressive,
+    Direct,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum RenormalizeArg {
+    Auto,
+    On,
+    Off,
+}
+
+/// Pass-one knobs. Sizes are fractions of the scene's bounding-box diagonal, so a scene drawn in
+/// millimetres or kilometres meshes the same.
+#[derive(Args)]
+struct SolveOptions {
+    /// Patch size (shooting/gathering unit), relative to the scene's diagonal.
+    #[arg(long, default_value_t = 0.1)]
+    patch_size: f64,
+    /// Starting element size (receiving unit), relative to the scene's diagonal.
+    #[arg(long, default_value_t = 0.025)]
+    element_size: f64,
+    /// Adaptive subdivision stops at this element size, relative to the scene's diagonal.
+    #[arg(long, default_value_t = 0.004)]
+    min_element_size: f64,
+    /// Split an element whose radiosity or irradiance differs from a neighbour's by more than this
+    /// fraction of the scene's mean (0 turns adaptive subdivision off).
+    #[arg(long, default_value_t = 0.15)]
+    refine_threshold: f64,
+    /// Rounds of adaptive subdivision at most.
+    #[arg(long, default_value_t = 3)]
+    refine_rounds: u32,
+    /// Form-factor method.
+    #[arg(long, value_enum, default_value_t = FormFactors::Analytic)]
+    form_factors: FormFactors,
+    /// Receiver quadrature points per element along each axis.
+    #[arg(long, default_value_t = 2)]
+    receiver_samples: u32,
+    /// Source points per patch along each axis (ray casting's samples; visibility rays of the
+    /// analytic method where a pair may be occluded).
+    #[arg(long, default_value_t = 2)]
+    source_samples: u32,
+    /// Hemicube top-face resolution in pixels.
+    #[arg(long, default_value_t = 64)]
+    hemicube_resolution: u32,
+    /// Solver.
+    #[arg(long, value_enum, default_value_t = SolverArg::GaussSeidel)]
+    solver: SolverArg,
+    /// Stop when the estimated remaining relative error is below this.
+    #[arg(long, default_value_t = 1e-3)]
+    tolerance: f64,
+    /// Sweeps (Gauss-Seidel) or shots per patch (progressive) at most.
+    #[arg(long, default_value_t = 500)]
+    max_iterations: usize,
+    /// Progressive solver: leave out the ambient term from the result.
+    #[arg(long)]
+    no_ambient: bool,
+    /// Scale form-factor rows to sum to 1: auto does so for sampled methods in closed scenes.
+    #[arg(long, value_enum, default_value_t = RenormalizeArg::Auto)]
+    renormalize: RenormalizeArg,
+}
+
+impl SolveOptions {
+    fn settings(&self) -> Result<Settings> {
+        for (name, v) in [("--patch-size", self.patch_size), ("--element-size", self.element_size), ("--min-element-size", self.min_element_size)] {
+            if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+                bail!("{name} {v} must be in (0, 1] (a fraction of the scene's diagonal)");
+            }
+        }
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            bail!("--tolerance {} must be positive", self.tolerance);
+        }
+        if !(self.refine_threshold.is_finite() && self.refine_threshold >= 0.0) {
+            bail!("--refine-threshold {} must be zero or positive", self.refine_threshold);
+        }
+        for (name, v, max) in [("--receiver-samples", self.receiver_samples, 64), ("--source-samples", self.source_samples, 64), ("--hemicube-resolution", self.hemicube_resolution, 4096)] {
+            if v == 0 || v > max {
+                bail!("{name} {v} must be between 1 and {max}");
+            }
+        }
+        let mut s = Settings::default();
+        s.sizes.patch = self.patch_size;
+        s.sizes.element = self.element_size;
+        s.refine.min_element_size = self.min_element_size;
+        s.refine.threshold = self.refine_threshold;
+        s.refine.max_rounds = self.refine_rounds;
+        s.formfactor.method = match self.form_factors {
+            FormFactors::Raycast => Method::RayCast,
+            FormFactors::Hemicube => Method::Hemicube,
+            FormFactors::Analytic => Method::Analytic,
+        };
+        s.formfactor.receiver_samples = self.receiver_samples;
+        s.formfactor.source_samples = self.source_samples;
+        s.formfactor.hemicube_resolution = self.hemicube_resolution;
+        s.solve.solver = match self.solver {
+            SolverArg::GaussSeidel => Solver::GaussSeidel,
+            SolverArg::Progressive => Solver::Progressive,
+            SolverArg::Direct => Solver::Direct,
+        };
+        s.solve.tolerance = self.tolerance;
+        s.solve.max_iterations = self.max_iterations;
+        s.solve.ambient = !self.no_ambient;
+        s.renormalize = match self.renormalize {
+            RenormalizeArg::Auto => Renormalize::Auto,
+            RenormalizeArg::On => Renormalize::On,
+            RenormalizeArg::Off => Renormalize::Off,
+        };
+        Ok(s)
+    }
+}
+
+fn main() -> ExitCode {
+    std::panic::set_hook(Box::new(|info| {
+        eprintln!("radray: internal error: {info}");
+        eprintln!("This is a bug in radray. Please report it with the command line and scene that caused it.");
+    }));
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 1 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    match std::panic::catch_unwind(|| run(cli)) {
+        Ok(Ok(())) => ExitCode::SUCCESS,
+        Ok(Err(e)) => {
+            eprintln!("radray: error: {e:#}");
+            ExitCode::from(1)
+        }
+        Err(_) => ExitCode::from(2),
+    }
+}
+
+struct Log {
+    quiet: bool,
+}
+
+impl Log {
+    fn info(&self, msg: impl AsRef<str>) {
+        if !self.quiet {
+            eprintln!("{}", msg.as_ref());
+        }
+    }
+    fn warn(&self, msg: impl AsRef<str>) {
+        eprintln!("warning: {}", msg.as_ref());
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    if let Some(n) = cli.threads {
+        rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().context("cannot set up the thread pool")?;
+    }
+    let log = Log { quiet: cli.quiet };
+    match cli.command {
+        Command::Info { scene } => info(&load_scene(scene.as_deref(), &log, false)?),
+        Command::Solve(args) => {
+            let settings = args.solve.settings()?;
+            let scene = load_scene(args.scene.as_deref(), &log, true)?;
+            let (solution, _accel) = solve(&scene, &settings, &log)?;
+            let report = radray_radiosity::report::Report::new(&scene, &solution);
+            match &args.report {
+                Some(path) => {
+                    let text = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) { report.to_csv() } else { report.to_json() };
+                    write_text(path, &text)?;
+                    log.info(format!("wrote {}", path.display()));
+                }
+                None => println!("{}", report.to_json()),
+            }
+            Ok(())
+        }
+        Command::Render(args) => render(args, &log),
+    }
+}
+
+fn load_scene(path: Option<&Path>, log: &Log, warn: bool) -> Result<Scene> {
+    let scene = match path {
+        Some(p) => radray_scene::load(p)?,
+        None => radray_scene::load_slice(DEFAULT_SCENE, "cornell.glb (embedded default scene)", None)?,
+    };
+    if warn {
+        for w in &scene.warnings {
+            log.warn(w);
+        }
+        for w in radray_radiosity::unsupported_material_warnings(&scene) {
+            log.warn(w);
+        }
+    }
+    Ok(scene)
+}
+
+fn accel_for(scene: &Scene) -> radray_accel::Accel {
+    let tris: Vec<[glam::Vec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
+    radray_accel::Accel::new(&tris)
+}
+
+fn solve(scene: &Scene, settings: &Settings, log: &Log) -> Result<(radray_radiosity::RadiositySolution, radray_accel::Accel)> {
+    let t = Instant::now();
+    let accel = accel_for(scene);
+    log.info(format!("scene {}: {} triangles, {} surfaces; BVH built in {:.3} s", scene.source, scene.triangles.len(), scene.surfaces.len(), t.elapsed().as_secs_f64()));
+    log.info(plan_text(scene, settings));
+    let bar = progress::Bar::new(log.quiet);
+    let solution = radray_radiosity::solve(scene, &accel, settings, &bar)?;
+    let s = &solution.stats;
+    log.info(format!(
+        "pass one: {} polygons ({} merged quads), {} patches, {} elements after {} refinement round(s); {} form factors, {:.1} M visibility rays ({} of {} patch pairs unoccluded)",
+        s.polygons, s.merged_quads, s.patches, s.elements, s.refinement_rounds, s.form_factor_entries, s.rays as f64 / 1e6, s.unoccluded_pairs, s.patch_pairs
+    ));
+    log.info(format!(
+        "solver {}: {} iterations, estimated error {:.2e} ({}){}",
+        settings.solve.solver.label(),
+        s.iterations,
+        s.error_estimate,
+        if s.converged { "converged" } else { "NOT converged: raise --max-iterations" },
+        if s.renormalized { ", form-factor rows renormalised (closed scene)" } else { "" }
+    ));
+    if !s.converged {
+        log.warn(format!("the solver stopped at --max-iterations before reaching --tolerance {}", settings.solve.tolerance));
+    }
+    log.info(format!("times: mesh {:.3} s, form factors {:.3} s, solve {:.3} s, display {:.3} s", s.time_mesh_s, s.time_form_factors_s, s.time_solve_s, s.time_display_s));
+    Ok((solution, accel))
+}
+
+/// What will be simulated and why, as printed by `info` and every solve.
+fn plan_text(scene: &Scene, settings: &Settings) -> String {
+    let mut kinds: Vec<&str> = Vec::new();
+    for m in &scene.materials {
+        if !matches!(m.kind, MaterialKind::Diffuse) && !kinds.contains(&m.kind.label()) {
+            kinds.push(m.kind.label());
+        }
+    }
+    let effects = if kinds.is_empty() {
+        "all surfaces are diffuse: classical radiosity only, no ray-traced pass".to_string()
+    } else {
+        format!("the scene has {} surfaces; pass one does not simulate them yet and treats them as diffuse", kinds.join(", "))
+    };
+    format!(
+        "plan: {effects}; form factors {} ({}), solver {}, elements {} of the diagonal (patches {}), adaptive subdivision {}",
+        settings.formfactor.method.label(),
+        match settings.formfactor.method {
+            Method::Analytic => "contour integral, ray-sampled visibility where a shaft is occluded".to_string(),
+            Method::RayCast => format!("{0}x{0} receiver and {1}x{1} source points", settings.formfactor.receiver_samples, settings.formfactor.source_samples),
+            Method::Hemicube => format!("resolution {}, {} rotated hemicubes per element", settings.formfactor.hemicube_resolution, settings.formfactor.receiver_samples.pow(2)),
+        },
+        settings.solve.solver.label(),
+        settings.sizes.element,
+        settings.sizes.patch,
+        if settings.refine.threshold > 0.0 { format!("to {} at threshold {}", settings.refine.min_element_size, settings.refine.threshold) } else { "off".to_string() },
+    )
+}
+
+fn info(scene: &Scene) -> Result<()> {
+    println!("scene: {}", scene.source);
+    let (min, max) = scene.bounds();
+    println!("bounds: {:?} to {:?} (diagonal {:.4} m)", min.to_array(), max.to_array(), scene.diagonal());
+    println!("surfaces: {}, triangles: {}", scene.surfaces.len(), scene.triangles.len());
+    let mut counts = std::collections::BTreeMap::new();
+    for s in &scene.surfaces {
+        *counts.entry(scene.materials[s.material as usize].kind.label()).or_insert(0) += 1;
+    }
+    println!("surfaces by material kind: {}", counts.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "));
+    for m in &scene.materials {
+        println!(
+            "  material '{}': {}, base colour {:?}{}{}",
+            m.name,
+            m.kind.label(),
+            m.base_color.to_array(),
+            if m.is_emitter() { format!(", emits radiance {:?}", m.emission.to_array()) } else { String::new() },
+            if m.double_sided { ", double-sided" } else { "" }
+        );
+    }
+    let emitters: Vec<&str> = scene.surfaces.iter().filter(|s| scene.materials[s.material as usize].is_emitter()).map(|s| s.name.as_str()).collect();
+    println!("emitters: {}", if emitters.is_empty() { "none (the scene renders black)".to_string() } else { emitters.join(", ") });
+    match scene.cameras.first() {
+        Some(c) => println!("camera: '{}' at {:?} looking {:?}, yfov {:.2} deg", c.name, c.position.to_array(), c.forward.to_array(), c.yfov.to_degrees()),
+        None => println!("camera: none (the view frames the bounding box)"),
+    }
+    println!("closed enclosure: {}", if radray_radiosity::is_closed(scene) { "yes" } else { "no" });
+    println!("{}", plan_text(scene, &Settings::default()));
+    for w in scene.warnings.iter().cloned().chain(radray_radiosity::unsupported_material_warnings(scene)) {
+        println!("warning: {w}");
+    }
+    Ok(())
+}
+
+fn render(args: RenderArgs, log: &Log) -> Result<()> {
+    let settings = args.solve.settings()?;
+    if args.width == 0 || args.width > 16384 || args.height.is_some_and(|h| h == 0 || h > 16384) {
+        bail!("image size must be between 1 and 16384 pixels a side");
+    }
+    if args.spp == 0 || args.spp > 65536 {
+        bail!("--spp {} must be between 1 and 65536", args.spp);
+    }
+    check_output(&args.output, "exr")?;
+    let scene = load_scene(args.scene.as_deref(), log, true)?;
+    let camera = match scene.cameras.first() {
+        Some(c) => c.clone(),
+        None => {
+            let (min, max) = scene.bounds();
+            log.warn("the scene has no camera; the view frames its bounding box from +Z");
+            Camera::framing(min, max)
+        }
+    };
+    let height = match (args.height, camera.aspect_ratio) {
+        (None, Some(a)) => ((args.width as f32 / a).round() as usize).max(1),
+        (None, None) => args.width,
+        (Some(h), Some(a)) => {
+            let wanted = ((args.width as f32 / a).round() as usize).max(1);
+            if wanted != h {
+                log.warn(format!("the camera's aspect ratio {a} wins over {}x{h}: rendering {}x{wanted}", args.width, args.width));
+            }
+            wanted
+        }
+        (Some(h), None) => h,
+    };
+    let (solution, accel) = solve(&scene, &settings, log)?;
+    let t = Instant::now();
+    let view = radray_trace::View::new(&camera, args.width, height);
+    let samples = (args.spp as f64).sqrt().ceil() as u32;
+    let render_settings = radray_trace::RenderSettings { samples, edge_samples: (samples * 4).max(16), smooth: matches!(args.interpolate, Interpolate::Smooth) };
+    let bar = progress::Bar::new(log.quiet);
+    let frame = radray_trace::render(&scene, &accel, &solution, &view, &render_settings, &bar);
+    log.info(format!("render: {}x{} at {} spp in {:.3} s", args.width, height, samples * samples, t.elapsed().as_secs_f64()));
+
+    use radray_image::exr_io::Channels;
+    radray_image::exr_io::write(
+        &args.output,
+        frame.width,
+        frame.height,
+        &[
+            Channels::Rgb("combined", &frame.radiosity),
+            Channels::Rgb("radiosity", &frame.radiosity),
+            Channels::Single("depth.Z", &frame.depth),
+            Channels::Xyz("normal", &frame.normal),
+            Channels::Rgb("albedo", &frame.albedo),
+            Channels::Single("element.id", &frame.element),
+        ],
+    )?;
+    let png = args.output.with_extension("png");
+    radray_image::png::write(&png, &frame.radiosity, args.exposure).with_context(|| format!("cannot write {}", png.display()))?;
+    log.info(format!("wrote {} (layers combined, radiosity; AOVs depth, normal, albedo, element) and {}", args.output.display(), png.display()));
+    Ok(())
+}
+
+/// Refuses an output path whose folder does not exist or whose extension is wrong, before any work.
+fn check_output(path: &Path, ext: &str) -> Result<()> {
+    if !path.extension().is_some_and(|e| e.eq_ignore_ascii_case(ext)) {
+        bail!("output {} must end in .{ext}", path.display());
+    }
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    if !dir.is_dir() {
+        bail!("output folder {} does not exist", dir.display());
+    }
+    Ok(())
+}
+
+fn write_text(path: &Path, text: &str) -> Result<()> {
+    radray_image::atomic_write(path, |tmp| std::fs::write(tmp, text)).with_context(|| format!("cannot write {}", path.display()))
+}
