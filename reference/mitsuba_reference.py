@@ -1,0 +1,217 @@
+#!/usr/bin/env python3
+"""Independent reference renders for radray, made with Mitsuba 3's path tracer.
+
+Reads a radray scene (.glb, following ../shared/SCENES.md) with its own small GLB parser, so the
+reference does not depend on radray's loader; converts each mesh to PLY; renders it with the
+`path` integrator (unbounded depth, Russian roulette), a box pixel filter and the scene's glTF
+camera; and writes a linear-RGB EXR plus a JSON file with the version, sample count and time.
+
+Supported here: the diffuse subset of SCENES.md (one-sided or `twosided` Lambertian surfaces and
+front-face area emitters), which is what the classical scenes use.
+
+Usage:
+  python3 reference/mitsuba_reference.py scenes/cornell.glb reference/cornell.exr \
+      --width 256 --height 256 --spp 8192
+Fast variant: `llvm_ad_rgb` needs libLLVM >= 17 (Debian: apt-get install libllvm19; the script
+finds /usr/lib/llvm-19/lib/libLLVM.so by itself); otherwise `--variant scalar_rgb`.
+"""
+import argparse
+import json
+import math
+import os
+import struct
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+
+def read_glb(path):
+    data = open(path, "rb").read()
+    magic, version, length = struct.unpack_from("<4sII", data, 0)
+    assert magic == b"glTF" and version == 2, "not a GLB 2.0 file"
+    offset, doc, binary = 12, None, b""
+    while offset < length:
+        chunk_len, chunk_type = struct.unpack_from("<I4s", data, offset)
+        chunk = data[offset + 8: offset + 8 + chunk_len]
+        if chunk_type == b"JSON":
+            doc = json.loads(chunk)
+        elif chunk_type == b"BIN\0":
+            binary = chunk
+        offset += 8 + chunk_len
+    return doc, binary
+
+
+def accessor_array(doc, binary, index):
+    acc = doc["accessors"][index]
+    view = doc["bufferViews"][acc["bufferView"]]
+    dtype = {5126: np.float32, 5125: np.uint32, 5123: np.uint16, 5121: np.uint8}[acc["componentType"]]
+    width = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}[acc["type"]]
+    start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+    arr = np.frombuffer(binary, dtype=dtype, count=acc["count"] * width, offset=start)
+    return arr.reshape(acc["count"], width) if width > 1 else arr
+
+
+def quat_to_matrix(q):
+    x, y, z, w = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def node_matrix(node):
+    if "matrix" in node:
+        return np.array(node["matrix"], dtype=np.float64).reshape(4, 4).T
+    m = np.eye(4)
+    s = np.diag(node.get("scale", [1, 1, 1]))
+    r = quat_to_matrix(node.get("rotation", [0, 0, 0, 1]))
+    m[:3, :3] = r @ s
+    m[:3, 3] = node.get("translation", [0, 0, 0])
+    return m
+
+
+def walk(doc, node_index, parent, out):
+    node = doc["nodes"][node_index]
+    world = parent @ node_matrix(node)
+    out.append((node_index, world))
+    for child in node.get("children", []):
+        walk(doc, child, world, out)
+
+
+def write_ply(path, positions, faces):
+    with open(path, "wb") as f:
+        f.write(b"ply\nformat binary_little_endian 1.0\n")
+        f.write(b"element vertex %d\nproperty float x\nproperty float y\nproperty float z\n" % len(positions))
+        f.write(b"element face %d\nproperty list uchar int vertex_indices\nend_header\n" % len(faces))
+        f.write(positions.astype("<f4").tobytes())
+        rows = np.empty(len(faces), dtype=[("n", "u1"), ("i", "<i4", 3)])
+        rows["n"] = 3
+        rows["i"] = faces
+        f.write(rows.tobytes())
+
+
+def material_of(doc, index):
+    if index is None:
+        return {"base": [0.8] * 3, "emission": [0.0] * 3, "two_sided": False}
+    m = doc["materials"][index]
+    pbr = m.get("pbrMetallicRoughness", {})
+    base = pbr.get("baseColorFactor", [1, 1, 1, 1])[:3]
+    strength = m.get("extensions", {}).get("KHR_materials_emissive_strength", {}).get("emissiveStrength", 1.0)
+    emission = [c * strength for c in m.get("emissiveFactor", [0, 0, 0])]
+    if pbr.get("metallicFactor", 1.0) >= 1.0 and pbr.get("roughnessFactor", 1.0) < 0.5:
+        sys.exit("reference: metallic materials are not in this script's diffuse subset")
+    if any(k in m.get("extensions", {}) for k in ("KHR_materials_transmission", "KHR_materials_diffuse_transmission")):
+        sys.exit("reference: transmissive materials are not in this script's diffuse subset")
+    return {"base": base, "emission": emission, "two_sided": m.get("doubleSided", False)}
+
+
+def build_scene_dict(doc, binary, workdir, width, height):
+    import mitsuba as mi
+    scene = {"type": "scene"}
+    placed = []
+    for root in doc["scenes"][doc.get("scene", 0)]["nodes"]:
+        walk(doc, root, np.eye(4), placed)
+    camera = None
+    for node_index, world in placed:
+        node = doc["nodes"][node_index]
+        if "camera" in node and camera is None:
+            camera = (doc["cameras"][node["camera"]], world)
+        if "mesh" not in node:
+            continue
+        for p_index, prim in enumerate(doc["meshes"][node["mesh"]]["primitives"]):
+            pos = accessor_array(doc, binary, prim["attributes"]["POSITION"]).astype(np.float64)
+            pos = (world[:3, :3] @ pos.T).T + world[:3, 3]
+            if "indices" in prim:
+                idx = accessor_array(doc, binary, prim["indices"]).astype(np.int64).reshape(-1, 3)
+            else:
+                idx = np.arange(len(pos)).reshape(-1, 3)
+            if np.linalg.det(world[:3, :3]) < 0:
+                idx = idx[:, ::-1]
+            name = f"n{node_index}_p{p_index}"
+            ply = os.path.join(workdir, name + ".ply")
+            write_ply(ply, pos, idx)
+            mat = material_of(doc, prim.get("material"))
+            bsdf = {"type": "diffuse", "reflectance": {"type": "rgb", "value": mat["base"]}}
+            if mat["two_sided"]:
+                bsdf = {"type": "twosided", "bsdf": bsdf}
+            shape = {"type": "ply", "filename": ply, "face_normals": True, "bsdf": bsdf}
+            if max(mat["emission"]) > 0:
+                shape["emitter"] = {"type": "area", "radiance": {"type": "rgb", "value": mat["emission"]}}
+            scene[name] = shape
+    if camera is None:
+        sys.exit("reference: the scene has no camera")
+    cam, world = camera
+    origin = world[:3, 3]
+    forward = -world[:3, 2]
+    up = world[:3, 1]
+    persp = cam["perspective"]
+    scene["sensor"] = {
+        "type": "perspective",
+        "fov_axis": "y",
+        "fov": math.degrees(persp["yfov"]),
+        "near_clip": 1e-3,
+        "to_world": mi.ScalarTransform4f().look_at(origin=origin.tolist(), target=(origin + forward).tolist(), up=up.tolist()),
+        "film": {"type": "hdrfilm", "width": width, "height": height, "rfilter": {"type": "box"}, "pixel_format": "rgb"},
+        "sampler": {"type": "independent"},
+    }
+    scene["integrator"] = {"type": "path", "max_depth": -1}
+    return scene
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("scene")
+    ap.add_argument("output")
+    ap.add_argument("--width", type=int, default=256)
+    ap.add_argument("--height", type=int, default=256)
+    ap.add_argument("--spp", type=int, default=4096)
+    ap.add_argument("--passes", type=int, default=1, help="render in this many passes of spp/passes samples (bounds memory)")
+    ap.add_argument("--variant", default="llvm_ad_rgb")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+
+    if args.variant.startswith("llvm") and "DRJIT_LIBLLVM_PATH" not in os.environ:
+        for cand in ("/usr/lib/llvm-19/lib/libLLVM.so", "/usr/lib/llvm-19/lib/libLLVM-19.so", "/usr/lib/x86_64-linux-gnu/libLLVM-19.so.1"):
+            if os.path.exists(cand):
+                os.environ["DRJIT_LIBLLVM_PATH"] = cand
+                break
+    import mitsuba as mi
+    mi.set_variant(args.variant)
+
+    doc, binary = read_glb(args.scene)
+    with tempfile.TemporaryDirectory() as workdir:
+        scene = mi.load_dict(build_scene_dict(doc, binary, workdir, args.width, args.height))
+        start = time.time()
+        per_pass = args.spp // args.passes
+        accum = None
+        for p in range(args.passes):
+            img = np.array(mi.render(scene, spp=per_pass, seed=args.seed * 1000 + p), dtype=np.float64)
+            accum = img if accum is None else accum + img
+        elapsed = time.time() - start
+    image = (accum / args.passes).astype(np.float32)
+    tmp = args.output + ".tmp.exr"
+    mi.Bitmap(image, pixel_format=mi.Bitmap.PixelFormat.RGB).write(tmp)
+    os.replace(tmp, args.output)
+    meta = {
+        "scene": os.path.basename(args.scene),
+        "renderer": "Mitsuba " + mi.__version__,
+        "variant": args.variant,
+        "integrator": "path, max_depth -1 (Russian roulette from depth 5)",
+        "pixel_filter": "box",
+        "width": args.width,
+        "height": args.height,
+        "spp": per_pass * args.passes,
+        "seconds": round(elapsed, 2),
+        "cpu_count": os.cpu_count(),
+        "mean_rgb": [float(c) for c in image.reshape(-1, 3).mean(axis=0)],
+    }
+    with open(os.path.splitext(args.output)[0] + ".json", "w") as f:
+        json.dump(meta, f, indent=2)
+    print(json.dumps(meta))
+
+
+if __name__ == "__main__":
+    main()
