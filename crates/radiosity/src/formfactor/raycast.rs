@@ -1,13 +1,25 @@
 //! Ray-cast area-to-area form factors (Wallace, Elmquist & Haines 1989): stratified points on
-//! the receiving element and on the source patch, one visibility ray per pair, each sample's
-//! area dA treated as a disc so that its contribution dA cos cos / (pi r^2 + dA) stays below 1
-//! when the two points nearly touch. As in Wallace et al., the source is sampled more finely
-//! where the receiver point is near it compared with its size, so that each sample's dA stays
-//! small against r^2 (up to [`MAX_SOURCE_SAMPLES`]^2 points).
+//! the receiving element and, for each, a stratified grid of cells on the source patch with one
+//! visibility ray to a jittered point in each cell.
+//!
+//! Each cell's unoccluded contribution is the point kernel `dA cos cos / (pi r^2)` where the cell
+//! is small against its distance, and the cell's exact polygon form factor (the contour integral)
+//! where it is not (pi r^2 < [`NEAR_FIELD`] dA). Wallace et al. bound the near field with a disc,
+//! dA cos cos / (pi r^2 + dA), which stays finite but biases contact regions low (measured here:
+//! 20% at the corners of a closed room); the exact cell removes that bias at the cost of a few
+//! extra arithmetic operations for near cells only. As in their method, the source is also
+//! sampled more finely where the receiver point is near it (up to [`MAX_SOURCE_SAMPLES`]^2 cells).
 
 use glam::DVec3;
 
-use super::{facing, kernel, receiver_points, shaft_for, source_points, sparse, Context, Row, Shaft, SALT_RECEIVER};
+use super::{facing, patch_polygon, point_polygon_form_factor, receiver_points, shaft_for, sparse, Context, Row, Shaft, SALT_RECEIVER};
+use crate::sampling::Rng;
+
+/// The most source cells per axis that nearness asks for.
+pub const MAX_SOURCE_SAMPLES: u32 = 16;
+
+/// Cells with pi r^2 below this many times their area use their exact form factor.
+pub const NEAR_FIELD: f64 = 16.0;
 
 pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaft>]) -> Row {
     let mesh = ctx.mesh;
@@ -21,20 +33,39 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
             continue;
         }
         let patch = &mesh.patches[j as usize];
-        let nj = mesh.polygons[patch.polygon as usize].normal;
+        let poly = &mesh.polygons[patch.polygon as usize];
+        let nj = poly.normal;
+        let [u0, v0, u1, v1] = mesh.uv_rect(patch.polygon, patch.rect);
         let shaft = shaft_for(ctx, shafts, patch_i, j);
         let mut f = 0.0;
         for (k, &(x, w)) in recv.iter().enumerate() {
-            let n_source = source_samples_near(x, &patch.corners, patch.center, nj, ctx.settings.source_samples);
-            for (y, area) in source_points(mesh, j, n_source, e, k as u32) {
-                let (kern, r2) = kernel(x, n, y, nj);
-                if kern <= 0.0 {
-                    continue;
-                }
-                // kern * pi r^2 is cos(theta_x) cos(theta_y).
-                let contribution = kern * std::f64::consts::PI * r2 * area / (std::f64::consts::PI * r2 + area);
-                if shaft.candidates.is_empty() || !ctx.occluded(shaft, x, y) {
-                    f += w * contribution;
+            let cells = source_samples_near(x, &patch.corners, patch.center, nj, ctx.settings.source_samples);
+            let mut rng = Rng::new(e as u64, ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
+            let step = 1.0 / cells as f64;
+            for cj in 0..cells {
+                for ci in 0..cells {
+                    let (a0, b0) = (u0 + (u1 - u0) * ci as f64 * step, v0 + (v1 - v0) * cj as f64 * step);
+                    let (a1, b1) = (a0 + (u1 - u0) * step, b0 + (v1 - v0) * step);
+                    let (su, sv) = (a0 + (a1 - a0) * rng.next_f64(), b0 + (b1 - b0) * rng.next_f64());
+                    let y = poly.point(su, sv);
+                    let d = y - x;
+                    let (cx, cy) = (n.dot(d), -nj.dot(d));
+                    let area = poly.rect_area(a0, b0, a1, b1);
+                    let r2 = d.length_squared();
+                    let contribution = if std::f64::consts::PI * r2 < NEAR_FIELD * area {
+                        let cell = [poly.point(a0, b0), poly.point(a1, b0), poly.point(a1, b1), poly.point(a0, b1)];
+                        point_polygon_form_factor(x, n, &patch_polygon(&cell))
+                    } else if cx > 0.0 && cy > 0.0 {
+                        cx * cy / (std::f64::consts::PI * r2 * r2) * area
+                    } else {
+                        0.0
+                    };
+                    if contribution <= 0.0 {
+                        continue;
+                    }
+                    if shaft.candidates.is_empty() || !ctx.occluded(shaft, x, y) {
+                        f += w * contribution;
+                    }
                 }
             }
         }
@@ -43,10 +74,7 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
     sparse(&acc)
 }
 
-/// The most source points per axis that nearness asks for.
-pub const MAX_SOURCE_SAMPLES: u32 = 16;
-
-/// Source points per axis for a receiver at `x`: the base count, or enough that the spacing is
+/// Source cells per axis for a receiver at `x`: the base count, or enough that the spacing is
 /// at most half the distance from `x` to the patch.
 fn source_samples_near(x: DVec3, corners: &[DVec3; 4], center: DVec3, normal: DVec3, base: u32) -> u32 {
     let size = corners.iter().map(|c| (*c - center).length()).fold(0.0, f64::max) * 2.0;

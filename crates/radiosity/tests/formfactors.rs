@@ -1,0 +1,214 @@
+//! Form factors against closed forms, reciprocity and closure, for every method.
+
+mod common;
+
+use common::*;
+use radray_radiosity::formfactor::{point_polygon_form_factor, Method};
+use radray_radiosity::mesh::MeshSizes;
+use radray_scenegen::{scenes, GltfBuilder, MaterialDef};
+
+/// Tolerance of each method at the test settings (hemicube 128 px, 2x2 receiver points, 2x2
+/// source points); ray casting's disc regularisation costs it most near shared edges.
+fn tolerance(method: Method) -> f64 {
+    match method {
+        Method::Analytic => 0.002,
+        Method::Hemicube => 0.01,
+        Method::RayCast => 0.025,
+    }
+}
+
+#[test]
+fn point_to_rectangle_matches_howell() {
+    for (a, b, c) in [(1.0, 1.0, 1.0), (2.0, 0.5, 1.0), (0.1, 3.0, 0.7), (5.0, 5.0, 0.01)] {
+        let poly = [glam::DVec3::new(0.0, 0.0, c), glam::DVec3::new(a, 0.0, c), glam::DVec3::new(a, b, c), glam::DVec3::new(0.0, b, c)];
+        let f = point_polygon_form_factor(glam::DVec3::ZERO, glam::DVec3::Z, &poly);
+        let exact = point_to_rectangle_corner(a, b, c);
+        assert!(rel(f, exact) < 1e-9, "{a}x{b} at {c}: {f} vs {exact}");
+    }
+    // A polygon half below the tangent plane is clipped: a vertical square in front of the
+    // point sees only its upper half, which is a quarter of... its own closed form by symmetry.
+    let half = [glam::DVec3::new(-1.0, -1.0, 1.0), glam::DVec3::new(1.0, -1.0, 1.0), glam::DVec3::new(1.0, 1.0, 1.0), glam::DVec3::new(-1.0, 1.0, 1.0)];
+    let f = point_polygon_form_factor(glam::DVec3::ZERO, glam::DVec3::Y, &half);
+    let upper = [glam::DVec3::new(-1.0, 0.0, 1.0), glam::DVec3::new(1.0, 0.0, 1.0), glam::DVec3::new(1.0, 1.0, 1.0), glam::DVec3::new(-1.0, 1.0, 1.0)];
+    let g = point_polygon_form_factor(glam::DVec3::ZERO, glam::DVec3::Y, &upper);
+    assert!((f - g).abs() < 1e-12 && f > 0.0);
+}
+
+#[test]
+fn parallel_rectangles_match_howell_for_every_method() {
+    // (a, b, c): sizes and distance.
+    for (a, b, c) in [(1.0f32, 1.0f32, 1.0f32), (2.0, 1.0, 0.5), (1.0, 1.0, 3.0)] {
+        let emitter = [[0.0, c, 0.0], [a, c, 0.0], [a, c, b], [0.0, c, b]];
+        let receiver = [[0.0, 0.0, 0.0], [0.0, 0.0, b], [a, 0.0, b], [a, 0.0, 0.0]];
+        let exact = parallel_rectangles(a as f64, b as f64, c as f64);
+        for method in Method::ALL {
+            let f = receiver_form_factor(&pair(emitter, receiver), &settings(method));
+            println!("parallel {a}x{b} at {c}, {}: {f:.6} vs {exact:.6}", method.label());
+            assert!(rel(f, exact) < tolerance(method), "parallel {a}x{b} at {c}, {}: {f} vs {exact}", method.label());
+        }
+    }
+}
+
+#[test]
+fn perpendicular_rectangles_match_howell_for_every_method() {
+    // Receiver in the floor (width w along z), emitter in the wall z = 0 (height h), common edge l along x.
+    for (w, h, l) in [(1.0f32, 1.0f32, 1.0f32), (2.0, 0.5, 1.0), (0.5, 2.0, 1.5)] {
+        let emitter = [[0.0, 0.0, 0.0], [l, 0.0, 0.0], [l, h, 0.0], [0.0, h, 0.0]];
+        let receiver = [[0.0, 0.0, 0.0], [0.0, 0.0, w], [l, 0.0, w], [l, 0.0, 0.0]];
+        let exact = perpendicular_rectangles(w as f64, h as f64, l as f64);
+        for method in Method::ALL {
+            let f = receiver_form_factor(&pair(emitter, receiver), &settings(method));
+            println!("perpendicular w {w} h {h} l {l}, {}: {f:.6} vs {exact:.6}", method.label());
+            assert!(rel(f, exact) < tolerance(method), "perpendicular w {w} h {h} l {l}, {}: {f} vs {exact}", method.label());
+        }
+    }
+}
+
+#[test]
+fn plates_scenes_report_their_published_form_factors() {
+    for (builder, exact) in [(scenes::parallel_plates(), 0.199825), (scenes::perpendicular_plates(), 0.200044)] {
+        // Default settings, as `radray solve` runs them.
+        let f = receiver_form_factor(&builder, &radray_radiosity::Settings::default());
+        assert!(rel(f, exact) < 0.01, "{f} vs {exact}");
+    }
+}
+
+#[test]
+fn coaxial_discs_match_howell_for_every_method() {
+    // 96-gons: the inscribed polygon's area deficit, 1 - sin(2 pi/96)/(2 pi/96), is 0.07%.
+    let (r1, r2, h) = (0.5f32, 0.8f32, 1.0f32);
+    let mut b = GltfBuilder::new();
+    let e = b.material(MaterialDef::emitter("emitter", [0.0; 3], [1.0; 3]));
+    let r = b.material(MaterialDef::diffuse("receiver", [0.0; 3]));
+    let (p, i) = disc(r1, 0.0, 96, true);
+    b.mesh("receiver", p, i, Some(r));
+    let (p, i) = disc(r2, h, 96, false);
+    b.mesh("emitter", p, i, Some(e));
+    let exact = coaxial_discs(r1 as f64, r2 as f64, h as f64);
+    for method in Method::ALL {
+        let f = receiver_form_factor(&b, &settings(method));
+        println!("discs {}: {f:.6} vs {exact:.6}", method.label());
+        assert!(rel(f, exact) < tolerance(method) + 0.002, "discs {}: {f} vs {exact}", method.label());
+    }
+}
+
+#[test]
+fn errors_shrink_with_more_samples() {
+    // One coarse patch per plate, so the sampling (not the mesh) decides the error.
+    let emitter = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]];
+    let receiver = [[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 0.0, 0.0]];
+    let exact = parallel_rectangles(1.0, 1.0, 1.0);
+    let error = |method: Method, samples: u32, resolution: u32| {
+        let mut s = settings(method);
+        s.sizes = MeshSizes { patch: 1.0, element: 1.0 };
+        s.formfactor.receiver_samples = samples;
+        s.formfactor.source_samples = samples;
+        s.formfactor.hemicube_resolution = resolution;
+        rel(receiver_form_factor(&pair(emitter, receiver), &s), exact)
+    };
+    let (coarse, fine) = (error(Method::RayCast, 1, 0), error(Method::RayCast, 8, 0));
+    println!("raycast 1x1 {coarse:.5} -> 8x8 {fine:.5}");
+    assert!(fine < coarse && fine < 0.01);
+    // With one element per plate the receiver quadrature (hemicubes per element) dominates.
+    let (coarse, fine) = (error(Method::Hemicube, 1, 8), error(Method::Hemicube, 6, 256));
+    println!("hemicube 8px x1 {coarse:.5} -> 256px x36 {fine:.5}");
+    assert!(fine < coarse && fine < 0.01);
+    let (coarse, fine) = (error(Method::Analytic, 1, 0), error(Method::Analytic, 6, 0));
+    println!("analytic 1x1 {coarse:.5} -> 6x6 {fine:.5}");
+    assert!(fine < coarse && fine < 0.006);
+}
+
+/// Patch-to-patch form factors from element rows: F_ij = sum over i's leaves of (A_e / A_i) F_ej.
+fn patch_matrix(mesh: &radray_radiosity::mesh::Mesh, leaves: &[u32], rows: &[Vec<(u32, f32)>]) -> Vec<Vec<f64>> {
+    let n = mesh.patches.len();
+    let mut f = vec![vec![0.0; n]; n];
+    for (k, &e) in leaves.iter().enumerate() {
+        let el = &mesh.elements[e as usize];
+        let share = el.area / mesh.patches[el.patch as usize].area;
+        for &(j, v) in &rows[k] {
+            f[el.patch as usize][j as usize] += share * v as f64;
+        }
+    }
+    f
+}
+
+/// A closed cube of black walls with a smaller cube inside it: rows must sum to 1, light that
+/// the inner cube blocks landing on the inner cube's patches instead.
+fn cube_in_cube() -> GltfBuilder {
+    let mut b = GltfBuilder::new();
+    let m = b.material(MaterialDef::diffuse("black", [0.0; 3]));
+    b.quads("room", &scenes::inward_cube_faces(1.0), Some(m));
+    let outward: Vec<[[f32; 3]; 4]> = scenes::inward_cube_faces(0.3)
+        .iter()
+        .map(|q| {
+            let moved = q.map(|p| [p[0] + 0.2, p[1] - 0.4, p[2] + 0.1]);
+            let centre = [0.2, -0.4, 0.1];
+            // Face away from the centre: reverse the inward winding.
+            let f = scenes::facing(moved, centre);
+            [f[3], f[2], f[1], f[0]]
+        })
+        .collect();
+    b.quads("block", &outward, Some(m));
+    b
+}
+
+#[test]
+fn rows_of_a_closed_room_sum_to_one_for_every_method() {
+    for builder in [scenes::furnace(0.5, 1.0), cube_in_cube()] {
+        let scene = load(&builder);
+        for method in Method::ALL {
+            let (_, _, rows) = rows(&scene, &settings(method), MeshSizes { patch: 0.12, element: 0.05 });
+            let sums: Vec<f64> = rows.iter().map(|r| r.iter().map(|x| x.1 as f64).sum()).collect();
+            let worst = sums.iter().map(|s| (s - 1.0).abs()).fold(0.0, f64::max);
+            let mean = sums.iter().sum::<f64>() / sums.len() as f64;
+            println!("{} closure: mean {mean:.5}, worst {worst:.5} over {} elements", method.label(), sums.len());
+            let (mean_tol, worst_tol) = match method {
+                Method::Analytic => (0.005, 0.03),
+                Method::Hemicube => (0.002, 0.01),
+                Method::RayCast => (0.01, 0.06),
+            };
+            assert!((mean - 1.0).abs() < mean_tol && worst < worst_tol, "{}: mean {mean}, worst {worst}", method.label());
+        }
+    }
+}
+
+/// Reciprocity errors of the patch matrix: (area-weighted mean, worst) relative difference of
+/// A_i F_ij and A_j F_ji over pairs where either F exceeds 1%.
+fn reciprocity_errors(method: Method, receiver_samples: u32) -> (f64, f64) {
+    let scene = load(&cube_in_cube());
+    let mut s = settings(method);
+    s.formfactor.receiver_samples = receiver_samples;
+    let (mesh, leaves, rows) = rows(&scene, &s, MeshSizes { patch: 0.15, element: 0.05 });
+    {
+        let f = patch_matrix(&mesh, &leaves, &rows);
+        let (mut worst, mut weighted, mut weight) = (0.0f64, 0.0, 0.0);
+        for i in 0..f.len() {
+            for j in 0..i {
+                let (a, b) = (mesh.patches[i].area * f[i][j], mesh.patches[j].area * f[j][i]);
+                let scale = a.max(b);
+                // Judge pairs that exchange a noticeable share: F above 1% one way or the other.
+                if f[i][j] < 0.01 && f[j][i] < 0.01 {
+                    continue;
+                }
+                let r = (a - b).abs() / scale;
+                worst = worst.max(r);
+                weighted += r * scale;
+                weight += scale;
+            }
+        }
+        (weighted / weight, worst)
+    }
+}
+
+#[test]
+fn reciprocity_holds_for_every_method() {
+    // The receiving side's quadrature is what breaks exact reciprocity (F jumps near shared
+    // edges), so the error is about the same for every method and shrinks with more points.
+    for method in Method::ALL {
+        let (mean, worst) = reciprocity_errors(method, 2);
+        let (fine_mean, fine_worst) = reciprocity_errors(method, 5);
+        println!("{} reciprocity: 2x2 points mean {mean:.5} worst {worst:.4}; 5x5 points mean {fine_mean:.5} worst {fine_worst:.4}", method.label());
+        assert!(mean < 0.03 && worst < 0.2, "{}: mean {mean}, worst {worst}", method.label());
+        assert!(fine_mean < 0.6 * mean && fine_worst < worst, "{}: more receiver points did not help: {fine_mean} {fine_worst}", method.label());
+    }
+}
