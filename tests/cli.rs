@@ -1,0 +1,136 @@
+//! The `radray` binary as a user runs it: the README's render command, reports, `info`, exit
+//! codes and error messages, and outputs that are never left half-written.
+
+mod common;
+
+use std::process::Command;
+
+fn radray() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_radray"))
+}
+
+fn run(cmd: &mut Command) -> (i32, String, String) {
+    let out = cmd.output().expect("radray runs");
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn default_render_writes_exr_layers_and_png() {
+    let dir = common::scratch("cli_default_render");
+    let exr = dir.join("cornell.exr");
+    let (code, _, err) = run(radray().args(["render", "--width", "64", "-o"]).arg(&exr));
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("plan:") && err.contains("classical radiosity"), "the log states the plan: {err}");
+    let (w, h, channels) = radray_image::exr_io::read_channels(&exr).unwrap();
+    assert_eq!((w, h), (64, 64));
+    let names: Vec<&str> = channels.iter().map(|(n, _)| n.as_str()).collect();
+    for n in ["combined.R", "combined.G", "combined.B", "radiosity.R", "depth.Z", "normal.X", "albedo.G", "element.id"] {
+        assert!(names.contains(&n), "missing channel {n} in {names:?}");
+    }
+    let combined = radray_image::exr_io::read_layer(&exr, "combined").unwrap();
+    let radiosity = radray_image::exr_io::read_layer(&exr, "radiosity").unwrap();
+    assert_eq!(combined, radiosity, "until pass two exists, combined is pass one");
+    assert!(combined.mean().min_element() > 0.01, "the default scene is lit");
+    let png = image::open(dir.join("cornell.png")).expect("a PNG preview beside the EXR").to_rgb8();
+    assert_eq!(png.dimensions(), (64, 64));
+    // No temporary files left behind.
+    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n.contains("partial")).collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+#[test]
+fn same_scene_same_image_at_any_thread_count() {
+    let dir = common::scratch("cli_determinism");
+    let mut images = Vec::new();
+    for threads in ["1", "2"] {
+        let exr = dir.join(format!("t{threads}.exr"));
+        let (code, _, err) = run(radray().args(["--threads", threads, "render", "--width", "40", "-o"]).arg(&exr));
+        assert_eq!(code, 0, "{err}");
+        images.push(radray_image::exr_io::read_layer(&exr, "combined").unwrap());
+    }
+    assert!(images[0].pixels.iter().zip(&images[1].pixels).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)), "bit-identical at 1 and 2 threads");
+}
+
+#[test]
+fn report_gives_the_plates_form_factors() {
+    let dir = common::scratch("cli_report");
+    for (scene, exact) in [("parallel-plates.glb", 0.199825), ("perpendicular-plates.glb", 0.200044)] {
+        let json = dir.join("report.json");
+        let (code, _, err) = run(radray().arg("solve").arg(common::repo_path(&format!("scenes/{scene}"))).arg("--report").arg(&json));
+        assert_eq!(code, 0, "{err}");
+        let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let receiver = report["surfaces"].as_array().unwrap().iter().find(|s| s["name"] == "receiver").unwrap();
+        assert_eq!(receiver["face"], "front");
+        assert!((receiver["area"].as_f64().unwrap() - 1.0).abs() < 1e-6);
+        let f = receiver["irradiance"][0].as_f64().unwrap() / std::f64::consts::PI;
+        assert!((f / exact - 1.0).abs() < 0.01, "{scene}: {f} vs {exact}");
+        for key in ["elements", "patches", "iterations", "error_estimate", "time_form_factors_s"] {
+            assert!(report.get(key).is_some(), "report lacks {key}");
+        }
+        let csv = dir.join("report.csv");
+        let (code, _, err) = run(radray().arg("solve").arg(common::repo_path(&format!("scenes/{scene}"))).arg("--report").arg(&csv));
+        assert_eq!(code, 0, "{err}");
+        let text = std::fs::read_to_string(&csv).unwrap();
+        assert!(text.starts_with("name,face,area,radiosity_r") && text.lines().count() == 3, "{text}");
+    }
+}
+
+#[test]
+fn info_describes_the_scene() {
+    let (code, out, err) = run(radray().arg("info").arg(common::repo_path("scenes/cornell.glb")));
+    assert_eq!(code, 0, "{err}");
+    for needle in ["triangles: 38", "emitters: light", "camera: 'camera'", "diffuse 8", "plan:"] {
+        assert!(out.contains(needle), "missing '{needle}' in:\n{out}");
+    }
+}
+
+#[test]
+fn user_errors_exit_1_with_a_located_message() {
+    let dir = common::scratch("cli_errors");
+    let (code, _, err) = run(radray().args(["render", "/no/such.glb", "-o"]).arg(dir.join("x.exr")));
+    assert_eq!(code, 1);
+    assert!(err.contains("/no/such.glb"), "{err}");
+    let (code, _, err) = run(radray().args(["render", "--bogus-flag"]));
+    assert_eq!(code, 1, "usage errors are user errors: {err}");
+    let (code, _, err) = run(radray().args(["render", "--element-size", "-1"]));
+    assert_eq!(code, 1, "{err}");
+    let (code, _, err) = run(radray().args(["render", "-o", "/no/such/dir/x.exr"]));
+    assert_eq!(code, 1);
+    assert!(err.contains("does not exist"), "{err}");
+    let broken = dir.join("broken.gltf");
+    std::fs::write(&broken, "{\n \"asset\": {\"version\": \"2.0\"},\n \"meshes\": [,]\n}").unwrap();
+    let (code, _, err) = run(radray().arg("info").arg(&broken));
+    assert_eq!(code, 1);
+    assert!(err.contains("broken.gltf") && err.contains("line 3"), "{err}");
+    let (code, out, _) = run(radray().arg("--help"));
+    assert_eq!(code, 0);
+    assert!(out.contains("render") && out.contains("solve") && out.contains("info"));
+}
+
+#[test]
+fn a_scene_without_emitters_renders_black_with_a_warning() {
+    let dir = common::scratch("cli_dark");
+    let mut b = radray_scenegen::GltfBuilder::new();
+    let m = b.material(radray_scenegen::MaterialDef::diffuse("grey", [0.5; 3]));
+    b.quads("floor", &[[[0.0; 3], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 0.0, 0.0]]], Some(m));
+    let scene = dir.join("dark.glb");
+    std::fs::write(&scene, b.to_glb()).unwrap();
+    let exr = dir.join("dark.exr");
+    let (code, _, err) = run(radray().arg("render").arg(&scene).args(["--width", "16", "-o"]).arg(&exr));
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("no emitter") && err.contains("no camera"), "{err}");
+    let img = radray_image::exr_io::read_layer(&exr, "combined").unwrap();
+    assert!(img.pixels.iter().all(|p| *p == glam::Vec3::ZERO));
+}
+
+#[test]
+fn a_failed_render_leaves_an_existing_output_untouched() {
+    let dir = common::scratch("cli_atomic");
+    let exr = dir.join("keep.exr");
+    std::fs::write(&exr, b"previous render").unwrap();
+    let bad = dir.join("bad.glb");
+    std::fs::write(&bad, b"glTF\x02\x00\x00\x00garbage").unwrap();
+    let (code, _, _) = run(radray().arg("render").arg(&bad).arg("-o").arg(&exr));
+    assert_eq!(code, 1);
+    assert_eq!(std::fs::read(&exr).unwrap(), b"previous render");
+}

@@ -1,0 +1,44 @@
+//! Helpers shared by the end-to-end tests: scenes from the generator, solved and rendered through
+//! the library crates exactly as the `radray` binary does.
+
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+use radray_accel::Accel;
+use radray_radiosity::{RadiositySolution, Settings};
+use radray_scene::Scene;
+use radray_trace::{Frame, RenderSettings, View};
+
+pub fn scene_from(builder: &radray_scenegen::GltfBuilder, name: &str) -> Scene {
+    radray_scene::load_slice(&builder.to_glb(), name, None).expect("generated scenes load")
+}
+
+pub fn accel_for(scene: &Scene) -> Accel {
+    Accel::new(&scene.triangles.iter().map(|t| t.positions).collect::<Vec<_>>())
+}
+
+pub fn solve(scene: &Scene, settings: &Settings) -> (RadiositySolution, Accel) {
+    let accel = accel_for(scene);
+    let solution = radray_radiosity::solve(scene, &accel, settings, &radray_radiosity::NoProgress).expect("solve");
+    (solution, accel)
+}
+
+pub fn render(scene: &Scene, settings: &Settings, width: usize, height: usize, render: &RenderSettings) -> (Frame, RadiositySolution) {
+    let (solution, accel) = solve(scene, settings);
+    let view = View::new(&scene.cameras[0], width, height);
+    let frame = radray_trace::render(scene, &accel, &solution, &view, render, &radray_radiosity::NoProgress);
+    (frame, solution)
+}
+
+pub fn repo_path(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+/// A fresh, empty folder under the target directory for a test's files.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
