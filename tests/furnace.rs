@@ -19,7 +19,7 @@ fn every_pixel_of_the_furnace_is_two() {
             s.solve.ambient = false;
             s.sizes.element = 0.05;
             let (frame, _) = common::render(&scene, &s, 48, 48, &RenderSettings { samples: 2, edge_samples: 2, smooth: true });
-            let worst = frame.radiosity.pixels.iter().map(|p| (p.to_array().iter().map(|c| (c / 2.0 - 1.0).abs()).fold(0.0f32, f32::max))).fold(0.0f32, f32::max);
+            let worst = frame.radiosity.pixels.iter().map(|p| p.to_array().iter().map(|c| (c / 2.0 - 1.0).abs()).fold(0.0f32, f32::max)).fold(0.0f32, f32::max);
             println!("{} {}: worst pixel deviation {worst:.2e}", method.label(), solver.label());
             assert!(worst < 0.005, "{} {}: a pixel is off by {worst}", method.label(), solver.label());
         }
