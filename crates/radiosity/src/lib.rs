@@ -135,30 +135,33 @@ pub struct RadiositySolution {
     pub stats: Stats,
 }
 
+/// What the solution holds at one point of a surface.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfacePoint {
+    /// The leaf element there.
+    pub element: u32,
+    /// Its radiosity (W/m^2): interpolated from vertex values, or the element's own.
+    pub radiosity: Vec3,
+}
+
 impl RadiositySolution {
-    /// The radiosity seen at `point` on input triangle `triangle` from the side of its `face`;
-    /// zero for a black back face. `smooth` interpolates vertex values, else the element's own.
-    pub fn radiosity_at(&self, triangle: u32, point: Vec3, face: Face, smooth: bool) -> Vec3 {
+    /// The solution at `point` on input triangle `triangle`, seen from the side of its `face`;
+    /// `None` for a black back face. `smooth` interpolates vertex values, else the element's own.
+    pub fn at(&self, triangle: u32, point: Vec3, face: Face, smooth: bool) -> Option<SurfacePoint> {
         let poly = self.mesh.triangle_polygons[triangle as usize][(face == Face::Back) as usize];
         if poly == u32::MAX {
-            return Vec3::ZERO;
+            return None;
         }
         let uv = self.mesh.polygons[poly as usize].uv_of(point.as_dvec3());
         let e = self.mesh.leaf_at(poly, uv);
         if !smooth {
-            return self.radiosity[e as usize];
+            return Some(SurfacePoint { element: e, radiosity: self.radiosity[e as usize] });
         }
         let [u0, v0, u1, v1] = self.mesh.uv_rect(poly, self.mesh.elements[e as usize].rect);
         let s = (((uv.x - u0) / (u1 - u0)) as f32).clamp(0.0, 1.0);
         let t = (((uv.y - v0) / (v1 - v0)) as f32).clamp(0.0, 1.0);
         let [c00, c10, c11, c01] = self.corners[e as usize];
-        (c00 * (1.0 - s) + c10 * s) * (1.0 - t) + (c01 * (1.0 - s) + c11 * s) * t
-    }
-
-    /// The leaf element seen at `point` on `triangle` from `face`, if that face receives light.
-    pub fn element_at(&self, triangle: u32, point: Vec3, face: Face) -> Option<u32> {
-        let poly = self.mesh.triangle_polygons[triangle as usize][(face == Face::Back) as usize];
-        (poly != u32::MAX).then(|| self.mesh.leaf_at(poly, self.mesh.polygons[poly as usize].uv_of(point.as_dvec3())))
+        Some(SurfacePoint { element: e, radiosity: (c00 * (1.0 - s) + c10 * s) * (1.0 - t) + (c01 * (1.0 - s) + c11 * s) * t })
     }
 }
 
@@ -267,7 +270,7 @@ pub fn solve(scene: &Scene, accel: &Accel, settings: &Settings, progress: &dyn P
         }
         let mut children = Vec::with_capacity(split.len() * 4);
         for &e in &split {
-            let first = mesh.subdivide(e);
+            let first = mesh.subdivide(scene, e);
             for c in first..first + 4 {
                 children.push(c);
                 parent_value.insert(c, parent_value[&e]);

@@ -13,7 +13,7 @@
 
 use std::collections::HashMap;
 
-use glam::{DVec2, DVec3, Vec3};
+use glam::{DVec2, DVec3, Vec2, Vec3};
 use radray_scene::{MaterialKind, Scene};
 
 /// The most quadtree levels an element may be refined below its starting size.
@@ -233,7 +233,7 @@ impl Mesh {
                     first_element: mesh.elements.len() as u32,
                 };
                 poly.area = poly.rect_area(0.0, 0.0, 1.0, 1.0);
-                mesh.add_patches_and_elements(&poly, poly_index);
+                mesh.add_patches_and_elements(scene, &poly, poly_index);
                 for &t in g.triangles.iter().filter(|&&t| t != u32::MAX) {
                     mesh.triangle_polygons[t as usize][(face == Face::Back) as usize] = poly_index;
                 }
@@ -247,7 +247,7 @@ impl Mesh {
         mesh
     }
 
-    fn add_patches_and_elements(&mut self, poly: &Polygon, poly_index: u32) {
+    fn add_patches_and_elements(&mut self, scene: &Scene, poly: &Polygon, poly_index: u32) {
         let [nu, nv] = poly.patches_uv;
         let [mu, mv] = poly.elements_per_patch;
         let [gu, gv] = poly.element_grid();
@@ -278,7 +278,7 @@ impl Mesh {
                     level: 0,
                     children: None,
                     area: rect_area(poly, rect),
-                    reflectance: poly.reflectance,
+                    reflectance: element_reflectance(scene, poly, rect),
                     emission: poly.emission,
                 });
             }
@@ -286,17 +286,18 @@ impl Mesh {
     }
 
     /// Splits leaf `e` into four children and returns the index of the first.
-    pub fn subdivide(&mut self, e: u32) -> u32 {
+    pub fn subdivide(&mut self, scene: &Scene, e: u32) -> u32 {
         let parent = self.elements[e as usize].clone();
         debug_assert!(parent.children.is_none() && parent.level < MAX_LEVEL);
         let [u0, v0, u1, v1] = parent.rect;
         let (um, vm) = ((u0 + u1) / 2, (v0 + v1) / 2);
         let first = self.elements.len() as u32;
         let poly = &self.polygons[parent.polygon as usize];
-        for rect in [[u0, v0, um, vm], [um, v0, u1, vm], [u0, vm, um, v1], [um, vm, u1, v1]] {
-            let area = rect_area(poly, rect);
-            self.elements.push(Element { rect, level: parent.level + 1, children: None, area, ..parent.clone() });
-        }
+        let children: Vec<Element> = [[u0, v0, um, vm], [um, v0, u1, vm], [u0, vm, um, v1], [um, vm, u1, v1]]
+            .into_iter()
+            .map(|rect| Element { rect, level: parent.level + 1, children: None, area: rect_area(poly, rect), reflectance: element_reflectance(scene, poly, rect), ..parent.clone() })
+            .collect();
+        self.elements.extend(children);
         self.elements[e as usize].children = Some(first);
         first
     }
@@ -349,6 +350,58 @@ impl Mesh {
     pub fn rect_corners(&self, polygon: u32, rect: [u32; 4]) -> [DVec3; 4] {
         let [u0, v0, u1, v1] = rect;
         [self.lattice_point(polygon, u0, v0), self.lattice_point(polygon, u1, v0), self.lattice_point(polygon, u1, v1), self.lattice_point(polygon, u0, v1)]
+    }
+}
+
+/// The texture coordinates at point `p` of a polygon made of `triangles`, if they have any.
+pub fn texture_uv(scene: &Scene, triangles: [u32; 2], p: DVec3) -> Option<Vec2> {
+    let mut best: Option<(f64, Vec2)> = None;
+    for &t in triangles.iter().filter(|&&t| t != u32::MAX) {
+        let tri = &scene.triangles[t as usize];
+        let uvs = tri.uvs?;
+        let [a, b, c] = tri.positions.map(|q| q.as_dvec3());
+        let (e1, e2, d) = (b - a, c - a, p - a);
+        let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+        let det = d11 * d22 - d12 * d12;
+        if det <= 0.0 {
+            continue;
+        }
+        let wb = (d22 * d.dot(e1) - d12 * d.dot(e2)) / det;
+        let wc = (d11 * d.dot(e2) - d12 * d.dot(e1)) / det;
+        let wa = 1.0 - wb - wc;
+        let inside = wa.min(wb).min(wc);
+        if best.is_none_or(|(score, _)| inside > score) {
+            best = Some((inside, uvs[0] * wa as f32 + uvs[1] * wb as f32 + uvs[2] * wc as f32));
+        }
+    }
+    best.map(|(_, uv)| uv)
+}
+
+/// The mean diffuse reflectance of a lattice rectangle: the face's reflectance, times the mean of
+/// the base-colour texture over a 4x4 grid of points where the material has one.
+fn element_reflectance(scene: &Scene, poly: &Polygon, rect: [u32; 4]) -> Vec3 {
+    let material = scene.material_of(&scene.triangles[poly.triangles[0] as usize]);
+    let Some(texture) = material.base_color_texture.and_then(|i| scene.textures.get(i as usize)) else {
+        return poly.reflectance;
+    };
+    let [lu, lv] = poly.lattice();
+    let (u0, v0) = (rect[0] as f64 / lu as f64, rect[1] as f64 / lv as f64);
+    let (du, dv) = ((rect[2] - rect[0]) as f64 / lu as f64, (rect[3] - rect[1]) as f64 / lv as f64);
+    let (mut sum, mut weight) = (Vec3::ZERO, 0.0f64);
+    for j in 0..4 {
+        for i in 0..4 {
+            let (u, v) = (u0 + du * (i as f64 + 0.5) / 4.0, v0 + dv * (j as f64 + 0.5) / 4.0);
+            let w = poly.jacobian(u, v);
+            if let Some(uv) = texture_uv(scene, poly.triangles, poly.point(u, v)) {
+                sum += texture.sample(uv) * w as f32;
+                weight += w;
+            }
+        }
+    }
+    if weight > 0.0 {
+        (poly.reflectance * sum / weight as f32).min(Vec3::ONE)
+    } else {
+        poly.reflectance
     }
 }
 

@@ -18,6 +18,17 @@ pub struct MaterialDef {
     pub roughness: f32,
     /// Extra JSON placed into the material's `extensions` object.
     pub extensions: Map<String, Value>,
+    /// A base-colour texture (sRGB 8-bit RGB pixels, row-major, top row first), written as an
+    /// embedded PNG and read through TEXCOORD_0.
+    pub texture: Option<TextureDef>,
+}
+
+/// An sRGB RGB8 image to embed as a PNG texture.
+#[derive(Clone, Debug)]
+pub struct TextureDef {
+    pub width: u32,
+    pub height: u32,
+    pub rgb: Vec<u8>,
 }
 
 impl MaterialDef {
@@ -31,6 +42,7 @@ impl MaterialDef {
             metallic: 0.0,
             roughness: 1.0,
             extensions: Map::new(),
+            texture: None,
         }
     }
 
@@ -59,6 +71,7 @@ pub struct CameraDef {
 struct MeshDef {
     name: String,
     positions: Vec<[f32; 3]>,
+    uvs: Option<Vec<[f32; 2]>>,
     indices: Vec<u32>,
     material: Option<usize>,
 }
@@ -84,7 +97,12 @@ impl GltfBuilder {
 
     /// Adds a named mesh (one node, one primitive) of indexed triangles.
     pub fn mesh(&mut self, name: &str, positions: Vec<[f32; 3]>, indices: Vec<u32>, material: Option<usize>) {
-        self.meshes.push(MeshDef { name: name.to_string(), positions, indices, material });
+        self.meshes.push(MeshDef { name: name.to_string(), positions, uvs: None, indices, material });
+    }
+
+    /// Adds a named mesh with texture coordinates (TEXCOORD_0).
+    pub fn mesh_with_uvs(&mut self, name: &str, positions: Vec<[f32; 3]>, uvs: Vec<[f32; 2]>, indices: Vec<u32>, material: Option<usize>) {
+        self.meshes.push(MeshDef { name: name.to_string(), positions, uvs: Some(uvs), indices, material });
     }
 
     /// Adds a mesh of planar quads, each given counter-clockwise as seen from its front.
@@ -127,6 +145,17 @@ impl GltfBuilder {
             buffer_views.push(json!({"buffer": 0, "byteOffset": idx_offset, "byteLength": bin.len() - idx_offset, "target": 34963}));
             accessors.push(json!({"bufferView": buffer_views.len() - 1, "componentType": 5125, "count": mesh.indices.len(), "type": "SCALAR"}));
             let mut primitive = json!({"attributes": {"POSITION": accessors.len() - 2}, "indices": accessors.len() - 1, "mode": 4});
+            if let Some(uvs) = &mesh.uvs {
+                let uv_offset = bin.len();
+                for uv in uvs {
+                    for c in uv {
+                        bin.extend_from_slice(&c.to_le_bytes());
+                    }
+                }
+                buffer_views.push(json!({"buffer": 0, "byteOffset": uv_offset, "byteLength": bin.len() - uv_offset, "target": 34962}));
+                accessors.push(json!({"bufferView": buffer_views.len() - 1, "componentType": 5126, "count": uvs.len(), "type": "VEC2"}));
+                primitive["attributes"]["TEXCOORD_0"] = json!(accessors.len() - 1);
+            }
             if let Some(m) = mesh.material {
                 primitive["material"] = json!(m);
             }
@@ -139,6 +168,7 @@ impl GltfBuilder {
             nodes.push(json!({"name": cam.name, "camera": i, "translation": cam.position, "rotation": look_rotation(cam.forward, cam.up)}));
         }
         let mut extensions_used: Vec<String> = Vec::new();
+        let mut images = Vec::new();
         let materials: Vec<Value> = self
             .materials
             .iter()
@@ -154,6 +184,17 @@ impl GltfBuilder {
                         "roughnessFactor": m.roughness,
                     },
                 });
+                if let Some(tex) = &m.texture {
+                    let png = encode_png(tex);
+                    while bin.len() % 4 != 0 {
+                        bin.push(0);
+                    }
+                    let offset = bin.len();
+                    bin.extend_from_slice(&png);
+                    buffer_views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": png.len()}));
+                    images.push(json!({"bufferView": buffer_views.len() - 1, "mimeType": "image/png"}));
+                    value["pbrMetallicRoughness"]["baseColorTexture"] = json!({"index": images.len() - 1, "texCoord": 0});
+                }
                 if strength > 0.0 {
                     value["emissiveFactor"] = json!(m.emission.map(|c| c / strength));
                     if strength != 1.0 {
@@ -187,6 +228,10 @@ impl GltfBuilder {
         });
         if !cameras.is_empty() {
             doc["cameras"] = json!(cameras);
+        }
+        if !images.is_empty() {
+            doc["textures"] = json!((0..images.len()).map(|i| json!({"source": i})).collect::<Vec<_>>());
+            doc["images"] = json!(images);
         }
         if !extensions_used.is_empty() {
             doc["extensionsUsed"] = json!(extensions_used);
@@ -267,4 +312,11 @@ fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
 fn normalize(a: [f32; 3]) -> [f32; 3] {
     let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
     a.map(|c| c / n)
+}
+
+fn encode_png(tex: &TextureDef) -> Vec<u8> {
+    let mut out = Vec::new();
+    image::ImageEncoder::write_image(image::codecs::png::PngEncoder::new(&mut out), &tex.rgb, tex.width, tex.height, image::ExtendedColorType::Rgb8)
+        .expect("an RGB8 image of the stated size encodes");
+    out
 }

@@ -98,9 +98,29 @@ fn trace(scene: &Scene, accel: &Accel, solution: &RadiositySolution, origin: Vec
     let tri = &scene.triangles[hit.triangle as usize];
     let face = if tri.cross().dot(dir) < 0.0 { Face::Front } else { Face::Back };
     let point = origin + dir * hit.t;
-    let b = solution.radiosity_at(hit.triangle, point, face, smooth);
-    let emitter = face == Face::Front && scene.material_of(tri).is_emitter();
-    (Sample { radiance: b / std::f32::consts::PI, emitter }, Some((hit, face)))
+    let material = scene.material_of(tri);
+    let radiance = match solution.at(hit.triangle, point, face, smooth) {
+        Some(p) => p.radiosity * texture_detail(scene, solution, tri, &hit, p.element) / std::f32::consts::PI,
+        None => Vec3::ZERO,
+    };
+    let emitter = face == Face::Front && material.is_emitter();
+    (Sample { radiance, emitter }, Some((hit, face)))
+}
+
+/// Pass one used each element's mean reflectance; the image re-applies the texture's detail as
+/// the texel's reflectance over that mean (../shared/SCENES.md). One where there is no texture.
+fn texture_detail(scene: &Scene, solution: &RadiositySolution, tri: &radray_scene::Triangle, hit: &radray_accel::Hit, element: u32) -> Vec3 {
+    let material = scene.material_of(tri);
+    let (Some(texture), Some(uvs)) = (material.base_color_texture.and_then(|i| scene.textures.get(i as usize)), tri.uvs) else {
+        return Vec3::ONE;
+    };
+    let (b1, b2) = (hit.barycentric.x, hit.barycentric.y);
+    let uv = uvs[0] * (1.0 - b1 - b2) + uvs[1] * b1 + uvs[2] * b2;
+    let el = &solution.mesh.elements[element as usize];
+    let poly = &solution.mesh.polygons[el.polygon as usize];
+    let texel = (poly.reflectance * texture.sample(uv)).min(Vec3::ONE);
+    let mean = el.reflectance;
+    Vec3::select(mean.cmpgt(Vec3::ZERO), texel / mean.max(Vec3::splat(f32::MIN_POSITIVE)), Vec3::ONE)
 }
 
 fn jitter(pixel: u64, k: u64) -> (f32, f32) {
@@ -149,7 +169,7 @@ pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: 
                             let tri = &scene.triangles[hit.triangle as usize];
                             let n = tri.cross().normalize() * if face == Face::Front { 1.0 } else { -1.0 };
                             let point = view.position + view.direction(x as f32 + 0.5, y as f32 + 0.5) * hit.t;
-                            let element = solution.element_at(hit.triangle, point, face);
+                            let element = solution.at(hit.triangle, point, face, false).map(|p| p.element);
                             let albedo = element.map(|e| solution.mesh.elements[e as usize].reflectance).unwrap_or(Vec3::ZERO);
                             (hit.t, n, albedo, element.map(|e| e as f32).unwrap_or(-1.0))
                         }
