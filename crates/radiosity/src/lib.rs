@@ -152,16 +152,20 @@ impl RadiositySolution {
         if poly == u32::MAX {
             return None;
         }
-        let uv = self.mesh.polygons[poly as usize].uv_of(point.as_dvec3());
+        Some(self.at_uv(poly, self.mesh.polygons[poly as usize].uv_of(point.as_dvec3()), smooth))
+    }
+
+    /// The solution at parameters `uv` of polygon `poly`.
+    pub fn at_uv(&self, poly: u32, uv: glam::DVec2, smooth: bool) -> SurfacePoint {
         let e = self.mesh.leaf_at(poly, uv);
         if !smooth {
-            return Some(SurfacePoint { element: e, radiosity: self.radiosity[e as usize] });
+            return SurfacePoint { element: e, radiosity: self.radiosity[e as usize] };
         }
         let [u0, v0, u1, v1] = self.mesh.uv_rect(poly, self.mesh.elements[e as usize].rect);
         let s = (((uv.x - u0) / (u1 - u0)) as f32).clamp(0.0, 1.0);
         let t = (((uv.y - v0) / (v1 - v0)) as f32).clamp(0.0, 1.0);
         let [c00, c10, c11, c01] = self.corners[e as usize];
-        Some(SurfacePoint { element: e, radiosity: (c00 * (1.0 - s) + c10 * s) * (1.0 - t) + (c01 * (1.0 - s) + c11 * s) * t })
+        SurfacePoint { element: e, radiosity: (c00 * (1.0 - s) + c10 * s) * (1.0 - t) + (c01 * (1.0 - s) + c11 * s) * t }
     }
 }
 
