@@ -65,29 +65,38 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
             if fa <= 0.0 {
                 continue;
             }
-            let visible = if shaft.candidates.is_empty() {
-                1.0
-            } else {
-                let (mut seen, mut total) = (0.0, 0.0);
-                for (y, area) in source_points(mesh, j, ctx.settings.source_samples, e, k as u32) {
-                    let weight = kernel(x, n, y, nj).0 * area;
-                    if weight <= 0.0 {
-                        continue;
-                    }
-                    total += weight;
-                    if !ctx.occluded(shaft, x, y) {
-                        seen += weight;
-                    }
-                }
-                if total > 0.0 {
-                    seen / total
-                } else {
-                    1.0
-                }
-            };
+            let visible = if shaft.candidates.is_empty() { 1.0 } else { visible_fraction(ctx, shaft, x, n, j, nj, e, k as u32) };
             f += w * fa * visible;
         }
         acc.push((j, f));
     }
     sparse(&acc)
+}
+
+/// The kernel-weighted share of visibility rays from `x` that reach patch `j` unblocked.
+///
+/// Rays go only to points in front of both planes: a ray to a point behind `x`'s tangent plane
+/// would pass through `x`'s own polygon (never an occluder of itself) and could escape a closed
+/// room. Where no base sample lies in front (only a sliver of the patch is above the horizon), a
+/// finer grid is tried; if that finds none either, the sliver counts as unseen, a bias of at
+/// most that sliver's tiny form factor and never a leak.
+#[allow(clippy::too_many_arguments)]
+fn visible_fraction(ctx: &Context, shaft: &Shaft, x: DVec3, n: DVec3, j: u32, nj: DVec3, e: u32, k: u32) -> f64 {
+    for samples in [ctx.settings.source_samples, 8.max(ctx.settings.source_samples * 2)] {
+        let (mut seen, mut total) = (0.0, 0.0);
+        for (y, area) in source_points(ctx.mesh, j, samples, e, k) {
+            let weight = kernel(x, n, y, nj).0 * area;
+            if weight <= 0.0 {
+                continue;
+            }
+            total += weight;
+            if !ctx.occluded(shaft, x, y) {
+                seen += weight;
+            }
+        }
+        if total > 0.0 {
+            return seen / total;
+        }
+    }
+    0.0
 }

@@ -47,14 +47,23 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
                     let (a0, b0) = (u0 + (u1 - u0) * ci as f64 * step, v0 + (v1 - v0) * cj as f64 * step);
                     let (a1, b1) = (a0 + (u1 - u0) * step, b0 + (v1 - v0) * step);
                     let (su, sv) = (a0 + (a1 - a0) * rng.next_f64(), b0 + (b1 - b0) * rng.next_f64());
-                    let y = poly.point(su, sv);
+                    let mut y = poly.point(su, sv);
                     let d = y - x;
                     let (cx, cy) = (n.dot(d), -nj.dot(d));
                     let area = poly.rect_area(a0, b0, a1, b1);
                     let r2 = d.length_squared();
                     let contribution = if std::f64::consts::PI * r2 < NEAR_FIELD * area {
+                        // The exact form factor of the cell's part above x's horizon; its ray must
+                        // aim at a point of that part (a ray behind x's plane would pass through
+                        // x's own polygon and could escape a closed room).
                         let cell = [poly.point(a0, b0), poly.point(a1, b0), poly.point(a1, b1), poly.point(a0, b1)];
-                        point_polygon_form_factor(x, n, &patch_polygon(&cell))
+                        match visible_point(x, n, nj, y, &cell) {
+                            Some(p) => {
+                                y = p;
+                                point_polygon_form_factor(x, n, &patch_polygon(&cell))
+                            }
+                            None => 0.0,
+                        }
                     } else if cx > 0.0 && cy > 0.0 {
                         cx * cy / (std::f64::consts::PI * r2 * r2) * area
                     } else {
@@ -83,4 +92,15 @@ fn source_samples_near(x: DVec3, corners: &[DVec3; 4], center: DVec3, normal: DV
         return MAX_SOURCE_SAMPLES.max(base);
     }
     ((2.0 * size / distance).ceil() as u32).clamp(base, MAX_SOURCE_SAMPLES.max(base))
+}
+
+/// A point of `cell` in front of both `x`'s plane and the cell's own: the jittered sample `y` if it
+/// is, else the first of the cell's centre and quarter points that is.
+fn visible_point(x: DVec3, n: DVec3, nj: DVec3, y: DVec3, cell: &[DVec3; 4]) -> Option<DVec3> {
+    let ok = |p: DVec3| n.dot(p - x) > 0.0 && nj.dot(x - p) > 0.0;
+    if ok(y) {
+        return Some(y);
+    }
+    let at = |s: f64, t: f64| (cell[0] * (1.0 - s) + cell[1] * s) * (1.0 - t) + (cell[3] * (1.0 - s) + cell[2] * s) * t;
+    [(0.5, 0.5), (0.25, 0.25), (0.75, 0.25), (0.75, 0.75), (0.25, 0.75)].into_iter().map(|(s, t)| at(s, t)).find(|p| ok(*p))
 }

@@ -1,0 +1,221 @@
+//! Numerically hard scenes, each against an analytic or independent expectation: seams that
+//! must not leak, patches nearly touching, slivers, very different sizes, extreme emitters, and
+//! random enclosures (property tests).
+
+mod common;
+
+use common::*;
+use proptest::prelude::*;
+use radray_radiosity::formfactor::Method;
+use radray_radiosity::mesh::MeshSizes;
+use radray_radiosity::{NoProgress, RadiositySolution, Settings};
+use radray_scenegen::{scenes, GltfBuilder, MaterialDef};
+
+fn solve(b: &GltfBuilder, s: &Settings) -> (radray_scene::Scene, RadiositySolution) {
+    let scene = load(b);
+    let solution = radray_radiosity::solve(&scene, &accel(&scene), s, &NoProgress).unwrap();
+    (scene, solution)
+}
+
+fn surface_of<'a>(scene: &'a radray_scene::Scene, sol: &RadiositySolution, e: u32) -> &'a str {
+    let poly = &sol.mesh.polygons[sol.mesh.elements[e as usize].polygon as usize];
+    &scene.surfaces[poly.surface as usize].name
+}
+
+fn translate(q: [[f32; 3]; 4], d: [f32; 3]) -> [[f32; 3]; 4] {
+    q.map(|p| [p[0] + d[0], p[1] + d[1], p[2] + d[2]])
+}
+
+/// A bright furnace room with a closed dark box floating inside it, its six walls separate quads
+/// meeting at their edges.
+fn dark_box_in_bright_room() -> GltfBuilder {
+    let mut b = scenes::furnace(0.5, 1.0);
+    let dark = b.material(MaterialDef::diffuse("dark", [0.5; 3]));
+    let walls = scenes::inward_cube_faces(0.2).to_vec();
+    let walls: Vec<_> = walls.into_iter().map(|q| translate(q, [0.1, -0.15, 0.05])).collect();
+    b.quads("dark_box", &walls, Some(dark));
+    b
+}
+
+#[test]
+fn light_does_not_leak_through_seams() {
+    // Six separate walls meeting exactly at their edges. (Walls that cross and overhang each other
+    // are a different matter: elements and patches straddling the crossing line average in the
+    // light outside, since radray does not split polygons along intersections.)
+    for method in Method::ALL {
+        let mut s = settings(method);
+        s.sizes = MeshSizes { patch: 0.1, element: 0.04 };
+        let (scene, sol) = solve(&dark_box_in_bright_room(), &s);
+        let inside = sol.leaves.iter().filter(|&&e| surface_of(&scene, &sol, e) == "dark_box");
+        let worst = inside.map(|&e| sol.irradiance[e as usize].max_element()).fold(0.0f32, f32::max);
+        println!("{}: worst irradiance inside the dark box {worst:e} (outside about {:.3})", method.label(), 2.0 * std::f32::consts::PI);
+        assert_eq!(worst, 0.0, "{}: light leaked in", method.label());
+    }
+}
+
+#[test]
+fn nearly_touching_patches_stay_finite_and_right() {
+    // Two unit squares facing each other at a gap of 1e-6 of their size: F is nearly 1.
+    for gap in [1e-6f32, 1e-3] {
+        let emitter = [[0.0, gap, 0.0], [1.0, gap, 0.0], [1.0, gap, 1.0], [0.0, gap, 1.0]];
+        let receiver = [[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 0.0, 0.0]];
+        let exact = parallel_rectangles(1.0, 1.0, gap as f64);
+        for method in Method::ALL {
+            let f = receiver_form_factor(&pair(emitter, receiver), &settings(method));
+            println!("gap {gap:e}, {}: {f:.7} vs {exact:.7}", method.label());
+            assert!(f.is_finite() && f <= 1.0 + 1e-6, "{}: {f}", method.label());
+            assert!(rel(f, exact) < 0.01, "{} gap {gap}: {f} vs {exact}", method.label());
+        }
+    }
+    // Meeting only at a corner: perpendicular squares touching at one vertex.
+    let emitter = [[1.0, 0.0, 1.0], [2.0, 0.0, 1.0], [2.0, 1.0, 1.0], [1.0, 1.0, 1.0]];
+    let receiver = [[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 0.0, 0.0]];
+    for method in Method::ALL {
+        let f = receiver_form_factor(&pair(emitter, receiver), &settings(method));
+        assert!(f.is_finite() && (0.0..0.05).contains(&f), "corner {}: {f}", method.label());
+    }
+}
+
+#[test]
+fn closed_slab_of_extreme_aspect_ratio_closes() {
+    // A closed box 1 x 1 x 1e-3: its side walls are slivers of aspect ratio 1000 (elements to 1e4).
+    let mut b = GltfBuilder::new();
+    let m = b.material(MaterialDef::diffuse("black", [0.0; 3]));
+    let faces: Vec<_> = scenes::inward_cube_faces(0.5).iter().map(|q| q.map(|p| [p[0], p[1] * 1e-3, p[2]])).collect();
+    b.quads("slab", &faces, Some(m));
+    let scene = load(&b);
+    for method in Method::ALL {
+        let (_, _, rows) = rows(&scene, &settings(method), MeshSizes { patch: 0.1, element: 0.05 });
+        let sums: Vec<f64> = rows.iter().map(|r| r.iter().map(|x| x.1 as f64).sum()).collect();
+        assert!(sums.iter().all(|s| s.is_finite()));
+        let mean = sums.iter().sum::<f64>() / sums.len() as f64;
+        println!("slab {}: mean row sum {mean:.5} over {} elements", method.label(), sums.len());
+        assert!((mean - 1.0).abs() < 0.01, "{}: {mean}", method.label());
+    }
+}
+
+#[test]
+fn sliver_receiver_matches_quadrature_of_the_exact_point_form_factor() {
+    // A 1 x 1e-4 strip (aspect 1e4) under a 1 x 1 emitter at height 0.5, centred.
+    let (w, h) = (1e-4f32, 0.5f32);
+    let emitter = [[-0.5, h, -0.5], [0.5, h, -0.5], [0.5, h, 0.5], [-0.5, h, 0.5]];
+    let receiver = [[-0.5, 0.0, -w / 2.0], [-0.5, 0.0, w / 2.0], [0.5, 0.0, w / 2.0], [0.5, 0.0, -w / 2.0]];
+    // Independent oracle: Howell's point-to-rectangle-corner form factor summed over the four
+    // quadrants around each point, integrated along the strip by the midpoint rule.
+    let n = 4000;
+    let exact: f64 = (0..n)
+        .map(|i| {
+            let x = -0.5 + (i as f64 + 0.5) / n as f64;
+            let (a1, a2) = (0.5 - x, 0.5 + x);
+            2.0 * (point_to_rectangle_corner(a1, 0.5, h as f64) + point_to_rectangle_corner(a2, 0.5, h as f64))
+        })
+        .sum::<f64>()
+        / n as f64;
+    for method in Method::ALL {
+        let f = receiver_form_factor(&pair(emitter, receiver), &settings(method));
+        println!("sliver {}: {f:.6} vs {exact:.6}", method.label());
+        assert!(rel(f, exact) < 0.01, "{}: {f} vs {exact}", method.label());
+    }
+}
+
+#[test]
+fn very_different_sizes_side_by_side() {
+    // A 1 cm lamp facing a 10 m floor from 1 m up: F(floor -> lamp) = (A_lamp / A_floor) F(lamp -> floor),
+    // and F(lamp -> floor) is (nearly) the point form factor to the 10 x 10 square.
+    let s = 0.005f32;
+    let emitter = [[-s, 1.0, -s], [s, 1.0, -s], [s, 1.0, s], [-s, 1.0, s]];
+    let receiver = [[-5.0, 0.0, -5.0], [-5.0, 0.0, 5.0], [5.0, 0.0, 5.0], [5.0, 0.0, -5.0]];
+    let lamp_to_floor = 4.0 * point_to_rectangle_corner(5.0, 5.0, 1.0);
+    let exact = (4.0 * (s as f64).powi(2) / 100.0) * lamp_to_floor;
+    for method in Method::ALL {
+        let f = receiver_form_factor(&pair(emitter, receiver), &settings(method));
+        println!("tiny lamp over a big floor, {}: {f:.4e} vs {exact:.4e}", method.label());
+        assert!(rel(f, exact) < 0.02, "{}: {f} vs {exact}", method.label());
+    }
+}
+
+#[test]
+fn emitters_a_billion_apart_stay_bounded_and_balanced() {
+    let r = 0.5f32;
+    let mut b = GltfBuilder::new();
+    let wall = b.material(MaterialDef::diffuse("wall", [r; 3]));
+    let hot = b.material(MaterialDef::emitter("hot", [r; 3], [1e6; 3]));
+    let dim = b.material(MaterialDef::emitter("dim", [r; 3], [1e-3; 3]));
+    let f = scenes::inward_cube_faces(0.5);
+    b.quads("hot", &f[0..1], Some(hot));
+    b.quads("dim", &f[1..2], Some(dim));
+    b.quads("walls", &f[2..6], Some(wall));
+    for method in Method::ALL {
+        let (scene, sol) = solve(&b, &settings(method));
+        let (mut ab, mut ae) = (0.0f64, 0.0f64);
+        for &e in &sol.leaves {
+            let el = &sol.mesh.elements[e as usize];
+            let bv = sol.radiosity[e as usize];
+            assert!(bv.is_finite() && bv.min_element() >= 0.0, "{}: element {e} has {bv:?}", method.label());
+            if surface_of(&scene, &sol, e) == "dim" {
+                assert!(bv.x as f64 >= el.emission.x as f64 * (1.0 - 1e-6));
+            }
+            ab += el.area * bv.x as f64;
+            ae += el.area * el.emission.x as f64;
+        }
+        let ratio = ab / (ae / (1.0 - r as f64));
+        println!("1e6 and 1e-3 emitters, {}: energy ratio {ratio:.6}", method.label());
+        assert!((ratio - 1.0).abs() < 0.005, "{}: {ratio}", method.label());
+    }
+}
+
+/// A closed axis-aligned room with sides `size`, optionally with a box inside it, every surface
+/// of reflectance `r` and one wall emitting.
+fn random_enclosure(size: [f32; 3], inner: Option<([f32; 3], f32)>, r: f32) -> GltfBuilder {
+    let mut b = GltfBuilder::new();
+    let wall = b.material(MaterialDef::diffuse("wall", [r; 3]));
+    let lamp = b.material(MaterialDef::emitter("lamp", [r; 3], [1.0; 3]));
+    let faces: Vec<_> = scenes::inward_cube_faces(0.5).iter().map(|q| q.map(|p| [p[0] * size[0], p[1] * size[1], p[2] * size[2]])).collect();
+    b.quads("lamp", &faces[3..4], Some(lamp));
+    b.quads("room", &[faces[0], faces[1], faces[2], faces[4], faces[5]], Some(wall));
+    if let Some((centre, half)) = inner {
+        let outward: Vec<_> = scenes::inward_cube_faces(half).iter().map(|q| {
+            let q = translate(*q, [centre[0] * size[0], centre[1] * size[1], centre[2] * size[2]]);
+            [q[3], q[2], q[1], q[0]]
+        }).collect();
+        b.quads("block", &outward, Some(wall));
+    }
+    b
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 6, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_enclosures_close_and_conserve_energy(
+        sx in 0.3f32..3.0, sy in 0.3f32..3.0, sz in 0.3f32..3.0,
+        with_block in any::<bool>(),
+        cx in -0.2f32..0.2, cy in -0.2f32..0.2, cz in -0.2f32..0.2,
+        r in 0.1f32..0.9,
+    ) {
+        let half = 0.12 * sx.min(sy).min(sz);
+        let b = random_enclosure([sx, sy, sz], with_block.then_some(([cx, cy, cz], half)), r);
+        let scene = load(&b);
+        for method in Method::ALL {
+            let mut s = settings(method);
+            s.sizes = MeshSizes { patch: 0.15, element: 0.08 };
+            s.renormalize = radray_radiosity::Renormalize::Off;
+            // Closure, every row.
+            let (_, _, rows) = rows(&scene, &s, s.sizes);
+            let sums: Vec<f64> = rows.iter().map(|r| r.iter().map(|x| x.1 as f64).sum()).collect();
+            let mean = sums.iter().sum::<f64>() / sums.len() as f64;
+            prop_assert!((mean - 1.0).abs() < 0.01, "{}: mean row sum {}", method.label(), mean);
+            // Energy: sum A B = sum A E / (1 - R) in a closed room of uniform reflectance.
+            s.renormalize = radray_radiosity::Renormalize::On;
+            let sol = radray_radiosity::solve(&scene, &accel(&scene), &s, &NoProgress).unwrap();
+            let (mut ab, mut ae) = (0.0f64, 0.0f64);
+            for &e in &sol.leaves {
+                let el = &sol.mesh.elements[e as usize];
+                ab += el.area * sol.radiosity[e as usize].x as f64;
+                ae += el.area * el.emission.x as f64;
+            }
+            let ratio = ab / (ae / (1.0 - r as f64));
+            prop_assert!((ratio - 1.0).abs() < 0.01, "{}: energy ratio {}", method.label(), ratio);
+        }
+    }
+}
