@@ -79,7 +79,7 @@ fn report_gives_the_plates_form_factors() {
 fn info_describes_the_scene() {
     let (code, out, err) = run(radray().arg("info").arg(common::repo_path("scenes/cornell.glb")));
     assert_eq!(code, 0, "{err}");
-    for needle in ["triangles: 38", "emitters: light", "camera: 'camera'", "diffuse 8", "plan:"] {
+    for needle in ["triangles: 46", "emitters: light", "camera: 'camera'", "diffuse 8", "plan:"] {
         assert!(out.contains(needle), "missing '{needle}' in:\n{out}");
     }
 }

@@ -8,6 +8,7 @@
 //! are those of the scene contract, `../shared/SCENES.md`.
 
 mod camera;
+mod diagnose;
 mod error;
 mod load;
 mod material;

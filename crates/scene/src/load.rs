@@ -193,6 +193,8 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
     if degenerate > 0 {
         scene.warnings.push(format!("{degenerate} degenerate triangle(s) (zero area or a repeated vertex) were dropped"));
     }
+    let topology = crate::diagnose::diagnose(&scene);
+    scene.warnings.extend(topology);
     if scene.triangles.is_empty() {
         scene.warnings.push("the scene holds no triangles".into());
     } else if !scene.has_emitters() {

@@ -22,7 +22,7 @@ fn err(bytes: &[u8]) -> radray_scene::Error {
 #[test]
 fn cornell_box_loads_with_names_camera_and_materials() {
     let scene = load_slice(&glb(&scenes::cornell()), "cornell.glb", None).unwrap();
-    assert_eq!(scene.triangles.len(), 38);
+    assert_eq!(scene.triangles.len(), 46);
     let names: Vec<&str> = scene.surfaces.iter().map(|s| s.name.as_str()).collect();
     assert!(names.contains(&"red_wall") && names.contains(&"light") && names.contains(&"tall_block"));
     let cam = &scene.cameras[0];

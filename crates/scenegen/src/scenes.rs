@@ -32,18 +32,21 @@ pub fn cornell() -> GltfBuilder {
     let light = b.material(MaterialDef::emitter("light", [0.78, 0.78, 0.78], [17.0, 12.0, 4.0]));
 
     b.quads("floor", &[mm([[552.8, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 559.2], [549.6, 0.0, 559.2]])], Some(white));
-    // Ceiling, seen from below (front faces down), with the light's opening x 213..343, z 227..332.
+    // Ceiling, seen from below (front faces down): a 3 x 3 grid of quads around the light's
+    // opening x 213..343, z 227..332, so that no vertex lies inside a coplanar neighbour's edge.
     let y = 548.8;
-    b.quads(
-        "ceiling",
-        &[
-            mm([[556.0, y, 0.0], [556.0, y, 227.0], [0.0, y, 227.0], [0.0, y, 0.0]]),
-            mm([[556.0, y, 332.0], [556.0, y, 559.2], [0.0, y, 559.2], [0.0, y, 332.0]]),
-            mm([[556.0, y, 227.0], [556.0, y, 332.0], [343.0, y, 332.0], [343.0, y, 227.0]]),
-            mm([[213.0, y, 227.0], [213.0, y, 332.0], [0.0, y, 332.0], [0.0, y, 227.0]]),
-        ],
-        Some(white),
-    );
+    let xs = [0.0, 213.0, 343.0, 556.0];
+    let zs = [0.0, 227.0, 332.0, 559.2];
+    let mut ceiling = Vec::new();
+    for i in 0..3 {
+        for j in 0..3 {
+            if (i, j) != (1, 1) {
+                let (x0, x1, z0, z1) = (xs[i], xs[i + 1], zs[j], zs[j + 1]);
+                ceiling.push(mm([[x1, y, z0], [x1, y, z1], [x0, y, z1], [x0, y, z0]]));
+            }
+        }
+    }
+    b.quads("ceiling", &ceiling, Some(white));
     b.quads("light", &[mm([[343.0, y, 227.0], [343.0, y, 332.0], [213.0, y, 332.0], [213.0, y, 227.0]])], Some(light));
     b.quads("back_wall", &[mm([[549.6, 0.0, 559.2], [0.0, 0.0, 559.2], [0.0, 548.8, 559.2], [556.0, 548.8, 559.2]])], Some(white));
     b.quads("green_wall", &[mm([[0.0, 0.0, 559.2], [0.0, 0.0, 0.0], [0.0, 548.8, 0.0], [0.0, 548.8, 559.2]])], Some(green));
