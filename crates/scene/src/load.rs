@@ -34,7 +34,10 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
     let err = |kind, what: &str, msg: String| Error::new(kind, format!("{source}: {what}"), msg);
     let located = |what: &str| format!("{source}: {what}");
 
-    check_required_extensions(bytes, source)?;
+    if bytes.starts_with(b"glTF") {
+        check_glb_container(bytes, source)?;
+    }
+    precheck_json(bytes, source)?;
     let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| Error::new(ErrorKind::Parse, source, describe_gltf_error(&e)))?;
     let doc = &gltf.document;
     check_views(doc, gltf.blob.as_deref(), source)?;
@@ -125,6 +128,18 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
                     morph_warned = true;
                 }
                 let positions = prim.get(&gltf::Semantic::Positions).ok_or_else(|| err(ErrorKind::Invalid, &what, "has no POSITION attribute".into()))?;
+                // The gltf crate's readers assume the spec's types (a float index accessor reaches
+                // an `unreachable!`; found by fuzz/), so they are checked first.
+                use gltf::accessor::{DataType, Dimensions};
+                check_accessor(&positions, &[DataType::F32], Dimensions::Vec3, &located(&format!("{what}.attributes.POSITION")))?;
+                if let Some(indices) = prim.indices() {
+                    check_accessor(&indices, &[DataType::U8, DataType::U16, DataType::U32], Dimensions::Scalar, &located(&format!("{what}.indices")))?;
+                }
+                for (semantic, acc) in prim.attributes() {
+                    if let gltf::Semantic::TexCoords(set) = semantic {
+                        check_accessor(&acc, &[DataType::F32, DataType::U8, DataType::U16], Dimensions::Vec2, &located(&format!("{what}.attributes.TEXCOORD_{set}")))?;
+                    }
+                }
                 let count = prim.indices().map(|a| a.count()).unwrap_or(positions.count()) as u64;
                 if count % 3 != 0 {
                     return Err(err(ErrorKind::Invalid, &what, format!("{count} vertices do not make whole triangles")));
@@ -210,6 +225,15 @@ fn is_degenerate(t: &Triangle) -> bool {
     let longest = (b - a).length_squared().max((c - b).length_squared()).max((a - c).length_squared());
     let twice_area = t.cross().length();
     !(twice_area > 1e-7 * longest) || !twice_area.is_finite()
+}
+
+/// An accessor must have one of `types` and the shape `dims`, as glTF requires of its use.
+fn check_accessor(acc: &gltf::Accessor, types: &[gltf::accessor::DataType], dims: gltf::accessor::Dimensions, what: &str) -> Result<(), Error> {
+    if types.contains(&acc.data_type()) && acc.dimensions() == dims {
+        Ok(())
+    } else {
+        Err(Error::new(ErrorKind::Invalid, what, format!("accessors[{}] is {:?} {:?}; it must be {dims:?} of {types:?}", acc.index(), acc.dimensions(), acc.data_type())))
+    }
 }
 
 fn camera_from(name: String, world: Mat4, yfov: f32, aspect_ratio: Option<f32>) -> Camera {
@@ -356,15 +380,69 @@ fn read_textures(doc: &gltf::Document, base_dir: Option<&Path>, buffers: &[gltf:
     Ok(textures)
 }
 
-/// Refuses `extensionsRequired` entries radray cannot honour, before the gltf crate's own
-/// validation turns them into a less specific message.
-fn check_required_extensions(bytes: &[u8], source: &str) -> Result<(), Error> {
-    let json: Option<serde_json::Value> = if bytes.starts_with(b"glTF") {
-        gltf::Glb::from_slice(bytes).ok().and_then(|glb| serde_json::from_slice(&glb.json).ok())
-    } else {
-        serde_json::from_slice(bytes).ok()
+/// The GLB container's structure, checked before any gltf code reads it: the gltf crate's GLB
+/// parser subtracts unchecked lengths (a header length below 12 overflowed; found by fuzz/).
+fn check_glb_container(bytes: &[u8], source: &str) -> Result<(), Error> {
+    let bad = |msg: String| Err(Error::new(ErrorKind::Parse, source, format!("invalid GLB container: {msg}")));
+    let word = |at: usize| bytes.get(at..at + 4).map(|w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]) as usize);
+    let (Some(version), Some(length)) = (word(4), word(8)) else {
+        return bad(format!("the file is {} bytes, too short for a GLB header", bytes.len()));
     };
-    let Some(required) = json.as_ref().and_then(|j| j.get("extensionsRequired")).and_then(|r| r.as_array()) else {
+    if version != 2 {
+        return bad(format!("version {version}; only glTF 2 is supported"));
+    }
+    if length < 20 || length > bytes.len() {
+        return bad(format!("the header declares {length} bytes but the file holds {} (truncated?)", bytes.len()));
+    }
+    let mut at = 12;
+    let mut first = true;
+    while at < length {
+        let (Some(chunk_len), Some(kind)) = (word(at), bytes.get(at + 4..at + 8)) else {
+            return bad(format!("a chunk header at byte {at} runs past the end"));
+        };
+        if at + 8 + chunk_len > length {
+            return bad(format!("the chunk at byte {at} declares {chunk_len} bytes, past the end of the file ({length})"));
+        }
+        if first && kind != b"JSON" {
+            return bad("the first chunk is not JSON".into());
+        }
+        first = false;
+        at += 8 + chunk_len;
+    }
+    Ok(())
+}
+
+/// Checks of the raw JSON before the gltf crate sees it: `extensionsRequired` entries radray
+/// cannot honour (named, rather than the crate's less specific message), and POSITION accessor
+/// indices out of range, on which gltf-json 1.4's own validation panics (found by
+/// tests/fuzz_loader.rs).
+fn precheck_json(bytes: &[u8], source: &str) -> Result<(), Error> {
+    // Decoded lossily: gltf-json skips unknown fields without checking their UTF-8, so a file with
+    // a bad byte in an ignored string still reaches its validation and must be checked here too.
+    let text = if bytes.starts_with(b"glTF") {
+        match gltf::Glb::from_slice(bytes) {
+            Ok(glb) => String::from_utf8_lossy(&glb.json).into_owned(),
+            Err(_) => return Ok(()),
+        }
+    } else {
+        String::from_utf8_lossy(bytes).into_owned()
+    };
+    let Ok(json) = serde_json::from_str::<serde_json::Value>(&text) else { return Ok(()) };
+    let accessors = json.get("accessors").and_then(|a| a.as_array()).map_or(0, |a| a.len());
+    for (m, mesh) in json.get("meshes").and_then(|m| m.as_array()).into_iter().flatten().enumerate() {
+        for (p, prim) in mesh.get("primitives").and_then(|p| p.as_array()).into_iter().flatten().enumerate() {
+            if let Some(index) = prim.get("attributes").and_then(|a| a.get("POSITION")).and_then(|i| i.as_u64()) {
+                if index as usize >= accessors {
+                    return Err(Error::new(
+                        ErrorKind::Invalid,
+                        format!("{source}: meshes[{m}].primitives[{p}].attributes.POSITION"),
+                        format!("accessor {index} does not exist (the file has {accessors})"),
+                    ));
+                }
+            }
+        }
+    }
+    let Some(required) = json.get("extensionsRequired").and_then(|r| r.as_array()) else {
         return Ok(());
     };
     for (i, e) in required.iter().enumerate() {
@@ -399,12 +477,20 @@ fn check_views(doc: &gltf::Document, blob: Option<&[u8]>, source: &str) -> Resul
         }
     }
     for acc in doc.accessors() {
+        let what = format!("{source}: accessors[{}]", acc.index());
+        let count = acc.count() as u64;
+        // glTF requires count >= 1; the gltf crate's reader computes count - 1 unchecked (fuzz/).
+        if count == 0 {
+            return Err(Error::new(ErrorKind::Invalid, what, "count is 0; glTF requires at least 1".to_string()));
+        }
+        if acc.sparse().is_some() {
+            return Err(Error::new(ErrorKind::Unsupported, what, "sparse accessors are not supported".to_string()));
+        }
         let Some(view) = acc.view() else { continue };
         let elem = acc.size() as u64;
         let stride = view.stride().map(|s| s as u64).unwrap_or(elem);
-        let count = acc.count() as u64;
-        if count == 0 {
-            continue;
+        if stride < elem {
+            return Err(Error::new(ErrorKind::Invalid, what, format!("bufferViews[{}] has byteStride {stride}, less than the element size {elem}", view.index())));
         }
         if count > 3 * MAX_TRIANGLES {
             return Err(Error::new(ErrorKind::TooLarge, format!("{source}: accessors[{}]", acc.index()), format!("count {count} would need more memory than radray will allocate")));

@@ -206,3 +206,78 @@ fn node_transforms_apply_down_the_tree_and_mirroring_keeps_fronts() {
         assert!(t.cross().y > 0.0, "a mirroring transform must keep the front face up");
     }
 }
+
+/// Regression (tests/fuzz_loader.rs): an out-of-range POSITION accessor index made gltf-json's
+/// validation panic instead of reporting an error.
+#[test]
+fn regression_position_accessor_out_of_range_panicked_in_gltf_json() {
+    let bytes = edited(&scenes::parallel_plates(), |d| d["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(4_294_967_295u64));
+    let e = err(&bytes);
+    assert!(e.to_string().contains("meshes[0].primitives[0].attributes.POSITION"), "{e}");
+    // The same with invalid UTF-8 in a string gltf-json ignores (fuzz/ crash-3c33aaec).
+    let (mut doc, bin) = scenes::parallel_plates().to_json_and_bin();
+    doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(99);
+    doc["asset"]["copyright"] = json!("XX");
+    let mut text = serde_json::to_vec(&doc).unwrap();
+    let at = text.windows(4).position(|w| w == b"\"XX\"").unwrap();
+    text[at + 1] = 0x9d;
+    let bytes = raw_glb(&text, &bin);
+    let e = err(&bytes);
+    assert!(e.to_string().contains("attributes.POSITION"), "{e}");
+}
+
+/// A GLB of the given JSON bytes (not necessarily valid UTF-8) and binary chunk.
+fn raw_glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
+    let mut j = json.to_vec();
+    while j.len() % 4 != 0 {
+        j.push(b' ');
+    }
+    let total = 12 + 8 + j.len() + 8 + bin.len();
+    let mut out = Vec::new();
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&j);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(bin);
+    out
+}
+
+/// Regression (fuzz/, crash-9f9896ca): a GLB header declaring a total length below 12 overflowed
+/// a subtraction in the gltf crate's GLB parser.
+#[test]
+fn regression_glb_header_length_below_twelve_overflowed_in_gltf() {
+    let mut bytes = glb(&scenes::parallel_plates());
+    bytes[8..12].copy_from_slice(&0u32.to_le_bytes());
+    let e = err(&bytes);
+    assert_eq!(e.kind, ErrorKind::Parse);
+    assert!(e.to_string().contains("GLB container"), "{e}");
+    // And a chunk length running past the end.
+    let mut bytes = glb(&scenes::parallel_plates());
+    bytes[12..16].copy_from_slice(&u32::MAX.to_le_bytes());
+    assert!(err(&bytes).to_string().contains("past the end"));
+}
+
+/// Regression (fuzz/): an index accessor of floats reached an `unreachable!` in the gltf crate's
+/// index reader.
+#[test]
+fn regression_float_index_accessor_reached_unreachable_in_gltf() {
+    let bytes = edited(&scenes::parallel_plates(), |d| d["accessors"][1]["componentType"] = json!(5126));
+    let e = err(&bytes);
+    assert!(e.to_string().contains("meshes[0].primitives[0].indices"), "{e}");
+    let bytes = edited(&scenes::parallel_plates(), |d| d["accessors"][0]["type"] = json!("VEC2"));
+    assert!(err(&bytes).to_string().contains("POSITION"));
+}
+
+/// Regression (fuzz/): an accessor of count 0 underflowed `count - 1` in the gltf crate's reader.
+#[test]
+fn regression_zero_count_accessor_underflowed_in_gltf() {
+    let bytes = edited(&scenes::parallel_plates(), |d| d["accessors"][1]["count"] = json!(0));
+    let e = err(&bytes);
+    assert!(e.to_string().contains("accessors[1]") && e.to_string().contains("count is 0"), "{e}");
+    let bytes = edited(&scenes::parallel_plates(), |d| d["bufferViews"][0]["byteStride"] = json!(4));
+    assert!(err(&bytes).to_string().contains("byteStride"));
+}
