@@ -3,6 +3,7 @@
 //! Exit codes: 0 success; 1 for every user error (bad arguments included); 2 for an internal
 //! error (a panic), with a request to report it.
 
+mod checkpoint;
 mod progress;
 
 use std::path::{Path, PathBuf};
@@ -67,17 +68,40 @@ struct RenderArgs {
     /// Exposure multiplier applied to the PNG preview only.
     #[arg(long, default_value_t = 1.0)]
     exposure: f32,
+    /// Render a solution saved by `radray solve -o FILE` instead of solving (a new view of a
+    /// solved scene; the scene file must be the one it was solved from).
+    #[arg(long)]
+    solution: Option<PathBuf>,
+    #[command(flatten)]
+    checkpoint: CheckpointOptions,
     #[command(flatten)]
     solve: SolveOptions,
+}
+
+#[derive(Args)]
+struct CheckpointOptions {
+    /// Save the solver's state to FILE now and then, and on Ctrl-C; if FILE exists, resume from
+    /// it (with the same scene and options). It is removed when the solve completes.
+    #[arg(long, value_name = "FILE")]
+    checkpoint: Option<PathBuf>,
+    /// Seconds between checkpoints.
+    #[arg(long, default_value_t = 30.0)]
+    checkpoint_interval: f64,
 }
 
 #[derive(Args)]
 struct SolveArgs {
     /// The glTF scene (.gltf or .glb); the embedded Cornell box if omitted.
     scene: Option<PathBuf>,
-    /// Where to write the per-surface report (.json or .csv); printed to stdout if omitted.
+    /// Where to write the per-surface report (.json or .csv); printed to stdout if neither this
+    /// nor --output is given.
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Save the solution (view-independent) for `radray render --solution`.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    #[command(flatten)]
+    checkpoint: CheckpointOptions,
     #[command(flatten)]
     solve: SolveOptions,
 }
@@ -223,6 +247,10 @@ fn main() -> ExitCode {
     };
     match std::panic::catch_unwind(|| run(cli)) {
         Ok(Ok(())) => ExitCode::SUCCESS,
+        Ok(Err(e)) if e.downcast_ref::<Interrupted>().is_some() => {
+            eprintln!("radray: {e}");
+            ExitCode::from(130)
+        }
         Ok(Err(e)) => {
             eprintln!("radray: error: {e:#}");
             ExitCode::from(1)
@@ -256,15 +284,20 @@ fn run(cli: Cli) -> Result<()> {
         Command::Solve(args) => {
             let settings = args.solve.settings()?;
             let scene = load_scene(args.scene.as_deref(), &log, true)?;
-            let (solution, _accel) = solve(&scene, &settings, &log)?;
+            let (solution, _accel) = solve(&scene, &settings, &args.checkpoint, &log)?;
             let report = radray_radiosity::report::Report::new(&scene, &solution);
+            if let Some(path) = &args.output {
+                radray_image::atomic_write(path, |tmp| std::fs::write(tmp, solution.to_bytes(&scene))).with_context(|| format!("cannot write {}", path.display()))?;
+                log.info(format!("wrote the solution to {}", path.display()));
+            }
             match &args.report {
                 Some(path) => {
                     let text = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) { report.to_csv() } else { report.to_json() };
                     write_text(path, &text)?;
                     log.info(format!("wrote {}", path.display()));
                 }
-                None => println!("{}", report.to_json()),
+                None if args.output.is_none() => println!("{}", report.to_json()),
+                None => {}
             }
             Ok(())
         }
@@ -293,13 +326,51 @@ fn accel_for(scene: &Scene) -> radray_accel::Accel {
     radray_accel::Accel::new(&tris)
 }
 
-fn solve(scene: &Scene, settings: &Settings, log: &Log) -> Result<(radray_radiosity::RadiositySolution, radray_accel::Accel)> {
+/// Marks a solve stopped by Ctrl-C (or the test hook) with its state saved: exit code 130.
+#[derive(Debug)]
+struct Interrupted(String);
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+fn solve(scene: &Scene, settings: &Settings, checkpoint: &CheckpointOptions, log: &Log) -> Result<(radray_radiosity::RadiositySolution, radray_accel::Accel)> {
     let t = Instant::now();
     let accel = accel_for(scene);
     log.info(format!("scene {}: {} triangles, {} surfaces; BVH built in {:.3} s", scene.source, scene.triangles.len(), scene.surfaces.len(), t.elapsed().as_secs_f64()));
     log.info(plan_text(scene, settings));
     let bar = progress::Bar::new(log.quiet);
-    let solution = radray_radiosity::solve(scene, &accel, settings, &bar)?;
+    let control = checkpoint::FileControl::new(checkpoint.checkpoint.clone(), checkpoint.checkpoint_interval)?;
+    let resume = match &checkpoint.checkpoint {
+        Some(path) if path.exists() => {
+            let bytes = std::fs::read(path).with_context(|| format!("cannot read the checkpoint {}", path.display()))?;
+            let saved = radray_radiosity::persist::decode(&bytes).map_err(|e| anyhow::anyhow!("{}: cannot resume: {e}", path.display()))?;
+            log.info(format!("resuming from the checkpoint {}", path.display()));
+            Some(saved)
+        }
+        _ => None,
+    };
+    let solution = match radray_radiosity::solve_with(scene, &accel, settings, &bar, &control, resume) {
+        Ok(s) => s,
+        Err(radray_radiosity::Error::Interrupted) => {
+            control.finish_error()?;
+            let msg = match &checkpoint.checkpoint {
+                Some(p) => format!("interrupted; the solver's state is in {} (run the same command to resume)", p.display()),
+                None => "interrupted".to_string(),
+            };
+            return Err(Interrupted(msg).into());
+        }
+        Err(radray_radiosity::Error::BadFile(m)) => bail!("{}: cannot resume: {m}", checkpoint.checkpoint.as_deref().unwrap_or(Path::new("checkpoint")).display()),
+        Err(e) => return Err(e.into()),
+    };
+    control.finish_error()?;
+    if let Some(path) = &checkpoint.checkpoint {
+        let _ = std::fs::remove_file(path);
+    }
     let s = &solution.stats;
     log.info(format!(
         "pass one: {} polygons ({} merged quads), {} patches, {} elements after {} refinement round(s); {} form factors, {:.1} M visibility rays ({} of {} patch pairs unoccluded)",
@@ -412,7 +483,15 @@ fn render(args: RenderArgs, log: &Log) -> Result<()> {
         }
         (Some(h), None) => h,
     };
-    let (solution, accel) = solve(&scene, &settings, log)?;
+    let (solution, accel) = match &args.solution {
+        Some(path) => {
+            let bytes = std::fs::read(path).with_context(|| format!("cannot read the solution {}", path.display()))?;
+            let solution = radray_radiosity::RadiositySolution::from_bytes(&scene, &bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            log.info(format!("rendering the saved solution {} ({} elements), without solving", path.display(), solution.leaves.len()));
+            (solution, accel_for(&scene))
+        }
+        None => solve(&scene, &settings, &args.checkpoint, log)?,
+    };
     let t = Instant::now();
     let view = radray_trace::View::new(&camera, args.width, height);
     let samples = (args.spp as f64).sqrt().ceil() as u32;

@@ -143,3 +143,26 @@ fn mutated_scenes_never_panic() {
     println!("{total} mutants: {loaded} loaded and solved, the rest refused with an error");
     assert!(loaded > 0 && loaded < total);
 }
+
+#[test]
+fn mutated_solution_files_never_panic() {
+    let scene = radray_scene::load_slice(&std::fs::read(common::repo_path("scenes/cornell.glb")).unwrap(), "cornell.glb", None).unwrap();
+    let mut s = radray_radiosity::Settings::default();
+    s.refine.max_rounds = 1;
+    let (solution, _) = common::solve(&scene, &s);
+    let bytes = solution.to_bytes(&scene);
+    assert!(radray_radiosity::RadiositySolution::from_bytes(&scene, &bytes).is_ok());
+    let mut rng = Rng(0xF11E);
+    let mut refused = 0;
+    for i in 0..2000 {
+        let mutant = mutate_bytes(&bytes, &mut rng);
+        let result = std::panic::catch_unwind(|| radray_radiosity::RadiositySolution::from_bytes(&scene, &mutant).map(|s| s.radiosity.iter().all(|b| b.is_finite())));
+        match result {
+            Ok(Ok(finite)) => assert!(finite, "mutant {i} loaded non-finite values"),
+            Ok(Err(_)) => refused += 1,
+            Err(_) => panic!("mutant {i} of a solution file panicked the reader"),
+        }
+    }
+    println!("2000 solution mutants: {refused} refused with an error");
+    assert!(refused > 1000);
+}

@@ -16,6 +16,7 @@ pub mod adaptive;
 pub mod display;
 pub mod formfactor;
 pub mod mesh;
+pub mod persist;
 pub mod report;
 pub mod sampling;
 pub mod solve;
@@ -29,7 +30,7 @@ use radray_scene::{MaterialKind, Scene};
 use adaptive::RefineSettings;
 use formfactor::{Counters, FormFactorSettings, HemicubeTables, Row};
 use mesh::{Face, Mesh, MeshSizes};
-use solve::{SolveSettings, System};
+use solve::{SolveSettings, Start, System};
 
 /// Everything pass one can be told.
 #[derive(Clone, Copy, Debug)]
@@ -72,6 +73,10 @@ pub enum Error {
     NonFinite(String),
     /// The direct solver met a singular system.
     Singular,
+    /// A saved solution or checkpoint is corrupt, of another version, or for another scene.
+    BadFile(String),
+    /// The caller's [`Control`] asked to stop; a checkpoint was handed to it first.
+    Interrupted,
 }
 
 impl std::fmt::Display for Error {
@@ -80,6 +85,8 @@ impl std::fmt::Display for Error {
             Error::TooLarge(m) => write!(f, "too large: {m}"),
             Error::NonFinite(m) => write!(f, "non-finite value: {m}"),
             Error::Singular => write!(f, "the radiosity system is singular"),
+            Error::BadFile(m) => write!(f, "{m}"),
+            Error::Interrupted => write!(f, "interrupted"),
         }
     }
 }
@@ -96,6 +103,26 @@ pub trait Progress: Sync {
 /// Reports nothing.
 pub struct NoProgress;
 impl Progress for NoProgress {}
+
+/// How the caller steers a long solve: checkpoints and interruption (Ctrl-C). Asked after each
+/// solver sweep (or batch of shots).
+pub trait Control: Sync {
+    /// Whether to stop now; the solve then hands a checkpoint to [`Control::checkpoint`] and
+    /// returns [`Error::Interrupted`].
+    fn stop_requested(&self) -> bool {
+        false
+    }
+    /// Whether a periodic checkpoint is due.
+    fn checkpoint_due(&self) -> bool {
+        false
+    }
+    /// Receives an encoded checkpoint ([`persist`]) to store.
+    fn checkpoint(&self, _bytes: Vec<u8>) {}
+}
+
+/// Never stops, never checkpoints.
+pub struct NoControl;
+impl Control for NoControl {}
 
 /// What solving cost and found.
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -132,6 +159,9 @@ pub struct RadiositySolution {
     pub irradiance: Vec<Vec3>,
     /// Display values at each leaf's corners `[c00, c10, c11, c01]`, per element id.
     pub corners: Vec<[Vec3; 4]>,
+    /// The elements adaptive subdivision split, in order (with the sizes, they rebuild the mesh).
+    pub splits: Vec<u32>,
+    pub sizes: MeshSizes,
     pub stats: Stats,
 }
 
@@ -210,16 +240,57 @@ pub fn is_closed(scene: &Scene) -> bool {
 
 /// Runs pass one.
 pub fn solve(scene: &Scene, accel: &Accel, settings: &Settings, progress: &dyn Progress) -> Result<RadiositySolution, Error> {
-    let mut stats = Stats::default();
-    let t = Instant::now();
-    let mut mesh = Mesh::build(scene, settings.sizes);
+    solve_with(scene, accel, settings, progress, &NoControl, None)
+}
+
+fn check_size(mesh: &Mesh) -> Result<(), Error> {
     let entries = mesh.elements.len() as u64 * mesh.patches.len() as u64;
     if entries > MAX_FORM_FACTOR_ENTRIES {
         return Err(Error::TooLarge(format!(
-            "{} elements x {} patches is more form factors than radray will hold; use a larger --element-size or --patch-size",
+            "{} elements x {} patches is more form factors than radray will hold; use a larger --element-size or --patch-size (or a larger --min-element-size)",
             mesh.elements.len(),
             mesh.patches.len()
         )));
+    }
+    Ok(())
+}
+
+/// Replays saved splits on a freshly built mesh, checking each is a valid leaf to split.
+fn replay_splits(scene: &Scene, mesh: &mut Mesh, splits: &[u32]) -> Result<(), Error> {
+    for &e in splits {
+        let ok = mesh.elements.get(e as usize).is_some_and(|el| el.children.is_none() && el.level < mesh::MAX_LEVEL);
+        if !ok {
+            return Err(Error::BadFile(format!("element {e} cannot be split: the file does not match this scene's mesh")));
+        }
+        mesh.subdivide(scene, e);
+        check_size(mesh)?;
+    }
+    Ok(())
+}
+
+/// Runs pass one under `control`, resuming from `resume` (a decoded checkpoint) if given.
+pub fn solve_with(scene: &Scene, accel: &Accel, settings: &Settings, progress: &dyn Progress, control: &dyn Control, resume: Option<persist::Saved>) -> Result<RadiositySolution, Error> {
+    let mut stats = Stats::default();
+    let t = Instant::now();
+    let mut mesh = Mesh::build(scene, settings.sizes);
+    check_size(&mesh)?;
+    let scene_fp = persist::scene_fingerprint(scene);
+    let settings_fp = persist::settings_fingerprint(settings);
+    let mut splits: Vec<u32> = Vec::new();
+    let mut resume_state = None;
+    if let Some(saved) = resume {
+        let Some(state) = saved.checkpoint.clone() else {
+            return Err(Error::BadFile("this is a saved solution, not a checkpoint".into()));
+        };
+        if saved.scene_fingerprint != scene_fp {
+            return Err(Error::BadFile("the checkpoint was made for a different scene".into()));
+        }
+        if saved.settings_fingerprint != settings_fp {
+            return Err(Error::BadFile("the checkpoint was made with different settings; resume with the same options".into()));
+        }
+        replay_splits(scene, &mut mesh, &saved.splits)?;
+        splits = saved.splits.clone();
+        resume_state = Some((state, saved.radiosity));
     }
     stats.polygons = mesh.polygons.len();
     stats.merged_quads = mesh.merged_quads;
@@ -253,49 +324,81 @@ pub fn solve(scene: &Scene, accel: &Accel, settings: &Settings, progress: &dyn P
     };
     compute(&mesh, &leaves, &mut rows_by_element, &mut form_factor_time);
 
-    let t = Instant::now();
-    let mut solution = System::new(&mesh, &leaves, &rows_by_element).solve(&settings.solve, None)?;
-    stats.iterations += solution.iterations;
-    solve_time += t.elapsed();
-
-    for _round in 0..settings.refine.max_rounds {
+    // The state each round starts from: a checkpoint's, or emission (round 0), or the parents'
+    // converged values (later rounds).
+    let (mut round, mut start_b, mut start_unshot, mut start_iterations) = match resume_state {
+        Some((state, b)) => {
+            if b.len() != leaves.len() {
+                return Err(Error::BadFile(format!("the checkpoint holds {} elements but the mesh has {}", b.len(), leaves.len())));
+            }
+            (state.round, Some(b), state.unshot, state.iterations as usize)
+        }
+        None => (0, None, None, 0),
+    };
+    if let Some(u) = &start_unshot {
+        if u.len() != mesh.patches.len() {
+            return Err(Error::BadFile("the checkpoint's progressive state does not match the mesh".into()));
+        }
+    }
+    let solution = loop {
+        let t = Instant::now();
         let system = System::new(&mesh, &leaves, &rows_by_element);
-        // Refinement compares the converged solution without the ambient display term.
+        let mut hook = |b: &[DVec3], unshot: Option<&[DVec3]>, iterations: usize| -> bool {
+            let stop = control.stop_requested();
+            if stop || control.checkpoint_due() {
+                let saved = persist::Saved {
+                    checkpoint: Some(persist::SolverState { round, iterations: iterations as u64, unshot: unshot.map(<[DVec3]>::to_vec) }),
+                    scene_fingerprint: scene_fp,
+                    settings_fingerprint: settings_fp,
+                    patch_size: settings.sizes.patch,
+                    element_size: settings.sizes.element,
+                    splits: splits.clone(),
+                    radiosity: b.to_vec(),
+                    irradiance: vec![DVec3::ZERO; b.len()],
+                };
+                control.checkpoint(persist::encode(&saved));
+            }
+            stop
+        };
+        let start = Start { radiosity: start_b.as_deref(), unshot: start_unshot.as_deref(), iterations: start_iterations };
+        let solution = system.solve(&settings.solve, start, &mut hook)?;
+        stats.iterations += solution.iterations - start_iterations;
+        solve_time += t.elapsed();
+        if solution.interrupted {
+            return Err(Error::Interrupted);
+        }
+        if round >= settings.refine.max_rounds {
+            break solution;
+        }
+        // Refinement compares the converged solution.
         let irradiance = system.irradiance(&solution.radiosity);
         let split = adaptive::select(&mesh, &leaves, &solution.radiosity, &irradiance, &settings.refine);
         if split.is_empty() {
-            break;
+            break solution;
         }
         stats.refinement_rounds += 1;
         stats.refined_elements += split.len();
-        let mut parent_value = std::collections::HashMap::new();
-        for (k, &e) in leaves.iter().enumerate() {
-            parent_value.insert(e, solution.radiosity[k]);
-        }
+        let mut value: std::collections::HashMap<u32, DVec3> = leaves.iter().copied().zip(solution.radiosity.iter().copied()).collect();
         let mut children = Vec::with_capacity(split.len() * 4);
         for &e in &split {
             let first = mesh.subdivide(scene, e);
             for c in first..first + 4 {
                 children.push(c);
-                parent_value.insert(c, parent_value[&e]);
+                value.insert(c, value[&e]);
             }
         }
-        let entries = mesh.elements.len() as u64 * mesh.patches.len() as u64;
-        if entries > MAX_FORM_FACTOR_ENTRIES {
-            return Err(Error::TooLarge("refinement would exceed the form-factor memory limit; raise --min-element-size".into()));
-        }
+        splits.extend_from_slice(&split);
+        check_size(&mesh)?;
         compute(&mesh, &children, &mut rows_by_element, &mut form_factor_time);
         for &e in &split {
             rows_by_element[e as usize] = Row::new();
         }
         leaves = mesh.leaves();
-        let start: Vec<DVec3> = leaves.iter().map(|e| parent_value[e]).collect();
-        let t = Instant::now();
-        let solve_settings = SolveSettings { ..settings.solve };
-        solution = System::new(&mesh, &leaves, &rows_by_element).solve(&solve_settings, Some(&start))?;
-        stats.iterations += solution.iterations;
-        solve_time += t.elapsed();
-    }
+        start_b = Some(leaves.iter().map(|e| value[e]).collect());
+        start_unshot = None;
+        start_iterations = 0;
+        round += 1;
+    };
 
     let system = System::new(&mesh, &leaves, &rows_by_element);
     let irradiance = system.irradiance(&solution.radiosity);
@@ -308,20 +411,70 @@ pub fn solve(scene: &Scene, accel: &Accel, settings: &Settings, progress: &dyn P
     stats.converged = solution.converged;
     stats.time_form_factors_s = secs(form_factor_time);
     stats.time_solve_s = secs(solve_time);
-
     let t = Instant::now();
-    let corners_leaf = display::corner_values(&mesh, &leaves, &solution.radiosity);
+    let mut result = assemble(mesh, leaves, &solution.radiosity, &irradiance, splits, settings.sizes, stats);
+    result.stats.time_display_s = secs(t.elapsed());
+    Ok(result)
+}
+
+/// A solution from per-leaf values: display corners computed, values placed by element id.
+fn assemble(mesh: Mesh, leaves: Vec<u32>, radiosity: &[DVec3], irradiance: &[DVec3], splits: Vec<u32>, sizes: MeshSizes, stats: Stats) -> RadiositySolution {
+    // Display values come from the f32 values the solution keeps, so a solution saved and loaded
+    // again displays bit-identically.
+    let kept: Vec<DVec3> = radiosity.iter().map(|v| v.as_vec3().as_dvec3()).collect();
+    let corners_leaf = display::corner_values(&mesh, &leaves, &kept);
     let n = mesh.elements.len();
-    let mut radiosity = vec![Vec3::ZERO; n];
-    let mut irr = vec![Vec3::ZERO; n];
+    let mut b = vec![Vec3::ZERO; n];
+    let mut h = vec![Vec3::ZERO; n];
     let mut corners = vec![[Vec3::ZERO; 4]; n];
     for (k, &e) in leaves.iter().enumerate() {
-        radiosity[e as usize] = solution.radiosity[k].as_vec3();
-        irr[e as usize] = irradiance[k].as_vec3();
+        b[e as usize] = radiosity[k].as_vec3();
+        h[e as usize] = irradiance[k].as_vec3();
         corners[e as usize] = corners_leaf[k];
     }
-    stats.time_display_s = secs(t.elapsed());
-    Ok(RadiositySolution { mesh, leaves, radiosity, irradiance: irr, corners, stats })
+    RadiositySolution { mesh, leaves, radiosity: b, irradiance: h, corners, splits, sizes, stats }
+}
+
+impl RadiositySolution {
+    /// Encodes the solution for `radray solve -o` (see [`persist`]).
+    pub fn to_bytes(&self, scene: &Scene) -> Vec<u8> {
+        persist::encode(&persist::Saved {
+            checkpoint: None,
+            scene_fingerprint: persist::scene_fingerprint(scene),
+            settings_fingerprint: 0,
+            patch_size: self.sizes.patch,
+            element_size: self.sizes.element,
+            splits: self.splits.clone(),
+            radiosity: self.leaves.iter().map(|&e| self.radiosity[e as usize].as_dvec3()).collect(),
+            irradiance: self.leaves.iter().map(|&e| self.irradiance[e as usize].as_dvec3()).collect(),
+        })
+    }
+
+    /// Rebuilds a saved solution for `scene`, without solving: the mesh is rebuilt from the saved
+    /// sizes and splits, and the values placed on its leaves.
+    pub fn from_bytes(scene: &Scene, bytes: &[u8]) -> Result<RadiositySolution, Error> {
+        let saved = persist::decode(bytes)?;
+        if saved.checkpoint.is_some() {
+            return Err(Error::BadFile("this is a solver checkpoint, not a finished solution; resume it with --checkpoint".into()));
+        }
+        if saved.scene_fingerprint != persist::scene_fingerprint(scene) {
+            return Err(Error::BadFile("the solution was made for a different scene (or the scene changed since)".into()));
+        }
+        let sizes = MeshSizes { patch: saved.patch_size, element: saved.element_size };
+        let mut mesh = Mesh::build(scene, sizes);
+        check_size(&mesh)?;
+        replay_splits(scene, &mut mesh, &saved.splits)?;
+        let leaves = mesh.leaves();
+        if saved.radiosity.len() != leaves.len() {
+            return Err(Error::BadFile(format!("the solution holds {} elements but the rebuilt mesh has {}", saved.radiosity.len(), leaves.len())));
+        }
+        // Finite f64 values beyond f32's range would become infinities in the solution.
+        if saved.radiosity.iter().chain(&saved.irradiance).any(|v| v.min_element() < 0.0 || v.max_element() > f32::MAX as f64) {
+            return Err(Error::BadFile("radiosity in the file is negative or out of range".into()));
+        }
+        let stats = Stats { polygons: mesh.polygons.len(), patches: mesh.patches.len(), elements: leaves.len(), merged_quads: mesh.merged_quads, converged: true, ..Stats::default() };
+        Ok(assemble(mesh, leaves, &saved.radiosity, &saved.irradiance, saved.splits, sizes, stats))
+    }
 }
 
 fn secs(d: Duration) -> f64 {

@@ -45,7 +45,7 @@ pub(super) fn solve(sys: &System) -> Result<Solution, crate::Error> {
             out[e][c] = x[e];
         }
     }
-    Ok(Solution { radiosity: out, iterations: 1, error_estimate: 0.0, converged: true })
+    Ok(Solution { radiosity: out, iterations: 1, error_estimate: 0.0, converged: true, interrupted: false })
 }
 
 /// Solves A x = b in place (A is row-major n x n and is overwritten).

@@ -3,17 +3,18 @@
 
 use glam::DVec3;
 
-use super::{Solution, SolveSettings, System};
+use super::{Solution, SolveSettings, Start, StepHook, System};
 
-pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Option<&[DVec3]>) -> Solution {
-    let mut b: Vec<DVec3> = match start {
+pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Start, hook: StepHook) -> Solution {
+    let mut b: Vec<DVec3> = match start.radiosity {
         Some(s) => s.to_vec(),
         None => sys.emission.clone(),
     };
     let mut pb = sys.patch_radiosity(&b);
     let gain = sys.bounce_gain();
     let mut error = f64::INFINITY;
-    let mut iterations = 0;
+    let mut iterations = start.iterations;
+    let mut interrupted = false;
     while iterations < settings.max_iterations {
         iterations += 1;
         let mut change = 0.0;
@@ -31,6 +32,10 @@ pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Option<&[DVec
         if error < settings.tolerance {
             break;
         }
+        if hook(&b, None, iterations) {
+            interrupted = true;
+            break;
+        }
     }
-    Solution { radiosity: b, iterations, error_estimate: error, converged: error < settings.tolerance }
+    Solution { radiosity: b, iterations, error_estimate: error, converged: error < settings.tolerance, interrupted }
 }

@@ -67,6 +67,20 @@ pub struct System<'a> {
     pub patch_area: Vec<f64>,
 }
 
+/// Where a solve starts: from scratch (emission) or from a saved or refined state.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Start<'a> {
+    pub radiosity: Option<&'a [DVec3]>,
+    /// Progressive refinement's unshot radiosity per patch, when resuming it.
+    pub unshot: Option<&'a [DVec3]>,
+    /// Sweeps (or shots) already done.
+    pub iterations: usize,
+}
+
+/// Called after each sweep (or batch of shots) that did not converge, with the radiosity, the
+/// unshot radiosity (progressive) and the iterations done; returns true to stop there.
+pub type StepHook<'h> = &'h mut dyn FnMut(&[DVec3], Option<&[DVec3]>, usize) -> bool;
+
 /// What a solver returns.
 #[derive(Clone, Debug)]
 pub struct Solution {
@@ -76,6 +90,8 @@ pub struct Solution {
     /// The final estimate of the remaining relative error.
     pub error_estimate: f64,
     pub converged: bool,
+    /// The step hook asked to stop before convergence.
+    pub interrupted: bool,
 }
 
 impl<'a> System<'a> {
@@ -143,10 +159,10 @@ impl<'a> System<'a> {
         b.iter().zip(&self.area).map(|(v, a)| v.abs().element_sum() * a).sum()
     }
 
-    pub fn solve(&self, settings: &SolveSettings, start: Option<&[DVec3]>) -> Result<Solution, crate::Error> {
+    pub fn solve(&self, settings: &SolveSettings, start: Start, hook: StepHook) -> Result<Solution, crate::Error> {
         let solution = match settings.solver {
-            Solver::GaussSeidel => gauss_seidel::solve(self, settings, start),
-            Solver::Progressive => progressive::solve(self, settings),
+            Solver::GaussSeidel => gauss_seidel::solve(self, settings, start, hook),
+            Solver::Progressive => progressive::solve(self, settings, start, hook),
             Solver::Direct => direct::solve(self)?,
         };
         if let Some(k) = solution.radiosity.iter().position(|b| !b.is_finite()) {

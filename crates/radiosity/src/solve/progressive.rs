@@ -5,9 +5,9 @@
 
 use glam::DVec3;
 
-use super::{Solution, SolveSettings, System};
+use super::{Solution, SolveSettings, Start, StepHook, System};
 
-pub(super) fn solve(sys: &System, settings: &SolveSettings) -> Solution {
+pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Start, hook: StepHook) -> Solution {
     let patches = sys.patch_area.len();
     // Columns of the form-factor matrix: for each patch, who receives from it.
     let mut columns: Vec<Vec<(u32, f32)>> = vec![Vec::new(); patches];
@@ -16,13 +16,14 @@ pub(super) fn solve(sys: &System, settings: &SolveSettings) -> Solution {
             columns[j as usize].push((k as u32, f));
         }
     }
-    let mut b = sys.emission.clone();
-    let mut unshot = sys.patch_radiosity(&b);
+    let mut b = start.radiosity.map(<[DVec3]>::to_vec).unwrap_or_else(|| sys.emission.clone());
+    let mut unshot = start.unshot.map(<[DVec3]>::to_vec).unwrap_or_else(|| sys.patch_radiosity(&b));
     let power = |u: &DVec3, a: f64| u.abs().element_sum() * a;
     let gain = sys.bounce_gain();
     let max_shots = settings.max_iterations.saturating_mul(patches.max(1));
-    let mut shots = 0;
+    let mut shots = start.iterations;
     let mut error;
+    let mut interrupted = false;
     loop {
         // Measure now and then: the full sums cost as much as a shot.
         if shots % 16 == 0 {
@@ -30,6 +31,10 @@ pub(super) fn solve(sys: &System, settings: &SolveSettings) -> Solution {
             let total = sys.total_power(&b);
             error = if total > 0.0 { unshot_power / total * gain } else { 0.0 };
             if error < settings.tolerance || shots >= max_shots {
+                break;
+            }
+            if shots > start.iterations && hook(&b, Some(&unshot), shots) {
+                interrupted = true;
                 break;
             }
         }
@@ -50,7 +55,7 @@ pub(super) fn solve(sys: &System, settings: &SolveSettings) -> Solution {
         }
         shots += 1;
     }
-    if settings.ambient {
+    if settings.ambient && !interrupted {
         let total_area: f64 = sys.patch_area.iter().sum();
         let rho = sys.mean_reflectance();
         let mean_unshot = unshot.iter().zip(&sys.patch_area).map(|(u, a)| *u * *a).sum::<DVec3>() / total_area.max(f64::MIN_POSITIVE);
@@ -59,5 +64,5 @@ pub(super) fn solve(sys: &System, settings: &SolveSettings) -> Solution {
             *v += sys.reflectance[k] * ambient;
         }
     }
-    Solution { radiosity: b, iterations: shots, error_estimate: error, converged: error < settings.tolerance }
+    Solution { radiosity: b, iterations: shots, error_estimate: error, converged: error < settings.tolerance, interrupted }
 }

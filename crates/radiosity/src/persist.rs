@@ -1,0 +1,221 @@
+//! Saved solutions and solver checkpoints: a small versioned binary format.
+//!
+//! A file holds what rebuilds a [`crate::RadiositySolution`] for the scene it was made from: the
+//! scene's fingerprint, the mesh sizes and the ordered element splits of adaptive subdivision
+//! (the mesh is rebuilt deterministically from these), and each leaf's radiosity and
+//! irradiance. A checkpoint also holds the solver's state, so that a resumed solve continues
+//! exactly where it stopped: form factors are recomputed (they are seeded from element and patch
+//! indices, so they come out identical) and the final result equals an uninterrupted run's.
+//! This module encodes and decodes bytes; the caller reads and writes files.
+//!
+//! Layout (little-endian): magic `RADRAY\0S`, version u32, kind u8 (0 solution, 1 checkpoint),
+//! scene fingerprint u64, settings fingerprint u64, patch size f64, element size f64, split
+//! count u32 and splits u32..., leaf count u32 and per leaf radiosity then irradiance as 6 f64;
+//! a checkpoint adds round u32, sweeps done u64, and an unshot flag u8 with, if set, 3 f64 per
+//! patch count u32 entries.
+
+use glam::DVec3;
+use radray_scene::Scene;
+
+use crate::{Error, Settings};
+
+const MAGIC: &[u8; 8] = b"RADRAY\0S";
+/// The format version; files of another version are refused.
+pub const VERSION: u32 = 1;
+
+/// What a file holds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Saved {
+    pub checkpoint: Option<SolverState>,
+    pub scene_fingerprint: u64,
+    pub settings_fingerprint: u64,
+    pub patch_size: f64,
+    pub element_size: f64,
+    /// Elements split by adaptive subdivision, in order.
+    pub splits: Vec<u32>,
+    /// Per leaf (in leaf order): radiosity and irradiance.
+    pub radiosity: Vec<DVec3>,
+    pub irradiance: Vec<DVec3>,
+}
+
+/// Where an interrupted solve stood.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolverState {
+    /// Refinement round (0 = the first solve).
+    pub round: u32,
+    /// Sweeps (or shots) done in this round.
+    pub iterations: u64,
+    /// Progressive refinement's unshot radiosity per patch.
+    pub unshot: Option<Vec<DVec3>>,
+}
+
+/// FNV-1a, 64 bits: a stable fingerprint (not a cryptographic one).
+struct Fnv(u64);
+impl Fnv {
+    fn new() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+    fn bytes(&mut self, b: &[u8]) {
+        for &x in b {
+            self.0 = (self.0 ^ x as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    fn f32(&mut self, v: f32) {
+        self.bytes(&v.to_bits().to_le_bytes());
+    }
+    fn f64(&mut self, v: f64) {
+        self.bytes(&v.to_bits().to_le_bytes());
+    }
+}
+
+/// A fingerprint of everything in a scene that pass one reads.
+pub fn scene_fingerprint(scene: &Scene) -> u64 {
+    let mut h = Fnv::new();
+    for t in &scene.triangles {
+        for p in t.positions {
+            p.to_array().iter().for_each(|c| h.f32(*c));
+        }
+        h.bytes(&t.surface.to_le_bytes());
+    }
+    for s in &scene.surfaces {
+        h.bytes(&s.material.to_le_bytes());
+    }
+    for m in &scene.materials {
+        h.bytes(m.kind.label().as_bytes());
+        m.base_color.to_array().iter().chain(m.emission.to_array().iter()).for_each(|c| h.f32(*c));
+        h.bytes(&[m.double_sided as u8, m.base_color_texture.is_some() as u8]);
+    }
+    for t in &scene.textures {
+        t.texels.iter().take(4096).for_each(|c| c.to_array().iter().for_each(|x| h.f32(*x)));
+    }
+    h.0
+}
+
+/// A fingerprint of the settings a resumed solve must share with the interrupted one.
+pub fn settings_fingerprint(s: &Settings) -> u64 {
+    let mut h = Fnv::new();
+    h.bytes(format!("{:?}", s).as_bytes());
+    h.f64(0.0);
+    h.0
+}
+
+/// Encodes a saved solution or checkpoint.
+pub fn encode(saved: &Saved) -> Vec<u8> {
+    let mut out = Vec::with_capacity(64 + saved.splits.len() * 4 + saved.radiosity.len() * 48);
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&VERSION.to_le_bytes());
+    out.push(saved.checkpoint.is_some() as u8);
+    out.extend_from_slice(&saved.scene_fingerprint.to_le_bytes());
+    out.extend_from_slice(&saved.settings_fingerprint.to_le_bytes());
+    out.extend_from_slice(&saved.patch_size.to_le_bytes());
+    out.extend_from_slice(&saved.element_size.to_le_bytes());
+    out.extend_from_slice(&(saved.splits.len() as u32).to_le_bytes());
+    saved.splits.iter().for_each(|s| out.extend_from_slice(&s.to_le_bytes()));
+    out.extend_from_slice(&(saved.radiosity.len() as u32).to_le_bytes());
+    for (b, h) in saved.radiosity.iter().zip(&saved.irradiance) {
+        b.to_array().iter().chain(h.to_array().iter()).for_each(|c| out.extend_from_slice(&c.to_le_bytes()));
+    }
+    if let Some(state) = &saved.checkpoint {
+        out.extend_from_slice(&state.round.to_le_bytes());
+        out.extend_from_slice(&state.iterations.to_le_bytes());
+        match &state.unshot {
+            Some(u) => {
+                out.push(1);
+                out.extend_from_slice(&(u.len() as u32).to_le_bytes());
+                u.iter().for_each(|v| v.to_array().iter().for_each(|c| out.extend_from_slice(&c.to_le_bytes())));
+            }
+            None => out.push(0),
+        }
+    }
+    out
+}
+
+/// Reads `bytes`, refusing anything that is not a complete file of this version.
+pub fn decode(bytes: &[u8]) -> Result<Saved, Error> {
+    let mut r = Reader { bytes, at: 0 };
+    if r.take(8)? != MAGIC {
+        return Err(Error::BadFile("not a radray solution file".into()));
+    }
+    let version = r.u32()?;
+    if version != VERSION {
+        return Err(Error::BadFile(format!("format version {version}; this radray reads version {VERSION} (solve the scene again)")));
+    }
+    let kind = r.u8()?;
+    if kind > 1 {
+        return Err(Error::BadFile(format!("unknown kind {kind}")));
+    }
+    let scene_fingerprint = r.u64()?;
+    let settings_fingerprint = r.u64()?;
+    let patch_size = r.f64()?;
+    let element_size = r.f64()?;
+    if !(patch_size > 0.0 && patch_size <= 1.0 && element_size > 0.0 && element_size <= 1.0) {
+        return Err(Error::BadFile("mesh sizes out of range".into()));
+    }
+    let splits = (0..r.count(4)?).map(|_| r.u32()).collect::<Result<Vec<_>, _>>()?;
+    let leaves = r.count(48)?;
+    let mut radiosity = Vec::with_capacity(leaves);
+    let mut irradiance = Vec::with_capacity(leaves);
+    for _ in 0..leaves {
+        radiosity.push(r.dvec3()?);
+        irradiance.push(r.dvec3()?);
+    }
+    let checkpoint = if kind == 1 {
+        let round = r.u32()?;
+        let iterations = r.u64()?;
+        let unshot = match r.u8()? {
+            0 => None,
+            1 => Some((0..r.count(24)?).map(|_| r.dvec3()).collect::<Result<Vec<_>, _>>()?),
+            x => return Err(Error::BadFile(format!("bad unshot flag {x}"))),
+        };
+        Some(SolverState { round, iterations, unshot })
+    } else {
+        None
+    };
+    if r.at != bytes.len() {
+        return Err(Error::BadFile(format!("{} unexpected bytes at the end", bytes.len() - r.at)));
+    }
+    Ok(Saved { checkpoint, scene_fingerprint, settings_fingerprint, patch_size, element_size, splits, radiosity, irradiance })
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    at: usize,
+}
+
+impl Reader<'_> {
+    fn take(&mut self, n: usize) -> Result<&[u8], Error> {
+        let end = self.at.checked_add(n).filter(|&e| e <= self.bytes.len()).ok_or_else(|| Error::BadFile("truncated".into()))?;
+        let s = &self.bytes[self.at..end];
+        self.at = end;
+        Ok(s)
+    }
+    fn u8(&mut self) -> Result<u8, Error> {
+        Ok(self.take(1)?[0])
+    }
+    fn u32(&mut self) -> Result<u32, Error> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
+    }
+    fn u64(&mut self) -> Result<u64, Error> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap()))
+    }
+    fn f64(&mut self) -> Result<f64, Error> {
+        let v = f64::from_le_bytes(self.take(8)?.try_into().unwrap());
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(Error::BadFile("a non-finite number".into()))
+        }
+    }
+    fn dvec3(&mut self) -> Result<DVec3, Error> {
+        Ok(DVec3::new(self.f64()?, self.f64()?, self.f64()?))
+    }
+    /// A count of items of `size` bytes each, refused if the rest of the file cannot hold them
+    /// (so a corrupt count never allocates).
+    fn count(&mut self, size: usize) -> Result<usize, Error> {
+        let n = self.u32()? as usize;
+        if n.saturating_mul(size) > self.bytes.len() - self.at {
+            return Err(Error::BadFile(format!("a count of {n} is more than the file holds")));
+        }
+        Ok(n)
+    }
+}

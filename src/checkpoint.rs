@@ -1,0 +1,64 @@
+//! Checkpoints on disk for `--checkpoint FILE`, and Ctrl-C: the binary's side of
+//! `radray_radiosity::Control`.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Result};
+
+pub struct FileControl {
+    path: Option<PathBuf>,
+    interval: Duration,
+    last: Mutex<Instant>,
+    stop: Arc<AtomicBool>,
+    /// `RADRAY_TEST_STOP_AFTER=N`: behave as if Ctrl-C came after N solver sweeps. For tests of
+    /// resuming, which need an interruption at a known point.
+    stop_after: Option<usize>,
+    steps: AtomicUsize,
+    error: Mutex<Option<String>>,
+}
+
+impl FileControl {
+    pub fn new(path: Option<PathBuf>, interval_s: f64) -> Result<FileControl> {
+        if !(interval_s.is_finite() && interval_s >= 0.0) {
+            bail!("--checkpoint-interval {interval_s} must be zero or positive");
+        }
+        let stop = Arc::new(AtomicBool::new(false));
+        if path.is_some() {
+            let flag = stop.clone();
+            // Only one handler per process; a second solve in one run keeps the first.
+            let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+        }
+        let stop_after = std::env::var("RADRAY_TEST_STOP_AFTER").ok().and_then(|v| v.parse().ok());
+        Ok(FileControl { path, interval: Duration::from_secs_f64(interval_s), last: Mutex::new(Instant::now()), stop, stop_after, steps: AtomicUsize::new(0), error: Mutex::new(None) })
+    }
+
+    /// An error met while writing a checkpoint, reported once the solve returns.
+    pub fn finish_error(&self) -> Result<()> {
+        match self.error.lock().unwrap().take() {
+            Some(e) => bail!(e),
+            None => Ok(()),
+        }
+    }
+}
+
+impl radray_radiosity::Control for FileControl {
+    fn stop_requested(&self) -> bool {
+        let steps = self.steps.fetch_add(1, Ordering::SeqCst) + 1;
+        self.stop.load(Ordering::SeqCst) || self.stop_after.is_some_and(|n| steps >= n)
+    }
+
+    fn checkpoint_due(&self) -> bool {
+        self.path.is_some() && self.last.lock().unwrap().elapsed() >= self.interval
+    }
+
+    fn checkpoint(&self, bytes: Vec<u8>) {
+        let Some(path) = &self.path else { return };
+        if let Err(e) = radray_image::atomic_write(path, |tmp| std::fs::write(tmp, &bytes)) {
+            *self.error.lock().unwrap() = Some(format!("cannot write the checkpoint {}: {e}", path.display()));
+        }
+        *self.last.lock().unwrap() = Instant::now();
+    }
+}

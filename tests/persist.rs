@@ -1,0 +1,100 @@
+//! Saved solutions and checkpoints: a new view of a solved scene without solving again, resuming
+//! an interrupted solve with the same final result, and clear errors for bad files.
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+fn radray() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_radray"))
+}
+
+fn run(cmd: &mut Command) -> (i32, String) {
+    let out = cmd.output().expect("radray runs");
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+fn layer(path: &Path) -> Vec<u32> {
+    radray_image::exr_io::read_layer(path, "combined").unwrap().pixels.iter().flat_map(|p| p.to_array().map(f32::to_bits)).collect()
+}
+
+#[test]
+fn rendering_a_saved_solution_gives_the_same_image() {
+    let dir = common::scratch("persist_render");
+    let sol = dir.join("cornell.rrs");
+    let (code, err) = run(radray().arg("solve").arg("-o").arg(&sol));
+    assert_eq!(code, 0, "{err}");
+    let (code, err) = run(radray().args(["render", "--width", "48", "-o"]).arg(dir.join("direct.exr")));
+    assert_eq!(code, 0, "{err}");
+    let (code, err) = run(radray().args(["render", "--width", "48", "--solution"]).arg(&sol).arg("-o").arg(dir.join("saved.exr")));
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("without solving"), "{err}");
+    assert!(layer(&dir.join("direct.exr")) == layer(&dir.join("saved.exr")), "a saved solution renders bit-identically");
+}
+
+fn report_values(path: &Path) -> Vec<u64> {
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    v["surfaces"].as_array().unwrap().iter().flat_map(|s| s["radiosity"].as_array().unwrap().iter().chain(s["irradiance"].as_array().unwrap()).map(|x| x.as_f64().unwrap().to_bits()).collect::<Vec<_>>()).collect()
+}
+
+#[test]
+fn an_interrupted_solve_resumes_to_the_same_result() {
+    let dir = common::scratch("persist_resume");
+    // A coarser mesh than the default keeps this quick; it still refines for three rounds.
+    let coarse = ["--element-size", "0.05", "--patch-size", "0.15"];
+    for (solver, stops) in [("gauss-seidel", ["3", "8"]), ("progressive", ["40", "200"])] {
+        let whole = dir.join(format!("whole-{solver}.json"));
+        let (code, err) = run(radray().args(["solve", "--solver", solver]).args(coarse).arg("--report").arg(&whole));
+        assert_eq!(code, 0, "{err}");
+        for stop_after in stops {
+            let cp = dir.join(format!("{solver}-{stop_after}.ckpt"));
+            let resumed = dir.join(format!("resumed-{solver}-{stop_after}.json"));
+            let (code, err) = run(radray().args(["solve", "--solver", solver]).args(coarse).arg("--checkpoint").arg(&cp).arg("--report").arg(&resumed).env("RADRAY_TEST_STOP_AFTER", stop_after));
+            assert_eq!(code, 130, "an interruption exits 130: {err}");
+            assert!(err.contains("run the same command to resume"), "{err}");
+            assert!(cp.exists() && !resumed.exists());
+            let (code, err) = run(radray().args(["solve", "--solver", solver]).args(coarse).arg("--checkpoint").arg(&cp).arg("--report").arg(&resumed));
+            assert_eq!(code, 0, "{err}");
+            assert!(err.contains("resuming from the checkpoint"), "{err}");
+            assert!(!cp.exists(), "a completed solve removes its checkpoint");
+            assert_eq!(report_values(&whole), report_values(&resumed), "{solver} stopped after {stop_after} steps and resumed differs from an uninterrupted run");
+        }
+        // Resuming with other options is refused, not silently mixed.
+        let cp = dir.join(format!("{solver}-mismatch.ckpt"));
+        let (code, _) = run(radray().args(["solve", "--solver", solver]).args(coarse).arg("--checkpoint").arg(&cp).env("RADRAY_TEST_STOP_AFTER", "2"));
+        assert_eq!(code, 130);
+        let (code, err) = run(radray().args(["solve", "--solver", solver, "--tolerance", "0.01"]).args(coarse).arg("--checkpoint").arg(&cp));
+        assert_eq!(code, 1);
+        assert!(err.contains("different settings"), "{err}");
+    }
+}
+
+#[test]
+fn bad_solution_files_are_clear_errors() {
+    let dir = common::scratch("persist_bad");
+    let sol = dir.join("cornell.rrs");
+    let (code, err) = run(radray().arg("solve").arg("-o").arg(&sol));
+    assert_eq!(code, 0, "{err}");
+    let bytes = std::fs::read(&sol).unwrap();
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("truncated.rrs", bytes[..bytes.len() / 2].to_vec(), "truncated"),
+        ("garbage.rrs", b"hello, world".to_vec(), "not a radray solution file"),
+        ("stale.rrs", { let mut b = bytes.clone(); b[8] = 99; b }, "format version"),
+    ];
+    for (name, content, needle) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, content).unwrap();
+        let (code, err) = run(radray().args(["render", "--width", "8", "--solution"]).arg(&path).arg("-o").arg(dir.join("x.exr")));
+        assert_eq!(code, 1, "{err}");
+        assert!(err.contains(name) && err.contains(needle), "{name}: {err}");
+    }
+    // A solution of another scene.
+    let (code, err) = run(radray().arg("render").arg(common::repo_path("scenes/furnace.glb")).args(["--width", "8", "--solution"]).arg(&sol).arg("-o").arg(dir.join("x.exr")));
+    assert_eq!(code, 1);
+    assert!(err.contains("different scene"), "{err}");
+    // A finished solution is not a checkpoint.
+    let (code, err) = run(radray().arg("solve").arg("--checkpoint").arg(&sol));
+    assert_eq!(code, 1);
+    assert!(err.contains("not a checkpoint"), "{err}");
+}
