@@ -39,6 +39,9 @@ enum Command {
     Render(RenderArgs),
     /// Solve a scene and write per-surface figures (JSON, or CSV if the name ends in .csv).
     Solve(SolveArgs),
+    /// Compare two EXR images: mean ratio, RMSE, relative RMSE, max error, share of pixels off by
+    /// more than 5%, FLIP, and a false-colour difference picture.
+    Compare(CompareArgs),
     /// Describe a scene: meshes, triangles, materials, emitters, camera and what would be simulated.
     Info {
         /// The glTF scene (.gltf or .glb); the embedded Cornell box if omitted.
@@ -104,6 +107,26 @@ struct SolveArgs {
     checkpoint: CheckpointOptions,
     #[command(flatten)]
     solve: SolveOptions,
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    /// The image to judge (an EXR file).
+    test: PathBuf,
+    /// The reference image (an EXR file).
+    reference: PathBuf,
+    /// The test image's layer (`layer.R/G/B`); an empty name reads plain `R/G/B`.
+    #[arg(long, default_value = "combined")]
+    layer: String,
+    /// The reference's layer (default: plain `R/G/B` if it has them, else the same as --layer).
+    #[arg(long)]
+    reference_layer: Option<String>,
+    /// Compare averages of blocks of this many pixels a side (so a reference's noise does not count).
+    #[arg(long, default_value_t = 1)]
+    block: usize,
+    /// Write a false-colour difference picture here (.png); blue is none, red 10% of the mean.
+    #[arg(long)]
+    diff: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -302,6 +325,7 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Render(args) => render(args, &log),
+        Command::Compare(args) => compare(args),
     }
 }
 
@@ -517,6 +541,42 @@ fn render(args: RenderArgs, log: &Log) -> Result<()> {
     let png = args.output.with_extension("png");
     radray_image::png::write(&png, &frame.radiosity, args.exposure).with_context(|| format!("cannot write {}", png.display()))?;
     log.info(format!("wrote {} (layers combined, radiosity; AOVs depth, normal, albedo, element) and {}", args.output.display(), png.display()));
+    Ok(())
+}
+
+fn compare(args: CompareArgs) -> Result<()> {
+    use radray_image::exr_io::{read_channels, read_layer};
+    if args.block == 0 {
+        bail!("--block must be at least 1");
+    }
+    let test = read_layer(&args.test, &args.layer)?;
+    let ref_layer = match &args.reference_layer {
+        Some(l) => l.clone(),
+        None => {
+            let (_, _, channels) = read_channels(&args.reference)?;
+            if channels.iter().any(|(n, _)| n == "R") { String::new() } else { args.layer.clone() }
+        }
+    };
+    let reference = read_layer(&args.reference, &ref_layer)?;
+    if (test.width, test.height) != (reference.width, reference.height) {
+        bail!("{} is {}x{} but {} is {}x{}", args.test.display(), test.width, test.height, args.reference.display(), reference.width, reference.height);
+    }
+    let c = radray_image::metrics::compare(&test, &reference, args.block, None).map_err(anyhow::Error::msg)?;
+    let flip = radray_image::metrics::flip_mean(&test, &reference, 1.0).map_err(anyhow::Error::msg)?;
+    println!("compared {} against {} ({}x{}, {}x{} blocks: {})", args.test.display(), args.reference.display(), test.width, test.height, args.block, args.block, c.compared);
+    println!("mean ratio (R G B):     {:.4} {:.4} {:.4}", c.mean_ratio.x, c.mean_ratio.y, c.mean_ratio.z);
+    println!("RMSE (R G B):           {:.5} {:.5} {:.5}", c.rmse.x, c.rmse.y, c.rmse.z);
+    println!("relative RMSE (R G B):  {:.4} {:.4} {:.4}", c.relative_rmse.x, c.relative_rmse.y, c.relative_rmse.z);
+    println!("relative RMSE (all):    {:.4}", c.relative_rmse_all);
+    println!("max abs error:          {:.5}", c.max_abs_error);
+    println!("values off by > 5%:     {:.2}%", c.fraction_over_5_percent * 100.0);
+    println!("mean LDR-FLIP:          {flip:.4}");
+    if let Some(path) = &args.diff {
+        let mean = reference.mean().dot(glam::Vec3::new(0.2126, 0.7152, 0.0722));
+        let picture = radray_image::metrics::difference_image(&test, &reference, 0.1 * mean.max(1e-12));
+        radray_image::png::write(path, &picture, 1.0).with_context(|| format!("cannot write {}", path.display()))?;
+        println!("difference picture:     {}", path.display());
+    }
     Ok(())
 }
 

@@ -134,3 +134,31 @@ fn a_failed_render_leaves_an_existing_output_untouched() {
     assert_eq!(code, 1);
     assert_eq!(std::fs::read(&exr).unwrap(), b"previous render");
 }
+
+#[test]
+fn compare_reports_figures_and_refuses_mismatches() {
+    let dir = common::scratch("cli_compare");
+    let (a, b) = (dir.join("a.exr"), dir.join("b.exr"));
+    for (path, width) in [(&a, "32"), (&b, "24")] {
+        let (code, _, err) = run(radray().args(["render", "--width", width, "-o"]).arg(path));
+        assert_eq!(code, 0, "{err}");
+    }
+    let (code, out, err) = run(radray().arg("compare").arg(&a).arg(&a).arg("--diff").arg(dir.join("d.png")));
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("mean ratio (R G B):     1.0000 1.0000 1.0000") && out.contains("relative RMSE (all):    0.0000") && out.contains("mean LDR-FLIP:          0.0000"), "{out}");
+    assert!(dir.join("d.png").exists());
+    let (code, _, err) = run(radray().arg("compare").arg(&a).arg(&b));
+    assert_eq!(code, 1);
+    assert!(err.contains("32x32") && err.contains("24x24"), "{err}");
+    let (code, _, err) = run(radray().arg("compare").arg(&a).arg(&a).args(["--layer", "nosuch"]));
+    assert_eq!(code, 1);
+    assert!(err.contains("no layer 'nosuch'") && err.contains("combined.R"), "{err}");
+    // Against the Mitsuba reference (plain R/G/B channels), the default render is within 5%.
+    let c = dir.join("c.exr");
+    let (code, _, err) = run(radray().args(["render", "--width", "256", "-o"]).arg(&c));
+    assert_eq!(code, 0, "{err}");
+    let (code, out, err) = run(radray().arg("compare").arg(&c).arg(common::repo_path("reference/cornell.exr")).args(["--block", "4"]));
+    assert_eq!(code, 0, "{err}");
+    let rel: f32 = out.lines().find(|l| l.starts_with("relative RMSE (all)")).unwrap().split_whitespace().last().unwrap().parse().unwrap();
+    assert!(rel < 0.05, "{out}");
+}

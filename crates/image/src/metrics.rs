@@ -102,3 +102,17 @@ pub fn difference_image(test: &Image, reference: &Image, scale: f32) -> Image {
     }
     out
 }
+
+/// Mean LDR-FLIP (Andersson et al. 2020, NVIDIA's implementation through the `nv-flip` crate)
+/// between the tone-mapped previews of `test` and `reference` (exposure, clamp, sRGB), at FLIP's
+/// default viewing distance: 0 is identical, 1 maximally different.
+pub fn flip_mean(test: &Image, reference: &Image, exposure: f32) -> Result<f32, String> {
+    if test.width != reference.width || test.height != reference.height {
+        return Err("image sizes differ".into());
+    }
+    let (w, h) = (test.width as u32, test.height as u32);
+    let t = nv_flip::FlipImageRgb8::with_data(w, h, &crate::png::to_srgb8(test, exposure));
+    let r = nv_flip::FlipImageRgb8::with_data(w, h, &crate::png::to_srgb8(reference, exposure));
+    let map = nv_flip::flip(r, t, nv_flip::DEFAULT_PIXELS_PER_DEGREE);
+    Ok(nv_flip::FlipPool::from_image(&map).mean())
+}
