@@ -5,6 +5,7 @@
 
 mod checkpoint;
 mod progress;
+mod study;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -42,6 +43,9 @@ enum Command {
     /// Compare two EXR images: mean ratio, RMSE, relative RMSE, max error, share of pixels off by
     /// more than 5%, FLIP, and a false-colour difference picture.
     Compare(CompareArgs),
+    /// Measure what accuracy costs: render over the presets and a sweep of knobs, time each phase,
+    /// measure the error against a reference; writes study.csv and study.svg.
+    Study(StudyArgs),
     /// Describe a scene: meshes, triangles, materials, emitters, camera and what would be simulated.
     Info {
         /// The glTF scene (.gltf or .glb); the embedded Cornell box if omitted.
@@ -62,9 +66,9 @@ struct RenderArgs {
     /// Image height in pixels (default: from the camera's aspect ratio).
     #[arg(long)]
     height: Option<usize>,
-    /// Samples per pixel (rounded up to a square number; stratified, box filter).
-    #[arg(long, default_value_t = 9)]
-    spp: u32,
+    /// Samples per pixel, rounded up to a square number; stratified, box filter [4 / 9 / 16].
+    #[arg(long)]
+    spp: Option<u32>,
     /// Display of the radiosity mesh: smooth (vertex interpolation) or none (constant elements).
     #[arg(long, value_enum, default_value_t = Interpolate::Smooth)]
     interpolate: Interpolate,
@@ -129,6 +133,24 @@ struct CompareArgs {
     diff: Option<PathBuf>,
 }
 
+#[derive(Args)]
+struct StudyArgs {
+    /// The glTF scene; the embedded Cornell box if omitted.
+    scene: Option<PathBuf>,
+    /// The reference image (EXR, plain R/G/B or a `combined` layer); its size is the render size.
+    #[arg(long)]
+    reference: PathBuf,
+    /// Output folder for study.csv and study.svg.
+    #[arg(short, long, default_value = "study")]
+    output: PathBuf,
+    /// A path tracer's error-against-time curve (CSV with `seconds` and `relative_rmse`) to draw beside.
+    #[arg(long)]
+    peer: Option<PathBuf>,
+    /// Only the configurations whose names contain one of these (comma-separated), e.g. `preset`.
+    #[arg(long)]
+    only: Option<String>,
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum Interpolate {
     Smooth,
@@ -156,101 +178,126 @@ enum RenormalizeArg {
     Off,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum QualityArg {
+    Draft,
+    Medium,
+    High,
+}
+
 /// Pass-one knobs. Sizes are fractions of the scene's bounding-box diagonal, so a scene drawn in
-/// millimetres or kilometres meshes the same.
+/// millimetres or kilometres meshes the same. Every knob left out takes the --quality preset's
+/// value (draft / medium / high, listed in each option's help).
 #[derive(Args)]
 struct SolveOptions {
-    /// Patch size (shooting/gathering unit), relative to the scene's diagonal.
-    #[arg(long, default_value_t = 0.1)]
-    patch_size: f64,
-    /// Starting element size (receiving unit), relative to the scene's diagonal.
-    #[arg(long, default_value_t = 0.025)]
-    element_size: f64,
-    /// Adaptive subdivision stops at this element size, relative to the scene's diagonal.
-    #[arg(long, default_value_t = 0.004)]
-    min_element_size: f64,
+    /// Quality preset: every knob below not given takes its value from it.
+    #[arg(long, value_enum, default_value_t = QualityArg::Medium)]
+    quality: QualityArg,
+    /// Patch size (shooting/gathering unit), relative to the scene's diagonal [0.2 / 0.1 / 0.07].
+    #[arg(long)]
+    patch_size: Option<f64>,
+    /// Starting element size (receiving unit), relative to the diagonal [0.06 / 0.025 / 0.016].
+    #[arg(long)]
+    element_size: Option<f64>,
+    /// Adaptive subdivision stops at this element size, relative to the diagonal [0.012 / 0.004 / 0.002].
+    #[arg(long)]
+    min_element_size: Option<f64>,
     /// Split an element whose radiosity or irradiance differs from a neighbour's by more than this
-    /// fraction of the scene's mean (0 turns adaptive subdivision off).
-    #[arg(long, default_value_t = 0.15)]
-    refine_threshold: f64,
-    /// Rounds of adaptive subdivision at most.
-    #[arg(long, default_value_t = 3)]
-    refine_rounds: u32,
-    /// Form-factor method.
-    #[arg(long, value_enum, default_value_t = FormFactors::Analytic)]
-    form_factors: FormFactors,
-    /// Receiver quadrature points per element along each axis.
-    #[arg(long, default_value_t = 2)]
-    receiver_samples: u32,
+    /// fraction of the scene's mean; 0 turns adaptive subdivision off [0.3 / 0.15 / 0.08].
+    #[arg(long)]
+    refine_threshold: Option<f64>,
+    /// Rounds of adaptive subdivision at most [1 / 3 / 4].
+    #[arg(long)]
+    refine_rounds: Option<u32>,
+    /// Form-factor method [analytic].
+    #[arg(long, value_enum)]
+    form_factors: Option<FormFactors>,
+    /// Receiver quadrature points per element along each axis [1 / 2 / 3].
+    #[arg(long)]
+    receiver_samples: Option<u32>,
     /// Source points per patch along each axis (ray casting's samples; visibility rays of the
-    /// analytic method where a pair may be occluded).
-    #[arg(long, default_value_t = 2)]
-    source_samples: u32,
-    /// Hemicube top-face resolution in pixels.
-    #[arg(long, default_value_t = 64)]
-    hemicube_resolution: u32,
-    /// Solver.
-    #[arg(long, value_enum, default_value_t = SolverArg::GaussSeidel)]
-    solver: SolverArg,
-    /// Stop when the estimated remaining relative error is below this.
-    #[arg(long, default_value_t = 1e-3)]
-    tolerance: f64,
-    /// Sweeps (Gauss-Seidel) or shots per patch (progressive) at most.
-    #[arg(long, default_value_t = 500)]
-    max_iterations: usize,
+    /// analytic method where a pair may be occluded) [2 / 2 / 3].
+    #[arg(long)]
+    source_samples: Option<u32>,
+    /// Hemicube top-face resolution in pixels [32 / 64 / 128].
+    #[arg(long)]
+    hemicube_resolution: Option<u32>,
+    /// Solver [gauss-seidel].
+    #[arg(long, value_enum)]
+    solver: Option<SolverArg>,
+    /// Stop when the estimated remaining relative error is below this [1e-2 / 1e-3 / 1e-4].
+    #[arg(long)]
+    tolerance: Option<f64>,
+    /// Sweeps (Gauss-Seidel) or shots per patch (progressive) at most [500].
+    #[arg(long)]
+    max_iterations: Option<usize>,
     /// Progressive solver: leave out the ambient term from the result.
     #[arg(long)]
     no_ambient: bool,
-    /// Scale form-factor rows to sum to 1: auto does so for sampled methods in closed scenes.
-    #[arg(long, value_enum, default_value_t = RenormalizeArg::Auto)]
-    renormalize: RenormalizeArg,
+    /// Scale form-factor rows to sum to 1: auto does so for sampled methods in closed scenes [auto].
+    #[arg(long, value_enum)]
+    renormalize: Option<RenormalizeArg>,
 }
 
 impl SolveOptions {
+    fn quality(&self) -> radray_radiosity::Quality {
+        match self.quality {
+            QualityArg::Draft => radray_radiosity::Quality::Draft,
+            QualityArg::Medium => radray_radiosity::Quality::Medium,
+            QualityArg::High => radray_radiosity::Quality::High,
+        }
+    }
+
     fn settings(&self) -> Result<Settings> {
-        for (name, v) in [("--patch-size", self.patch_size), ("--element-size", self.element_size), ("--min-element-size", self.min_element_size)] {
+        let mut s = Settings::preset(self.quality());
+        s.sizes.patch = self.patch_size.unwrap_or(s.sizes.patch);
+        s.sizes.element = self.element_size.unwrap_or(s.sizes.element);
+        s.refine.min_element_size = self.min_element_size.unwrap_or(s.refine.min_element_size);
+        s.refine.threshold = self.refine_threshold.unwrap_or(s.refine.threshold);
+        s.refine.max_rounds = self.refine_rounds.unwrap_or(s.refine.max_rounds);
+        if let Some(m) = self.form_factors {
+            s.formfactor.method = match m {
+                FormFactors::Raycast => Method::RayCast,
+                FormFactors::Hemicube => Method::Hemicube,
+                FormFactors::Analytic => Method::Analytic,
+            };
+        }
+        s.formfactor.receiver_samples = self.receiver_samples.unwrap_or(s.formfactor.receiver_samples);
+        s.formfactor.source_samples = self.source_samples.unwrap_or(s.formfactor.source_samples);
+        s.formfactor.hemicube_resolution = self.hemicube_resolution.unwrap_or(s.formfactor.hemicube_resolution);
+        if let Some(solver) = self.solver {
+            s.solve.solver = match solver {
+                SolverArg::GaussSeidel => Solver::GaussSeidel,
+                SolverArg::Progressive => Solver::Progressive,
+                SolverArg::Direct => Solver::Direct,
+            };
+        }
+        s.solve.tolerance = self.tolerance.unwrap_or(s.solve.tolerance);
+        s.solve.max_iterations = self.max_iterations.unwrap_or(s.solve.max_iterations);
+        s.solve.ambient = !self.no_ambient;
+        if let Some(r) = self.renormalize {
+            s.renormalize = match r {
+                RenormalizeArg::Auto => Renormalize::Auto,
+                RenormalizeArg::On => Renormalize::On,
+                RenormalizeArg::Off => Renormalize::Off,
+            };
+        }
+        for (name, v) in [("--patch-size", s.sizes.patch), ("--element-size", s.sizes.element), ("--min-element-size", s.refine.min_element_size)] {
             if !(v.is_finite() && v > 0.0 && v <= 1.0) {
                 bail!("{name} {v} must be in (0, 1] (a fraction of the scene's diagonal)");
             }
         }
-        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
-            bail!("--tolerance {} must be positive", self.tolerance);
+        if !(s.solve.tolerance.is_finite() && s.solve.tolerance > 0.0) {
+            bail!("--tolerance {} must be positive", s.solve.tolerance);
         }
-        if !(self.refine_threshold.is_finite() && self.refine_threshold >= 0.0) {
-            bail!("--refine-threshold {} must be zero or positive", self.refine_threshold);
+        if !(s.refine.threshold.is_finite() && s.refine.threshold >= 0.0) {
+            bail!("--refine-threshold {} must be zero or positive", s.refine.threshold);
         }
-        for (name, v, max) in [("--receiver-samples", self.receiver_samples, 64), ("--source-samples", self.source_samples, 64), ("--hemicube-resolution", self.hemicube_resolution, 4096)] {
+        for (name, v, max) in [("--receiver-samples", s.formfactor.receiver_samples, 64), ("--source-samples", s.formfactor.source_samples, 64), ("--hemicube-resolution", s.formfactor.hemicube_resolution, 4096)] {
             if v == 0 || v > max {
                 bail!("{name} {v} must be between 1 and {max}");
             }
         }
-        let mut s = Settings::default();
-        s.sizes.patch = self.patch_size;
-        s.sizes.element = self.element_size;
-        s.refine.min_element_size = self.min_element_size;
-        s.refine.threshold = self.refine_threshold;
-        s.refine.max_rounds = self.refine_rounds;
-        s.formfactor.method = match self.form_factors {
-            FormFactors::Raycast => Method::RayCast,
-            FormFactors::Hemicube => Method::Hemicube,
-            FormFactors::Analytic => Method::Analytic,
-        };
-        s.formfactor.receiver_samples = self.receiver_samples;
-        s.formfactor.source_samples = self.source_samples;
-        s.formfactor.hemicube_resolution = self.hemicube_resolution;
-        s.solve.solver = match self.solver {
-            SolverArg::GaussSeidel => Solver::GaussSeidel,
-            SolverArg::Progressive => Solver::Progressive,
-            SolverArg::Direct => Solver::Direct,
-        };
-        s.solve.tolerance = self.tolerance;
-        s.solve.max_iterations = self.max_iterations;
-        s.solve.ambient = !self.no_ambient;
-        s.renormalize = match self.renormalize {
-            RenormalizeArg::Auto => Renormalize::Auto,
-            RenormalizeArg::On => Renormalize::On,
-            RenormalizeArg::Off => Renormalize::Off,
-        };
         Ok(s)
     }
 }
@@ -326,6 +373,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Render(args) => render(args, &log),
         Command::Compare(args) => compare(args),
+        Command::Study(args) => run_study(args, &log),
     }
 }
 
@@ -482,8 +530,10 @@ fn render(args: RenderArgs, log: &Log) -> Result<()> {
     if args.width == 0 || args.width > 16384 || args.height.is_some_and(|h| h == 0 || h > 16384) {
         bail!("image size must be between 1 and 16384 pixels a side");
     }
-    if args.spp == 0 || args.spp > 65536 {
-        bail!("--spp {} must be between 1 and 65536", args.spp);
+    let preset = radray_trace::RenderSettings::preset(args.solve.quality());
+    let spp = args.spp.unwrap_or(preset.samples * preset.samples);
+    if spp == 0 || spp > 65536 {
+        bail!("--spp {spp} must be between 1 and 65536");
     }
     check_output(&args.output, "exr")?;
     let scene = load_scene(args.scene.as_deref(), log, true)?;
@@ -518,7 +568,7 @@ fn render(args: RenderArgs, log: &Log) -> Result<()> {
     };
     let t = Instant::now();
     let view = radray_trace::View::new(&camera, args.width, height);
-    let samples = (args.spp as f64).sqrt().ceil() as u32;
+    let samples = (spp as f64).sqrt().ceil() as u32;
     let render_settings = radray_trace::RenderSettings { samples, edge_samples: (samples * 4).max(16), smooth: matches!(args.interpolate, Interpolate::Smooth) };
     let bar = progress::Bar::new(log.quiet);
     let frame = radray_trace::render(&scene, &accel, &solution, &view, &render_settings, &bar);
@@ -541,6 +591,35 @@ fn render(args: RenderArgs, log: &Log) -> Result<()> {
     let png = args.output.with_extension("png");
     radray_image::png::write(&png, &frame.radiosity, args.exposure).with_context(|| format!("cannot write {}", png.display()))?;
     log.info(format!("wrote {} (layers combined, radiosity; AOVs depth, normal, albedo, element) and {}", args.output.display(), png.display()));
+    Ok(())
+}
+
+fn run_study(args: StudyArgs, log: &Log) -> Result<()> {
+    let scene = load_scene(args.scene.as_deref(), log, true)?;
+    let reference = match radray_image::exr_io::read_layer(&args.reference, "") {
+        Ok(r) => r,
+        Err(_) => radray_image::exr_io::read_layer(&args.reference, "combined")?,
+    };
+    let peer = args.peer.as_deref().map(study::read_peer).transpose()?;
+    std::fs::create_dir_all(&args.output).with_context(|| format!("cannot create {}", args.output.display()))?;
+    let filters: Vec<String> = args.only.map(|o| o.split(',').map(|s| s.trim().to_string()).collect()).unwrap_or_default();
+    let configs: Vec<study::Config> = study::configurations().into_iter().filter(|c| filters.is_empty() || filters.iter().any(|f| c.name.contains(f.as_str()))).collect();
+    if configs.is_empty() {
+        bail!("--only matches no configuration");
+    }
+    let mut rows = Vec::new();
+    for c in &configs {
+        let m = study::measure(&scene, &reference, c)?;
+        log.info(format!("{:<24} {:>8.3} s  relative RMSE {:.4} (per pixel {:.4})  mean {:.4}  emitters {:.4}  FLIP {:.4}", m.name, m.seconds_total, m.relative_rmse, m.relative_rmse_pixel, m.mean_error, m.emitter_error, m.flip));
+        rows.push(m);
+    }
+    let csv = args.output.join("study.csv");
+    write_text(&csv, &study::to_csv(&rows))?;
+    let svg = args.output.join("study.svg");
+    let title = format!("{}: error against time", scene.source);
+    let text = study::plot(&rows, peer.as_ref().map(|p| ("Mitsuba 3 path tracer", p.as_slice())), &title)?;
+    write_text(&svg, &text)?;
+    log.info(format!("wrote {} and {}", csv.display(), svg.display()));
     Ok(())
 }
 

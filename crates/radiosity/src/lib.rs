@@ -51,15 +51,49 @@ pub enum Renormalize {
     Off,
 }
 
-impl Default for Settings {
-    fn default() -> Self {
+/// Quality presets: what accuracy costs in time (measured in the README's "What accuracy costs").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Quality {
+    Draft,
+    #[default]
+    Medium,
+    High,
+}
+
+impl Quality {
+    pub const ALL: [Quality; 3] = [Quality::Draft, Quality::Medium, Quality::High];
+
+    pub fn label(&self) -> &'static str {
+        match self {
+            Quality::Draft => "draft",
+            Quality::Medium => "medium",
+            Quality::High => "high",
+        }
+    }
+}
+
+impl Settings {
+    /// The pass-one settings of a quality preset (the README's table lists them).
+    pub fn preset(quality: Quality) -> Settings {
+        let (patch, element, min_element, threshold, rounds, receiver, source, hemicube, tolerance) = match quality {
+            Quality::Draft => (0.2, 0.06, 0.012, 0.3, 1, 2, 1, 32, 1e-2),
+            Quality::Medium => (0.1, 0.025, 0.004, 0.15, 3, 2, 1, 64, 1e-3),
+            Quality::High => (0.08, 0.02, 0.003, 0.1, 4, 3, 2, 128, 1e-4),
+        };
         Settings {
-            sizes: MeshSizes { patch: 0.1, element: 0.025 },
-            formfactor: FormFactorSettings { method: formfactor::Method::Analytic, receiver_samples: 2, source_samples: 2, hemicube_resolution: 64 },
-            solve: SolveSettings { solver: solve::Solver::GaussSeidel, tolerance: 1e-3, max_iterations: 500, ambient: true },
-            refine: RefineSettings { threshold: 0.15, min_element_size: 0.004, max_rounds: 3 },
+            sizes: MeshSizes { patch, element },
+            formfactor: FormFactorSettings { method: formfactor::Method::Analytic, receiver_samples: receiver, source_samples: source, hemicube_resolution: hemicube },
+            solve: SolveSettings { solver: solve::Solver::GaussSeidel, tolerance, max_iterations: 500, ambient: true },
+            refine: RefineSettings { threshold, min_element_size: min_element, max_rounds: rounds },
             renormalize: Renormalize::Auto,
         }
+    }
+}
+
+impl Default for Settings {
+    /// The medium preset.
+    fn default() -> Self {
+        Settings::preset(Quality::Medium)
     }
 }
 

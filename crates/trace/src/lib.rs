@@ -61,9 +61,22 @@ pub struct RenderSettings {
     pub smooth: bool,
 }
 
+impl RenderSettings {
+    /// The camera-pass share of a quality preset: 2x2, 3x3 or 4x4 samples per pixel.
+    pub fn preset(quality: radray_radiosity::Quality) -> RenderSettings {
+        let samples = match quality {
+            radray_radiosity::Quality::Draft => 2,
+            radray_radiosity::Quality::Medium => 3,
+            radray_radiosity::Quality::High => 4,
+        };
+        RenderSettings { samples, edge_samples: (samples * 4).max(16), smooth: true }
+    }
+}
+
 impl Default for RenderSettings {
+    /// The medium preset.
     fn default() -> Self {
-        RenderSettings { samples: 3, edge_samples: 16, smooth: true }
+        RenderSettings::preset(radray_radiosity::Quality::Medium)
     }
 }
 

@@ -51,6 +51,7 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
     let ce = mesh.rect_corners(el.polygon, el.rect);
     let recv = receiver_points(mesh, e, ctx.settings.receiver_samples, SALT_RECEIVER);
     let mut acc = Vec::new();
+    let mut scratch = Vec::new();
     for j in 0..mesh.patches.len() as u32 {
         if !facing(mesh, e, &ce, j) {
             continue;
@@ -65,7 +66,8 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
             if fa <= 0.0 {
                 continue;
             }
-            let visible = if shaft.candidates.is_empty() { 1.0 } else { visible_fraction(ctx, shaft, x, n, j, nj, e, k as u32) };
+            ctx.point_candidates(shaft, x, &corners, &mut scratch);
+            let visible = if scratch.is_empty() { 1.0 } else { visible_fraction(ctx, &scratch, x, n, j, nj, e, k as u32) };
             f += w * fa * visible;
         }
         acc.push((j, f));
@@ -81,7 +83,7 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
 /// finer grid is tried; if that finds none either, the sliver counts as unseen, a bias of at
 /// most that sliver's tiny form factor and never a leak.
 #[allow(clippy::too_many_arguments)]
-fn visible_fraction(ctx: &Context, shaft: &Shaft, x: DVec3, n: DVec3, j: u32, nj: DVec3, e: u32, k: u32) -> f64 {
+fn visible_fraction(ctx: &Context, candidates: &[u32], x: DVec3, n: DVec3, j: u32, nj: DVec3, e: u32, k: u32) -> f64 {
     for samples in [ctx.settings.source_samples, 8.max(ctx.settings.source_samples * 2)] {
         let (mut seen, mut total) = (0.0, 0.0);
         for (y, area) in source_points(ctx.mesh, j, samples, e, k) {
@@ -90,7 +92,7 @@ fn visible_fraction(ctx: &Context, shaft: &Shaft, x: DVec3, n: DVec3, j: u32, nj
                 continue;
             }
             total += weight;
-            if !ctx.occluded(shaft, x, y) {
+            if !ctx.occluded(candidates, x, y) {
                 seen += weight;
             }
         }

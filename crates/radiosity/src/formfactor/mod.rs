@@ -114,6 +114,7 @@ impl Context<'_> {
         let pad = (max - min).max_element() * 1e-6 + mesh.diagonal * 1e-9;
         let own = |t: u32| poly_i.triangles.contains(&t) || poly_j.triangles.contains(&t);
         let eps = mesh.diagonal * 1e-9;
+        let hull = hull_planes(&[pi.corners, pj.corners].concat(), eps);
         let mut candidates = Vec::new();
         self.accel.overlapping((min - pad).as_vec3(), (max + pad).as_vec3(), |t| {
             if own(t) {
@@ -121,9 +122,14 @@ impl Context<'_> {
             }
             let verts = self.accel_triangle(t);
             let in_front = |n: DVec3, o: DVec3| verts.iter().any(|v| n.dot(*v - o) > eps);
-            if in_front(poly_i.normal, pi.corners[0]) && in_front(poly_j.normal, pj.corners[0]) {
-                candidates.push(t);
+            if !(in_front(poly_i.normal, pi.corners[0]) && in_front(poly_j.normal, pj.corners[0])) {
+                return;
             }
+            // Outside the convex hull of the two patches: it cannot block a segment between them.
+            if hull.iter().any(|&(n, d)| verts.iter().all(|v| n.dot(*v) > d + eps)) {
+                return;
+            }
+            candidates.push(t);
         });
         candidates.sort_unstable();
         Shaft { candidates }
@@ -133,10 +139,42 @@ impl Context<'_> {
         self.accel.triangle(t).map(|p| p.as_dvec3())
     }
 
-    /// Whether the segment between two points is blocked by one of the shaft's candidates.
-    pub fn occluded(&self, shaft: &Shaft, from: DVec3, to: DVec3) -> bool {
+    /// Whether the segment between two points is blocked by one of `candidates` (sorted ids).
+    pub fn occluded(&self, candidates: &[u32], from: DVec3, to: DVec3) -> bool {
         self.counters.rays.fetch_add(1, Ordering::Relaxed);
-        self.accel.occluded_among(from.as_vec3(), to.as_vec3(), &shaft.candidates)
+        self.accel.occluded_among(from.as_vec3(), to.as_vec3(), candidates)
+    }
+
+    /// The shaft's candidates that can block a segment from point `x` to the patch polygon
+    /// `patch` (convex, planar): those not wholly outside one plane of the pyramid with apex `x`
+    /// over the patch. Written into `out` (kept sorted).
+    pub fn point_candidates(&self, shaft: &Shaft, x: DVec3, patch: &[DVec3], out: &mut Vec<u32>) {
+        out.clear();
+        if shaft.candidates.is_empty() {
+            return;
+        }
+        let eps = self.mesh.diagonal * 1e-9;
+        // Side planes through x and each patch edge, oriented so the patch's centre is inside.
+        let centre = patch.iter().copied().sum::<DVec3>() / patch.len() as f64;
+        let mut planes: Vec<(DVec3, f64)> = Vec::with_capacity(patch.len());
+        for k in 0..patch.len() {
+            let n = (patch[k] - x).cross(patch[(k + 1) % patch.len()] - x);
+            let len = n.length();
+            if len <= 1e-300 {
+                continue;
+            }
+            let mut n = n / len;
+            if n.dot(centre - x) > 0.0 {
+                n = -n;
+            }
+            planes.push((n, n.dot(x)));
+        }
+        for &t in &shaft.candidates {
+            let verts = self.accel_triangle(t);
+            if !planes.iter().any(|&(n, d)| verts.iter().all(|v| n.dot(*v) > d + eps)) {
+                out.push(t);
+            }
+        }
     }
 }
 
@@ -295,3 +333,31 @@ pub(crate) fn patch_polygon(corners: &[DVec3; 4]) -> Vec<DVec3> {
 
 /// Salts naming the purpose of each random stream.
 pub(crate) const SALT_RECEIVER: u64 = 0x5EED_0001;
+
+/// Outward face planes `(n, d)` (points p inside satisfy n . p <= d) of the convex hull of a few
+/// points, found by trying every triple: cheap for the 8 corners of a patch pair. Degenerate
+/// (flat) point sets give their two faces, which is still a valid outer bound.
+pub(crate) fn hull_planes(points: &[DVec3], eps: f64) -> Vec<(DVec3, f64)> {
+    let mut planes: Vec<(DVec3, f64)> = Vec::new();
+    let n = points.len();
+    for a in 0..n {
+        for b in a + 1..n {
+            for c in b + 1..n {
+                let normal = (points[b] - points[a]).cross(points[c] - points[a]);
+                let len = normal.length();
+                if len <= 1e-300 {
+                    continue;
+                }
+                let normal = normal / len;
+                for sign in [1.0, -1.0] {
+                    let nn = normal * sign;
+                    let d = nn.dot(points[a]);
+                    if points.iter().all(|p| nn.dot(*p) <= d + eps) && !planes.iter().any(|(m, e)| m.dot(nn) > 1.0 - 1e-12 && (e - d).abs() <= eps) {
+                        planes.push((nn, d));
+                    }
+                }
+            }
+        }
+    }
+    planes
+}

@@ -28,6 +28,7 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
     let ce = mesh.rect_corners(el.polygon, el.rect);
     let recv = receiver_points(mesh, e, ctx.settings.receiver_samples, SALT_RECEIVER);
     let mut acc = Vec::new();
+    let mut scratch = Vec::new();
     for j in 0..mesh.patches.len() as u32 {
         if !facing(mesh, e, &ce, j) {
             continue;
@@ -38,7 +39,9 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
         let [u0, v0, u1, v1] = mesh.uv_rect(patch.polygon, patch.rect);
         let shaft = shaft_for(ctx, shafts, patch_i, j);
         let mut f = 0.0;
+        let corners = patch_polygon(&patch.corners);
         for (k, &(x, w)) in recv.iter().enumerate() {
+            ctx.point_candidates(shaft, x, &corners, &mut scratch);
             let cells = source_samples_near(x, &patch.corners, patch.center, nj, ctx.settings.source_samples);
             let mut rng = Rng::new(e as u64, ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
             let step = 1.0 / cells as f64;
@@ -72,7 +75,7 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
                     if contribution <= 0.0 {
                         continue;
                     }
-                    if shaft.candidates.is_empty() || !ctx.occluded(shaft, x, y) {
+                    if scratch.is_empty() || !ctx.occluded(&scratch, x, y) {
                         f += w * contribution;
                     }
                 }

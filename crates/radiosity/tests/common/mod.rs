@@ -30,10 +30,14 @@ pub fn pair(emitter: [[f32; 3]; 4], receiver: [[f32; 3]; 4]) -> GltfBuilder {
     b
 }
 
-/// Settings for one method with refinement off (form-factor tests want a fixed mesh).
+/// Settings for one method with refinement off (form-factor tests want a fixed mesh), sampling
+/// pinned (2x2 receiver and source points, 128 px hemicubes) rather than taken from a preset, so
+/// the tests' tolerances stay calibrated when presets change.
 pub fn settings(method: Method) -> Settings {
     let mut s = Settings::default();
     s.formfactor.method = method;
+    s.formfactor.receiver_samples = 2;
+    s.formfactor.source_samples = 2;
     s.formfactor.hemicube_resolution = 128;
     s.refine.threshold = 0.0;
     s
