@@ -171,6 +171,8 @@ def main():
     ap.add_argument("--passes", type=int, default=1, help="render in this many passes of spp/passes samples (bounds memory)")
     ap.add_argument("--variant", default="llvm_ad_rgb")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--curve", help="instead: write CSV of error against time at --curve-spp sample counts, measured against OUTPUT (an existing reference)")
+    ap.add_argument("--curve-spp", default="1,4,16,64,256,1024")
     args = ap.parse_args()
 
     if args.variant.startswith("llvm") and "DRJIT_LIBLLVM_PATH" not in os.environ:
@@ -182,6 +184,8 @@ def main():
     mi.set_variant(args.variant)
 
     doc, binary = read_glb(args.scene)
+    if args.curve:
+        return error_curve(args, doc, binary)
     with tempfile.TemporaryDirectory() as workdir:
         scene = mi.load_dict(build_scene_dict(doc, binary, workdir, args.width, args.height))
         start = time.time()
@@ -211,6 +215,46 @@ def main():
     with open(os.path.splitext(args.output)[0] + ".json", "w") as f:
         json.dump(meta, f, indent=2)
     print(json.dumps(meta))
+
+
+def relative_rmse(test, reference, threshold=2.0, block=4):  # block=1: per pixel
+    """radray's metric: RMSE over the reference's mean on block x block averages, leaving out
+    blocks with a pixel near (3x3) a reference value above `threshold` (directly seen emitters),
+    exactly as radray_image::metrics::dim_mask and compare do."""
+    bright = reference.max(axis=2) > threshold
+    near = np.zeros_like(bright)
+    h, w = bright.shape
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            shifted = np.zeros_like(bright)
+            shifted[max(0, -dy):h - max(0, dy), max(0, -dx):w - max(0, dx)] = bright[max(0, dy):h - max(0, -dy), max(0, dx):w - max(0, -dx)]
+            near |= shifted
+    bh, bw = h // block, w // block
+    def blocks(a):
+        return a[:bh * block, :bw * block].reshape(bh, block, bw, block, -1).mean(axis=(1, 3))
+    keep = ~near[:bh * block, :bw * block].reshape(bh, block, bw, block).any(axis=(1, 3))
+    t, r = blocks(test)[keep], blocks(reference)[keep]
+    return float(np.sqrt(((t - r) ** 2).mean()) / r.mean())
+
+
+def error_curve(args, doc, binary):
+    import mitsuba as mi
+    reference = np.array(mi.Bitmap(args.output), dtype=np.float64)[:, :, :3]
+    rows = []
+    with tempfile.TemporaryDirectory() as workdir:
+        scene = mi.load_dict(build_scene_dict(doc, binary, workdir, reference.shape[1], reference.shape[0]))
+        np.array(mi.render(scene, spp=1, seed=999))  # JIT warm-up, not timed
+        for spp in [int(s) for s in args.curve_spp.split(",")]:
+            start = time.time()
+            img = np.array(mi.render(scene, spp=spp, seed=1000 + spp), dtype=np.float64)
+            seconds = time.time() - start
+            rows.append((spp, seconds, relative_rmse(img, reference), relative_rmse(img, reference, block=1)))
+            print(f"spp {spp}: {seconds:.3f} s, relative RMSE {rows[-1][2]:.4f} (per pixel {rows[-1][3]:.4f})", flush=True)
+    with open(args.curve, "w") as f:
+        f.write("spp,seconds,relative_rmse,relative_rmse_pixel\n")
+        for spp, seconds, err, err_px in rows:
+            f.write(f"{spp},{seconds:.4f},{err:.5f},{err_px:.5f}\n")
+    print(f"wrote {args.curve} ({args.variant}, {os.cpu_count()} cores)")
 
 
 if __name__ == "__main__":

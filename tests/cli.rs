@@ -162,3 +162,23 @@ fn compare_reports_figures_and_refuses_mismatches() {
     let rel: f32 = out.lines().find(|l| l.starts_with("relative RMSE (all)")).unwrap().split_whitespace().last().unwrap().parse().unwrap();
     assert!(rel < 0.05, "{out}");
 }
+
+#[test]
+fn study_writes_csv_and_plot() {
+    let dir = common::scratch("cli_study");
+    let peer = dir.join("peer.csv");
+    std::fs::write(&peer, "spp,seconds,relative_rmse\n1,0.02,0.27\n16,0.3,0.07\n").unwrap();
+    let (code, _, err) = run(radray().arg("study").arg("--reference").arg(common::repo_path("reference/cornell.exr")).args(["--only", "preset draft", "--peer"]).arg(&peer).arg("-o").arg(&dir));
+    assert_eq!(code, 0, "{err}");
+    let csv = std::fs::read_to_string(dir.join("study.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert!(lines.next().unwrap().starts_with("config,seconds_total,seconds_bvh"));
+    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(row[0], "preset draft");
+    let err_blocks: f64 = row[10].parse().unwrap();
+    assert!(err_blocks > 0.0 && err_blocks < 0.2, "{csv}");
+    let svg = std::fs::read_to_string(dir.join("study.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("Mitsuba 3 path tracer"));
+    let (code, _, err) = run(radray().arg("study").arg("--reference").arg(common::repo_path("reference/cornell.exr")).args(["--only", "nothing-matches"]));
+    assert_eq!(code, 1, "{err}");
+}

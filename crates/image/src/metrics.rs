@@ -116,3 +116,22 @@ pub fn flip_mean(test: &Image, reference: &Image, exposure: f32) -> Result<f32, 
     let map = nv_flip::flip(r, t, nv_flip::DEFAULT_PIXELS_PER_DEGREE);
     Ok(nv_flip::FlipPool::from_image(&map).mean())
 }
+
+/// Pixels to compare: those with no value brighter than `threshold` in their 3x3 neighbourhood
+/// of `reference`. With a threshold above every diffuse surface's radiance this leaves out
+/// directly seen emitters and their edge pixels, decided from the reference alone, so that two
+/// renderers measured against it are measured alike (reference/mitsuba_reference.py --curve
+/// uses the same rule).
+pub fn dim_mask(reference: &Image, threshold: f32) -> Vec<bool> {
+    let (w, h) = (reference.width, reference.height);
+    let bright: Vec<bool> = reference.pixels.iter().map(|p| p.max_element() > threshold).collect();
+    (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as i64, (i / w) as i64);
+            !(-1..=1).any(|dy| (-1..=1).any(|dx| {
+                let (nx, ny) = (x + dx, y + dy);
+                nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64 && bright[(ny as usize) * w + nx as usize]
+            }))
+        })
+        .collect()
+}
