@@ -131,6 +131,10 @@ struct CompareArgs {
     /// Write a false-colour difference picture here (.png); blue is none, red 10% of the mean.
     #[arg(long)]
     diff: Option<PathBuf>,
+    /// Average the test image over blocks of this many pixels a side first (to compare a 512x512
+    /// render with a 256x256 reference, say).
+    #[arg(long, default_value_t = 1)]
+    downsample: usize,
 }
 
 #[derive(Args)]
@@ -628,7 +632,10 @@ fn compare(args: CompareArgs) -> Result<()> {
     if args.block == 0 {
         bail!("--block must be at least 1");
     }
-    let test = read_layer(&args.test, &args.layer)?;
+    if args.downsample == 0 {
+        bail!("--downsample must be at least 1");
+    }
+    let test = read_layer(&args.test, &args.layer)?.downsample(args.downsample);
     let ref_layer = match &args.reference_layer {
         Some(l) => l.clone(),
         None => {

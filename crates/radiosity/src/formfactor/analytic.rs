@@ -6,40 +6,59 @@
 
 use glam::DVec3;
 
-use super::{facing, kernel, patch_polygon, receiver_points, shaft_for, source_points, sparse, Context, Row, Shaft, SALT_RECEIVER};
+use super::{facing, kernel, patch_polygon, receiver_points, shaft_for, source_points_into, sparse, Context, Row, Shaft, SALT_RECEIVER};
 
 /// The exact form factor from a differential area at `x` with unit normal `n` to the polygon
 /// `poly` (planar, convex, any winding), ignoring occlusion. Parts behind `x`'s tangent plane are
 /// clipped away, so the result is in [0, 1].
 pub fn point_polygon_form_factor(x: DVec3, n: DVec3, poly: &[DVec3]) -> f64 {
-    // Clip to n . (p - x) >= 0 (Sutherland-Hodgman against one plane).
-    let mut clipped: Vec<DVec3> = Vec::with_capacity(poly.len() + 2);
-    let h: Vec<f64> = poly.iter().map(|p| n.dot(*p - x)).collect();
+    // Patches have at most four corners: clip into a stack buffer (this runs millions of times).
+    const STACK: usize = 8;
+    if poly.len() <= STACK {
+        let mut buf = [DVec3::ZERO; 2 * STACK];
+        let len = clip_to_hemisphere(x, n, poly, &mut buf);
+        contour_integral(x, n, &buf[..len])
+    } else {
+        let mut buf = vec![DVec3::ZERO; 2 * poly.len()];
+        let len = clip_to_hemisphere(x, n, poly, &mut buf);
+        contour_integral(x, n, &buf[..len])
+    }
+}
+
+/// Clips `poly` to n . (p - x) >= 0 (Sutherland-Hodgman against one plane) into `out` (room for
+/// twice the corners); returns the clipped corner count.
+fn clip_to_hemisphere(x: DVec3, n: DVec3, poly: &[DVec3], out: &mut [DVec3]) -> usize {
+    let mut len = 0;
     for i in 0..poly.len() {
-        let k = (i + 1) % poly.len();
-        let (a, b, ha, hb) = (poly[i], poly[k], h[i], h[k]);
+        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        let (ha, hb) = (n.dot(a - x), n.dot(b - x));
         if ha >= 0.0 {
-            clipped.push(a);
+            out[len] = a;
+            len += 1;
         }
         if (ha >= 0.0) != (hb >= 0.0) {
-            let s = ha / (ha - hb);
-            clipped.push(a + (b - a) * s);
+            out[len] = a + (b - a) * (ha / (ha - hb));
+            len += 1;
         }
     }
-    if clipped.len() < 3 {
+    len
+}
+
+/// Lambert's sum over the edges of a polygon wholly in front of `x`.
+fn contour_integral(x: DVec3, n: DVec3, poly: &[DVec3]) -> f64 {
+    if poly.len() < 3 {
         return 0.0;
     }
     let mut sum = 0.0;
-    for i in 0..clipped.len() {
-        let ra = clipped[i] - x;
-        let rb = clipped[(i + 1) % clipped.len()] - x;
+    for i in 0..poly.len() {
+        let ra = poly[i] - x;
+        let rb = poly[(i + 1) % poly.len()] - x;
         let c = ra.cross(rb);
         let cl = c.length();
         if cl <= 1e-300 {
             continue;
         }
-        let angle = cl.atan2(ra.dot(rb));
-        sum += n.dot(c) / cl * angle;
+        sum += n.dot(c) / cl * cl.atan2(ra.dot(rb));
     }
     (sum.abs() / (2.0 * std::f64::consts::PI)).min(1.0)
 }
@@ -52,6 +71,7 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
     let recv = receiver_points(mesh, e, ctx.settings.receiver_samples, SALT_RECEIVER);
     let mut acc = Vec::new();
     let mut scratch = Vec::new();
+    let mut points = Vec::new();
     for j in 0..mesh.patches.len() as u32 {
         if !facing(mesh, e, &ce, j) {
             continue;
@@ -67,7 +87,7 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
                 continue;
             }
             ctx.point_candidates(shaft, x, &corners, &mut scratch);
-            let visible = if scratch.is_empty() { 1.0 } else { visible_fraction(ctx, &scratch, x, n, j, nj, e, k as u32) };
+            let visible = if scratch.is_empty() { 1.0 } else { visible_fraction(ctx, &scratch, x, n, j, nj, e, k as u32, &mut points) };
             f += w * fa * visible;
         }
         acc.push((j, f));
@@ -83,10 +103,11 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
 /// finer grid is tried; if that finds none either, the sliver counts as unseen, a bias of at
 /// most that sliver's tiny form factor and never a leak.
 #[allow(clippy::too_many_arguments)]
-fn visible_fraction(ctx: &Context, candidates: &[u32], x: DVec3, n: DVec3, j: u32, nj: DVec3, e: u32, k: u32) -> f64 {
+fn visible_fraction(ctx: &Context, candidates: &[u32], x: DVec3, n: DVec3, j: u32, nj: DVec3, e: u32, k: u32, points: &mut Vec<(DVec3, f64)>) -> f64 {
     for samples in [ctx.settings.source_samples, 8.max(ctx.settings.source_samples * 2)] {
         let (mut seen, mut total) = (0.0, 0.0);
-        for (y, area) in source_points(ctx.mesh, j, samples, e, k) {
+        source_points_into(ctx.mesh, j, samples, e, k, points);
+        for &(y, area) in points.iter() {
             let weight = kernel(x, n, y, nj).0 * area;
             if weight <= 0.0 {
                 continue;

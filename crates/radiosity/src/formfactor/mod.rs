@@ -85,7 +85,10 @@ impl Counters {
 
 /// The triangles that might block a segment between two patches.
 pub struct Shaft {
+    /// Sorted triangle ids.
     pub candidates: Vec<u32>,
+    /// Their vertices in f64, in the same order (tested once per receiver point).
+    pub vertices: Vec<[DVec3; 3]>,
 }
 
 /// Everything the methods read.
@@ -132,7 +135,8 @@ impl Context<'_> {
             candidates.push(t);
         });
         candidates.sort_unstable();
-        Shaft { candidates }
+        let vertices = candidates.iter().map(|&t| self.accel_triangle(t)).collect();
+        Shaft { candidates, vertices }
     }
 
     fn accel_triangle(&self, t: u32) -> [DVec3; 3] {
@@ -153,11 +157,19 @@ impl Context<'_> {
         if shaft.candidates.is_empty() {
             return;
         }
+        // Culling costs about as much per candidate as one ray test: worth it only when each
+        // candidate would meet several rays from this point.
+        let rays = (self.settings.source_samples * self.settings.source_samples) as usize;
+        if rays * shaft.candidates.len() < 8 {
+            out.extend_from_slice(&shaft.candidates);
+            return;
+        }
         let eps = self.mesh.diagonal * 1e-9;
         // Side planes through x and each patch edge, oriented so the patch's centre is inside.
         let centre = patch.iter().copied().sum::<DVec3>() / patch.len() as f64;
-        let mut planes: Vec<(DVec3, f64)> = Vec::with_capacity(patch.len());
-        for k in 0..patch.len() {
+        let mut planes = [(DVec3::ZERO, 0.0f64); 4];
+        let mut count = 0;
+        for k in 0..patch.len().min(4) {
             let n = (patch[k] - x).cross(patch[(k + 1) % patch.len()] - x);
             let len = n.length();
             if len <= 1e-300 {
@@ -167,11 +179,12 @@ impl Context<'_> {
             if n.dot(centre - x) > 0.0 {
                 n = -n;
             }
-            planes.push((n, n.dot(x)));
+            planes[count] = (n, n.dot(x) + eps);
+            count += 1;
         }
-        for &t in &shaft.candidates {
-            let verts = self.accel_triangle(t);
-            if !planes.iter().any(|&(n, d)| verts.iter().all(|v| n.dot(*v) > d + eps)) {
+        let planes = &planes[..count];
+        for (&t, verts) in shaft.candidates.iter().zip(&shaft.vertices) {
+            if !planes.iter().any(|&(n, d)| n.dot(verts[0]) > d && n.dot(verts[1]) > d && n.dot(verts[2]) > d) {
                 out.push(t);
             }
         }
@@ -197,6 +210,31 @@ pub fn receiver_points(mesh: &Mesh, e: u32, n: u32, salt: u64) -> Vec<(DVec3, f6
     } else {
         let k = pts.len() as f64;
         pts.into_iter().map(|(p, _)| (p, 1.0 / k)).collect()
+    }
+}
+
+/// Source quadrature of patch `j` for receiver point `k` of element `e`: points and their areas
+/// (summing to the patch's area), written into `out`.
+pub fn source_points_into(mesh: &Mesh, j: u32, n: u32, e: u32, k: u32, out: &mut Vec<(DVec3, f64)>) {
+    let patch = &mesh.patches[j as usize];
+    let poly = &mesh.polygons[patch.polygon as usize];
+    let [u0, v0, u1, v1] = mesh.uv_rect(patch.polygon, patch.rect);
+    let mut rng = Rng::new(e as u64, ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
+    out.clear();
+    let inv = 1.0 / n as f64;
+    let mut total = 0.0;
+    for sj in 0..n {
+        for si in 0..n {
+            let (a, b) = ((si as f64 + rng.next_f64()) * inv, (sj as f64 + rng.next_f64()) * inv);
+            let (u, v) = (u0 + a * (u1 - u0), v0 + b * (v1 - v0));
+            let w = poly.jacobian(u, v);
+            total += w;
+            out.push((poly.point(u, v), w));
+        }
+    }
+    let count = (n * n) as f64;
+    for p in out.iter_mut() {
+        p.1 = if total > 0.0 { p.1 / total * patch.area } else { patch.area / count };
     }
 }
 
