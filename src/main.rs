@@ -241,6 +241,10 @@ struct SolveOptions {
     /// Scale form-factor rows to sum to 1: auto does so for sampled methods in closed scenes [auto].
     #[arg(long, value_enum)]
     renormalize: Option<RenormalizeArg>,
+    /// Keep form factors in FILE and reuse them: they depend only on geometry, so a re-solve after
+    /// changing only lights' emission or surfaces' diffuse colours skips computing them.
+    #[arg(long, value_name = "FILE")]
+    form_factor_cache: Option<PathBuf>,
 }
 
 impl SolveOptions {
@@ -358,7 +362,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Solve(args) => {
             let settings = args.solve.settings()?;
             let scene = load_scene(args.scene.as_deref(), &log, true)?;
-            let (solution, _accel) = solve(&scene, &settings, &args.checkpoint, &log)?;
+            let (solution, _accel) = solve(&scene, &settings, args.solve.form_factor_cache.as_deref(), &args.checkpoint, &log)?;
             let report = radray_radiosity::report::Report::new(&scene, &solution);
             if let Some(path) = &args.output {
                 radray_image::atomic_write(path, |tmp| std::fs::write(tmp, solution.to_bytes(&scene))).with_context(|| format!("cannot write {}", path.display()))?;
@@ -414,7 +418,7 @@ impl std::fmt::Display for Interrupted {
 
 impl std::error::Error for Interrupted {}
 
-fn solve(scene: &Scene, settings: &Settings, checkpoint: &CheckpointOptions, log: &Log) -> Result<(radray_radiosity::RadiositySolution, radray_accel::Accel)> {
+fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path>, checkpoint: &CheckpointOptions, log: &Log) -> Result<(radray_radiosity::RadiositySolution, radray_accel::Accel)> {
     let t = Instant::now();
     let accel = accel_for(scene);
     log.info(format!("scene {}: {} triangles, {} surfaces; BVH built in {:.3} s", scene.source, scene.triangles.len(), scene.surfaces.len(), t.elapsed().as_secs_f64()));
@@ -430,7 +434,19 @@ fn solve(scene: &Scene, settings: &Settings, checkpoint: &CheckpointOptions, log
         }
         _ => None,
     };
-    let solution = match radray_radiosity::solve_with(scene, &accel, settings, &bar, &control, resume) {
+    let cache_path = form_factor_cache;
+    let mut cache = match cache_path {
+        Some(path) if path.exists() => match std::fs::read(path).map_err(|e| e.to_string()).and_then(|b| radray_radiosity::persist::FormFactorCache::decode(&b).map_err(|e| e.to_string())) {
+            Ok(c) => Some(c),
+            Err(e) => {
+                log.warn(format!("{}: {e}; the form factors are computed afresh", path.display()));
+                Some(radray_radiosity::persist::FormFactorCache::default())
+            }
+        },
+        Some(_) => Some(radray_radiosity::persist::FormFactorCache::default()),
+        None => None,
+    };
+    let solution = match radray_radiosity::solve_with(scene, &accel, settings, &bar, &control, resume, cache.as_mut()) {
         Ok(s) => s,
         Err(radray_radiosity::Error::Interrupted) => {
             control.finish_error()?;
@@ -446,6 +462,10 @@ fn solve(scene: &Scene, settings: &Settings, checkpoint: &CheckpointOptions, log
     control.finish_error()?;
     if let Some(path) = &checkpoint.checkpoint {
         let _ = std::fs::remove_file(path);
+    }
+    if let (Some(path), Some(c)) = (cache_path, &cache) {
+        log.info(format!("form-factor cache {}: {} rows reused, {} computed", path.display(), c.hits, c.misses));
+        radray_image::atomic_write(path, |tmp| std::fs::write(tmp, c.encode())).with_context(|| format!("cannot write {}", path.display()))?;
     }
     let s = &solution.stats;
     log.info(format!(
@@ -568,7 +588,7 @@ fn render(args: RenderArgs, log: &Log) -> Result<()> {
             log.info(format!("rendering the saved solution {} ({} elements), without solving", path.display(), solution.leaves.len()));
             (solution, accel_for(&scene))
         }
-        None => solve(&scene, &settings, &args.checkpoint, log)?,
+        None => solve(&scene, &settings, args.solve.form_factor_cache.as_deref(), &args.checkpoint, log)?,
     };
     let t = Instant::now();
     let view = radray_trace::View::new(&camera, args.width, height);

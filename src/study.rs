@@ -86,7 +86,7 @@ pub fn measure(scene: &Scene, reference: &radray_image::Image, config: &Config) 
     let t = Instant::now();
     let accel = radray_accel::Accel::new(&scene.triangles.iter().map(|t| t.positions).collect::<Vec<_>>());
     let seconds_bvh = t.elapsed().as_secs_f64();
-    let solution = radray_radiosity::solve_with(scene, &accel, &config.settings, &NoProgress, &NoControl, None)?;
+    let solution = radray_radiosity::solve_with(scene, &accel, &config.settings, &NoProgress, &NoControl, None, None)?;
     let t = Instant::now();
     let camera = scene.cameras.first().context("the study needs a scene with a camera")?;
     let view = View::new(camera, reference.width, reference.height);

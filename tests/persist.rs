@@ -98,3 +98,43 @@ fn bad_solution_files_are_clear_errors() {
     assert_eq!(code, 1);
     assert!(err.contains("not a checkpoint"), "{err}");
 }
+
+/// The Cornell box with another light and another red wall: the same geometry.
+fn recoloured_cornell() -> radray_scene::Scene {
+    let (mut doc, bin) = radray_scenegen::scenes::cornell().to_json_and_bin();
+    for m in doc["materials"].as_array_mut().unwrap() {
+        match m["name"].as_str().unwrap() {
+            "light" => m["extensions"]["KHR_materials_emissive_strength"]["emissiveStrength"] = serde_json::json!(30.0),
+            "red" => m["pbrMetallicRoughness"]["baseColorFactor"] = serde_json::json!([0.2, 0.3, 0.8, 1.0]),
+            _ => {}
+        }
+    }
+    radray_scene::load_slice(&radray_scenegen::glb_from_parts(&doc, &bin), "recoloured.glb", None).unwrap()
+}
+
+#[test]
+fn form_factor_cache_serves_a_recoloured_scene_exactly() {
+    use radray_radiosity::persist::FormFactorCache;
+    use radray_radiosity::{solve_with, NoControl, NoProgress, Settings};
+    let s = Settings::default();
+    let original = common::scene_from(&radray_scenegen::scenes::cornell(), "cornell.glb");
+    let mut cache = FormFactorCache::default();
+    let first = solve_with(&original, &common::accel_for(&original), &s, &NoProgress, &NoControl, None, Some(&mut cache)).unwrap();
+    assert_eq!(first.stats.cached_rows, 0);
+    // Through the file format, as `--form-factor-cache` stores it.
+    let mut cache = FormFactorCache::decode(&cache.encode()).unwrap();
+    let scene = recoloured_cornell();
+    let accel = common::accel_for(&scene);
+    let cached = solve_with(&scene, &accel, &s, &NoProgress, &NoControl, None, Some(&mut cache)).unwrap();
+    let fresh = solve_with(&scene, &accel, &s, &NoProgress, &NoControl, None, None).unwrap();
+    println!("recoloured Cornell: {} rows from the cache, {} computed", cache.hits, cache.misses);
+    assert!(cache.hits > cache.misses, "most rows come from the cache");
+    assert_eq!(cached.leaves, fresh.leaves);
+    assert!(cached.radiosity.iter().zip(&fresh.radiosity).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)), "a cached re-solve equals a fresh one bit for bit");
+    assert!(cached.radiosity != first.radiosity, "the new colours and light did change the solution");
+    // Other geometry: the cache is emptied, not misused.
+    let furnace = common::scene_from(&radray_scenegen::scenes::furnace(0.5, 1.0), "furnace.glb");
+    let other = solve_with(&furnace, &common::accel_for(&furnace), &s, &NoProgress, &NoControl, None, Some(&mut cache)).unwrap();
+    assert_eq!(other.stats.cached_rows, 0);
+    assert!(FormFactorCache::decode(b"RADRAY\0Fjunk").is_err());
+}

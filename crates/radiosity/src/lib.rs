@@ -168,6 +168,8 @@ pub struct Stats {
     pub refinement_rounds: u32,
     pub refined_elements: usize,
     pub rays: u64,
+    /// Form-factor rows taken from a cache instead of computed.
+    pub cached_rows: usize,
     pub patch_pairs: u64,
     pub unoccluded_pairs: u64,
     pub form_factor_entries: usize,
@@ -274,7 +276,7 @@ pub fn is_closed(scene: &Scene) -> bool {
 
 /// Runs pass one.
 pub fn solve(scene: &Scene, accel: &Accel, settings: &Settings, progress: &dyn Progress) -> Result<RadiositySolution, Error> {
-    solve_with(scene, accel, settings, progress, &NoControl, None)
+    solve_with(scene, accel, settings, progress, &NoControl, None, None)
 }
 
 fn check_size(mesh: &Mesh) -> Result<(), Error> {
@@ -302,8 +304,18 @@ fn replay_splits(scene: &Scene, mesh: &mut Mesh, splits: &[u32]) -> Result<(), E
     Ok(())
 }
 
-/// Runs pass one under `control`, resuming from `resume` (a decoded checkpoint) if given.
-pub fn solve_with(scene: &Scene, accel: &Accel, settings: &Settings, progress: &dyn Progress, control: &dyn Control, resume: Option<persist::Saved>) -> Result<RadiositySolution, Error> {
+/// Runs pass one under `control`, resuming from `resume` (a decoded checkpoint) if given, and
+/// reusing and filling `cache` (form-factor rows by element geometry) if given; a cache made for
+/// other geometry or settings is emptied first.
+pub fn solve_with(
+    scene: &Scene,
+    accel: &Accel,
+    settings: &Settings,
+    progress: &dyn Progress,
+    control: &dyn Control,
+    resume: Option<persist::Saved>,
+    mut cache: Option<&mut persist::FormFactorCache>,
+) -> Result<RadiositySolution, Error> {
     let mut stats = Stats::default();
     let t = Instant::now();
     let mut mesh = Mesh::build(scene, settings.sizes);
@@ -343,20 +355,46 @@ pub fn solve_with(scene: &Scene, accel: &Accel, settings: &Settings, progress: &
     let mut form_factor_time = Duration::ZERO;
     let mut solve_time = Duration::ZERO;
 
+    if let Some(c) = cache.as_deref_mut() {
+        let key = persist::form_factor_key(scene, settings, renormalize);
+        let valid = c.key == key && c.rows.values().flatten().all(|&(j, _)| (j as usize) < mesh.patches.len());
+        if !valid {
+            *c = persist::FormFactorCache::new(key);
+        }
+        c.hits = 0;
+        c.misses = 0;
+    }
     let mut leaves = mesh.leaves();
-    let compute = |mesh: &Mesh, elements: &[u32], rows_by_element: &mut Vec<Row>, time: &mut Duration| {
+    let compute = |mesh: &Mesh, elements: &[u32], rows_by_element: &mut Vec<Row>, time: &mut Duration, cache: Option<&mut persist::FormFactorCache>| {
         let t = Instant::now();
-        let ctx = formfactor::Context { mesh, accel, settings: settings.formfactor, counters: &counters, hemicube: tables.as_ref() };
-        progress.start("form factors", elements.len() as u64);
-        let rows = formfactor::compute_rows(&ctx, elements, renormalize, progress);
-        progress.finish();
         rows_by_element.resize(mesh.elements.len(), Row::new());
-        for (&e, row) in elements.iter().zip(rows) {
+        let geometry = |e: u32| (mesh.elements[e as usize].polygon, mesh.elements[e as usize].rect);
+        let missing: Vec<u32> = match &cache {
+            Some(c) => elements.iter().copied().filter(|&e| !c.rows.contains_key(&geometry(e))).collect(),
+            None => elements.to_vec(),
+        };
+        let ctx = formfactor::Context { mesh, accel, settings: settings.formfactor, counters: &counters, hemicube: tables.as_ref() };
+        progress.start("form factors", missing.len() as u64);
+        let rows = formfactor::compute_rows(&ctx, &missing, renormalize, progress);
+        progress.finish();
+        for (&e, row) in missing.iter().zip(rows) {
             rows_by_element[e as usize] = row;
+        }
+        if let Some(c) = cache {
+            for &e in elements {
+                match c.rows.get(&geometry(e)) {
+                    Some(row) => rows_by_element[e as usize] = row.clone(),
+                    None => {
+                        c.rows.insert(geometry(e), rows_by_element[e as usize].clone());
+                    }
+                }
+            }
+            c.hits += elements.len() - missing.len();
+            c.misses += missing.len();
         }
         *time += t.elapsed();
     };
-    compute(&mesh, &leaves, &mut rows_by_element, &mut form_factor_time);
+    compute(&mesh, &leaves, &mut rows_by_element, &mut form_factor_time, cache.as_deref_mut());
 
     // The state each round starts from: a checkpoint's, or emission (round 0), or the parents'
     // converged values (later rounds).
@@ -423,7 +461,7 @@ pub fn solve_with(scene: &Scene, accel: &Accel, settings: &Settings, progress: &
         }
         splits.extend_from_slice(&split);
         check_size(&mesh)?;
-        compute(&mesh, &children, &mut rows_by_element, &mut form_factor_time);
+        compute(&mesh, &children, &mut rows_by_element, &mut form_factor_time, cache.as_deref_mut());
         for &e in &split {
             rows_by_element[e as usize] = Row::new();
         }
@@ -438,6 +476,7 @@ pub fn solve_with(scene: &Scene, accel: &Accel, settings: &Settings, progress: &
     let irradiance = system.irradiance(&solution.radiosity);
     stats.elements = leaves.len();
     stats.rays = counters.rays();
+    stats.cached_rows = cache.as_deref().map_or(0, |c| c.hits);
     stats.patch_pairs = counters.pairs.load(std::sync::atomic::Ordering::Relaxed);
     stats.unoccluded_pairs = counters.unoccluded_pairs.load(std::sync::atomic::Ordering::Relaxed);
     stats.form_factor_entries = leaves.iter().map(|&e| rows_by_element[e as usize].len()).sum();

@@ -219,3 +219,92 @@ impl Reader<'_> {
         Ok(n)
     }
 }
+
+/// Form factors depend only on geometry: rows kept by element geometry (polygon and lattice
+/// rectangle), valid for the geometry and form-factor settings `key` was made from
+/// ([`form_factor_key`]). Emission and diffuse reflectance are not in the key, so a re-solve after
+/// changing only those reuses every row whose element exists again.
+#[derive(Clone, Debug, Default)]
+pub struct FormFactorCache {
+    pub key: u64,
+    pub rows: std::collections::HashMap<(u32, [u32; 4]), Vec<(u32, f32)>>,
+    /// Rows served from the cache, and computed, in the last solve.
+    pub hits: usize,
+    pub misses: usize,
+}
+
+const CACHE_MAGIC: &[u8; 8] = b"RADRAY\0F";
+
+/// The cache key: geometry (positions, which faces receive), mesh sizes and form-factor settings.
+pub fn form_factor_key(scene: &Scene, settings: &Settings, renormalize: bool) -> u64 {
+    let mut h = Fnv::new();
+    for t in &scene.triangles {
+        t.positions.iter().for_each(|p| p.to_array().iter().for_each(|c| h.f32(*c)));
+        h.bytes(&t.surface.to_le_bytes());
+    }
+    for s in &scene.surfaces {
+        let m = &scene.materials[s.material as usize];
+        h.bytes(&[m.two_faced() as u8, m.base_color_texture.is_some() as u8]);
+    }
+    h.bytes(format!("{:?}{:?}{renormalize}", settings.sizes, settings.formfactor).as_bytes());
+    h.0
+}
+
+impl FormFactorCache {
+    pub fn new(key: u64) -> Self {
+        FormFactorCache { key, ..Default::default() }
+    }
+
+    pub fn encode(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        out.extend_from_slice(CACHE_MAGIC);
+        out.extend_from_slice(&VERSION.to_le_bytes());
+        out.extend_from_slice(&self.key.to_le_bytes());
+        out.extend_from_slice(&(self.rows.len() as u32).to_le_bytes());
+        let mut keys: Vec<_> = self.rows.keys().copied().collect();
+        keys.sort_unstable();
+        for k in keys {
+            let row = &self.rows[&k];
+            out.extend_from_slice(&k.0.to_le_bytes());
+            k.1.iter().for_each(|v| out.extend_from_slice(&v.to_le_bytes()));
+            out.extend_from_slice(&(row.len() as u32).to_le_bytes());
+            for (j, f) in row {
+                out.extend_from_slice(&j.to_le_bytes());
+                out.extend_from_slice(&f.to_le_bytes());
+            }
+        }
+        out
+    }
+
+    pub fn decode(bytes: &[u8]) -> Result<FormFactorCache, Error> {
+        let mut r = Reader { bytes, at: 0 };
+        if r.take(8)? != CACHE_MAGIC {
+            return Err(Error::BadFile("not a radray form-factor cache".into()));
+        }
+        let version = r.u32()?;
+        if version != VERSION {
+            return Err(Error::BadFile(format!("form-factor cache version {version}; this radray uses {VERSION}")));
+        }
+        let key = r.u64()?;
+        let mut rows = std::collections::HashMap::new();
+        for _ in 0..r.count(24)? {
+            let poly = r.u32()?;
+            let rect = [r.u32()?, r.u32()?, r.u32()?, r.u32()?];
+            let n = r.count(8)?;
+            let mut row = Vec::with_capacity(n);
+            for _ in 0..n {
+                let j = r.u32()?;
+                let f = f32::from_le_bytes(r.take(4)?.try_into().unwrap());
+                if !(f.is_finite() && f >= 0.0) {
+                    return Err(Error::BadFile("a non-finite or negative form factor".into()));
+                }
+                row.push((j, f));
+            }
+            rows.insert((poly, rect), row);
+        }
+        if r.at != bytes.len() {
+            return Err(Error::BadFile("unexpected bytes at the end".into()));
+        }
+        Ok(FormFactorCache { key, rows, hits: 0, misses: 0 })
+    }
+}

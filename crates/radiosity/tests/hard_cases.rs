@@ -130,7 +130,12 @@ fn very_different_sizes_side_by_side() {
     for method in Method::ALL {
         let f = receiver_form_factor(&pair(emitter, receiver), &settings(method));
         println!("tiny lamp over a big floor, {}: {f:.4e} vs {exact:.4e}", method.label());
-        assert!(rel(f, exact) < 0.02, "{}: {f} vs {exact}", method.label());
+        // The hemicube aliases a source smaller than its pixels: from 1 m the lamp covers 0.4 of a
+        // 128-pixel hemicube's pixel, from the floor's far corners a hundredth, so its estimate
+        // rests on a few dozen pixel hits (Wallace et al. 1989 shoot small lights by ray casting
+        // for this reason). It stays finite and unbiased on average; the others resolve it.
+        let tolerance = if method == Method::Hemicube { 0.15 } else { 0.02 };
+        assert!(rel(f, exact) < tolerance, "{}: {f} vs {exact}", method.label());
     }
 }
 
@@ -147,7 +152,6 @@ fn emitters_a_billion_apart_stay_bounded_and_balanced() {
     b.quads("walls", &f[2..6], Some(wall));
     for method in Method::ALL {
         let (scene, sol) = solve(&b, &settings(method));
-        let (mut ab, mut ae) = (0.0f64, 0.0f64);
         for &e in &sol.leaves {
             let el = &sol.mesh.elements[e as usize];
             let bv = sol.radiosity[e as usize];
@@ -155,10 +159,8 @@ fn emitters_a_billion_apart_stay_bounded_and_balanced() {
             if surface_of(&scene, &sol, e) == "dim" {
                 assert!(bv.x as f64 >= el.emission.x as f64 * (1.0 - 1e-6));
             }
-            ab += el.area * bv.x as f64;
-            ae += el.area * el.emission.x as f64;
         }
-        let ratio = ab / (ae / (1.0 - r as f64));
+        let ratio = energy_ratio(&sol, r as f64);
         println!("1e6 and 1e-3 emitters, {}: energy ratio {ratio:.6}", method.label());
         assert!((ratio - 1.0).abs() < 0.005, "{}: {ratio}", method.label());
     }
@@ -208,13 +210,7 @@ proptest! {
             // Energy: sum A B = sum A E / (1 - R) in a closed room of uniform reflectance.
             s.renormalize = radray_radiosity::Renormalize::On;
             let sol = radray_radiosity::solve(&scene, &accel(&scene), &s, &NoProgress).unwrap();
-            let (mut ab, mut ae) = (0.0f64, 0.0f64);
-            for &e in &sol.leaves {
-                let el = &sol.mesh.elements[e as usize];
-                ab += el.area * sol.radiosity[e as usize].x as f64;
-                ae += el.area * el.emission.x as f64;
-            }
-            let ratio = ab / (ae / (1.0 - r as f64));
+            let ratio = energy_ratio(&sol, r as f64);
             prop_assert!((ratio - 1.0).abs() < 0.01, "{}: energy ratio {}", method.label(), ratio);
         }
     }

@@ -6,7 +6,7 @@
 
 use glam::DVec3;
 
-use super::{facing, kernel, patch_polygon, receiver_points, shaft_for, source_points_into, sparse, Context, Row, Shaft, SALT_RECEIVER};
+use super::{kernel, point_sampled_row, source_points_into, Context, Row, Shaft};
 
 /// The exact form factor from a differential area at `x` with unit normal `n` to the polygon
 /// `poly` (planar, convex, any winding), ignoring occlusion. Parts behind `x`'s tangent plane are
@@ -64,35 +64,16 @@ fn contour_integral(x: DVec3, n: DVec3, poly: &[DVec3]) -> f64 {
 }
 
 pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaft>]) -> Row {
-    let mesh = ctx.mesh;
-    let el = &mesh.elements[e as usize];
-    let n = mesh.polygons[el.polygon as usize].normal;
-    let ce = mesh.rect_corners(el.polygon, el.rect);
-    let recv = receiver_points(mesh, e, ctx.settings.receiver_samples, SALT_RECEIVER);
-    let mut acc = Vec::new();
-    let mut scratch = Vec::new();
-    let mut points = Vec::new();
-    for j in 0..mesh.patches.len() as u32 {
-        if !facing(mesh, e, &ce, j) {
-            continue;
+    let (mut candidates, mut points) = (Vec::new(), Vec::new());
+    point_sampled_row(ctx, e, patch_i, shafts, |p| {
+        let fa = point_polygon_form_factor(p.x, p.n, p.corners);
+        if fa <= 0.0 {
+            return 0.0;
         }
-        let patch = &mesh.patches[j as usize];
-        let nj = mesh.polygons[patch.polygon as usize].normal;
-        let corners = patch_polygon(&patch.corners);
-        let shaft = shaft_for(ctx, shafts, patch_i, j);
-        let mut f = 0.0;
-        for (k, &(x, w)) in recv.iter().enumerate() {
-            let fa = point_polygon_form_factor(x, n, &corners);
-            if fa <= 0.0 {
-                continue;
-            }
-            ctx.point_candidates(shaft, x, &corners, &mut scratch);
-            let visible = if scratch.is_empty() { 1.0 } else { visible_fraction(ctx, &scratch, x, n, j, nj, e, k as u32, &mut points) };
-            f += w * fa * visible;
-        }
-        acc.push((j, f));
-    }
-    sparse(&acc)
+        ctx.point_candidates(p.shaft, p.x, p.corners, &mut candidates);
+        let visible = if candidates.is_empty() { 1.0 } else { visible_fraction(ctx, &candidates, p.x, p.n, p.j, p.nj, e, p.k, &mut points) };
+        fa * visible
+    })
 }
 
 /// The kernel-weighted share of visibility rays from `x` that reach patch `j` unblocked.

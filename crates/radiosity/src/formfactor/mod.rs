@@ -191,12 +191,24 @@ impl Context<'_> {
     }
 }
 
+/// The seed of element `e`'s random streams: its geometric identity (polygon and lattice
+/// rectangle), not its index, so that the same element gets the same samples, and so the same
+/// form factors, whatever order refinement created it in (which lets rows be cached).
+pub fn element_seed(mesh: &Mesh, e: u32) -> u64 {
+    let el = &mesh.elements[e as usize];
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for v in [el.polygon, el.rect[0], el.rect[1], el.rect[2], el.rect[3]] {
+        h = (h ^ v as u64).wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
 /// Receiver quadrature of element `e`: points, their normal-space weights (summing to 1).
 pub fn receiver_points(mesh: &Mesh, e: u32, n: u32, salt: u64) -> Vec<(DVec3, f64)> {
     let el = &mesh.elements[e as usize];
     let poly = &mesh.polygons[el.polygon as usize];
     let [u0, v0, u1, v1] = mesh.uv_rect(el.polygon, el.rect);
-    let mut rng = Rng::new(e as u64, 0, salt);
+    let mut rng = Rng::new(element_seed(mesh, e), 0, salt);
     let pts: Vec<(DVec3, f64)> = stratified(n, &mut rng)
         .into_iter()
         .map(|s| {
@@ -219,7 +231,7 @@ pub fn source_points_into(mesh: &Mesh, j: u32, n: u32, e: u32, k: u32, out: &mut
     let patch = &mesh.patches[j as usize];
     let poly = &mesh.polygons[patch.polygon as usize];
     let [u0, v0, u1, v1] = mesh.uv_rect(patch.polygon, patch.rect);
-    let mut rng = Rng::new(e as u64, ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
+    let mut rng = Rng::new(element_seed(mesh, e), ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
     out.clear();
     let inv = 1.0 / n as f64;
     let mut total = 0.0;
@@ -236,24 +248,6 @@ pub fn source_points_into(mesh: &Mesh, j: u32, n: u32, e: u32, k: u32, out: &mut
     for p in out.iter_mut() {
         p.1 = if total > 0.0 { p.1 / total * patch.area } else { patch.area / count };
     }
-}
-
-/// Source quadrature of patch `j` for receiver point `k` of element `e`: points and their areas
-/// (summing to the patch's area).
-pub fn source_points(mesh: &Mesh, j: u32, n: u32, e: u32, k: u32) -> Vec<(DVec3, f64)> {
-    let patch = &mesh.patches[j as usize];
-    let poly = &mesh.polygons[patch.polygon as usize];
-    let [u0, v0, u1, v1] = mesh.uv_rect(patch.polygon, patch.rect);
-    let mut rng = Rng::new(e as u64, ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
-    let pts: Vec<(DVec3, f64)> = stratified(n, &mut rng)
-        .into_iter()
-        .map(|s| {
-            let (u, v) = (u0 + s.x * (u1 - u0), v0 + s.y * (v1 - v0));
-            (poly.point(u, v), poly.jacobian(u, v))
-        })
-        .collect();
-    let total: f64 = pts.iter().map(|p| p.1).sum();
-    pts.into_iter().map(|(p, w)| (p, if total > 0.0 { w / total * patch.area } else { patch.area / (n * n) as f64 })).collect()
 }
 
 /// Whether any point of patch `j` can be in front of element `e` and vice versa (a cheap
@@ -398,4 +392,42 @@ pub(crate) fn hull_planes(points: &[DVec3], eps: f64) -> Vec<(DVec3, f64)> {
         }
     }
     planes
+}
+
+/// One receiver point of an element facing one source patch, as the point-sampled methods see it.
+pub(crate) struct PointToPatch<'a> {
+    /// Index of the receiver point within its element.
+    pub k: u32,
+    pub x: DVec3,
+    /// The receiver's unit normal.
+    pub n: DVec3,
+    pub j: u32,
+    /// The patch's corners as a polygon, and its unit normal.
+    pub corners: &'a [DVec3],
+    pub nj: DVec3,
+    pub shaft: &'a Shaft,
+}
+
+/// The row of element `e` for the point-sampled methods (analytic, ray casting): for every patch
+/// that can face it, the quadrature over `e`'s receiver points of `at_point` (that point's form
+/// factor to the patch, visibility included).
+pub(crate) fn point_sampled_row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaft>], mut at_point: impl FnMut(&PointToPatch) -> f64) -> Row {
+    let mesh = ctx.mesh;
+    let el = &mesh.elements[e as usize];
+    let n = mesh.polygons[el.polygon as usize].normal;
+    let ce = mesh.rect_corners(el.polygon, el.rect);
+    let recv = receiver_points(mesh, e, ctx.settings.receiver_samples, SALT_RECEIVER);
+    let mut acc = Vec::new();
+    for j in 0..mesh.patches.len() as u32 {
+        if !facing(mesh, e, &ce, j) {
+            continue;
+        }
+        let patch = &mesh.patches[j as usize];
+        let nj = mesh.polygons[patch.polygon as usize].normal;
+        let corners = patch_polygon(&patch.corners);
+        let shaft = shaft_for(ctx, shafts, patch_i, j);
+        let f: f64 = recv.iter().enumerate().map(|(k, &(x, w))| w * at_point(&PointToPatch { k: k as u32, x, n, j, corners: &corners, nj, shaft })).sum();
+        acc.push((j, f));
+    }
+    sparse(&acc)
 }

@@ -12,7 +12,7 @@
 
 use glam::DVec3;
 
-use super::{facing, patch_polygon, point_polygon_form_factor, receiver_points, shaft_for, sparse, Context, Row, Shaft, SALT_RECEIVER};
+use super::{patch_polygon, point_polygon_form_factor, point_sampled_row, Context, Row, Shaft};
 use crate::sampling::Rng;
 
 /// The most source cells per axis that nearness asks for.
@@ -23,67 +23,51 @@ pub const NEAR_FIELD: f64 = 16.0;
 
 pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaft>]) -> Row {
     let mesh = ctx.mesh;
-    let el = &mesh.elements[e as usize];
-    let n = mesh.polygons[el.polygon as usize].normal;
-    let ce = mesh.rect_corners(el.polygon, el.rect);
-    let recv = receiver_points(mesh, e, ctx.settings.receiver_samples, SALT_RECEIVER);
-    let mut acc = Vec::new();
-    let mut scratch = Vec::new();
-    for j in 0..mesh.patches.len() as u32 {
-        if !facing(mesh, e, &ce, j) {
-            continue;
-        }
+    let mut candidates = Vec::new();
+    point_sampled_row(ctx, e, patch_i, shafts, |p| {
+        let (x, n, nj, j, k) = (p.x, p.n, p.nj, p.j, p.k);
         let patch = &mesh.patches[j as usize];
         let poly = &mesh.polygons[patch.polygon as usize];
-        let nj = poly.normal;
         let [u0, v0, u1, v1] = mesh.uv_rect(patch.polygon, patch.rect);
-        let shaft = shaft_for(ctx, shafts, patch_i, j);
+        ctx.point_candidates(p.shaft, x, p.corners, &mut candidates);
+        let cells = source_samples_near(x, &patch.corners, patch.center, nj, ctx.settings.source_samples);
+        let mut rng = Rng::new(super::element_seed(mesh, e), ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
+        let step = 1.0 / cells as f64;
         let mut f = 0.0;
-        let corners = patch_polygon(&patch.corners);
-        for (k, &(x, w)) in recv.iter().enumerate() {
-            ctx.point_candidates(shaft, x, &corners, &mut scratch);
-            let cells = source_samples_near(x, &patch.corners, patch.center, nj, ctx.settings.source_samples);
-            let mut rng = Rng::new(e as u64, ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
-            let step = 1.0 / cells as f64;
-            for cj in 0..cells {
-                for ci in 0..cells {
-                    let (a0, b0) = (u0 + (u1 - u0) * ci as f64 * step, v0 + (v1 - v0) * cj as f64 * step);
-                    let (a1, b1) = (a0 + (u1 - u0) * step, b0 + (v1 - v0) * step);
-                    let (su, sv) = (a0 + (a1 - a0) * rng.next_f64(), b0 + (b1 - b0) * rng.next_f64());
-                    let mut y = poly.point(su, sv);
-                    let d = y - x;
-                    let (cx, cy) = (n.dot(d), -nj.dot(d));
-                    let area = poly.rect_area(a0, b0, a1, b1);
-                    let r2 = d.length_squared();
-                    let contribution = if std::f64::consts::PI * r2 < NEAR_FIELD * area {
-                        // The exact form factor of the cell's part above x's horizon; its ray must
-                        // aim at a point of that part (a ray behind x's plane would pass through
-                        // x's own polygon and could escape a closed room).
-                        let cell = [poly.point(a0, b0), poly.point(a1, b0), poly.point(a1, b1), poly.point(a0, b1)];
-                        match visible_point(x, n, nj, y, &cell) {
-                            Some(p) => {
-                                y = p;
-                                point_polygon_form_factor(x, n, &patch_polygon(&cell))
-                            }
-                            None => 0.0,
+        for cj in 0..cells {
+            for ci in 0..cells {
+                let (a0, b0) = (u0 + (u1 - u0) * ci as f64 * step, v0 + (v1 - v0) * cj as f64 * step);
+                let (a1, b1) = (a0 + (u1 - u0) * step, b0 + (v1 - v0) * step);
+                let (su, sv) = (a0 + (a1 - a0) * rng.next_f64(), b0 + (b1 - b0) * rng.next_f64());
+                let mut y = poly.point(su, sv);
+                let d = y - x;
+                let (cx, cy) = (n.dot(d), -nj.dot(d));
+                let area = poly.rect_area(a0, b0, a1, b1);
+                let r2 = d.length_squared();
+                let contribution = if std::f64::consts::PI * r2 < NEAR_FIELD * area {
+                    // The exact form factor of the cell's part above x's horizon; its ray must aim
+                    // at a point of that part (a ray behind x's plane would pass through x's own
+                    // polygon and could escape a closed room).
+                    let cell = [poly.point(a0, b0), poly.point(a1, b0), poly.point(a1, b1), poly.point(a0, b1)];
+                    match visible_point(x, n, nj, y, &cell) {
+                        Some(q) => {
+                            y = q;
+                            point_polygon_form_factor(x, n, &patch_polygon(&cell))
                         }
-                    } else if cx > 0.0 && cy > 0.0 {
-                        cx * cy / (std::f64::consts::PI * r2 * r2) * area
-                    } else {
-                        0.0
-                    };
-                    if contribution <= 0.0 {
-                        continue;
+                        None => 0.0,
                     }
-                    if scratch.is_empty() || !ctx.occluded(&scratch, x, y) {
-                        f += w * contribution;
-                    }
+                } else if cx > 0.0 && cy > 0.0 {
+                    cx * cy / (std::f64::consts::PI * r2 * r2) * area
+                } else {
+                    0.0
+                };
+                if contribution > 0.0 && (candidates.is_empty() || !ctx.occluded(&candidates, x, y)) {
+                    f += contribution;
                 }
             }
         }
-        acc.push((j, f));
-    }
-    sparse(&acc)
+        f
+    })
 }
 
 /// Source cells per axis for a receiver at `x`: the base count, or enough that the spacing is
