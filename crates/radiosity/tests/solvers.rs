@@ -96,13 +96,7 @@ fn closed_room_keeps_energy_balance() {
     b.quads("walls", &rest, Some(wall));
     for method in Method::ALL {
         let (_, solution) = solve(&b, &coarse(method, Solver::GaussSeidel));
-        let (mut ab, mut ae) = (0.0, 0.0);
-        for &e in &solution.leaves {
-            let el = &solution.mesh.elements[e as usize];
-            ab += el.area * solution.radiosity[e as usize].x as f64;
-            ae += el.area * el.emission.x as f64;
-        }
-        let ratio = ab / (ae / (1.0 - r as f64));
+        let ratio = energy_ratio(&solution, r as f64);
         println!("{} energy balance: {ratio:.5}", method.label());
         assert!((ratio - 1.0).abs() < 0.005, "{}: {ratio}", method.label());
     }

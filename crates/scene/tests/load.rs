@@ -221,30 +221,11 @@ fn regression_position_accessor_out_of_range_panicked_in_gltf_json() {
     let mut text = serde_json::to_vec(&doc).unwrap();
     let at = text.windows(4).position(|w| w == b"\"XX\"").unwrap();
     text[at + 1] = 0x9d;
-    let bytes = raw_glb(&text, &bin);
+    let bytes = radray_scenegen::glb_from_json_bytes(&text, &bin);
     let e = err(&bytes);
     assert!(e.to_string().contains("attributes.POSITION"), "{e}");
 }
 
-/// A GLB of the given JSON bytes (not necessarily valid UTF-8) and binary chunk.
-fn raw_glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
-    let mut j = json.to_vec();
-    while j.len() % 4 != 0 {
-        j.push(b' ');
-    }
-    let total = 12 + 8 + j.len() + 8 + bin.len();
-    let mut out = Vec::new();
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&j);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(bin);
-    out
-}
 
 /// Regression (fuzz/, crash-9f9896ca): a GLB header declaring a total length below 12 overflowed
 /// a subtraction in the gltf crate's GLB parser.

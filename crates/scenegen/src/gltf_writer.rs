@@ -248,7 +248,13 @@ impl GltfBuilder {
 
 /// Packs a glTF JSON document and its binary chunk into GLB container bytes.
 pub fn glb_from_parts(doc: &Value, bin: &[u8]) -> Vec<u8> {
-    let mut json_bytes = serde_json::to_vec(doc).expect("a JSON value always serialises");
+    glb_from_json_bytes(&serde_json::to_vec(doc).expect("a JSON value always serialises"), bin)
+}
+
+/// Packs JSON bytes (not necessarily valid, for tests of bad input) and a binary chunk into GLB
+/// container bytes.
+pub fn glb_from_json_bytes(json: &[u8], bin: &[u8]) -> Vec<u8> {
+    let mut json_bytes = json.to_vec();
     while json_bytes.len() % 4 != 0 {
         json_bytes.push(b' ');
     }

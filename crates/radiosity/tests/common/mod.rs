@@ -126,3 +126,15 @@ pub fn disc(r: f32, height: f32, n: usize, up: bool) -> (Vec<[f32; 3]>, Vec<u32>
 pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
+
+/// sum A B over sum A E / (1 - r) (red channel): 1 where a closed room of uniform reflectance r
+/// conserves energy.
+pub fn energy_ratio(sol: &radray_radiosity::RadiositySolution, r: f64) -> f64 {
+    let (mut ab, mut ae) = (0.0, 0.0);
+    for &e in &sol.leaves {
+        let el = &sol.mesh.elements[e as usize];
+        ab += el.area * sol.radiosity[e as usize].x as f64;
+        ae += el.area * el.emission.x as f64;
+    }
+    ab / (ae / (1.0 - r))
+}
