@@ -489,16 +489,26 @@ fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path>, c
 
 /// What will be simulated and why, as printed by `info` and every solve.
 fn plan_text(scene: &Scene, settings: &Settings) -> String {
+    let used = |m: &radray_scene::Material| scene.surfaces.iter().any(|s| std::ptr::eq(&scene.materials[s.material as usize], m));
     let mut kinds: Vec<&str> = Vec::new();
-    for m in &scene.materials {
-        if !matches!(m.kind, MaterialKind::Diffuse) && !kinds.contains(&m.kind.label()) {
-            kinds.push(m.kind.label());
+    let mut translucent = 0;
+    for m in scene.materials.iter().filter(|m| used(m)) {
+        match m.kind {
+            MaterialKind::Diffuse => {}
+            MaterialKind::Translucent { .. } => translucent += scene.surfaces.iter().filter(|s| std::ptr::eq(&scene.materials[s.material as usize], m)).count(),
+            _ if !kinds.contains(&m.kind.label()) => kinds.push(m.kind.label()),
+            _ => {}
         }
     }
-    let effects = if kinds.is_empty() {
-        "all surfaces are diffuse: classical radiosity only, no ray-traced pass".to_string()
+    let mut effects = if translucent > 0 {
+        format!("diffuse transmission on ({translucent} translucent surface(s): both faces, light through them)")
     } else {
-        format!("the scene has {} surfaces; pass one does not simulate them yet and treats them as diffuse", kinds.join(", "))
+        "diffuse transmission off (no translucent material)".to_string()
+    };
+    effects += &if kinds.is_empty() {
+        "; no specular surface: no mirror images, no ray-traced pass".to_string()
+    } else {
+        format!("; the scene has {} surfaces, which pass one does not simulate yet and treats as diffuse", kinds.join(", "))
     };
     format!(
         "plan: {effects}; form factors {} ({}), solver {}, elements {} of the diagonal (patches {}), adaptive subdivision {}",

@@ -20,7 +20,7 @@ fn default_render_writes_exr_layers_and_png() {
     let exr = dir.join("cornell.exr");
     let (code, _, err) = run(radray().args(["render", "--width", "64", "-o"]).arg(&exr));
     assert_eq!(code, 0, "{err}");
-    assert!(err.contains("plan:") && err.contains("classical radiosity"), "the log states the plan: {err}");
+    assert!(err.contains("plan:") && err.contains("diffuse transmission off") && err.contains("no ray-traced pass"), "the log states the plan: {err}");
     let (w, h, channels) = radray_image::exr_io::read_channels(&exr).unwrap();
     assert_eq!((w, h), (64, 64));
     let names: Vec<&str> = channels.iter().map(|(n, _)| n.as_str()).collect();

@@ -246,7 +246,7 @@ pub fn unsupported_material_warnings(scene: &Scene) -> Vec<String> {
         .materials
         .iter()
         .zip(used)
-        .filter(|(m, used)| *used && !matches!(m.kind, MaterialKind::Diffuse))
+        .filter(|(m, used)| *used && !matches!(m.kind, MaterialKind::Diffuse | MaterialKind::Translucent { .. }))
         .map(|(m, _)| format!("material '{}' is {}, which is not simulated yet; it is treated as diffuse with its base colour", m.name, m.kind.label()))
         .collect()
 }

@@ -40,6 +40,9 @@ pub struct Polygon {
     pub triangles: [u32; 2],
     /// Mean diffuse reflectance of this face (base colour, textures averaged per element later).
     pub reflectance: Vec3,
+    /// Diffuse transmittance to the other face (`color * transmission` of a translucent
+    /// material; zero for every other kind).
+    pub transmittance: Vec3,
     /// Emitted radiosity E = pi * L_e (front faces of emitters only).
     pub emission: Vec3,
     pub area: f64,
@@ -200,9 +203,9 @@ impl Mesh {
             let tri = &scene.triangles[g.triangles[0] as usize];
             let surface = tri.surface;
             let material = scene.material_of(tri);
-            let reflectance = match material.kind {
-                MaterialKind::Translucent { transmission, .. } => material.base_color * (1.0 - transmission),
-                _ => material.base_color,
+            let (reflectance, transmittance) = match material.kind {
+                MaterialKind::Translucent { transmission, color } => (material.base_color * (1.0 - transmission), color * transmission),
+                _ => (material.base_color, Vec3::ZERO),
             };
             let [c0, c1, c2, c3] = g.corners;
             let front_normal = (c1 - c0).cross(c2 - c0).normalize();
@@ -225,6 +228,7 @@ impl Mesh {
                     surface,
                     triangles: g.triangles,
                     reflectance,
+                    transmittance,
                     emission,
                     area: 0.0,
                     patches_uv: [nu, nv],
@@ -300,6 +304,14 @@ impl Mesh {
         self.elements.extend(children);
         self.elements[e as usize].children = Some(first);
         first
+    }
+
+    /// The polygon of the other face of `polygon`'s surface, where both faces receive light.
+    pub fn other_face(&self, polygon: u32) -> Option<u32> {
+        let p = &self.polygons[polygon as usize];
+        let [a, b] = self.triangle_polygons[p.triangles[0] as usize];
+        let other = if a == polygon { b } else { a };
+        (other != u32::MAX).then_some(other)
     }
 
     /// The leaf elements, in index order.

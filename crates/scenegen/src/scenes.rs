@@ -9,6 +9,7 @@ pub fn all() -> Vec<(&'static str, GltfBuilder)> {
         ("furnace.glb", furnace(0.5, 1.0)),
         ("parallel-plates.glb", parallel_plates()),
         ("perpendicular-plates.glb", perpendicular_plates()),
+        ("translucent-screen.glb", translucent_screen()),
     ]
 }
 
@@ -166,5 +167,46 @@ pub fn perpendicular_plates() -> GltfBuilder {
         yfov: 0.7,
         aspect_ratio: 1.0,
     });
+    b
+}
+
+/// A closed white room 3 x 2.5 x 3 m lit by a ceiling panel hidden from the floor by a
+/// translucent screen (`KHR_materials_diffuse_transmission`: reflects 0.8 x 0.4, transmits
+/// 0.6 warm-tinted) hung below it: the floor is lit only through the screen and by the walls.
+pub fn translucent_screen() -> GltfBuilder {
+    let mut b = GltfBuilder::new();
+    let white = b.material(MaterialDef::diffuse("white", [0.75, 0.75, 0.75]));
+    let floor = b.material(MaterialDef::diffuse("floor", [0.55, 0.45, 0.35]));
+    let lamp = b.material(MaterialDef::emitter("lamp", [0.8; 3], [30.0, 30.0, 30.0]));
+    let mut ext = serde_json::Map::new();
+    ext.insert("KHR_materials_diffuse_transmission".into(), serde_json::json!({"diffuseTransmissionFactor": 0.6, "diffuseTransmissionColorFactor": [1.0, 0.85, 0.6]}));
+    let screen = b.material(MaterialDef { extensions: ext, ..MaterialDef::diffuse("paper", [0.8, 0.8, 0.8]) });
+    let (w, h, d) = (1.5f32, 2.5f32, 1.5f32);
+    let centre = [0.0, h / 2.0, 0.0];
+    let room = [
+        [[-w, 0.0, -d], [w, 0.0, -d], [w, 0.0, d], [-w, 0.0, d]],
+        [[-w, h, -d], [-w, h, d], [w, h, d], [w, h, -d]],
+        [[-w, 0.0, -d], [-w, 0.0, d], [-w, h, d], [-w, h, -d]],
+        [[w, 0.0, -d], [w, h, -d], [w, h, d], [w, 0.0, d]],
+        [[-w, 0.0, -d], [-w, h, -d], [w, h, -d], [w, 0.0, -d]],
+        [[-w, 0.0, d], [w, 0.0, d], [w, h, d], [-w, h, d]],
+    ]
+    .map(|q| facing(q, centre));
+    b.quads("floor", &room[0..1], Some(floor));
+    // The ceiling with a 0.6 m square opening for the lamp, as a 3 x 3 grid without its centre.
+    let (xs, zs) = ([-w, -0.3, 0.3, w], [-d, -0.3, 0.3, d]);
+    let mut ceiling = Vec::new();
+    for i in 0..3 {
+        for j in 0..3 {
+            if (i, j) != (1, 1) {
+                ceiling.push(facing([[xs[i], h, zs[j]], [xs[i + 1], h, zs[j]], [xs[i + 1], h, zs[j + 1]], [xs[i], h, zs[j + 1]]], centre));
+            }
+        }
+    }
+    b.quads("ceiling", &ceiling, Some(white));
+    b.quads("walls", &room[2..6], Some(white));
+    b.quads("lamp", &[facing([[-0.3, h, -0.3], [0.3, h, -0.3], [0.3, h, 0.3], [-0.3, h, 0.3]], centre)], Some(lamp));
+    b.quads("screen", &[facing([[-0.8, 2.0, -0.8], [0.8, 2.0, -0.8], [0.8, 2.0, 0.8], [-0.8, 2.0, 0.8]], [0.0, 0.0, 0.0])], Some(screen));
+    b.camera(CameraDef { name: "camera".into(), position: [0.0, 1.2, 1.45], forward: [0.0, 0.05, -1.0], up: [0.0, 1.0, 0.0], yfov: 1.3, aspect_ratio: 1.0 });
     b
 }

@@ -37,6 +37,14 @@ pub(super) fn solve(sys: &System) -> Result<Solution, crate::Error> {
             for k in 0..n {
                 a[e * n + k] = -rho * g[e * n + k];
             }
+            // Translucent: tau_e times what the twin on the other face gathers.
+            let t = sys.twin[e];
+            if t != u32::MAX {
+                let tau = sys.transmittance[e][c];
+                for k in 0..n {
+                    a[e * n + k] -= tau * g[t as usize * n + k];
+                }
+            }
             a[e * n + e] += 1.0;
         }
         let mut x: Vec<f64> = sys.emission.iter().map(|v| v[c]).collect();

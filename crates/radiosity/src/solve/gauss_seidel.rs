@@ -19,8 +19,13 @@ pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Start, hook: 
         iterations += 1;
         let mut change = 0.0;
         for k in 0..b.len() {
-            let gathered: DVec3 = sys.row(k).iter().map(|&(j, f)| pb[j as usize] * f as f64).sum();
-            let new = sys.emission[k] + sys.reflectance[k] * gathered;
+            let gather = |k: usize| -> DVec3 { sys.row(k).iter().map(|&(j, f)| pb[j as usize] * f as f64).sum() };
+            let mut new = sys.emission[k] + sys.reflectance[k] * gather(k);
+            // Translucent: what the other face receives comes through (Lambertian transmission).
+            let t = sys.twin[k];
+            if t != u32::MAX {
+                new += sys.transmittance[k] * gather(t as usize);
+            }
             let delta = new - b[k];
             let p = sys.patch_of[k] as usize;
             pb[p] += delta * (sys.area[k] / sys.patch_area[p]);

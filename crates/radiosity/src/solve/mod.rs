@@ -60,6 +60,11 @@ pub struct System<'a> {
     /// Form-factor rows indexed by element id (only leaves' are read).
     pub rows_by_element: &'a [Row],
     pub reflectance: Vec<DVec3>,
+    /// Diffuse transmittance to the other face, per leaf (zero unless translucent).
+    pub transmittance: Vec<DVec3>,
+    /// For translucent leaves, the position of the leaf on the other face behind this one's
+    /// centre, which receives what this one transmits; `u32::MAX` otherwise.
+    pub twin: Vec<u32>,
     pub emission: Vec<DVec3>,
     pub area: Vec<f64>,
     /// For each leaf position: its patch.
@@ -101,10 +106,31 @@ impl<'a> System<'a> {
         for &e in leaves {
             patch_area[el(e).patch as usize] += el(e).area;
         }
+        // Translucency: light received by a leaf is transmitted to its twin on the other face.
+        let transmittance: Vec<DVec3> = leaves.iter().map(|&e| mesh.polygons[el(e).polygon as usize].transmittance.as_dvec3()).collect();
+        let mut twin = vec![u32::MAX; leaves.len()];
+        if transmittance.iter().any(|t| t.max_element() > 0.0) {
+            let mut position = std::collections::HashMap::new();
+            for (k, &e) in leaves.iter().enumerate() {
+                position.insert(e, k as u32);
+            }
+            for (k, &e) in leaves.iter().enumerate() {
+                if transmittance[k].max_element() <= 0.0 {
+                    continue;
+                }
+                if let Some(other) = mesh.other_face(el(e).polygon) {
+                    let [u0, v0, u1, v1] = mesh.uv_rect(el(e).polygon, el(e).rect);
+                    let centre = glam::DVec2::new(0.5 * (u0 + u1), 0.5 * (v0 + v1));
+                    twin[k] = position[&mesh.leaf_at(other, centre)];
+                }
+            }
+        }
         System {
             mesh,
             leaves,
             rows_by_element: rows,
+            transmittance,
+            twin,
             reflectance: leaves.iter().map(|&e| el(e).reflectance.as_dvec3()).collect(),
             emission: leaves.iter().map(|&e| el(e).emission.as_dvec3()).collect(),
             area: leaves.iter().map(|&e| el(e).area).collect(),
@@ -147,10 +173,12 @@ impl<'a> System<'a> {
         self.reflectance.iter().zip(&self.area).map(|(r, a)| *r * *a).sum::<DVec3>() / total
     }
 
-    /// 1 / (1 - mean reflectance) of the brightest channel: how much a remaining change grows
-    /// through further bounces. Kept finite for lossless scenes.
+    /// 1 / (1 - mean reflectance) of the brightest channel (transmittance counted in): how much a
+    /// remaining change grows through further bounces. Kept finite for lossless scenes.
     pub fn bounce_gain(&self) -> f64 {
-        let rho = self.mean_reflectance().max_element().min(0.9999);
+        let total: f64 = self.area.iter().sum();
+        let tau = if total > 0.0 { self.transmittance.iter().zip(&self.area).map(|(t, a)| *t * *a).sum::<DVec3>() / total } else { DVec3::ZERO };
+        let rho = (self.mean_reflectance() + tau).max_element().min(0.9999);
         1.0 / (1.0 - rho)
     }
 

@@ -16,6 +16,13 @@ pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Start, hook: 
             columns[j as usize].push((k as u32, f));
         }
     }
+    // For each leaf, the translucent leaves whose twin it is (empty unless the scene has any).
+    let mut behind: Vec<Vec<u32>> = vec![Vec::new(); sys.leaves.len()];
+    for (t, &k) in sys.twin.iter().enumerate() {
+        if k != u32::MAX {
+            behind[k as usize].push(t as u32);
+        }
+    }
     let mut b = start.radiosity.map(<[DVec3]>::to_vec).unwrap_or_else(|| sys.emission.clone());
     let mut unshot = start.unshot.map(<[DVec3]>::to_vec).unwrap_or_else(|| sys.patch_radiosity(&b));
     let power = |u: &DVec3, a: f64| u.abs().element_sum() * a;
@@ -48,10 +55,20 @@ pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Start, hook: 
         unshot[j] = DVec3::ZERO;
         for &(k, f) in &columns[j] {
             let k = k as usize;
-            let received = sys.reflectance[k] * shoot * f as f64;
+            let irradiance = shoot * f as f64;
+            let received = sys.reflectance[k] * irradiance;
             b[k] += received;
             let p = sys.patch_of[k] as usize;
             unshot[p] += received * (sys.area[k] / sys.patch_area[p]);
+            // Translucent: leaves on the other face behind this one transmit what it receives,
+            // as in B_t = E_t + rho_t H_t + tau_t H_twin(t).
+            for &t in &behind[k] {
+                let t = t as usize;
+                let transmitted = sys.transmittance[t] * irradiance;
+                b[t] += transmitted;
+                let q = sys.patch_of[t] as usize;
+                unshot[q] += transmitted * (sys.area[t] / sys.patch_area[q]);
+            }
         }
         shots += 1;
     }

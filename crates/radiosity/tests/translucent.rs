@@ -1,0 +1,94 @@
+//! Translucent diffuse transmission (KHR_materials_diffuse_transmission): light arriving on one
+//! face is reflected with baseColor (1 - t) and transmitted to the other face with color t.
+
+mod common;
+
+use common::*;
+use radray_radiosity::formfactor::Method;
+use radray_radiosity::mesh::MeshSizes;
+use radray_radiosity::solve::Solver;
+use radray_radiosity::{NoProgress, RadiositySolution, Settings};
+use radray_scenegen::{scenes, GltfBuilder, MaterialDef};
+use serde_json::json;
+
+fn translucent(name: &str, base: f32, t: f32, color: f32) -> MaterialDef {
+    let mut ext = serde_json::Map::new();
+    ext.insert("KHR_materials_diffuse_transmission".into(), json!({"diffuseTransmissionFactor": t, "diffuseTransmissionColorFactor": [color, color, color]}));
+    MaterialDef { extensions: ext, ..MaterialDef::diffuse(name, [base; 3]) }
+}
+
+fn solve(b: &GltfBuilder, s: &Settings) -> (radray_scene::Scene, RadiositySolution) {
+    let scene = load(b);
+    let solution = radray_radiosity::solve(&scene, &accel(&scene), s, &NoProgress).unwrap();
+    (scene, solution)
+}
+
+#[test]
+fn lossless_translucent_panel_keeps_the_furnace_uniform() {
+    // Reflect 0.5, transmit 0.5: lossless, so every element of walls and panel stays at 2 pi.
+    let mut b = scenes::furnace(0.5, 1.0);
+    let paper = b.material(translucent("paper", 1.0, 0.5, 1.0));
+    b.quads("panel", &[[[-0.3, -0.1, -0.3], [-0.3, -0.1, 0.3], [0.3, -0.1, 0.3], [0.3, -0.1, -0.3]]], Some(paper));
+    for method in Method::ALL {
+        for solver in Solver::ALL {
+            let mut s = settings(method);
+            s.sizes = MeshSizes { patch: 0.15, element: 0.07 };
+            s.solve.solver = solver;
+            s.solve.ambient = false;
+            s.solve.tolerance = 1e-6;
+            s.solve.max_iterations = 100_000;
+            // A closed room with a free-standing panel: every row sums to 1, though the panel's
+            // open edges keep `auto` from recognising the enclosure.
+            s.renormalize = radray_radiosity::Renormalize::On;
+            let (_, sol) = solve(&b, &s);
+            let worst = sol.leaves.iter().map(|&e| (sol.radiosity[e as usize].x as f64 / (2.0 * std::f64::consts::PI) - 1.0).abs()).fold(0.0, f64::max);
+            println!("furnace with a translucent panel, {} {}: worst {worst:.2e}", method.label(), solver.label());
+            assert!(worst < 0.005, "{} {}: {worst}", method.label(), solver.label());
+        }
+    }
+}
+
+#[test]
+fn light_below_a_screen_is_the_transmitted_share() {
+    // A black lamp above a black-reflecting screen over a black floor: the floor is lit only
+    // through the screen, so its irradiance is exactly proportional to the transmittance.
+    let floor_irradiance = |t: f32| {
+        let mut b = GltfBuilder::new();
+        let lamp = b.material(MaterialDef::emitter("lamp", [0.0; 3], [1.0; 3]));
+        let black = b.material(MaterialDef::diffuse("floor", [0.0; 3]));
+        let screen = b.material(translucent("screen", 0.0, t, 1.0));
+        b.quads("lamp", &[[[-0.2, 1.0, -0.2], [0.2, 1.0, -0.2], [0.2, 1.0, 0.2], [-0.2, 1.0, 0.2]]], Some(lamp));
+        b.quads("screen", &[[[-0.6, 0.7, -0.6], [-0.6, 0.7, 0.6], [0.6, 0.7, 0.6], [0.6, 0.7, -0.6]]], Some(screen));
+        b.quads("floor", &[[[-1.0, 0.0, -1.0], [-1.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 0.0, -1.0]]], Some(black));
+        let (scene, sol) = solve(&b, &settings(Method::Analytic));
+        let report = radray_radiosity::report::Report::new(&scene, &sol);
+        report.surfaces.iter().find(|s| s.name == "floor").unwrap().irradiance[0]
+    };
+    let (opaque, a, b) = (floor_irradiance(0.0), floor_irradiance(0.3), floor_irradiance(0.6));
+    println!("floor irradiance: t 0 {opaque:e}, t 0.3 {a:.6}, t 0.6 {b:.6}");
+    assert!(opaque < 1e-6 * b, "an opaque black screen hides the lamp");
+    assert!(a > 0.0 && (b / a - 2.0).abs() < 1e-4, "irradiance below must scale with t: {a} {b}");
+}
+
+#[test]
+fn translucent_room_conserves_energy() {
+    // A closed room of reflectance r with one emitting wall and a translucent partition whose
+    // reflected plus transmitted share is also r: sum A B = sum A E / (1 - r), every method.
+    let r = 0.7f32;
+    let mut b = GltfBuilder::new();
+    let wall = b.material(MaterialDef::diffuse("wall", [r; 3]));
+    let lamp = b.material(MaterialDef::emitter("lamp", [r; 3], [1.0; 3]));
+    let screen = b.material(translucent("screen", r, 0.5, r)); // r * 0.5 + r * 0.5 = r
+    let f = scenes::inward_cube_faces(0.5);
+    b.quads("lamp", &f[0..1], Some(lamp));
+    b.quads("walls", &f[1..6], Some(wall));
+    b.quads("screen", &[[[0.1, -0.5, -0.5], [0.1, 0.5, -0.5], [0.1, 0.5, 0.5], [0.1, -0.5, 0.5]]], Some(screen));
+    for method in Method::ALL {
+        let mut s = settings(method);
+        s.renormalize = radray_radiosity::Renormalize::On;
+        let (_, sol) = solve(&b, &s);
+        let ratio = energy_ratio(&sol, r as f64);
+        println!("translucent room, {}: energy ratio {ratio:.5}", method.label());
+        assert!((ratio - 1.0).abs() < 0.01, "{}: {ratio}", method.label());
+    }
+}
