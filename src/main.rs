@@ -75,6 +75,9 @@ struct RenderArgs {
     /// Exposure multiplier applied to the PNG preview only.
     #[arg(long, default_value_t = 1.0)]
     exposure: f32,
+    /// The camera to render, by its glTF node name (default: the first camera found).
+    #[arg(long)]
+    camera: Option<String>,
     /// Render a solution saved by `radray solve -o FILE` instead of solving (a new view of a
     /// solved scene; the scene file must be the one it was solved from).
     #[arg(long)]
@@ -571,9 +574,16 @@ fn render(args: RenderArgs, log: &Log) -> Result<()> {
     }
     check_output(&args.output, "exr")?;
     let scene = load_scene(args.scene.as_deref(), log, true)?;
-    let camera = match scene.cameras.first() {
-        Some(c) => c.clone(),
-        None => {
+    let camera = match (&args.camera, scene.cameras.first()) {
+        (Some(name), _) => match scene.cameras.iter().find(|c| &c.name == name) {
+            Some(c) => c.clone(),
+            None => {
+                let names: Vec<&str> = scene.cameras.iter().map(|c| c.name.as_str()).collect();
+                bail!("{}: no camera named '{name}' (cameras: {})", scene.source, if names.is_empty() { "none".to_string() } else { names.join(", ") });
+            }
+        },
+        (None, Some(c)) => c.clone(),
+        (None, None) => {
             let (min, max) = scene.bounds();
             log.warn("the scene has no camera; the view frames its bounding box from +Z");
             Camera::framing(min, max)

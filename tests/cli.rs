@@ -182,3 +182,13 @@ fn study_writes_csv_and_plot() {
     let (code, _, err) = run(radray().arg("study").arg("--reference").arg(common::repo_path("reference/cornell.exr")).args(["--only", "nothing-matches"]));
     assert_eq!(code, 1, "{err}");
 }
+
+#[test]
+fn camera_is_picked_by_name() {
+    let dir = common::scratch("cli_camera");
+    let (code, _, err) = run(radray().args(["render", "--width", "16", "--camera", "camera", "-o"]).arg(dir.join("a.exr")));
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = run(radray().args(["render", "--width", "16", "--camera", "nosuch", "-o"]).arg(dir.join("b.exr")));
+    assert_eq!(code, 1);
+    assert!(err.contains("no camera named 'nosuch'") && err.contains("cameras: camera"), "{err}");
+}
