@@ -55,7 +55,7 @@ fn segments(scene: &radray_scene::Scene, count: usize) -> Vec<(Vec3, Vec3)> {
         (state >> 40) as f32 / (1u64 << 24) as f32
     };
     let tris = &scene.triangles;
-    let mut point = |next: &mut dyn FnMut() -> f32| {
+    let point = |next: &mut dyn FnMut() -> f32| {
         let t = &tris[(next() * tris.len() as f32) as usize % tris.len()];
         let (mut u, mut v) = (next(), next());
         if u + v > 1.0 {

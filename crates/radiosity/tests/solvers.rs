@@ -10,7 +10,7 @@ use radray_radiosity::formfactor::Method;
 use radray_radiosity::mesh::MeshSizes;
 use radray_radiosity::solve::Solver;
 use radray_radiosity::{NoProgress, RadiositySolution, Settings};
-use radray_scenegen::{scenes, GltfBuilder, MaterialDef};
+use radray_scenegen::{scenes, GltfBuilder};
 
 fn solve(b: &GltfBuilder, s: &Settings) -> (radray_scene::Scene, RadiositySolution) {
     let scene = load(b);
@@ -87,13 +87,7 @@ fn closed_room_keeps_energy_balance() {
     // One emitting wall, every surface of reflectance R: sum A B = sum A E / (1 - R), because in
     // a closed room every patch's light is received somewhere.
     let r = 0.8f32;
-    let mut b = GltfBuilder::new();
-    let wall = b.material(MaterialDef::diffuse("wall", [r; 3]));
-    let lamp = b.material(MaterialDef::emitter("lamp", [r; 3], [1.0; 3]));
-    let faces = scenes::inward_cube_faces(0.5);
-    b.quads("lamp", &faces[3..4], Some(lamp));
-    let rest: Vec<_> = faces.iter().enumerate().filter(|(i, _)| *i != 3).map(|(_, f)| *f).collect();
-    b.quads("walls", &rest, Some(wall));
+    let b = lit_cube(r, 3);
     for method in Method::ALL {
         let (_, solution) = solve(&b, &coarse(method, Solver::GaussSeidel));
         let ratio = energy_ratio(&solution, r as f64);

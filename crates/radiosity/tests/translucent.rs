@@ -75,13 +75,8 @@ fn translucent_room_conserves_energy() {
     // A closed room of reflectance r with one emitting wall and a translucent partition whose
     // reflected plus transmitted share is also r: sum A B = sum A E / (1 - r), every method.
     let r = 0.7f32;
-    let mut b = GltfBuilder::new();
-    let wall = b.material(MaterialDef::diffuse("wall", [r; 3]));
-    let lamp = b.material(MaterialDef::emitter("lamp", [r; 3], [1.0; 3]));
+    let mut b = lit_cube(r, 0);
     let screen = b.material(translucent("screen", r, 0.5, r)); // r * 0.5 + r * 0.5 = r
-    let f = scenes::inward_cube_faces(0.5);
-    b.quads("lamp", &f[0..1], Some(lamp));
-    b.quads("walls", &f[1..6], Some(wall));
     b.quads("screen", &[[[0.1, -0.5, -0.5], [0.1, 0.5, -0.5], [0.1, 0.5, 0.5], [0.1, -0.5, 0.5]]], Some(screen));
     for method in Method::ALL {
         let mut s = settings(method);

@@ -138,3 +138,16 @@ pub fn energy_ratio(sol: &radray_radiosity::RadiositySolution, r: f64) -> f64 {
     }
     ab / (ae / (1.0 - r))
 }
+
+/// A closed unit cube, every face of reflectance `r`, face `lamp` (of
+/// `scenes::inward_cube_faces`' order) emitting radiance 1.
+pub fn lit_cube(r: f32, lamp: usize) -> GltfBuilder {
+    let mut b = GltfBuilder::new();
+    let wall = b.material(MaterialDef::diffuse("wall", [r; 3]));
+    let light = b.material(MaterialDef::emitter("lamp", [r; 3], [1.0; 3]));
+    let faces = radray_scenegen::scenes::inward_cube_faces(0.5);
+    b.quads("lamp", &faces[lamp..lamp + 1], Some(light));
+    let rest: Vec<_> = faces.iter().enumerate().filter(|(i, _)| *i != lamp).map(|(_, f)| *f).collect();
+    b.quads("walls", &rest, Some(wall));
+    b
+}
