@@ -8,14 +8,8 @@ use common::*;
 use proptest::prelude::*;
 use radray_radiosity::formfactor::Method;
 use radray_radiosity::mesh::MeshSizes;
-use radray_radiosity::{NoProgress, RadiositySolution, Settings};
+use radray_radiosity::{NoProgress, RadiositySolution};
 use radray_scenegen::{scenes, GltfBuilder, MaterialDef};
-
-fn solve(b: &GltfBuilder, s: &Settings) -> (radray_scene::Scene, RadiositySolution) {
-    let scene = load(b);
-    let solution = radray_radiosity::solve(&scene, &accel(&scene), s, &NoProgress).unwrap();
-    (scene, solution)
-}
 
 fn surface_of<'a>(scene: &'a radray_scene::Scene, sol: &RadiositySolution, e: u32) -> &'a str {
     let poly = &sol.mesh.polygons[sol.mesh.elements[e as usize].polygon as usize];
@@ -45,7 +39,7 @@ fn light_does_not_leak_through_seams() {
     for method in Method::ALL {
         let mut s = settings(method);
         s.sizes = MeshSizes { patch: 0.1, element: 0.04 };
-        let (scene, sol) = solve(&dark_box_in_bright_room(), &s);
+        let (scene, sol) = solve_scene(&dark_box_in_bright_room(), &s);
         let inside = sol.leaves.iter().filter(|&&e| surface_of(&scene, &sol, e) == "dark_box");
         let worst = inside.map(|&e| sol.irradiance[e as usize].max_element()).fold(0.0f32, f32::max);
         println!("{}: worst irradiance inside the dark box {worst:e} (outside about {:.3})", method.label(), 2.0 * std::f32::consts::PI);
@@ -151,7 +145,7 @@ fn emitters_a_billion_apart_stay_bounded_and_balanced() {
     b.quads("dim", &f[1..2], Some(dim));
     b.quads("walls", &f[2..6], Some(wall));
     for method in Method::ALL {
-        let (scene, sol) = solve(&b, &settings(method));
+        let (scene, sol) = solve_scene(&b, &settings(method));
         for &e in &sol.leaves {
             let el = &sol.mesh.elements[e as usize];
             let bv = sol.radiosity[e as usize];

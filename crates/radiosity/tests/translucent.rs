@@ -7,7 +7,6 @@ use common::*;
 use radray_radiosity::formfactor::Method;
 use radray_radiosity::mesh::MeshSizes;
 use radray_radiosity::solve::Solver;
-use radray_radiosity::{NoProgress, RadiositySolution, Settings};
 use radray_scenegen::{scenes, GltfBuilder, MaterialDef};
 use serde_json::json;
 
@@ -15,12 +14,6 @@ fn translucent(name: &str, base: f32, t: f32, color: f32) -> MaterialDef {
     let mut ext = serde_json::Map::new();
     ext.insert("KHR_materials_diffuse_transmission".into(), json!({"diffuseTransmissionFactor": t, "diffuseTransmissionColorFactor": [color, color, color]}));
     MaterialDef { extensions: ext, ..MaterialDef::diffuse(name, [base; 3]) }
-}
-
-fn solve(b: &GltfBuilder, s: &Settings) -> (radray_scene::Scene, RadiositySolution) {
-    let scene = load(b);
-    let solution = radray_radiosity::solve(&scene, &accel(&scene), s, &NoProgress).unwrap();
-    (scene, solution)
 }
 
 #[test]
@@ -40,7 +33,7 @@ fn lossless_translucent_panel_keeps_the_furnace_uniform() {
             // A closed room with a free-standing panel: every row sums to 1, though the panel's
             // open edges keep `auto` from recognising the enclosure.
             s.renormalize = radray_radiosity::Renormalize::On;
-            let (_, sol) = solve(&b, &s);
+            let (_, sol) = solve_scene(&b, &s);
             let worst = sol.leaves.iter().map(|&e| (sol.radiosity[e as usize].x as f64 / (2.0 * std::f64::consts::PI) - 1.0).abs()).fold(0.0, f64::max);
             println!("furnace with a translucent panel, {} {}: worst {worst:.2e}", method.label(), solver.label());
             assert!(worst < 0.005, "{} {}: {worst}", method.label(), solver.label());
@@ -60,7 +53,7 @@ fn light_below_a_screen_is_the_transmitted_share() {
         b.quads("lamp", &[[[-0.2, 1.0, -0.2], [0.2, 1.0, -0.2], [0.2, 1.0, 0.2], [-0.2, 1.0, 0.2]]], Some(lamp));
         b.quads("screen", &[[[-0.6, 0.7, -0.6], [-0.6, 0.7, 0.6], [0.6, 0.7, 0.6], [0.6, 0.7, -0.6]]], Some(screen));
         b.quads("floor", &[[[-1.0, 0.0, -1.0], [-1.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 0.0, -1.0]]], Some(black));
-        let (scene, sol) = solve(&b, &settings(Method::Analytic));
+        let (scene, sol) = solve_scene(&b, &settings(Method::Analytic));
         let report = radray_radiosity::report::Report::new(&scene, &sol);
         report.surfaces.iter().find(|s| s.name == "floor").unwrap().irradiance[0]
     };
@@ -81,7 +74,7 @@ fn translucent_room_conserves_energy() {
     for method in Method::ALL {
         let mut s = settings(method);
         s.renormalize = radray_radiosity::Renormalize::On;
-        let (_, sol) = solve(&b, &s);
+        let (_, sol) = solve_scene(&b, &s);
         let ratio = energy_ratio(&sol, r as f64);
         println!("translucent room, {}: energy ratio {ratio:.5}", method.label());
         assert!((ratio - 1.0).abs() < 0.01, "{}: {ratio}", method.label());

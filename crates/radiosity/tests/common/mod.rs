@@ -151,3 +151,10 @@ pub fn lit_cube(r: f32, lamp: usize) -> GltfBuilder {
     b.quads("walls", &rest, Some(wall));
     b
 }
+
+/// Loads and solves a generated scene.
+pub fn solve_scene(b: &GltfBuilder, s: &Settings) -> (Scene, radray_radiosity::RadiositySolution) {
+    let scene = load(b);
+    let solution = radray_radiosity::solve(&scene, &accel(&scene), s, &NoProgress).unwrap();
+    (scene, solution)
+}
