@@ -46,6 +46,15 @@ pub struct BuildStats {
     pub build_time: Duration,
 }
 
+/// A visibility segment prepared for tracing.
+struct Segment {
+    origin: Vec3A,
+    dir: Vec3A,
+    ray: WatertightRay,
+    tmin: f32,
+    tmax: f32,
+}
+
 /// Ray and box queries over a fixed set of triangles.
 pub struct Accel {
     cwbvh: CwBvh,
@@ -104,17 +113,9 @@ impl Accel {
         if self.ordered.is_empty() {
             return false;
         }
-        let a = self.to_local(from);
-        let d = self.to_local(to) - a;
-        let len = d.length();
-        if !(len > 0.0) {
-            return false;
-        }
-        let dir = d / len;
-        let wray = WatertightRay::new(a, dir);
-        // Hits within a relative 1e-6 of either end are the endpoints' own surfaces (or touch them).
-        let (tmin, tmax) = (len * 1e-6, len * (1.0 - 1e-6));
-        let ray = Ray::new(a, dir, tmin, tmax);
+        let Some(seg) = self.segment(from, to) else { return false };
+        let (wray, tmin, tmax) = (seg.ray, seg.tmin, seg.tmax);
+        let ray = Ray::new(seg.origin, seg.dir, tmin, tmax);
         !self.cwbvh.ray_traverse_miss(ray, |_, i| {
             if !consider(self.ordered_ids[i]) {
                 return f32::INFINITY;
@@ -140,15 +141,22 @@ impl Accel {
         if candidates.len() > 24 {
             return self.occluded(from, to, |t| candidates.binary_search(&t).is_ok());
         }
-        let a = self.to_local(from);
-        let d = self.to_local(to) - a;
+        let Some(seg) = self.segment(from, to) else { return false };
+        candidates.iter().any(|&c| matches!(seg.ray.intersect(&self.tris[c as usize]), Some((t, _)) if t > seg.tmin && t < seg.tmax))
+    }
+
+    /// The open segment from `from` to `to` in traced coordinates, or `None` if it is empty.
+    /// Hits within a relative 1e-6 of either end are the endpoints' own surfaces (or touch them),
+    /// so the segment's t range leaves them out.
+    fn segment(&self, from: Vec3, to: Vec3) -> Option<Segment> {
+        let origin = self.to_local(from);
+        let d = self.to_local(to) - origin;
         let len = d.length();
         if !(len > 0.0) {
-            return false;
+            return None;
         }
-        let wray = WatertightRay::new(a, d / len);
-        let (tmin, tmax) = (len * 1e-6, len * (1.0 - 1e-6));
-        candidates.iter().any(|&c| matches!(wray.intersect(&self.tris[c as usize]), Some((t, _)) if t > tmin && t < tmax))
+        let dir = d / len;
+        Some(Segment { origin, dir, ray: WatertightRay::new(origin, dir), tmin: len * 1e-6, tmax: len * (1.0 - 1e-6) })
     }
 
     /// The closest hit along the world-space ray `origin + t * direction` (`direction` unit) with
