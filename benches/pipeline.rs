@@ -142,6 +142,7 @@ fn bench_form_factors(c: &mut Criterion) {
     let mesh = Mesh::build(&scene, settings.sizes);
     let leaves: Vec<u32> = mesh.leaves().into_iter().step_by(97).take(32).collect();
     let tables = HemicubeTables::new(settings.formfactor.hemicube_resolution);
+    let plan = radray_radiosity::extended::Plan::new(&scene, &mesh, &settings.extended);
     let mut g = c.benchmark_group("form-factor rows (32 Cornell elements, medium)");
     g.sample_size(10);
     g.throughput(Throughput::Elements(leaves.len() as u64));
@@ -149,7 +150,7 @@ fn bench_form_factors(c: &mut Criterion) {
         let counters = Counters::default();
         let mut ff = settings.formfactor;
         ff.method = method;
-        let ctx = formfactor::Context { mesh: &mesh, accel: &accel, settings: ff, counters: &counters, hemicube: Some(&tables) };
+        let ctx = formfactor::Context { mesh: &mesh, accel: &accel, settings: ff, counters: &counters, hemicube: Some(&tables), plan: &plan };
         g.bench_function(method.label(), |b| b.iter(|| formfactor::compute_rows(&ctx, black_box(&leaves), false, &NoProgress)));
     }
     g.finish();
@@ -168,13 +169,14 @@ fn bench_solve_and_frame(c: &mut Criterion) {
     let mesh = Mesh::build(&scene, settings.sizes);
     let leaves = mesh.leaves();
     let counters = Counters::default();
-    let ctx = formfactor::Context { mesh: &mesh, accel: &accel, settings: settings.formfactor, counters: &counters, hemicube: None };
+    let plan = radray_radiosity::extended::Plan::new(&scene, &mesh, &settings.extended);
+    let ctx = formfactor::Context { mesh: &mesh, accel: &accel, settings: settings.formfactor, counters: &counters, hemicube: None, plan: &plan };
     let rows_leaf = formfactor::compute_rows(&ctx, &leaves, false, &NoProgress);
     let mut rows = vec![Vec::new(); mesh.elements.len()];
     for (&e, r) in leaves.iter().zip(rows_leaf) {
         rows[e as usize] = r;
     }
-    let system = radray_radiosity::solve::System::new(&mesh, &leaves, &rows);
+    let system = radray_radiosity::solve::System::new(&mesh, &leaves, &rows, &[]);
     g.throughput(Throughput::Elements(leaves.len() as u64));
     g.bench_function(format!("one Gauss-Seidel sweep ({} elements)", leaves.len()), |b| {
         b.iter(|| system.solve(&settings.solve, radray_radiosity::solve::Start::default(), &mut |_, _, _| false).unwrap())

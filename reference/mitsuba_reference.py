@@ -6,8 +6,10 @@ reference does not depend on radray's loader; converts each mesh to PLY; renders
 `path` integrator (unbounded depth, Russian roulette), a box pixel filter and the scene's glTF
 camera; and writes a linear-RGB EXR plus a JSON file with the version, sample count and time.
 
-Supported here: the diffuse subset of SCENES.md (one-sided or `twosided` Lambertian surfaces and
-front-face area emitters), which is what the classical scenes use.
+Supported here: every SCENES.md material but translucent diffuse (Mitsuba 3 has no diffuse
+transmission BSDF): one-sided or `twosided` Lambertian surfaces, front-face area emitters,
+mirrors (`conductor`, material none), glossy metals (`roughconductor`, GGX, alpha = roughness^2),
+thin windows (`thindielectric`) and glass (`dielectric`).
 
 Usage:
   python3 reference/mitsuba_reference.py scenes/cornell.glb reference/cornell.exr \
@@ -94,18 +96,36 @@ def write_ply(path, positions, faces):
 
 
 def material_of(doc, index):
+    """The SCENES.md material table, in its order of precedence, as a Mitsuba BSDF dict."""
     if index is None:
-        return {"base": [0.8] * 3, "emission": [0.0] * 3, "two_sided": False}
+        return {"bsdf": {"type": "diffuse", "reflectance": rgb([0.8] * 3)}, "emission": [0.0] * 3, "two_sided": False}
     m = doc["materials"][index]
+    ext = m.get("extensions", {})
     pbr = m.get("pbrMetallicRoughness", {})
     base = pbr.get("baseColorFactor", [1, 1, 1, 1])[:3]
-    strength = m.get("extensions", {}).get("KHR_materials_emissive_strength", {}).get("emissiveStrength", 1.0)
+    strength = ext.get("KHR_materials_emissive_strength", {}).get("emissiveStrength", 1.0)
     emission = [c * strength for c in m.get("emissiveFactor", [0, 0, 0])]
-    if pbr.get("metallicFactor", 1.0) >= 1.0 and pbr.get("roughnessFactor", 1.0) < 0.5:
-        sys.exit("reference: metallic materials are not in this script's diffuse subset")
-    if any(k in m.get("extensions", {}) for k in ("KHR_materials_transmission", "KHR_materials_diffuse_transmission")):
-        sys.exit("reference: transmissive materials are not in this script's diffuse subset")
-    return {"base": base, "emission": emission, "two_sided": m.get("doubleSided", False)}
+    metallic, roughness = pbr.get("metallicFactor", 1.0), pbr.get("roughnessFactor", 1.0)
+    ior = ext.get("KHR_materials_ior", {}).get("ior", 1.5)
+    two_sided = m.get("doubleSided", False)
+    if "KHR_materials_diffuse_transmission" in ext:
+        sys.exit("reference: Mitsuba 3 has no diffuse transmission BSDF; translucent scenes have no reference here")
+    if ext.get("KHR_materials_transmission", {}).get("transmissionFactor", 0.0) > 0.0:
+        thick = ext.get("KHR_materials_volume", {}).get("thicknessFactor", 0.0)
+        kind = "dielectric" if thick > 0 else "thindielectric"
+        # Two-faced by nature: Mitsuba's dielectrics are.
+        return {"bsdf": {"type": kind, "int_ior": ior, "ext_ior": 1.0}, "emission": emission, "two_sided": False}
+    if metallic >= 1.0 and roughness == 0.0:
+        bsdf = {"type": "conductor", "material": "none", "specular_reflectance": rgb(base)}
+    elif metallic >= 1.0 and roughness < 0.5:
+        bsdf = {"type": "roughconductor", "material": "none", "distribution": "ggx", "alpha": roughness * roughness, "specular_reflectance": rgb(base)}
+    else:
+        bsdf = {"type": "diffuse", "reflectance": rgb(base)}
+    return {"bsdf": bsdf, "emission": emission, "two_sided": two_sided}
+
+
+def rgb(v):
+    return {"type": "rgb", "value": list(v)}
 
 
 def build_scene_dict(doc, binary, workdir, width, height):
@@ -134,7 +154,7 @@ def build_scene_dict(doc, binary, workdir, width, height):
             ply = os.path.join(workdir, name + ".ply")
             write_ply(ply, pos, idx)
             mat = material_of(doc, prim.get("material"))
-            bsdf = {"type": "diffuse", "reflectance": {"type": "rgb", "value": mat["base"]}}
+            bsdf = mat["bsdf"]
             if mat["two_sided"]:
                 bsdf = {"type": "twosided", "bsdf": bsdf}
             shape = {"type": "ply", "filename": ply, "face_normals": True, "bsdf": bsdf}
@@ -176,7 +196,7 @@ def main():
     args = ap.parse_args()
 
     if args.variant.startswith("llvm") and "DRJIT_LIBLLVM_PATH" not in os.environ:
-        for cand in ("/usr/lib/llvm-19/lib/libLLVM.so", "/usr/lib/llvm-19/lib/libLLVM-19.so", "/usr/lib/x86_64-linux-gnu/libLLVM-19.so.1"):
+        for cand in ("/usr/lib/llvm-19/lib/libLLVM.so", "/usr/lib/llvm-19/lib/libLLVM-19.so", "/usr/lib/x86_64-linux-gnu/libLLVM-19.so.1", "/usr/lib/x86_64-linux-gnu/libLLVM-19.so"):
             if os.path.exists(cand):
                 os.environ["DRJIT_LIBLLVM_PATH"] = cand
                 break

@@ -16,10 +16,10 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use radray_radiosity::formfactor::Method;
 use radray_radiosity::solve::Solver;
 use radray_radiosity::{Renormalize, Settings};
-use radray_scene::{Camera, MaterialKind, Scene};
+use radray_scene::{Camera, Scene};
 
-/// The Cornell box, rendered when no scene is given.
-const DEFAULT_SCENE: &[u8] = include_bytes!("../scenes/cornell.glb");
+/// The Cornell box with a mirror and a glass sphere, rendered when no scene is given.
+const DEFAULT_SCENE: &[u8] = include_bytes!("../scenes/cornell-mirror-glass.glb");
 
 #[derive(Parser)]
 #[command(name = "radray", version, about = "Two-pass global illumination: radiosity for diffuse interreflection, ray tracing for specular paths")]
@@ -48,14 +48,14 @@ enum Command {
     Study(StudyArgs),
     /// Describe a scene: meshes, triangles, materials, emitters, camera and what would be simulated.
     Info {
-        /// The glTF scene (.gltf or .glb); the embedded Cornell box if omitted.
+        /// The glTF scene (.gltf or .glb); the embedded Cornell box with a mirror and a glass sphere if omitted.
         scene: Option<PathBuf>,
     },
 }
 
 #[derive(Args)]
 struct RenderArgs {
-    /// The glTF scene (.gltf or .glb); the embedded Cornell box if omitted.
+    /// The glTF scene (.gltf or .glb); the embedded Cornell box with a mirror and a glass sphere if omitted.
     scene: Option<PathBuf>,
     /// Output EXR file; a tone-mapped PNG preview is written beside it.
     #[arg(short, long, default_value = "radray.exr")]
@@ -78,6 +78,17 @@ struct RenderArgs {
     /// The camera to render, by its glTF node name (default: the first camera found).
     #[arg(long)]
     camera: Option<String>,
+    /// Layers and AOVs to write, comma-separated, from: combined, radiosity, specular, raytrace,
+    /// depth, normal, albedo, element [all]. Leaving out raytrace skips its separate render.
+    #[arg(long, value_delimiter = ',', value_enum)]
+    layers: Option<Vec<Layer>>,
+    /// Specular bounces at most along a camera path [8].
+    #[arg(long)]
+    max_depth: Option<u32>,
+    /// Rays of the frustum gathered where a camera path first leaves a specular surface
+    /// (anti-aliased, smooth reflections) [2 / 4 / 8].
+    #[arg(long)]
+    frustum_rays: Option<u32>,
     /// Render a solution saved by `radray solve -o FILE` instead of solving (a new view of a
     /// solved scene; the scene file must be the one it was solved from).
     #[arg(long)]
@@ -101,7 +112,7 @@ struct CheckpointOptions {
 
 #[derive(Args)]
 struct SolveArgs {
-    /// The glTF scene (.gltf or .glb); the embedded Cornell box if omitted.
+    /// The glTF scene (.gltf or .glb); the embedded Cornell box with a mirror and a glass sphere if omitted.
     scene: Option<PathBuf>,
     /// Where to write the per-surface report (.json or .csv); printed to stdout if neither this
     /// nor --output is given.
@@ -142,7 +153,7 @@ struct CompareArgs {
 
 #[derive(Args)]
 struct StudyArgs {
-    /// The glTF scene; the embedded Cornell box if omitted.
+    /// The glTF scene; the embedded Cornell box with a mirror and a glass sphere if omitted.
     scene: Option<PathBuf>,
     /// The reference image (EXR, plain R/G/B or a `combined` layer); its size is the render size.
     #[arg(long)]
@@ -156,6 +167,35 @@ struct StudyArgs {
     /// Only the configurations whose names contain one of these (comma-separated), e.g. `preset`.
     #[arg(long)]
     only: Option<String>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Layer {
+    Combined,
+    Radiosity,
+    Specular,
+    Raytrace,
+    Depth,
+    Normal,
+    Albedo,
+    Element,
+}
+
+impl Layer {
+    const ALL: [Layer; 8] = [Layer::Combined, Layer::Radiosity, Layer::Specular, Layer::Raytrace, Layer::Depth, Layer::Normal, Layer::Albedo, Layer::Element];
+
+    fn name(&self) -> &'static str {
+        match self {
+            Layer::Combined => "combined",
+            Layer::Radiosity => "radiosity",
+            Layer::Specular => "specular",
+            Layer::Raytrace => "raytrace",
+            Layer::Depth => "depth",
+            Layer::Normal => "normal",
+            Layer::Albedo => "albedo",
+            Layer::Element => "element",
+        }
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -176,6 +216,12 @@ enum SolverArg {
     GaussSeidel,
     Progressive,
     Direct,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum MirrorMethodArg {
+    Image,
+    Raycast,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -244,6 +290,29 @@ struct SolveOptions {
     /// Scale form-factor rows to sum to 1: auto does so for sampled methods in closed scenes [auto].
     #[arg(long, value_enum)]
     renormalize: Option<RenormalizeArg>,
+    /// Treat translucent surfaces as opaque in pass one (to compare).
+    #[arg(long)]
+    no_translucency: bool,
+    /// Let panes block light in pass one instead of passing T'(theta) (to compare).
+    #[arg(long)]
+    no_windows: bool,
+    /// No mirror-image environments: planar mirrors and panes reflect nothing in pass one.
+    #[arg(long)]
+    no_mirror_images: bool,
+    /// No ray-cast extended form factors: light through glass and off glossy or curved metal
+    /// does not reach diffuse surfaces in pass one.
+    #[arg(long)]
+    no_ray_cast: bool,
+    /// How planar mirrors reach diffuse surfaces in pass one: image (virtual patches) or
+    /// raycast (extended form factors by ray casting, as for curved ones) [image].
+    #[arg(long, value_enum)]
+    mirror_method: Option<MirrorMethodArg>,
+    /// Reflections at most in a mirror-image chain (mirrors seen in mirrors) [2].
+    #[arg(long)]
+    mirror_depth: Option<u32>,
+    /// Ray-cast extended form-factor rays per receiver point per object [8 / 16 / 32].
+    #[arg(long)]
+    extended_rays: Option<u32>,
     /// Keep form factors in FILE and reuse them: they depend only on geometry, so a re-solve after
     /// changing only lights' emission or surfaces' diffuse colours skips computing them.
     #[arg(long, value_name = "FILE")]
@@ -292,6 +361,25 @@ impl SolveOptions {
                 RenormalizeArg::On => Renormalize::On,
                 RenormalizeArg::Off => Renormalize::Off,
             };
+        }
+        let x = &mut s.extended;
+        x.translucency = !self.no_translucency;
+        x.windows = !self.no_windows;
+        x.mirror_images = !self.no_mirror_images;
+        x.ray_cast = !self.no_ray_cast;
+        if let Some(m) = self.mirror_method {
+            x.mirror_method = match m {
+                MirrorMethodArg::Image => radray_radiosity::extended::MirrorMethod::Image,
+                MirrorMethodArg::Raycast => radray_radiosity::extended::MirrorMethod::RayCast,
+            };
+        }
+        x.mirror_depth = self.mirror_depth.unwrap_or(x.mirror_depth);
+        x.rays = self.extended_rays.unwrap_or(x.rays);
+        if x.mirror_depth > 8 {
+            bail!("--mirror-depth {} must be at most 8", x.mirror_depth);
+        }
+        if x.rays == 0 || x.rays > 4096 {
+            bail!("--extended-rays {} must be between 1 and 4096", x.rays);
         }
         for (name, v) in [("--patch-size", s.sizes.patch), ("--element-size", s.sizes.element), ("--min-element-size", s.refine.min_element_size)] {
             if !(v.is_finite() && v > 0.0 && v <= 1.0) {
@@ -391,7 +479,7 @@ fn run(cli: Cli) -> Result<()> {
 fn load_scene(path: Option<&Path>, log: &Log, warn: bool) -> Result<Scene> {
     let scene = match path {
         Some(p) => radray_scene::load(p)?,
-        None => radray_scene::load_slice(DEFAULT_SCENE, "cornell.glb (embedded default scene)", None)?,
+        None => radray_scene::load_slice(DEFAULT_SCENE, "cornell-mirror-glass.glb (embedded default scene)", None)?,
     };
     if warn {
         for w in &scene.warnings {
@@ -472,8 +560,8 @@ fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path>, c
     }
     let s = &solution.stats;
     log.info(format!(
-        "pass one: {} polygons ({} merged quads), {} patches, {} elements after {} refinement round(s); {} form factors, {:.1} M visibility rays ({} of {} patch pairs unoccluded)",
-        s.polygons, s.merged_quads, s.patches, s.elements, s.refinement_rounds, s.form_factor_entries, s.rays as f64 / 1e6, s.unoccluded_pairs, s.patch_pairs
+        "pass one: {} polygons ({} merged quads), {} patches, {} elements after {} refinement round(s); {} form factors, {} extended, {:.1} M visibility rays ({} of {} patch pairs unoccluded)",
+        s.polygons, s.merged_quads, s.patches, s.elements, s.refinement_rounds, s.form_factor_entries, s.extended_entries, s.rays as f64 / 1e6, s.unoccluded_pairs, s.patch_pairs
     ));
     log.info(format!(
         "solver {}: {} iterations, estimated error {:.2e} ({}){}",
@@ -486,35 +574,20 @@ fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path>, c
     if !s.converged {
         log.warn(format!("the solver stopped at --max-iterations before reaching --tolerance {}", settings.solve.tolerance));
     }
-    log.info(format!("times: mesh {:.3} s, form factors {:.3} s, solve {:.3} s, display {:.3} s", s.time_mesh_s, s.time_form_factors_s, s.time_solve_s, s.time_display_s));
+    log.info(format!("times: mesh {:.3} s, form factors {:.3} s, extended {:.3} s, solve {:.3} s, display {:.3} s", s.time_mesh_s, s.time_form_factors_s, s.time_extended_s, s.time_solve_s, s.time_display_s));
     Ok((solution, accel))
 }
 
-/// What will be simulated and why, as printed by `info` and every solve.
+/// What will be simulated and why, as printed by `info` and every solve: one line per effect.
 fn plan_text(scene: &Scene, settings: &Settings) -> String {
-    let used = |m: &radray_scene::Material| scene.surfaces.iter().any(|s| std::ptr::eq(&scene.materials[s.material as usize], m));
-    let mut kinds: Vec<&str> = Vec::new();
-    let mut translucent = 0;
-    for m in scene.materials.iter().filter(|m| used(m)) {
-        match m.kind {
-            MaterialKind::Diffuse => {}
-            MaterialKind::Translucent { .. } => translucent += scene.surfaces.iter().filter(|s| std::ptr::eq(&scene.materials[s.material as usize], m)).count(),
-            _ if !kinds.contains(&m.kind.label()) => kinds.push(m.kind.label()),
-            _ => {}
-        }
+    let mesh = radray_radiosity::mesh::Mesh::build(scene, settings.sizes);
+    let plan = radray_radiosity::extended::Plan::new(scene, &mesh, &settings.extended);
+    let mut lines: Vec<String> = plan.lines.iter().map(|l| format!("  {l}")).collect();
+    if settings.formfactor.method == Method::Hemicube && plan.has_windows() {
+        lines.push("  note: the hemicube sees panes as opaque; use --form-factors analytic or raycast for light through windows".into());
     }
-    let mut effects = if translucent > 0 {
-        format!("diffuse transmission on ({translucent} translucent surface(s): both faces, light through them)")
-    } else {
-        "diffuse transmission off (no translucent material)".to_string()
-    };
-    effects += &if kinds.is_empty() {
-        "; no specular surface: no mirror images, no ray-traced pass".to_string()
-    } else {
-        format!("; the scene has {} surfaces, which pass one does not simulate yet and treats as diffuse", kinds.join(", "))
-    };
-    format!(
-        "plan: {effects}; form factors {} ({}), solver {}, elements {} of the diagonal (patches {}), adaptive subdivision {}",
+    lines.push(format!(
+        "  form factors {} ({}), solver {}, elements {} of the diagonal (patches {}), adaptive subdivision {}",
         settings.formfactor.method.label(),
         match settings.formfactor.method {
             Method::Analytic => "contour integral, ray-sampled visibility where a shaft is occluded".to_string(),
@@ -525,7 +598,13 @@ fn plan_text(scene: &Scene, settings: &Settings) -> String {
         settings.sizes.element,
         settings.sizes.patch,
         if settings.refine.threshold > 0.0 { format!("to {} at threshold {}", settings.refine.min_element_size, settings.refine.threshold) } else { "off".to_string() },
-    )
+    ));
+    lines.push(if radray_trace::has_specular(scene) {
+        "  pass two: Whitted ray tracing from the camera through the specular surfaces".to_string()
+    } else {
+        "  pass two: camera rays read the radiosity; nothing specular to trace".to_string()
+    });
+    format!("plan:\n{}", lines.join("\n"))
 }
 
 fn info(scene: &Scene) -> Result<()> {
@@ -613,28 +692,74 @@ fn render(args: RenderArgs, log: &Log) -> Result<()> {
     let t = Instant::now();
     let view = radray_trace::View::new(&camera, args.width, height);
     let samples = (spp as f64).sqrt().ceil() as u32;
-    let render_settings = radray_trace::RenderSettings { samples, edge_samples: (samples * 4).max(16), smooth: matches!(args.interpolate, Interpolate::Smooth) };
+    let layers: Vec<Layer> = args.layers.clone().unwrap_or_else(|| Layer::ALL.to_vec());
+    let render_settings = radray_trace::RenderSettings {
+        samples,
+        edge_samples: (samples * 4).max(16),
+        smooth: matches!(args.interpolate, Interpolate::Smooth),
+        max_depth: args.max_depth.unwrap_or(preset.max_depth),
+        frustum_rays: args.frustum_rays.unwrap_or(preset.frustum_rays),
+        raytrace: layers.contains(&Layer::Raytrace),
+        ..preset
+    };
+    if render_settings.frustum_rays == 0 || render_settings.frustum_rays > 256 {
+        bail!("--frustum-rays {} must be between 1 and 256", render_settings.frustum_rays);
+    }
+    if render_settings.max_depth > 64 {
+        bail!("--max-depth {} must be at most 64", render_settings.max_depth);
+    }
+    log.info(if radray_trace::has_specular(&scene) {
+        format!("pass two: Whitted ray tracing of the specular surfaces, depth {}, {} frustum ray(s) at the first specular bounce", render_settings.max_depth, render_settings.frustum_rays)
+    } else {
+        "pass two: camera rays read the radiosity only (no specular surface to trace)".to_string()
+    });
     let bar = progress::Bar::new(log.quiet);
     let frame = radray_trace::render(&scene, &accel, &solution, &view, &render_settings, &bar);
     log.info(format!("render: {}x{} at {} spp in {:.3} s", args.width, height, samples * samples, t.elapsed().as_secs_f64()));
+    write_frame(&args.output, &frame, &layers, args.exposure)?;
+    let names: Vec<&str> = layers.iter().map(Layer::name).collect();
+    log.info(format!("wrote {} (layers {}) with PNG previews beside it", args.output.display(), names.join(", ")));
+    Ok(())
+}
 
+/// The EXR of the chosen layers, a PNG per colour layer (`NAME.png` for combined,
+/// `NAME.LAYER.png` for the others) and, where all three are there, the side-by-side sheet
+/// `NAME.sheet.png` of radiosity | raytrace | combined.
+fn write_frame(output: &Path, frame: &radray_trace::Frame, layers: &[Layer], exposure: f32) -> Result<()> {
     use radray_image::exr_io::Channels;
-    radray_image::exr_io::write(
-        &args.output,
-        frame.width,
-        frame.height,
-        &[
-            Channels::Rgb("combined", &frame.radiosity),
-            Channels::Rgb("radiosity", &frame.radiosity),
-            Channels::Single("depth.Z", &frame.depth),
-            Channels::Xyz("normal", &frame.normal),
-            Channels::Rgb("albedo", &frame.albedo),
-            Channels::Single("element.id", &frame.element),
-        ],
-    )?;
-    let png = args.output.with_extension("png");
-    radray_image::png::write(&png, &frame.radiosity, args.exposure).with_context(|| format!("cannot write {}", png.display()))?;
-    log.info(format!("wrote {} (layers combined, radiosity; AOVs depth, normal, albedo, element) and {}", args.output.display(), png.display()));
+    let mut channels = Vec::new();
+    let mut colour: Vec<(Layer, &radray_image::Image)> = Vec::new();
+    for &layer in layers {
+        let image = match layer {
+            Layer::Combined => Some(&frame.combined),
+            Layer::Radiosity => Some(&frame.radiosity),
+            Layer::Specular => Some(&frame.specular),
+            Layer::Raytrace => frame.raytrace.as_ref(),
+            _ => None,
+        };
+        match (layer, image) {
+            (_, Some(image)) => {
+                channels.push(Channels::Rgb(layer.name(), image));
+                colour.push((layer, image));
+            }
+            (Layer::Depth, _) => channels.push(Channels::Single("depth.Z", &frame.depth)),
+            (Layer::Normal, _) => channels.push(Channels::Xyz("normal", &frame.normal)),
+            (Layer::Albedo, _) => channels.push(Channels::Rgb("albedo", &frame.albedo)),
+            (Layer::Element, _) => channels.push(Channels::Single("element.id", &frame.element)),
+            _ => {}
+        }
+    }
+    radray_image::exr_io::write(output, frame.width, frame.height, &channels)?;
+    for (layer, image) in &colour {
+        let png = if *layer == Layer::Combined { output.with_extension("png") } else { output.with_extension(format!("{}.png", layer.name())) };
+        radray_image::png::write(&png, image, exposure).with_context(|| format!("cannot write {}", png.display()))?;
+    }
+    let find = |l: Layer| colour.iter().find(|(k, _)| *k == l).map(|(_, i)| *i);
+    if let (Some(r), Some(t), Some(c)) = (find(Layer::Radiosity), find(Layer::Raytrace), find(Layer::Combined)) {
+        let sheet = output.with_extension("sheet.png");
+        let picture = radray_image::png::side_by_side(&[r, t, c]);
+        radray_image::png::write(&sheet, &picture, exposure).with_context(|| format!("cannot write {}", sheet.display()))?;
+    }
     Ok(())
 }
 

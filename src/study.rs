@@ -93,7 +93,7 @@ pub fn measure(scene: &Scene, reference: &radray_image::Image, config: &Config) 
     let frame = radray_trace::render(scene, &accel, &solution, &view, &config.render, &NoProgress);
     let seconds_trace = t.elapsed().as_secs_f64();
     let seconds_total = start.elapsed().as_secs_f64();
-    let image = &frame.radiosity;
+    let image = &frame.combined;
     let mask = radray_image::metrics::dim_mask(reference, EMITTER_THRESHOLD);
     let blocks = radray_image::metrics::compare(image, reference, 4, Some(&mask)).map_err(anyhow::Error::msg)?;
     let whole = radray_image::metrics::compare(image, reference, 1, None).map_err(anyhow::Error::msg)?;

@@ -18,7 +18,7 @@ fn cornell_box_matches_mitsuba_reference() {
     let reference = radray_image::exr_io::read_layer(&common::repo_path("reference/cornell.exr"), "").expect("reference/cornell.exr");
     let settings = radray_radiosity::Settings::default();
     let (frame, _) = common::render(&scene, &settings, 256, 256, &RenderSettings::default());
-    let image = &frame.radiosity;
+    let image = &frame.combined;
 
     let mask: Vec<bool> = frame.emitter.iter().map(|e| !e).collect();
     let diffuse = compare(image, &reference, 4, Some(&mask)).unwrap();

@@ -18,10 +18,41 @@ fn every_pixel_of_the_furnace_is_two() {
             s.solve.solver = solver;
             s.solve.ambient = false;
             s.sizes.element = 0.05;
-            let (frame, _) = common::render(&scene, &s, 48, 48, &RenderSettings { samples: 2, edge_samples: 2, smooth: true });
-            let worst = frame.radiosity.pixels.iter().map(|p| p.to_array().iter().map(|c| (c / 2.0 - 1.0).abs()).fold(0.0f32, f32::max)).fold(0.0f32, f32::max);
+            let (frame, _) = common::render(&scene, &s, 48, 48, &RenderSettings { samples: 2, edge_samples: 2, smooth: true, ..RenderSettings::default() });
+            let worst = frame.combined.pixels.iter().map(|p| p.to_array().iter().map(|c| (c / 2.0 - 1.0).abs()).fold(0.0f32, f32::max)).fold(0.0f32, f32::max);
             println!("{} {}: worst pixel deviation {worst:.2e}", method.label(), solver.label());
             assert!(worst < 0.005, "{} {}: a pixel is off by {worst}", method.label(), solver.label());
         }
     }
+}
+
+/// Issue 3's furnace: a lossless translucent panel, a lossless thin pane and a perfect
+/// double-sided mirror inside the furnace absorb nothing, so every pixel, the ones that see them
+/// included (pass two's reflections and transmissions), still shows 2. Pass one carries the
+/// panel by diffuse transmission, the pane by window form factors and mirror images of R', the
+/// mirror by mirror images; what is lost is only paths beyond the mirror depth of 2.
+#[test]
+fn the_furnace_stays_two_with_lossless_translucent_pane_and_mirror() {
+    let scene = common::scene_from(&radray_scenegen::scenes::specular_furnace(), "specular-furnace.glb");
+    let mut s = radray_radiosity::Settings::default();
+    s.solve.ambient = false;
+    s.sizes.element = 0.05;
+    s.refine.threshold = 0.0;
+    let (frame, solution) = common::render(&scene, &s, 64, 64, &RenderSettings { samples: 2, edge_samples: 2, smooth: true, raytrace: false, ..RenderSettings::default() });
+    assert!(solution.stats.plan.iter().any(|l| l.starts_with("mirror images: on")), "{:?}", solution.stats.plan);
+    assert!(solution.stats.plan.iter().any(|l| l.starts_with("window form factors: on")));
+    assert!(solution.stats.plan.iter().any(|l| l.starts_with("diffuse transmission: on")));
+    let specular_pixels = frame.specular_hit.iter().filter(|&&s| s).count();
+    assert!(specular_pixels > 200, "the camera must see the pane and the mirror ({specular_pixels} pixels)");
+    let dev = |p: &glam::Vec3| p.to_array().iter().map(|c| (c / 2.0 - 1.0).abs()).fold(0.0f32, f32::max);
+    let worst = frame.combined.pixels.iter().map(dev).fold(0.0f32, f32::max);
+    let mean = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / frame.combined.pixels.len() as f64;
+    println!("worst pixel deviation {worst:.2e}, mean {mean:.5}, {specular_pixels} specular pixels");
+    assert!(worst < 0.01, "a pixel is off by {worst}");
+    // Without the mirror images the elements that see the mirror lose light: the test can fail.
+    s.extended.mirror_images = false;
+    let (frame, _) = common::render(&scene, &s, 64, 64, &RenderSettings { samples: 2, edge_samples: 2, smooth: true, raytrace: false, ..RenderSettings::default() });
+    let worst_off = frame.combined.pixels.iter().map(dev).fold(0.0f32, f32::max);
+    println!("without mirror images: worst deviation {worst_off:.2e}");
+    assert!(worst_off > 0.05);
 }

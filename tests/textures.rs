@@ -53,7 +53,7 @@ fn texture_detail_is_reapplied_over_the_mean_reflectance() {
     // The image shows the texels: points of a bright and a dark square mirrored in x differ by the
     // reflectance ratio, as their irradiance is equal by symmetry. (The lamp's black back hides
     // the middle of the view; these pixels see the floor at u, v = 0.15 and 0.85, 0.15.)
-    let img = &frame.radiosity;
+    let img = &frame.combined;
     radray_image::png::write(&common::scratch("textures").join("checker.png"), img, 1.0).unwrap();
     let (bright, dark) = (img.get(15, 15).x, img.get(80, 15).x);
     let decode = |v: u8| {

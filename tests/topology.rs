@@ -36,8 +36,8 @@ fn check_render(b: &GltfBuilder, expect_warning: &str) {
     let scene = common::scene_from(b, "defect.glb");
     let all = scene.warnings.join("\n");
     assert!(all.contains(expect_warning), "expected a warning about '{expect_warning}', got:\n{all}");
-    let (frame, _) = common::render(&scene, &radray_radiosity::Settings::default(), 96, 96, &RenderSettings { samples: 2, edge_samples: 4, smooth: true });
-    assert!(frame.radiosity.pixels.iter().all(|p| p.is_finite()), "a NaN or infinity in the image");
+    let (frame, _) = common::render(&scene, &radray_radiosity::Settings::default(), 96, 96, &RenderSettings { samples: 2, edge_samples: 4, smooth: true, ..RenderSettings::default() });
+    assert!(frame.combined.pixels.iter().all(|p| p.is_finite()), "a NaN or infinity in the image");
     let misses = frame.element.iter().filter(|&&e| e < 0.0).count();
     assert_eq!(misses, 0, "{misses} pixels looked through a crack of the closed room");
 }

@@ -127,6 +127,54 @@ impl Accel {
         })
     }
 
+    /// The product of `pass(triangle, direction)` over every triangle the open segment from
+    /// `from` to `to` crosses (`direction` is the segment's world-space unit direction): how much
+    /// of a straight ray gets through the transmitters on its way, 0 as soon as a factor is 0.
+    /// Triangles for which `pass` is never asked are those the segment misses.
+    pub fn transmittance(&self, from: Vec3, to: Vec3, mut pass: impl FnMut(u32, Vec3) -> f32) -> f32 {
+        if self.ordered.is_empty() {
+            return 1.0;
+        }
+        let Some(seg) = self.segment(from, to) else { return 1.0 };
+        let world_dir = Vec3::from(seg.dir);
+        let ray = Ray::new(seg.origin, seg.dir, seg.tmin, seg.tmax);
+        let mut product = 1.0f32;
+        self.cwbvh.ray_traverse_miss(ray, |_, i| match seg.ray.intersect(&self.ordered[i]) {
+            Some((t, _)) if t > seg.tmin && t < seg.tmax => {
+                product *= pass(self.ordered_ids[i], world_dir);
+                if product > 0.0 {
+                    f32::INFINITY
+                } else {
+                    t
+                }
+            }
+            _ => f32::INFINITY,
+        });
+        product.max(0.0)
+    }
+
+    /// [`Accel::transmittance`] over `candidates` (sorted ids) only.
+    pub fn transmittance_among(&self, from: Vec3, to: Vec3, candidates: &[u32], mut pass: impl FnMut(u32, Vec3) -> f32) -> f32 {
+        if candidates.is_empty() {
+            return 1.0;
+        }
+        if candidates.len() > 24 {
+            return self.transmittance(from, to, |t, d| if candidates.binary_search(&t).is_ok() { pass(t, d) } else { 1.0 });
+        }
+        let Some(seg) = self.segment(from, to) else { return 1.0 };
+        let world_dir = Vec3::from(seg.dir);
+        let mut product = 1.0f32;
+        for &c in candidates {
+            if matches!(seg.ray.intersect(&self.tris[c as usize]), Some((t, _)) if t > seg.tmin && t < seg.tmax) {
+                product *= pass(c, world_dir);
+                if !(product > 0.0) {
+                    return 0.0;
+                }
+            }
+        }
+        product
+    }
+
     /// The world-space vertices of triangle `t`.
     pub fn triangle(&self, t: u32) -> [Vec3; 3] {
         self.world[t as usize]

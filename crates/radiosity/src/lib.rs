@@ -14,6 +14,7 @@
 
 pub mod adaptive;
 pub mod display;
+pub mod extended;
 pub mod formfactor;
 pub mod mesh;
 pub mod persist;
@@ -25,9 +26,10 @@ use std::time::{Duration, Instant};
 
 use glam::{DVec3, Vec3};
 use radray_accel::Accel;
-use radray_scene::{MaterialKind, Scene};
+use radray_scene::Scene;
 
 use adaptive::RefineSettings;
+use extended::{ExtRow, ExtendedSettings, Plan};
 use formfactor::{Counters, FormFactorSettings, HemicubeTables, Row};
 use mesh::{Face, Mesh, MeshSizes};
 use solve::{SolveSettings, Start, System};
@@ -40,6 +42,8 @@ pub struct Settings {
     pub solve: SolveSettings,
     pub refine: RefineSettings,
     pub renormalize: Renormalize,
+    /// The extended effects (translucency, windows, mirrors, glass): see [`extended`].
+    pub extended: ExtendedSettings,
 }
 
 /// Whether rows of sampled form factors are scaled to sum to 1.
@@ -75,10 +79,10 @@ impl Quality {
 impl Settings {
     /// The pass-one settings of a quality preset (the README's table lists them).
     pub fn preset(quality: Quality) -> Settings {
-        let (patch, element, min_element, threshold, rounds, receiver, source, hemicube, tolerance) = match quality {
-            Quality::Draft => (0.2, 0.06, 0.012, 0.3, 1, 2, 1, 32, 1e-2),
-            Quality::Medium => (0.1, 0.025, 0.004, 0.15, 3, 2, 1, 64, 1e-3),
-            Quality::High => (0.08, 0.02, 0.003, 0.1, 4, 3, 2, 128, 1e-4),
+        let (patch, element, min_element, threshold, rounds, receiver, source, hemicube, tolerance, rays) = match quality {
+            Quality::Draft => (0.2, 0.06, 0.012, 0.3, 1, 2, 1, 32, 1e-2, 8),
+            Quality::Medium => (0.1, 0.025, 0.004, 0.15, 3, 2, 1, 64, 1e-3, 16),
+            Quality::High => (0.08, 0.02, 0.003, 0.1, 4, 3, 2, 128, 1e-4, 32),
         };
         Settings {
             sizes: MeshSizes { patch, element },
@@ -86,6 +90,7 @@ impl Settings {
             solve: SolveSettings { solver: solve::Solver::GaussSeidel, tolerance, max_iterations: 500, ambient: true },
             refine: RefineSettings { threshold, min_element_size: min_element, max_rounds: rounds },
             renormalize: Renormalize::Auto,
+            extended: ExtendedSettings { rays, ..ExtendedSettings::default() },
         }
     }
 }
@@ -173,12 +178,17 @@ pub struct Stats {
     pub patch_pairs: u64,
     pub unoccluded_pairs: u64,
     pub form_factor_entries: usize,
+    /// Extended form-factor entries (through mirrors, panes, glass).
+    pub extended_entries: usize,
+    /// What pass one simulated and why, one line per effect (see [`extended::Plan`]).
+    pub plan: Vec<String>,
     pub renormalized: bool,
     pub iterations: usize,
     pub error_estimate: f64,
     pub converged: bool,
     pub time_mesh_s: f64,
     pub time_form_factors_s: f64,
+    pub time_extended_s: f64,
     pub time_solve_s: f64,
     pub time_display_s: f64,
 }
@@ -235,8 +245,8 @@ impl RadiositySolution {
     }
 }
 
-/// One warning for each material whose kind pass one does not yet simulate (it is treated as
-/// diffuse with its base colour).
+/// One warning for each material whose parameters radray reads only in part (a specular
+/// material's texture).
 pub fn unsupported_material_warnings(scene: &Scene) -> Vec<String> {
     let mut used = vec![false; scene.materials.len()];
     for s in &scene.surfaces {
@@ -246,8 +256,8 @@ pub fn unsupported_material_warnings(scene: &Scene) -> Vec<String> {
         .materials
         .iter()
         .zip(used)
-        .filter(|(m, used)| *used && !matches!(m.kind, MaterialKind::Diffuse | MaterialKind::Translucent { .. }))
-        .map(|(m, _)| format!("material '{}' is {}, which is not simulated yet; it is treated as diffuse with its base colour", m.name, m.kind.label()))
+        .filter(|(m, used)| *used && m.base_color_texture.is_some() && m.kind.is_specular())
+        .map(|(m, _)| format!("material '{}' is {} with a base-colour texture, which specular surfaces do not use; its baseColorFactor alone is the colour", m.name, m.kind.label()))
         .collect()
 }
 
@@ -319,7 +329,12 @@ pub fn solve_with(
     let mut stats = Stats::default();
     let t = Instant::now();
     let mut mesh = Mesh::build(scene, settings.sizes);
+    if !settings.extended.translucency {
+        mesh.polygons.iter_mut().for_each(|p| p.transmittance = Vec3::ZERO);
+    }
     check_size(&mesh)?;
+    let plan = Plan::new(scene, &mesh, &settings.extended);
+    stats.plan = plan.lines.clone();
     let scene_fp = persist::scene_fingerprint(scene);
     let settings_fp = persist::settings_fingerprint(settings);
     let mut splits: Vec<u32> = Vec::new();
@@ -346,12 +361,15 @@ pub fn solve_with(
     let renormalize = match settings.renormalize {
         Renormalize::On => true,
         Renormalize::Off => false,
-        Renormalize::Auto => settings.formfactor.method != formfactor::Method::Analytic && is_closed(scene),
+        // Rows of a closed room sum to 1 only where no specular surface takes a share of them.
+        Renormalize::Auto => settings.formfactor.method != formfactor::Method::Analytic && is_closed(scene) && !plan.any_specular,
     };
     stats.renormalized = renormalize;
     let tables = (settings.formfactor.method == formfactor::Method::Hemicube).then(|| HemicubeTables::new(settings.formfactor.hemicube_resolution));
     let counters = Counters::default();
     let mut rows_by_element: Vec<Row> = Vec::new();
+    let mut ext_by_element: Vec<ExtRow> = Vec::new();
+    let mut extended_time = Duration::ZERO;
     let mut form_factor_time = Duration::ZERO;
     let mut solve_time = Duration::ZERO;
 
@@ -373,7 +391,7 @@ pub fn solve_with(
             Some(c) => elements.iter().copied().filter(|&e| !c.rows.contains_key(&geometry(e))).collect(),
             None => elements.to_vec(),
         };
-        let ctx = formfactor::Context { mesh, accel, settings: settings.formfactor, counters: &counters, hemicube: tables.as_ref() };
+        let ctx = formfactor::Context { mesh, accel, settings: settings.formfactor, counters: &counters, hemicube: tables.as_ref(), plan: &plan };
         progress.start("form factors", missing.len() as u64);
         let rows = formfactor::compute_rows(&ctx, &missing, renormalize, progress);
         progress.finish();
@@ -395,6 +413,20 @@ pub fn solve_with(
         *time += t.elapsed();
     };
     compute(&mesh, &leaves, &mut rows_by_element, &mut form_factor_time, cache.as_deref_mut());
+    // Extended rows depend on the specular materials too, so they are never cached.
+    let compute_extended = |mesh: &Mesh, elements: &[u32], ext: &mut Vec<ExtRow>, time: &mut Duration| {
+        if !plan.has_extended() {
+            return;
+        }
+        let t = Instant::now();
+        ext.resize(mesh.elements.len(), ExtRow::new());
+        let rows = extended::compute_rows(&plan, scene, mesh, accel, elements, settings.formfactor.receiver_samples, settings.formfactor.source_samples, progress);
+        for (&e, row) in elements.iter().zip(rows) {
+            ext[e as usize] = row;
+        }
+        *time += t.elapsed();
+    };
+    compute_extended(&mesh, &leaves, &mut ext_by_element, &mut extended_time);
 
     // The state each round starts from: a checkpoint's, or emission (round 0), or the parents'
     // converged values (later rounds).
@@ -414,7 +446,7 @@ pub fn solve_with(
     }
     let solution = loop {
         let t = Instant::now();
-        let system = System::new(&mesh, &leaves, &rows_by_element);
+        let system = System::new(&mesh, &leaves, &rows_by_element, &ext_by_element);
         let mut hook = |b: &[DVec3], unshot: Option<&[DVec3]>, iterations: usize| -> bool {
             let stop = control.stop_requested();
             if stop || control.checkpoint_due() {
@@ -462,8 +494,12 @@ pub fn solve_with(
         splits.extend_from_slice(&split);
         check_size(&mesh)?;
         compute(&mesh, &children, &mut rows_by_element, &mut form_factor_time, cache.as_deref_mut());
+        compute_extended(&mesh, &children, &mut ext_by_element, &mut extended_time);
         for &e in &split {
             rows_by_element[e as usize] = Row::new();
+            if let Some(r) = ext_by_element.get_mut(e as usize) {
+                r.clear();
+            }
         }
         leaves = mesh.leaves();
         start_b = Some(leaves.iter().map(|e| value[e]).collect());
@@ -472,8 +508,10 @@ pub fn solve_with(
         round += 1;
     };
 
-    let system = System::new(&mesh, &leaves, &rows_by_element);
+    let system = System::new(&mesh, &leaves, &rows_by_element, &ext_by_element);
     let irradiance = system.irradiance(&solution.radiosity);
+    stats.extended_entries = leaves.iter().map(|&e| ext_by_element.get(e as usize).map_or(0, Vec::len)).sum();
+    stats.time_extended_s = secs(extended_time);
     stats.elements = leaves.len();
     stats.rays = counters.rays();
     stats.cached_rows = cache.as_deref().map_or(0, |c| c.hits);

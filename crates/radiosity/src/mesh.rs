@@ -45,6 +45,9 @@ pub struct Polygon {
     pub transmittance: Vec3,
     /// Emitted radiosity E = pi * L_e (front faces of emitters only).
     pub emission: Vec3,
+    /// A specular surface (mirror, glossy metal, window, glass): no diffuse reflectance; its
+    /// light is carried by extended form factors (`crate::extended`) and pass two.
+    pub specular: bool,
     pub area: f64,
     /// Patches along u and v.
     pub patches_uv: [u32; 2],
@@ -205,6 +208,7 @@ impl Mesh {
             let material = scene.material_of(tri);
             let (reflectance, transmittance) = match material.kind {
                 MaterialKind::Translucent { transmission, color } => (material.base_color * (1.0 - transmission), color * transmission),
+                k if k.is_specular() => (Vec3::ZERO, Vec3::ZERO),
                 _ => (material.base_color, Vec3::ZERO),
             };
             let [c0, c1, c2, c3] = g.corners;
@@ -230,6 +234,7 @@ impl Mesh {
                     reflectance,
                     transmittance,
                     emission,
+                    specular: material.kind.is_specular(),
                     area: 0.0,
                     patches_uv: [nu, nv],
                     elements_per_patch: [mu, mv],

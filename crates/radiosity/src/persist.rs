@@ -81,7 +81,7 @@ pub fn scene_fingerprint(scene: &Scene) -> u64 {
         h.bytes(&s.material.to_le_bytes());
     }
     for m in &scene.materials {
-        h.bytes(m.kind.label().as_bytes());
+        h.bytes(format!("{:?}", m.kind).as_bytes());
         m.base_color.to_array().iter().chain(m.emission.to_array().iter()).for_each(|c| h.f32(*c));
         h.bytes(&[m.double_sided as u8, m.base_color_texture.is_some() as u8]);
     }
@@ -245,8 +245,10 @@ pub fn form_factor_key(scene: &Scene, settings: &Settings, renormalize: bool) ->
     for s in &scene.surfaces {
         let m = &scene.materials[s.material as usize];
         h.bytes(&[m.two_faced() as u8, m.base_color_texture.is_some() as u8]);
+        // Which surfaces are specular, and panes' indices (visibility passes through them).
+        h.bytes(format!("{:?}", m.kind).as_bytes());
     }
-    h.bytes(format!("{:?}{:?}{renormalize}", settings.sizes, settings.formfactor).as_bytes());
+    h.bytes(format!("{:?}{:?}{renormalize}{}{}", settings.sizes, settings.formfactor, settings.extended.windows, settings.extended.translucency).as_bytes());
     h.0
 }
 

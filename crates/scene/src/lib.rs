@@ -12,6 +12,7 @@ mod diagnose;
 mod error;
 mod load;
 mod material;
+pub mod optics;
 mod texture;
 
 pub use camera::Camera;

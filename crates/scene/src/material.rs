@@ -35,6 +35,13 @@ pub enum MaterialKind {
 }
 
 impl MaterialKind {
+    /// Whether the kind scatters specularly (mirror, glossy metal, thin window, glass): pass one
+    /// gives it no diffuse radiosity and carries its light by extended form factors; pass two
+    /// traces it.
+    pub fn is_specular(&self) -> bool {
+        matches!(self, MaterialKind::ThinWindow { .. } | MaterialKind::Glass { .. } | MaterialKind::Mirror | MaterialKind::GlossyMetal { .. })
+    }
+
     /// A short lower-case name, as used in messages and `radray info`.
     pub fn label(&self) -> &'static str {
         match self {

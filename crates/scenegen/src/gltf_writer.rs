@@ -51,6 +51,39 @@ impl MaterialDef {
         MaterialDef { emission, ..Self::diffuse(name, base_color) }
     }
 
+    /// A perfect mirror of reflectance `base_color` (metallic 1, roughness 0).
+    pub fn mirror(name: &str, base_color: [f32; 3]) -> Self {
+        MaterialDef { metallic: 1.0, roughness: 0.0, ..Self::diffuse(name, base_color) }
+    }
+
+    /// A glossy metal: GGX lobe of roughness `roughness` (alpha = roughness^2).
+    pub fn glossy_metal(name: &str, base_color: [f32; 3], roughness: f32) -> Self {
+        MaterialDef { metallic: 1.0, roughness, ..Self::diffuse(name, base_color) }
+    }
+
+    /// A lossless thin window of index `ior` (`KHR_materials_transmission`, no volume).
+    pub fn thin_window(name: &str, ior: f32) -> Self {
+        let mut ext = Map::new();
+        ext.insert("KHR_materials_transmission".into(), json!({"transmissionFactor": 1.0}));
+        ext.insert("KHR_materials_ior".into(), json!({"ior": ior}));
+        MaterialDef { extensions: ext, roughness: 0.0, ..Self::diffuse(name, [1.0; 3]) }
+    }
+
+    /// Solid glass of index `ior` (`KHR_materials_transmission` with a volume); the mesh must
+    /// be closed.
+    pub fn glass(name: &str, ior: f32) -> Self {
+        let mut m = Self::thin_window(name, ior);
+        m.extensions.insert("KHR_materials_volume".into(), json!({"thicknessFactor": 0.1}));
+        m
+    }
+
+    /// A translucent diffuse material (`KHR_materials_diffuse_transmission`).
+    pub fn translucent(name: &str, base_color: [f32; 3], transmission: f32, color: [f32; 3]) -> Self {
+        let mut ext = Map::new();
+        ext.insert("KHR_materials_diffuse_transmission".into(), json!({"diffuseTransmissionFactor": transmission, "diffuseTransmissionColorFactor": color}));
+        MaterialDef { extensions: ext, ..Self::diffuse(name, base_color) }
+    }
+
     pub fn double_sided(mut self) -> Self {
         self.double_sided = true;
         self

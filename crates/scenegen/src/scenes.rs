@@ -10,6 +10,8 @@ pub fn all() -> Vec<(&'static str, GltfBuilder)> {
         ("parallel-plates.glb", parallel_plates()),
         ("perpendicular-plates.glb", perpendicular_plates()),
         ("translucent-screen.glb", translucent_screen()),
+        ("cornell-mirror-glass.glb", cornell_mirror_glass()),
+        ("window-room.glb", window_room()),
     ]
 }
 
@@ -26,6 +28,61 @@ fn mm(points: [[f32; 3]; 4]) -> [[f32; 3]; 4] {
 /// two do not overlap, the ceiling is four quads around a hole the light's size (which is how the
 /// real box is built: the lamp shines through an opening in the ceiling).
 pub fn cornell() -> GltfBuilder {
+    let mut b = cornell_shell();
+    let white = 0;
+    short_block(&mut b, white);
+    tall_block(&mut b, white);
+    cornell_camera(&mut b);
+    b
+}
+
+/// The Cornell box of [`cornell`] with its short block replaced by a glass sphere (index 1.5,
+/// radius 100 mm, resting on the floor where the block stood) and a mirror of reflectance 0.9
+/// hung 1 mm in front of the green wall: the scene of Wallace, Cohen and Greenberg's two-pass
+/// method, with caustics, a virtual image and refraction.
+pub fn cornell_mirror_glass() -> GltfBuilder {
+    let mut b = cornell_shell();
+    let white = 0;
+    tall_block(&mut b, white);
+    let glass = b.material(MaterialDef::glass("glass", 1.5));
+    let mirror = b.material(MaterialDef::mirror("mirror", [0.9, 0.9, 0.9]));
+    let (positions, indices) = uv_sphere([0.186, 0.1, 0.169], 0.1, 32, 16);
+    b.mesh("glass_sphere", positions, indices, Some(glass));
+    b.quads("mirror", &[facing(mm([[1.0, 60.0, 80.0], [1.0, 60.0, 480.0], [1.0, 440.0, 480.0], [1.0, 440.0, 80.0]]), [0.3, 0.3, 0.3])], Some(mirror));
+    cornell_camera(&mut b);
+    b
+}
+
+/// A sphere of `segments` x `rings` quads (triangles at the poles), counter-clockwise seen from
+/// outside.
+pub fn uv_sphere(centre: [f32; 3], radius: f32, segments: u32, rings: u32) -> (Vec<[f32; 3]>, Vec<u32>) {
+    let mut positions = Vec::new();
+    for r in 0..=rings {
+        let theta = std::f32::consts::PI * r as f32 / rings as f32;
+        for s in 0..segments {
+            let phi = 2.0 * std::f32::consts::PI * s as f32 / segments as f32;
+            let (st, ct, sp, cp) = (theta.sin(), theta.cos(), phi.sin(), phi.cos());
+            positions.push([centre[0] + radius * st * cp, centre[1] + radius * ct, centre[2] + radius * st * sp]);
+        }
+    }
+    let at = |r: u32, s: u32| r * segments + s % segments;
+    let mut indices = Vec::new();
+    for r in 0..rings {
+        for s in 0..segments {
+            let (a, b, c, d) = (at(r, s), at(r, s + 1), at(r + 1, s + 1), at(r + 1, s));
+            if r > 0 {
+                indices.extend_from_slice(&[a, b, d]);
+            }
+            if r + 1 < rings {
+                indices.extend_from_slice(&[b, c, d]);
+            }
+        }
+    }
+    (positions, indices)
+}
+
+/// The Cornell box's walls, floor, ceiling and light; material 0 is its white.
+fn cornell_shell() -> GltfBuilder {
     let mut b = GltfBuilder::new();
     let white = b.material(MaterialDef::diffuse("white", [0.725, 0.71, 0.68]));
     let red = b.material(MaterialDef::diffuse("red", [0.63, 0.065, 0.05]));
@@ -52,6 +109,10 @@ pub fn cornell() -> GltfBuilder {
     b.quads("back_wall", &[mm([[549.6, 0.0, 559.2], [0.0, 0.0, 559.2], [0.0, 548.8, 559.2], [556.0, 548.8, 559.2]])], Some(white));
     b.quads("green_wall", &[mm([[0.0, 0.0, 559.2], [0.0, 0.0, 0.0], [0.0, 548.8, 0.0], [0.0, 548.8, 559.2]])], Some(green));
     b.quads("red_wall", &[mm([[552.8, 0.0, 0.0], [549.6, 0.0, 559.2], [556.0, 548.8, 559.2], [556.0, 548.8, 0.0]])], Some(red));
+    b
+}
+
+fn short_block(b: &mut GltfBuilder, white: usize) {
     b.quads(
         "short_block",
         &[
@@ -63,6 +124,9 @@ pub fn cornell() -> GltfBuilder {
         ],
         Some(white),
     );
+}
+
+fn tall_block(b: &mut GltfBuilder, white: usize) {
     b.quads(
         "tall_block",
         &[
@@ -74,6 +138,9 @@ pub fn cornell() -> GltfBuilder {
         ],
         Some(white),
     );
+}
+
+fn cornell_camera(b: &mut GltfBuilder) {
     // Published camera: at (278, 273, -800) mm looking down +z, focal length 35 mm, 25 mm film.
     b.camera(CameraDef {
         name: "camera".into(),
@@ -83,7 +150,6 @@ pub fn cornell() -> GltfBuilder {
         yfov: 2.0 * (12.5f32 / 35.0).atan(),
         aspect_ratio: 1.0,
     });
-    b
 }
 
 /// The six inward-facing faces of the axis-aligned cube [-h, h]^3, counter-clockwise seen from
@@ -208,5 +274,78 @@ pub fn translucent_screen() -> GltfBuilder {
     b.quads("lamp", &[facing([[-0.3, h, -0.3], [0.3, h, -0.3], [0.3, h, 0.3], [-0.3, h, 0.3]], centre)], Some(lamp));
     b.quads("screen", &[facing([[-0.8, 2.0, -0.8], [0.8, 2.0, -0.8], [0.8, 2.0, 0.8], [-0.8, 2.0, 0.8]], [0.0, 0.0, 0.0])], Some(screen));
     b.camera(CameraDef { name: "camera".into(), position: [0.0, 1.2, 1.45], forward: [0.0, 0.05, -1.0], up: [0.0, 1.0, 0.0], yfov: 1.3, aspect_ratio: 1.0 });
+    b
+}
+
+/// A closed room 4 x 2.6 x 4 m lit only through a thin window pane (index 1.5) in its north wall
+/// by a bright panel 1 m outside; a box stands on the floor. Nothing else emits, so every bit of
+/// light in the room came through the glass (window form factors, T'(theta) = (1-R)/(1+R)).
+pub fn window_room() -> GltfBuilder {
+    let mut b = GltfBuilder::new();
+    let white = b.material(MaterialDef::diffuse("white", [0.75, 0.75, 0.72]));
+    let floor = b.material(MaterialDef::diffuse("floor", [0.6, 0.45, 0.3]));
+    let blue = b.material(MaterialDef::diffuse("blue", [0.2, 0.3, 0.6]));
+    let pane = b.material(MaterialDef::thin_window("pane", 1.5));
+    let sky = b.material(MaterialDef::emitter("sky_panel", [0.0; 3], [8.0, 9.0, 10.0]));
+    let (w, h, d) = (2.0f32, 2.6f32, 2.0f32);
+    let centre = [0.0, h / 2.0, 0.0];
+    b.quads("floor", &[facing([[-w, 0.0, -d], [w, 0.0, -d], [w, 0.0, d], [-w, 0.0, d]], centre)], Some(floor));
+    b.quads(
+        "walls",
+        &[
+            facing([[-w, h, -d], [-w, h, d], [w, h, d], [w, h, -d]], centre),
+            facing([[-w, 0.0, -d], [-w, 0.0, d], [-w, h, d], [-w, h, -d]], centre),
+            facing([[w, 0.0, -d], [w, h, -d], [w, h, d], [w, 0.0, d]], centre),
+            facing([[-w, 0.0, d], [w, 0.0, d], [w, h, d], [-w, h, d]], centre),
+        ],
+        Some(white),
+    );
+    // The north wall (z = -d) as a 3 x 3 grid around the window opening.
+    let (xs, ys) = ([-w, -0.8, 0.8, w], [0.0, 0.8, 2.0, h]);
+    let mut north = Vec::new();
+    for i in 0..3 {
+        for j in 0..3 {
+            if (i, j) != (1, 1) {
+                north.push(facing([[xs[i], ys[j], -d], [xs[i + 1], ys[j], -d], [xs[i + 1], ys[j + 1], -d], [xs[i], ys[j + 1], -d]], centre));
+            }
+        }
+    }
+    b.quads("north_wall", &north, Some(white));
+    b.quads("window", &[facing([[-0.8, 0.8, -d], [0.8, 0.8, -d], [0.8, 2.0, -d], [-0.8, 2.0, -d]], centre)], Some(pane));
+    b.quads("sky_panel", &[facing([[-1.6, 0.2, -d - 1.0], [1.6, 0.2, -d - 1.0], [1.6, 2.6, -d - 1.0], [-1.6, 2.6, -d - 1.0]], centre)], Some(sky));
+    let (x0, x1, z0, z1, top) = (0.3f32, 0.9f32, -0.5f32, 0.1f32, 0.6f32);
+    let cube = [x0, x1, z0, z1, top];
+    let box_centre = [(cube[0] + cube[1]) / 2.0, top / 2.0, (cube[2] + cube[3]) / 2.0];
+    let away = |q: [[f32; 3]; 4]| {
+        // Faces look away from the box's centre: reverse a quad that faces it.
+        let toward = facing(q, box_centre);
+        [toward[3], toward[2], toward[1], toward[0]]
+    };
+    b.quads(
+        "box",
+        &[
+            away([[x0, top, z0], [x1, top, z0], [x1, top, z1], [x0, top, z1]]),
+            away([[x0, 0.0, z0], [x1, 0.0, z0], [x1, top, z0], [x0, top, z0]]),
+            away([[x0, 0.0, z1], [x1, 0.0, z1], [x1, top, z1], [x0, top, z1]]),
+            away([[x0, 0.0, z0], [x0, 0.0, z1], [x0, top, z1], [x0, top, z0]]),
+            away([[x1, 0.0, z0], [x1, 0.0, z1], [x1, top, z1], [x1, top, z0]]),
+        ],
+        Some(blue),
+    );
+    b.camera(CameraDef { name: "camera".into(), position: [1.4, 1.5, 1.7], forward: [-0.55, -0.12, -1.0], up: [0.0, 1.0, 0.0], yfov: 1.2, aspect_ratio: 1.0 });
+    b
+}
+
+/// The white furnace of [`furnace`] with the lossless extended materials floating inside: a
+/// translucent panel (reflects 0.5, transmits 0.5), a thin pane (index 1.5) and a double-sided
+/// mirror of reflectance 1. None absorbs, so every pixel still shows radiance 2.
+pub fn specular_furnace() -> GltfBuilder {
+    let mut b = furnace(0.5, 1.0);
+    let paper = b.material(MaterialDef::translucent("lossless_paper", [1.0; 3], 0.5, [1.0; 3]));
+    let pane = b.material(MaterialDef::thin_window("pane", 1.5));
+    let mirror = b.material(MaterialDef::mirror("perfect_mirror", [1.0; 3]).double_sided());
+    b.quads("paper", &[[[-0.35, -0.3, -0.3], [-0.05, -0.3, -0.3], [-0.05, 0.2, -0.35], [-0.35, 0.2, -0.35]]], Some(paper));
+    b.quads("pane", &[[[0.05, -0.35, -0.25], [0.35, -0.35, -0.2], [0.35, 0.15, -0.2], [0.05, 0.15, -0.25]]], Some(pane));
+    b.quads("mirror", &[[[-0.2, -0.45, 0.0], [0.2, -0.45, 0.0], [0.2, -0.25, -0.35], [-0.2, -0.25, -0.35]]], Some(mirror));
     b
 }

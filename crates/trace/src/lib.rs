@@ -1,20 +1,39 @@
-//! radray-trace: the view-dependent pass, from the scene's camera.
+//! radray-trace: pass two, the view-dependent Whitted ray tracer, from the scene's camera.
 //!
 //! [`View`] is a pinhole camera with an image size; [`render`] traces camera rays with
-//! stratified supersampling (a box filter, as ../shared/SCENES.md says), in parallel over rows,
-//! and at each diffuse hit reads the interpolated pass-one radiosity as radiance B / pi. Pixels
-//! where a directly seen emitter's edge crosses get many more samples, so a light's summed
-//! radiance is right. The result is a [`Frame`] of layers and AOVs (depth, normal, albedo,
-//! element id). The tracer sees radiosity only through
-//! [`radray_radiosity::RadiositySolution`].
+//! stratified supersampling (a box filter, as ../shared/SCENES.md says), in parallel over rows.
+//! At a diffuse hit it reads the interpolated pass-one radiosity as radiance B / pi; at a mirror
+//! it reflects, at glass it splits by Fresnel (refraction, total internal reflection), at a thin
+//! pane it reflects R' and passes T' straight through, at a glossy metal it samples the GGX lobe;
+//! recursion stops at a depth or when a branch's weight falls below a cutoff. Where a camera
+//! path first leaves a specular surface it gathers through a small frustum (a cone of rays: the
+//! pixel's footprint for a mirror, the GGX lobe for a glossy metal), so reflections of the
+//! radiosity mesh are smooth (`specular.rs`).
+//!
+//! Light is counted once: pass one carries every path from the lights to the diffuse surfaces,
+//! through specular surfaces included (Heckbert: L (D|S)* D); pass two adds only the eye's
+//! specular chain, E S* D, reading the radiosity where it first meets a diffuse surface. The
+//! `raytrace` layer is a separate, classic Whitted render for comparison: direct light by shadow
+//! rays to the emitters at diffuse hits, the same specular recursion, no radiosity.
+//!
+//! The result is a [`Frame`]: `combined`, `radiosity` (pass one alone, first hits), `specular`
+//! (combined minus radiosity), optionally `raytrace`, and AOVs (depth, normal, albedo, element
+//! id). The tracer sees radiosity only through [`radray_radiosity::RadiositySolution`].
+
+mod lights;
+pub mod specular;
 
 use glam::Vec3;
-use radray_accel::Accel;
+use radray_accel::{Accel, Hit};
 use radray_image::Image;
 use radray_radiosity::mesh::Face;
 use radray_radiosity::{Progress, RadiositySolution};
-use radray_scene::{Camera, Scene};
+use radray_scene::optics::{fresnel_dielectric, reflect, refract, thin_slab};
+use radray_scene::{Camera, MaterialKind, Scene};
 use rayon::prelude::*;
+
+use lights::Emitters;
+use specular::{cone_direction, sample_ggx, Rng};
 
 /// A camera and the image it makes.
 #[derive(Clone, Debug)]
@@ -48,6 +67,11 @@ impl View {
         let py = (1.0 - 2.0 * y / self.height as f32) * self.tan_half_fov_y;
         (self.forward + self.right * px + self.up * py).normalize()
     }
+
+    /// The angle one pixel subtends at the image centre.
+    pub fn pixel_angle(&self) -> f32 {
+        2.0 * self.tan_half_fov_y / self.height as f32
+    }
 }
 
 /// Camera-pass settings.
@@ -59,17 +83,26 @@ pub struct RenderSettings {
     pub edge_samples: u32,
     /// Interpolate vertex radiosities (Gouraud) rather than show constant elements.
     pub smooth: bool,
+    /// Specular bounces at most along a path.
+    pub max_depth: u32,
+    /// A branch whose weight (largest channel) falls below this is not traced.
+    pub cutoff: f32,
+    /// Rays of the frustum gathered where a camera path first leaves a specular surface.
+    pub frustum_rays: u32,
+    /// Also render the classic Whitted `raytrace` layer.
+    pub raytrace: bool,
 }
 
 impl RenderSettings {
-    /// The camera-pass share of a quality preset: 2x2, 3x3 or 4x4 samples per pixel.
+    /// The camera-pass share of a quality preset: 2x2, 3x3 or 4x4 samples per pixel and 2, 4
+    /// or 8 frustum rays.
     pub fn preset(quality: radray_radiosity::Quality) -> RenderSettings {
-        let samples = match quality {
-            radray_radiosity::Quality::Draft => 2,
-            radray_radiosity::Quality::Medium => 3,
-            radray_radiosity::Quality::High => 4,
+        let (samples, frustum_rays) = match quality {
+            radray_radiosity::Quality::Draft => (2, 2),
+            radray_radiosity::Quality::Medium => (3, 4),
+            radray_radiosity::Quality::High => (4, 8),
         };
-        RenderSettings { samples, edge_samples: (samples * 4).max(16), smooth: true }
+        RenderSettings { samples, edge_samples: (samples * 4).max(16), smooth: true, max_depth: 8, cutoff: 1e-3, frustum_rays, raytrace: true }
     }
 }
 
@@ -80,49 +113,190 @@ impl Default for RenderSettings {
     }
 }
 
-/// A rendered frame: the radiosity layer and AOVs of the pixel centres.
+/// A rendered frame: the colour layers and the AOVs of the pixel centres.
 #[derive(Clone, Debug)]
 pub struct Frame {
     pub width: usize,
     pub height: usize,
-    /// Pass one seen from the camera (radiance).
+    /// The two-pass image (radiance).
+    pub combined: Image,
+    /// Pass one seen from the camera: the radiosity of the first surface hit (specular surfaces
+    /// show only their diffuse part, which is none).
     pub radiosity: Image,
+    /// What pass two adds: `combined - radiosity`.
+    pub specular: Image,
+    /// Classic Whitted ray tracing with direct light only, if asked for.
+    pub raytrace: Option<Image>,
     /// Distance along the centre ray to the first hit (infinity for none).
     pub depth: Vec<f32>,
     /// World-space geometric normal of the face seen, at the pixel centre.
     pub normal: Image,
-    /// Diffuse reflectance of the face seen, at the pixel centre.
+    /// Reflectance of the face seen (diffuse, or a metal's specular colour), at the centre.
     pub albedo: Image,
     /// The leaf element seen at the pixel centre, or -1.
     pub element: Vec<f32>,
     /// Whether any sample of the pixel sees an emitter directly.
     pub emitter: Vec<bool>,
+    /// Whether the centre ray's first hit is a specular surface.
+    pub specular_hit: Vec<bool>,
 }
 
+/// How diffuse hits are shaded.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Shading {
+    /// Pass one's radiosity, B / pi.
+    Radiosity,
+    /// Emission plus direct light by shadow rays (the `raytrace` layer).
+    Direct,
+}
+
+/// What one camera sample found.
+#[derive(Clone, Copy, Default)]
 struct Sample {
-    radiance: Vec3,
+    combined: Vec3,
+    radiosity: Vec3,
+    raytrace: Vec3,
     emitter: bool,
 }
 
-fn trace(scene: &Scene, accel: &Accel, solution: &RadiositySolution, origin: Vec3, dir: Vec3, smooth: bool) -> (Sample, Option<(radray_accel::Hit, Face)>) {
-    let Some(hit) = accel.intersect(origin, dir, f32::INFINITY, |_| true) else {
-        return (Sample { radiance: Vec3::ZERO, emitter: false }, None);
-    };
-    let tri = &scene.triangles[hit.triangle as usize];
-    let face = if tri.cross().dot(dir) < 0.0 { Face::Front } else { Face::Back };
-    let point = origin + dir * hit.t;
-    let material = scene.material_of(tri);
-    let radiance = match solution.at(hit.triangle, point, face, smooth) {
-        Some(p) => p.radiosity * texture_detail(scene, solution, tri, &hit, p.element) / std::f32::consts::PI,
-        None => Vec3::ZERO,
-    };
-    let emitter = face == Face::Front && material.is_emitter();
-    (Sample { radiance, emitter }, Some((hit, face)))
+struct Tracer<'a> {
+    scene: &'a Scene,
+    accel: &'a Accel,
+    solution: &'a RadiositySolution,
+    settings: RenderSettings,
+    emitters: Emitters,
+    /// Half-angle of the frustum at a perfect mirror: half a pixel.
+    footprint: f32,
+    /// Origin offset off a surface, for rays leaving it.
+    eps: f32,
+}
+
+/// A surface point a ray met.
+struct SurfaceHit<'a> {
+    hit: Hit,
+    point: Vec3,
+    /// Unit geometric normal of the face the ray met (pointing back at the ray).
+    normal: Vec3,
+    face: Face,
+    material: &'a radray_scene::Material,
+}
+
+impl<'a> Tracer<'a> {
+    fn first_hit(&self, origin: Vec3, dir: Vec3, skip: u32) -> Option<SurfaceHit<'a>> {
+        let hit = self.accel.intersect(origin, dir, f32::INFINITY, |t| t != skip)?;
+        let tri = &self.scene.triangles[hit.triangle as usize];
+        let n = tri.cross().normalize_or_zero();
+        let face = if n.dot(dir) < 0.0 { Face::Front } else { Face::Back };
+        let normal = if face == Face::Front { n } else { -n };
+        Some(SurfaceHit { hit, point: origin + dir * hit.t, normal, face, material: self.scene.material_of(tri) })
+    }
+
+    /// The diffuse part of the radiance leaving `s` back along the ray.
+    fn diffuse(&self, s: &SurfaceHit, shading: Shading, rng: &mut Rng) -> Vec3 {
+        match shading {
+            Shading::Radiosity => match self.solution.at(s.hit.triangle, s.point, s.face, self.settings.smooth) {
+                Some(p) => p.radiosity * texture_detail(self.scene, self.solution, &s.hit, p.element) / std::f32::consts::PI,
+                None => Vec3::ZERO,
+            },
+            Shading::Direct => {
+                let emitted = if s.face == Face::Front { s.material.emission } else { Vec3::ZERO };
+                if s.material.kind.is_specular() || (s.face == Face::Back && !s.material.two_faced()) {
+                    return emitted;
+                }
+                let albedo = self.solution.at(s.hit.triangle, s.point, s.face, false).map_or(Vec3::ZERO, |p| self.solution.mesh.elements[p.element as usize].reflectance);
+                emitted + albedo / std::f32::consts::PI * self.emitters.irradiance(self.scene, self.accel, s.point + s.normal * self.eps, s.normal, s.hit.triangle, rng)
+            }
+        }
+    }
+
+    /// Radiance arriving at `origin` from `dir`, after `depth` specular bounces.
+    fn radiance(&self, origin: Vec3, dir: Vec3, skip: u32, depth: u32, weight: f32, shading: Shading, rng: &mut Rng) -> Vec3 {
+        let Some(s) = self.first_hit(origin, dir, skip) else { return Vec3::ZERO };
+        self.diffuse(&s, shading, rng) + self.scatter(&s, dir, depth, weight, shading, false, rng)
+    }
+
+    /// The specular part of the radiance leaving `s` back along `dir`: reflection and
+    /// transmission traced further. `first` marks the camera path's first specular event, where
+    /// a frustum of rays is gathered.
+    #[allow(clippy::too_many_arguments)]
+    fn scatter(&self, s: &SurfaceHit, dir: Vec3, depth: u32, weight: f32, shading: Shading, first: bool, rng: &mut Rng) -> Vec3 {
+        let kind = s.material.kind;
+        if !kind.is_specular() || depth >= self.settings.max_depth {
+            return Vec3::ZERO;
+        }
+        let n = s.normal;
+        let tri = s.hit.triangle;
+        let off = |d: Vec3| s.point + n * if d.dot(n) > 0.0 { self.eps } else { -self.eps };
+        let branch = |d: Vec3, w: f32, rng: &mut Rng| -> Vec3 {
+            if w * weight < self.settings.cutoff {
+                return Vec3::ZERO;
+            }
+            self.radiance(off(d), d, tri, depth + 1, w * weight, shading, rng) * w
+        };
+        match kind {
+            MaterialKind::Mirror | MaterialKind::GlossyMetal { .. } => {
+                if s.face == Face::Back && !s.material.double_sided {
+                    return Vec3::ZERO;
+                }
+                let colour = s.material.base_color;
+                let w = colour.max_element();
+                let rays = if first { self.settings.frustum_rays.max(1) } else { 1 };
+                let mut sum = Vec3::ZERO;
+                for k in 0..rays {
+                    let u = rng.next_2d();
+                    let d = match kind {
+                        MaterialKind::GlossyMetal { roughness } => match sample_ggx(n, -dir, roughness * roughness, u) {
+                            Some((d, g)) => {
+                                sum += branch(d, w * g, rng) / w.max(1e-12) * colour;
+                                continue;
+                            }
+                            None => continue,
+                        },
+                        _ => cone_direction(reflect(dir, n), if first { self.footprint } else { 0.0 }, k, rays, u),
+                    };
+                    // Cone rays near grazing can point into the mirror: they see its back.
+                    if d.dot(n) > 0.0 {
+                        sum += branch(d, w, rng) / w.max(1e-12) * colour;
+                    }
+                }
+                sum / rays as f32
+            }
+            MaterialKind::ThinWindow { ior } => {
+                let (r, t) = thin_slab(dir.dot(n), ior);
+                branch(reflect(dir, n), r, rng) + branch(dir, t, rng)
+            }
+            MaterialKind::Glass { ior } => {
+                // The front face looks out of the glass.
+                let eta = if s.face == Face::Front { 1.0 / ior } else { ior };
+                let cos_i = -dir.dot(n);
+                let f = fresnel_dielectric(cos_i, 1.0 / eta);
+                let mut l = branch(reflect(dir, n), f, rng);
+                if f < 1.0 {
+                    if let Some(t) = refract(dir, n, eta) {
+                        l += branch(t, 1.0 - f, rng);
+                    }
+                }
+                l
+            }
+            _ => Vec3::ZERO,
+        }
+    }
+
+    /// One camera ray: its combined, radiosity and (if asked) raytrace radiance.
+    fn camera_sample(&self, origin: Vec3, dir: Vec3, rng: &mut Rng) -> Sample {
+        let Some(s) = self.first_hit(origin, dir, u32::MAX) else { return Sample::default() };
+        let radiosity = self.diffuse(&s, Shading::Radiosity, rng);
+        let combined = radiosity + self.scatter(&s, dir, 0, 1.0, Shading::Radiosity, true, rng);
+        let raytrace = if self.settings.raytrace { self.diffuse(&s, Shading::Direct, rng) + self.scatter(&s, dir, 0, 1.0, Shading::Direct, true, rng) } else { Vec3::ZERO };
+        let emitter = s.face == Face::Front && s.material.is_emitter();
+        Sample { combined, radiosity, raytrace, emitter }
+    }
 }
 
 /// Pass one used each element's mean reflectance; the image re-applies the texture's detail as
 /// the texel's reflectance over that mean (../shared/SCENES.md). One where there is no texture.
-fn texture_detail(scene: &Scene, solution: &RadiositySolution, tri: &radray_scene::Triangle, hit: &radray_accel::Hit, element: u32) -> Vec3 {
+fn texture_detail(scene: &Scene, solution: &RadiositySolution, hit: &Hit, element: u32) -> Vec3 {
+    let tri = &scene.triangles[hit.triangle as usize];
     let material = scene.material_of(tri);
     let (Some(texture), Some(uvs)) = (material.base_color_texture.and_then(|i| scene.textures.get(i as usize)), tri.uvs) else {
         return Vec3::ONE;
@@ -136,61 +310,41 @@ fn texture_detail(scene: &Scene, solution: &RadiositySolution, tri: &radray_scen
     Vec3::select(mean.cmpgt(Vec3::ZERO), texel / mean.max(Vec3::splat(f32::MIN_POSITIVE)), Vec3::ONE)
 }
 
-fn jitter(pixel: u64, k: u64) -> (f32, f32) {
-    // A small hash per (pixel, sample): deterministic at any thread count.
-    let mut z = pixel.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ k.wrapping_mul(0xD1B5_4A32_D192_ED03);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^= z >> 31;
-    ((z >> 40) as f32 / (1u64 << 24) as f32, ((z >> 16) & 0xFF_FFFF) as f32 / (1u64 << 24) as f32)
+/// Whether the scene has anything pass two traces beyond the first hit.
+pub fn has_specular(scene: &Scene) -> bool {
+    scene.surfaces.iter().any(|s| scene.materials[s.material as usize].kind.is_specular())
 }
 
-/// Renders the radiosity solution from `view`.
+/// One pixel's result.
+struct Pixel {
+    combined: Vec3,
+    radiosity: Vec3,
+    raytrace: Vec3,
+    depth: f32,
+    normal: Vec3,
+    albedo: Vec3,
+    element: f32,
+    emitter: bool,
+    specular_hit: bool,
+}
+
+/// Renders the scene from `view`: pass two over the pass-one `solution`.
 pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: &View, settings: &RenderSettings, progress: &dyn Progress) -> Frame {
     let (w, h) = (view.width, view.height);
+    let tracer = Tracer {
+        scene,
+        accel,
+        solution,
+        settings: *settings,
+        emitters: Emitters::new(scene),
+        footprint: 0.5 * view.pixel_angle(),
+        eps: scene.diagonal().max(f32::MIN_POSITIVE) * 1e-5,
+    };
     progress.start("render", h as u64);
-    let rows: Vec<Vec<(Vec3, f32, Vec3, Vec3, f32, bool)>> = (0..h)
+    let rows: Vec<Vec<Pixel>> = (0..h)
         .into_par_iter()
         .map(|y| {
-            let row = (0..w)
-                .map(|x| {
-                    let pixel = (y * w + x) as u64;
-                    let strat = |n: u32, salt: u64| -> (Vec3, usize, usize) {
-                        let mut sum = Vec3::ZERO;
-                        let mut emitters = 0;
-                        for j in 0..n {
-                            for i in 0..n {
-                                let (jx, jy) = jitter(pixel, salt + (j * n + i) as u64);
-                                let sx = x as f32 + (i as f32 + jx) / n as f32;
-                                let sy = y as f32 + (j as f32 + jy) / n as f32;
-                                let (s, _) = trace(scene, accel, solution, view.position, view.direction(sx, sy), settings.smooth);
-                                sum += s.radiance;
-                                emitters += s.emitter as usize;
-                            }
-                        }
-                        (sum, emitters, (n * n) as usize)
-                    };
-                    let (mut sum, emitters, mut count) = strat(settings.samples, 0);
-                    if emitters > 0 && emitters < count && settings.edge_samples > settings.samples {
-                        let (s2, _, c2) = strat(settings.edge_samples, 1 << 20);
-                        sum += s2;
-                        count += c2;
-                    }
-                    let (centre, hit) = trace(scene, accel, solution, view.position, view.direction(x as f32 + 0.5, y as f32 + 0.5), settings.smooth);
-                    let (depth, normal, albedo, element) = match hit {
-                        Some((hit, face)) => {
-                            let tri = &scene.triangles[hit.triangle as usize];
-                            let n = tri.cross().normalize() * if face == Face::Front { 1.0 } else { -1.0 };
-                            let point = view.position + view.direction(x as f32 + 0.5, y as f32 + 0.5) * hit.t;
-                            let element = solution.at(hit.triangle, point, face, false).map(|p| p.element);
-                            let albedo = element.map(|e| solution.mesh.elements[e as usize].reflectance).unwrap_or(Vec3::ZERO);
-                            (hit.t, n, albedo, element.map(|e| e as f32).unwrap_or(-1.0))
-                        }
-                        None => (f32::INFINITY, Vec3::ZERO, Vec3::ZERO, -1.0),
-                    };
-                    (sum / count as f32, depth, normal, albedo, element, emitters > 0 || centre.emitter)
-                })
-                .collect();
+            let row = (0..w).map(|x| pixel(&tracer, view, x, y)).collect();
             progress.advance(1);
             row
         })
@@ -199,23 +353,91 @@ pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: 
     let mut frame = Frame {
         width: w,
         height: h,
+        combined: Image::new(w, h),
         radiosity: Image::new(w, h),
+        specular: Image::new(w, h),
+        raytrace: settings.raytrace.then(|| Image::new(w, h)),
         depth: vec![0.0; w * h],
         normal: Image::new(w, h),
         albedo: Image::new(w, h),
         element: vec![-1.0; w * h],
         emitter: vec![false; w * h],
+        specular_hit: vec![false; w * h],
     };
     for (y, row) in rows.into_iter().enumerate() {
-        for (x, (c, d, n, a, e, em)) in row.into_iter().enumerate() {
+        for (x, p) in row.into_iter().enumerate() {
             let i = y * w + x;
-            frame.radiosity.pixels[i] = c;
-            frame.depth[i] = d;
-            frame.normal.pixels[i] = n;
-            frame.albedo.pixels[i] = a;
-            frame.element[i] = e;
-            frame.emitter[i] = em;
+            frame.combined.pixels[i] = p.combined;
+            frame.radiosity.pixels[i] = p.radiosity;
+            frame.specular.pixels[i] = p.combined - p.radiosity;
+            if let Some(r) = &mut frame.raytrace {
+                r.pixels[i] = p.raytrace;
+            }
+            frame.depth[i] = p.depth;
+            frame.normal.pixels[i] = p.normal;
+            frame.albedo.pixels[i] = p.albedo;
+            frame.element[i] = p.element;
+            frame.emitter[i] = p.emitter;
+            frame.specular_hit[i] = p.specular_hit;
         }
     }
     frame
+}
+
+fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize) -> Pixel {
+    let pixel = (y * view.width + x) as u64;
+    let strat = |n: u32, salt: u64| -> (Sample, usize, usize) {
+        let mut sum = Sample::default();
+        let mut emitters = 0;
+        for j in 0..n {
+            for i in 0..n {
+                let k = salt + (j * n + i) as u64;
+                let mut rng = Rng::new(pixel, k, 0x5EED_7001);
+                let u = rng.next_2d();
+                let sx = x as f32 + (i as f32 + u.x) / n as f32;
+                let sy = y as f32 + (j as f32 + u.y) / n as f32;
+                let s = tracer.camera_sample(view.position, view.direction(sx, sy), &mut rng);
+                sum.combined += s.combined;
+                sum.radiosity += s.radiosity;
+                sum.raytrace += s.raytrace;
+                emitters += s.emitter as usize;
+            }
+        }
+        (sum, emitters, (n * n) as usize)
+    };
+    let settings = &tracer.settings;
+    let (mut sum, emitters, mut count) = strat(settings.samples, 0);
+    if emitters > 0 && emitters < count && settings.edge_samples > settings.samples {
+        let (s2, _, c2) = strat(settings.edge_samples, 1 << 20);
+        sum.combined += s2.combined;
+        sum.radiosity += s2.radiosity;
+        sum.raytrace += s2.raytrace;
+        count += c2;
+    }
+    let inv = 1.0 / count as f32;
+    let dir = view.direction(x as f32 + 0.5, y as f32 + 0.5);
+    let centre = tracer.first_hit(view.position, dir, u32::MAX);
+    let (depth, normal, albedo, element, specular_hit, centre_emitter) = match &centre {
+        Some(s) => {
+            let element = tracer.solution.at(s.hit.triangle, s.point, s.face, false).map(|p| p.element);
+            let albedo = if s.material.kind.is_specular() {
+                s.material.base_color
+            } else {
+                element.map(|e| tracer.solution.mesh.elements[e as usize].reflectance).unwrap_or(Vec3::ZERO)
+            };
+            (s.hit.t, s.normal, albedo, element.map(|e| e as f32).unwrap_or(-1.0), s.material.kind.is_specular(), s.face == Face::Front && s.material.is_emitter())
+        }
+        None => (f32::INFINITY, Vec3::ZERO, Vec3::ZERO, -1.0, false, false),
+    };
+    Pixel {
+        combined: sum.combined * inv,
+        radiosity: sum.radiosity * inv,
+        raytrace: sum.raytrace * inv,
+        depth,
+        normal,
+        albedo,
+        element,
+        emitter: emitters > 0 || centre_emitter,
+        specular_hit,
+    }
 }

@@ -76,7 +76,8 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
     })
 }
 
-/// The kernel-weighted share of visibility rays from `x` that reach patch `j` unblocked.
+/// The kernel-weighted share of visibility rays from `x` that reach patch `j` unblocked (panes
+/// passing T'(theta) of each).
 ///
 /// Rays go only to points in front of both planes: a ray to a point behind `x`'s tangent plane
 /// would pass through `x`'s own polygon (never an occluder of itself) and could escape a closed
@@ -94,9 +95,7 @@ fn visible_fraction(ctx: &Context, candidates: &[u32], x: DVec3, n: DVec3, j: u3
                 continue;
             }
             total += weight;
-            if !ctx.occluded(candidates, x, y) {
-                seen += weight;
-            }
+            seen += weight * ctx.visibility(candidates, x, y);
         }
         if total > 0.0 {
             return seen / total;

@@ -98,6 +98,8 @@ pub struct Context<'a> {
     pub settings: FormFactorSettings,
     pub counters: &'a Counters,
     pub hemicube: Option<&'a HemicubeTables>,
+    /// The extended plan: which triangles are panes that visibility passes through.
+    pub plan: &'a crate::extended::Plan,
 }
 
 impl Context<'_> {
@@ -143,10 +145,18 @@ impl Context<'_> {
         self.accel.triangle(t).map(|p| p.as_dvec3())
     }
 
-    /// Whether the segment between two points is blocked by one of `candidates` (sorted ids).
-    pub fn occluded(&self, candidates: &[u32], from: DVec3, to: DVec3) -> bool {
+    /// How much of the segment between two points gets past `candidates` (sorted ids): 0 or 1,
+    /// or the product of T'(theta) of the panes it crosses (window form factors).
+    pub fn visibility(&self, candidates: &[u32], from: DVec3, to: DVec3) -> f64 {
         self.counters.rays.fetch_add(1, Ordering::Relaxed);
-        self.accel.occluded_among(from.as_vec3(), to.as_vec3(), candidates)
+        if self.plan.has_windows() && candidates.iter().any(|&t| self.plan.pane_ior[t as usize] > 0.0) {
+            return self.accel.transmittance_among(from.as_vec3(), to.as_vec3(), candidates, |t, d| crate::extended::pane_pass(self.accel, self.plan, t, d)) as f64;
+        }
+        if self.accel.occluded_among(from.as_vec3(), to.as_vec3(), candidates) {
+            0.0
+        } else {
+            1.0
+        }
     }
 
     /// The shaft's candidates that can block a segment from point `x` to the patch polygon
@@ -159,8 +169,10 @@ impl Context<'_> {
         }
         // Culling costs about as much per candidate as one ray test: worth it only when each
         // candidate would meet several rays from this point.
+        // A long list (a finely tessellated object in the shaft) is left to the BVH whole:
+        // culling it point by point would cost more than the rays.
         let rays = (self.settings.source_samples * self.settings.source_samples) as usize;
-        if rays * shaft.candidates.len() < 8 {
+        if rays * shaft.candidates.len() < 8 || shaft.candidates.len() > 64 {
             out.extend_from_slice(&shaft.candidates);
             return;
         }
@@ -260,6 +272,10 @@ pub fn facing(mesh: &Mesh, e: u32, ce: &[DVec3; 4], j: u32) -> bool {
     }
     let pe = &mesh.polygons[el.polygon as usize];
     let pj = &mesh.polygons[patch.polygon as usize];
+    // Specular surfaces have no diffuse radiosity to give and gather none.
+    if pe.specular || pj.specular {
+        return false;
+    }
     let eps = mesh.diagonal * 1e-12;
     let j_in_front_of_e = patch.corners.iter().any(|p| pe.normal.dot(*p - ce[0]) > eps);
     let e_in_front_of_j = ce.iter().any(|p| pj.normal.dot(*p - patch.corners[0]) > eps);
@@ -285,6 +301,9 @@ pub fn compute_rows(ctx: &Context, elements: &[u32], renormalize: bool, progress
             members
                 .iter()
                 .map(|&(k, e)| {
+                    if ctx.mesh.polygons[ctx.mesh.elements[e as usize].polygon as usize].specular {
+                        return (k, Row::new());
+                    }
                     let mut row = match ctx.settings.method {
                         Method::Hemicube => hemicube::row(ctx, e),
                         Method::RayCast => raycast::row(ctx, e, *patch_i, &mut shafts),

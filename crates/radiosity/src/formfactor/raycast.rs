@@ -61,8 +61,8 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
                 } else {
                     0.0
                 };
-                if contribution > 0.0 && (candidates.is_empty() || !ctx.occluded(&candidates, x, y)) {
-                    f += contribution;
+                if contribution > 0.0 {
+                    f += contribution * if candidates.is_empty() { 1.0 } else { ctx.visibility(&candidates, x, y) };
                 }
             }
         }

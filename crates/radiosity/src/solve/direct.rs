@@ -32,11 +32,20 @@ pub(super) fn solve(sys: &System) -> Result<Solution, crate::Error> {
     let mut out = vec![DVec3::ZERO; n];
     for c in 0..3 {
         let mut a = vec![0.0f64; n * n];
+        // The extended form factors' coupling in this channel, leaf to leaf.
+        let ext = |e: usize, a: &mut [f64], scale: f64, row: usize| {
+            for &(j, f) in sys.extended_row(e) {
+                for &(k, share) in &members[j as usize] {
+                    a[row * n + k] -= scale * f[c] as f64 * share;
+                }
+            }
+        };
         for e in 0..n {
             let rho = sys.reflectance[e][c];
             for k in 0..n {
                 a[e * n + k] = -rho * g[e * n + k];
             }
+            ext(e, &mut a, rho, e);
             // Translucent: tau_e times what the twin on the other face gathers.
             let t = sys.twin[e];
             if t != u32::MAX {
@@ -44,6 +53,7 @@ pub(super) fn solve(sys: &System) -> Result<Solution, crate::Error> {
                 for k in 0..n {
                     a[e * n + k] -= tau * g[t as usize * n + k];
                 }
+                ext(t as usize, &mut a, tau, e);
             }
             a[e * n + e] += 1.0;
         }

@@ -19,7 +19,7 @@ pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Start, hook: 
         iterations += 1;
         let mut change = 0.0;
         for k in 0..b.len() {
-            let gather = |k: usize| -> DVec3 { sys.row(k).iter().map(|&(j, f)| pb[j as usize] * f as f64).sum() };
+            let gather = |k: usize| -> DVec3 { sys.gather(k, &pb) };
             let mut new = sys.emission[k] + sys.reflectance[k] * gather(k);
             // Translucent: what the other face receives comes through (Lambertian transmission).
             let t = sys.twin[k];

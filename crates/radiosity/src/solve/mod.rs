@@ -14,6 +14,7 @@ mod progressive;
 
 use glam::DVec3;
 
+use crate::extended::ExtRow;
 use crate::formfactor::Row;
 use crate::mesh::Mesh;
 
@@ -59,6 +60,9 @@ pub struct System<'a> {
     pub leaves: &'a [u32],
     /// Form-factor rows indexed by element id (only leaves' are read).
     pub rows_by_element: &'a [Row],
+    /// Extended form factors (through mirrors, panes, glass: RGB, the specular colours folded
+    /// in) indexed by element id; empty where the scene has no specular effect.
+    pub extended: &'a [ExtRow],
     pub reflectance: Vec<DVec3>,
     /// Diffuse transmittance to the other face, per leaf (zero unless translucent).
     pub transmittance: Vec<DVec3>,
@@ -100,7 +104,7 @@ pub struct Solution {
 }
 
 impl<'a> System<'a> {
-    pub fn new(mesh: &'a Mesh, leaves: &'a [u32], rows: &'a [Row]) -> System<'a> {
+    pub fn new(mesh: &'a Mesh, leaves: &'a [u32], rows: &'a [Row], extended: &'a [ExtRow]) -> System<'a> {
         let el = |e: u32| &mesh.elements[e as usize];
         let mut patch_area = vec![0.0; mesh.patches.len()];
         for &e in leaves {
@@ -129,6 +133,7 @@ impl<'a> System<'a> {
             mesh,
             leaves,
             rows_by_element: rows,
+            extended,
             transmittance,
             twin,
             reflectance: leaves.iter().map(|&e| el(e).reflectance.as_dvec3()).collect(),
@@ -142,6 +147,18 @@ impl<'a> System<'a> {
     /// The form-factor row of the leaf at position `k`.
     pub fn row(&self, k: usize) -> &Row {
         &self.rows_by_element[self.leaves[k] as usize]
+    }
+
+    /// The extended form-factor row of the leaf at position `k` (empty if none).
+    pub fn extended_row(&self, k: usize) -> &[(u32, glam::Vec3)] {
+        self.extended.get(self.leaves[k] as usize).map_or(&[], |r| r.as_slice())
+    }
+
+    /// The irradiance the leaf at position `k` gathers from patch radiosities `pb`:
+    /// sum_j F_kj B_j, extended form factors included.
+    pub fn gather(&self, k: usize, pb: &[DVec3]) -> DVec3 {
+        let direct: DVec3 = self.row(k).iter().map(|&(j, f)| pb[j as usize] * f as f64).sum();
+        direct + self.extended_row(k).iter().map(|&(j, f)| pb[j as usize] * f.as_dvec3()).sum::<DVec3>()
     }
 
     /// Patch radiosities from leaf radiosities (area-weighted means).
@@ -161,7 +178,7 @@ impl<'a> System<'a> {
     /// Irradiance of each leaf from patch radiosities: H_e = sum_j F_ej B_j.
     pub fn irradiance(&self, b: &[DVec3]) -> Vec<DVec3> {
         let pb = self.patch_radiosity(b);
-        (0..self.leaves.len()).map(|k| self.row(k).iter().map(|&(j, f)| pb[j as usize] * f as f64).sum()).collect()
+        (0..self.leaves.len()).map(|k| self.gather(k, &pb)).collect()
     }
 
     /// Area-weighted mean reflectance, per channel.

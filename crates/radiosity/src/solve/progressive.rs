@@ -10,10 +10,13 @@ use super::{Solution, SolveSettings, Start, StepHook, System};
 pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Start, hook: StepHook) -> Solution {
     let patches = sys.patch_area.len();
     // Columns of the form-factor matrix: for each patch, who receives from it.
-    let mut columns: Vec<Vec<(u32, f32)>> = vec![Vec::new(); patches];
+    let mut columns: Vec<Vec<(u32, DVec3)>> = vec![Vec::new(); patches];
     for k in 0..sys.leaves.len() {
         for &(j, f) in sys.row(k) {
-            columns[j as usize].push((k as u32, f));
+            columns[j as usize].push((k as u32, DVec3::splat(f as f64)));
+        }
+        for &(j, f) in sys.extended_row(k) {
+            columns[j as usize].push((k as u32, f.as_dvec3()));
         }
     }
     // For each leaf, the translucent leaves whose twin it is (empty unless the scene has any).
@@ -55,7 +58,7 @@ pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Start, hook: 
         unshot[j] = DVec3::ZERO;
         for &(k, f) in &columns[j] {
             let k = k as usize;
-            let irradiance = shoot * f as f64;
+            let irradiance = shoot * f;
             let received = sys.reflectance[k] * irradiance;
             b[k] += received;
             let p = sys.patch_of[k] as usize;

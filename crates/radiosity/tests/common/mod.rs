@@ -60,7 +60,8 @@ pub fn rows(scene: &Scene, settings: &Settings, sizes: MeshSizes) -> (Mesh, Vec<
     let leaves = mesh.leaves();
     let tables = HemicubeTables::new(settings.formfactor.hemicube_resolution);
     let counters = Counters::default();
-    let ctx = formfactor::Context { mesh: &mesh, accel: &accel, settings: settings.formfactor, counters: &counters, hemicube: Some(&tables) };
+    let plan = radray_radiosity::extended::Plan::new(scene, &mesh, &settings.extended);
+    let ctx = formfactor::Context { mesh: &mesh, accel: &accel, settings: settings.formfactor, counters: &counters, hemicube: Some(&tables), plan: &plan };
     let rows = formfactor::compute_rows(&ctx, &leaves, false, &NoProgress);
     (mesh, leaves, rows)
 }
