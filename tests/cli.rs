@@ -18,19 +18,43 @@ fn run(cmd: &mut Command) -> (i32, String, String) {
 fn default_render_writes_exr_layers_and_png() {
     let dir = common::scratch("cli_default_render");
     let exr = dir.join("cornell.exr");
-    let (code, _, err) = run(radray().args(["render", "--width", "64", "-o"]).arg(&exr));
+    let (code, _, err) = run(radray().args(["render", "--width", "64", "--quality", "draft", "-o"]).arg(&exr));
     assert_eq!(code, 0, "{err}");
-    assert!(err.contains("plan:") && err.contains("diffuse transmission off") && err.contains("no ray-traced pass"), "the log states the plan: {err}");
+    for line in ["plan:", "diffuse transmission: off (no translucent material)", "mirror images: on", "ray-cast extended form factors: on (glass_sphere", "pass two: Whitted ray tracing"] {
+        assert!(err.contains(line), "the log states the plan ({line}): {err}");
+    }
     let (w, h, channels) = radray_image::exr_io::read_channels(&exr).unwrap();
     assert_eq!((w, h), (64, 64));
     let names: Vec<&str> = channels.iter().map(|(n, _)| n.as_str()).collect();
-    for n in ["combined.R", "combined.G", "combined.B", "radiosity.R", "depth.Z", "normal.X", "albedo.G", "element.id"] {
+    for n in ["combined.R", "combined.G", "combined.B", "radiosity.R", "specular.G", "raytrace.B", "depth.Z", "normal.X", "albedo.G", "element.id"] {
         assert!(names.contains(&n), "missing channel {n} in {names:?}");
     }
     let combined = radray_image::exr_io::read_layer(&exr, "combined").unwrap();
     let radiosity = radray_image::exr_io::read_layer(&exr, "radiosity").unwrap();
-    assert_eq!(combined, radiosity, "until pass two exists, combined is pass one");
+    let specular = radray_image::exr_io::read_layer(&exr, "specular").unwrap();
+    let raytrace = radray_image::exr_io::read_layer(&exr, "raytrace").unwrap();
+    // radiosity + specular is the beauty, for compositing; pass two adds light only where a
+    // specular surface is seen (the mirror and the sphere), nothing elsewhere.
+    for ((c, r), s) in combined.pixels.iter().zip(&radiosity.pixels).zip(&specular.pixels) {
+        assert!((*r + *s - *c).abs().max_element() <= 1e-5 * c.max_element().max(1.0), "{c} != {r} + {s}");
+    }
+    let added = specular.pixels.iter().filter(|s| s.max_element() > 1e-4).count();
+    let untouched = specular.pixels.iter().filter(|s| s.max_element() == 0.0).count();
+    assert!(added > 100 && untouched > 2000, "specular adds to {added} pixels and leaves {untouched}");
     assert!(combined.mean().min_element() > 0.01, "the default scene is lit");
+    assert!(raytrace.mean().min_element() > 0.005 && raytrace.mean().x < combined.mean().x, "the raytrace layer has direct light only");
+    for name in ["cornell.radiosity.png", "cornell.specular.png", "cornell.raytrace.png", "cornell.sheet.png"] {
+        assert!(dir.join(name).exists(), "missing {name}");
+    }
+    let sheet = image::open(dir.join("cornell.sheet.png")).unwrap();
+    assert!(sheet.width() > 3 * 64 && sheet.height() == 64);
+    // --layers picks fewer; without raytrace its render is skipped.
+    let few = dir.join("few.exr");
+    let (code, _, err) = run(radray().args(["render", "--width", "16", "--quality", "draft", "--layers", "combined,depth", "-o"]).arg(&few));
+    assert_eq!(code, 0, "{err}");
+    let (_, _, channels) = radray_image::exr_io::read_channels(&few).unwrap();
+    let names: Vec<&str> = channels.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names.len(), 4, "{names:?}");
     let png = image::open(dir.join("cornell.png")).expect("a PNG preview beside the EXR").to_rgb8();
     assert_eq!(png.dimensions(), (64, 64));
     // No temporary files left behind.
@@ -140,7 +164,7 @@ fn compare_reports_figures_and_refuses_mismatches() {
     let dir = common::scratch("cli_compare");
     let (a, b) = (dir.join("a.exr"), dir.join("b.exr"));
     for (path, width) in [(&a, "32"), (&b, "24")] {
-        let (code, _, err) = run(radray().args(["render", "--width", width, "-o"]).arg(path));
+        let (code, _, err) = run(radray().args(["render", "--width", width, "--quality", "draft", "-o"]).arg(path));
         assert_eq!(code, 0, "{err}");
     }
     let (code, out, err) = run(radray().arg("compare").arg(&a).arg(&a).arg("--diff").arg(dir.join("d.png")));
@@ -153,9 +177,9 @@ fn compare_reports_figures_and_refuses_mismatches() {
     let (code, _, err) = run(radray().arg("compare").arg(&a).arg(&a).args(["--layer", "nosuch"]));
     assert_eq!(code, 1);
     assert!(err.contains("no layer 'nosuch'") && err.contains("combined.R"), "{err}");
-    // Against the Mitsuba reference (plain R/G/B channels), the default render is within 5%.
+    // Against the Mitsuba reference (plain R/G/B channels), a Cornell box render is within 5%.
     let c = dir.join("c.exr");
-    let (code, _, err) = run(radray().args(["render", "--width", "256", "-o"]).arg(&c));
+    let (code, _, err) = run(radray().arg("render").arg(common::repo_path("scenes/cornell.glb")).args(["--width", "256", "-o"]).arg(&c));
     assert_eq!(code, 0, "{err}");
     let (code, out, err) = run(radray().arg("compare").arg(&c).arg(common::repo_path("reference/cornell.exr")).args(["--block", "4"]));
     assert_eq!(code, 0, "{err}");
@@ -168,7 +192,7 @@ fn study_writes_csv_and_plot() {
     let dir = common::scratch("cli_study");
     let peer = dir.join("peer.csv");
     std::fs::write(&peer, "spp,seconds,relative_rmse\n1,0.02,0.27\n16,0.3,0.07\n").unwrap();
-    let (code, _, err) = run(radray().arg("study").arg("--reference").arg(common::repo_path("reference/cornell.exr")).args(["--only", "preset draft", "--peer"]).arg(&peer).arg("-o").arg(&dir));
+    let (code, _, err) = run(radray().arg("study").arg(common::repo_path("scenes/cornell.glb")).arg("--reference").arg(common::repo_path("reference/cornell.exr")).args(["--only", "preset draft", "--peer"]).arg(&peer).arg("-o").arg(&dir));
     assert_eq!(code, 0, "{err}");
     let csv = std::fs::read_to_string(dir.join("study.csv")).unwrap();
     let mut lines = csv.lines();
@@ -186,7 +210,7 @@ fn study_writes_csv_and_plot() {
 #[test]
 fn camera_is_picked_by_name() {
     let dir = common::scratch("cli_camera");
-    let (code, _, err) = run(radray().args(["render", "--width", "16", "--camera", "camera", "-o"]).arg(dir.join("a.exr")));
+    let (code, _, err) = run(radray().args(["render", "--width", "16", "--quality", "draft", "--camera", "camera", "-o"]).arg(dir.join("a.exr")));
     assert_eq!(code, 0, "{err}");
     let (code, _, err) = run(radray().args(["render", "--width", "16", "--camera", "nosuch", "-o"]).arg(dir.join("b.exr")));
     assert_eq!(code, 1);

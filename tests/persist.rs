@@ -23,11 +23,12 @@ fn layer(path: &Path) -> Vec<u32> {
 fn rendering_a_saved_solution_gives_the_same_image() {
     let dir = common::scratch("persist_render");
     let sol = dir.join("cornell.rrs");
-    let (code, err) = run(radray().arg("solve").arg("-o").arg(&sol));
+    // The default scene: mirror images, ray-cast extended form factors and pass two all take part.
+    let (code, err) = run(radray().args(["solve", "--quality", "draft", "-o"]).arg(&sol));
     assert_eq!(code, 0, "{err}");
-    let (code, err) = run(radray().args(["render", "--width", "48", "-o"]).arg(dir.join("direct.exr")));
+    let (code, err) = run(radray().args(["render", "--quality", "draft", "--width", "48", "-o"]).arg(dir.join("direct.exr")));
     assert_eq!(code, 0, "{err}");
-    let (code, err) = run(radray().args(["render", "--width", "48", "--solution"]).arg(&sol).arg("-o").arg(dir.join("saved.exr")));
+    let (code, err) = run(radray().args(["render", "--quality", "draft", "--width", "48", "--solution"]).arg(&sol).arg("-o").arg(dir.join("saved.exr")));
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("without solving"), "{err}");
     assert!(layer(&dir.join("direct.exr")) == layer(&dir.join("saved.exr")), "a saved solution renders bit-identically");

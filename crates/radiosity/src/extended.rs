@@ -465,7 +465,8 @@ fn mirror_images(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, n: DVec3, recv
     for j in 0..mesh.patches.len() as u32 {
         let patch = &mesh.patches[j as usize];
         let pj = &mesh.polygons[patch.polygon as usize];
-        if pj.specular || patch.polygon == mesh.elements[e as usize].polygon {
+        // A receiver may well see its own polygon in a mirror.
+        if pj.specular {
             continue;
         }
         // The source must be in front of the last reflector, and face it.

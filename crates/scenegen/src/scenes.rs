@@ -12,6 +12,7 @@ pub fn all() -> Vec<(&'static str, GltfBuilder)> {
         ("translucent-screen.glb", translucent_screen()),
         ("cornell-mirror-glass.glb", cornell_mirror_glass()),
         ("window-room.glb", window_room()),
+        ("specular-furnace.glb", specular_furnace()),
     ]
 }
 
@@ -346,6 +347,6 @@ pub fn specular_furnace() -> GltfBuilder {
     let mirror = b.material(MaterialDef::mirror("perfect_mirror", [1.0; 3]).double_sided());
     b.quads("paper", &[[[-0.35, -0.3, -0.3], [-0.05, -0.3, -0.3], [-0.05, 0.2, -0.35], [-0.35, 0.2, -0.35]]], Some(paper));
     b.quads("pane", &[[[0.05, -0.35, -0.25], [0.35, -0.35, -0.2], [0.35, 0.15, -0.2], [0.05, 0.15, -0.25]]], Some(pane));
-    b.quads("mirror", &[[[-0.2, -0.45, 0.0], [0.2, -0.45, 0.0], [0.2, -0.25, -0.35], [-0.2, -0.25, -0.35]]], Some(mirror));
+    b.quads("mirror", &[[[-0.2, -0.45, 0.2], [0.2, -0.45, 0.2], [0.2, -0.3, -0.1], [-0.2, -0.3, -0.1]]], Some(mirror));
     b
 }
