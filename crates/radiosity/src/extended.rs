@@ -633,7 +633,13 @@ fn ray_cast(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, poly: &crate
 fn follow(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, mut origin: Vec3, mut dir: Vec3, mut hit: radray_accel::Hit, rng: &mut Rng) -> Option<(u32, Vec3)> {
     let eps = mesh.diagonal as f32 * 1e-5;
     let mut colour = Vec3::ONE;
-    for _ in 0..=plan.settings.max_depth {
+    // Total internal reflections do not spend the depth (as in pass two); the event cap ends
+    // every path.
+    let mut bounces = 0;
+    for _ in 0..=8 * plan.settings.max_depth {
+        if bounces > plan.settings.max_depth {
+            return None;
+        }
         let tri = &scene.triangles[hit.triangle as usize];
         let material = scene.material_of(tri);
         let ng = tri.cross().normalize_or_zero();
@@ -678,7 +684,11 @@ fn follow(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, mut origin: Ve
                 let f = fresnel_dielectric(-dir.dot(nf), 1.0 / eta);
                 match refract(dir, nf, eta) {
                     Some(t) if u.x >= f => t,
-                    _ => reflect(dir, nf),
+                    Some(_) => reflect(dir, nf),
+                    None => {
+                        bounces -= 1;
+                        reflect(dir, nf)
+                    }
                 }
             }
             _ => return None,
@@ -686,6 +696,7 @@ fn follow(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, mut origin: Ve
         if colour.max_element() <= 0.0 {
             return None;
         }
+        bounces += 1;
         dir = new_dir;
         origin = point + nf * if dir.dot(nf) > 0.0 { eps } else { -eps };
         let skip = hit.triangle;

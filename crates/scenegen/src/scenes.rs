@@ -13,6 +13,7 @@ pub fn all() -> Vec<(&'static str, GltfBuilder)> {
         ("cornell-mirror-glass.glb", cornell_mirror_glass()),
         ("window-room.glb", window_room()),
         ("specular-furnace.glb", specular_furnace()),
+        ("glass-furnace.glb", glass_furnace()),
     ]
 }
 
@@ -348,5 +349,17 @@ pub fn specular_furnace() -> GltfBuilder {
     b.quads("paper", &[[[-0.35, -0.3, -0.3], [-0.05, -0.3, -0.3], [-0.05, 0.2, -0.35], [-0.35, 0.2, -0.35]]], Some(paper));
     b.quads("pane", &[[[0.05, -0.35, -0.25], [0.35, -0.35, -0.2], [0.35, 0.15, -0.2], [0.05, 0.15, -0.25]]], Some(pane));
     b.quads("mirror", &[[[-0.2, -0.45, 0.2], [0.2, -0.45, 0.2], [0.2, -0.3, -0.1], [-0.2, -0.3, -0.1]]], Some(mirror));
+    b
+}
+
+/// Lossless glass in the white furnace: a sphere and a cube of index 1.5, so every pixel still
+/// shows radiance 2 (pass two's Fresnel splits and pass one's ray-cast extended form factors).
+pub fn glass_furnace() -> GltfBuilder {
+    let mut b = furnace(0.5, 1.0);
+    let glass = b.material(MaterialDef::glass("glass", 1.5));
+    let (positions, indices) = uv_sphere([-0.15, -0.1, -0.2], 0.12, 24, 12);
+    b.mesh("sphere", positions, indices, Some(glass));
+    let cube: Vec<[[f32; 3]; 4]> = inward_cube_faces(0.1).iter().map(|f| [f[3], f[2], f[1], f[0]]).map(|q| q.map(|p| [p[0] + 0.18, p[1] - 0.1, p[2] - 0.2])).collect();
+    b.quads("cube", &cube, Some(glass));
     b
 }

@@ -150,6 +150,14 @@ enum Shading {
     Direct,
 }
 
+/// How far a path has gone: specular bounces (which spend `max_depth`) and all events
+/// (total internal reflections included, capped at 8 x `max_depth`).
+#[derive(Clone, Copy, Default)]
+struct Depth {
+    bounces: u32,
+    events: u32,
+}
+
 /// What one camera sample found.
 #[derive(Clone, Copy, Default)]
 struct Sample {
@@ -210,7 +218,7 @@ impl<'a> Tracer<'a> {
     }
 
     /// Radiance arriving at `origin` from `dir`, after `depth` specular bounces.
-    fn radiance(&self, origin: Vec3, dir: Vec3, skip: u32, depth: u32, weight: f32, shading: Shading, rng: &mut Rng) -> Vec3 {
+    fn radiance(&self, origin: Vec3, dir: Vec3, skip: u32, depth: Depth, weight: f32, shading: Shading, rng: &mut Rng) -> Vec3 {
         let Some(s) = self.first_hit(origin, dir, skip) else { return Vec3::ZERO };
         self.diffuse(&s, shading, rng) + self.scatter(&s, dir, depth, weight, shading, false, rng)
     }
@@ -219,11 +227,12 @@ impl<'a> Tracer<'a> {
     /// transmission traced further. `first` marks the camera path's first specular event, where
     /// a frustum of rays is gathered.
     #[allow(clippy::too_many_arguments)]
-    fn scatter(&self, s: &SurfaceHit, dir: Vec3, depth: u32, weight: f32, shading: Shading, first: bool, rng: &mut Rng) -> Vec3 {
+    fn scatter(&self, s: &SurfaceHit, dir: Vec3, depth: Depth, weight: f32, shading: Shading, first: bool, rng: &mut Rng) -> Vec3 {
         let kind = s.material.kind;
-        if !kind.is_specular() || depth >= self.settings.max_depth {
+        if !kind.is_specular() || depth.bounces >= self.settings.max_depth || depth.events >= 8 * self.settings.max_depth.max(1) {
             return Vec3::ZERO;
         }
+        let next = Depth { bounces: depth.bounces + 1, events: depth.events + 1 };
         let n = s.normal;
         let tri = s.hit.triangle;
         let off = |d: Vec3| s.point + n * if d.dot(n) > 0.0 { self.eps } else { -self.eps };
@@ -231,7 +240,7 @@ impl<'a> Tracer<'a> {
             if w * weight < self.settings.cutoff {
                 return Vec3::ZERO;
             }
-            self.radiance(off(d), d, tri, depth + 1, w * weight, shading, rng) * w
+            self.radiance(off(d), d, tri, next, w * weight, shading, rng) * w
         };
         match kind {
             MaterialKind::Mirror | MaterialKind::GlossyMetal { .. } => {
@@ -270,13 +279,16 @@ impl<'a> Tracer<'a> {
                 let eta = if s.face == Face::Front { 1.0 / ior } else { ior };
                 let cos_i = -dir.dot(n);
                 let f = fresnel_dielectric(cos_i, 1.0 / eta);
-                let mut l = branch(reflect(dir, n), f, rng);
-                if f < 1.0 {
-                    if let Some(t) = refract(dir, n, eta) {
-                        l += branch(t, 1.0 - f, rng);
+                match refract(dir, n, eta).filter(|_| f < 1.0) {
+                    Some(t) => branch(reflect(dir, n), f, rng) + branch(t, 1.0 - f, rng),
+                    // Total internal reflection loses nothing and does not branch, so it does
+                    // not spend the depth (light trapped in faceted glass bounces many times);
+                    // the event cap still ends every path.
+                    None => {
+                        let d = reflect(dir, n);
+                        self.radiance(off(d), d, tri, Depth { bounces: depth.bounces, events: depth.events + 1 }, weight, shading, rng)
                     }
                 }
-                l
             }
             _ => Vec3::ZERO,
         }
@@ -286,8 +298,8 @@ impl<'a> Tracer<'a> {
     fn camera_sample(&self, origin: Vec3, dir: Vec3, rng: &mut Rng) -> Sample {
         let Some(s) = self.first_hit(origin, dir, u32::MAX) else { return Sample::default() };
         let radiosity = self.diffuse(&s, Shading::Radiosity, rng);
-        let combined = radiosity + self.scatter(&s, dir, 0, 1.0, Shading::Radiosity, true, rng);
-        let raytrace = if self.settings.raytrace { self.diffuse(&s, Shading::Direct, rng) + self.scatter(&s, dir, 0, 1.0, Shading::Direct, true, rng) } else { Vec3::ZERO };
+        let combined = radiosity + self.scatter(&s, dir, Depth::default(), 1.0, Shading::Radiosity, true, rng);
+        let raytrace = if self.settings.raytrace { self.diffuse(&s, Shading::Direct, rng) + self.scatter(&s, dir, Depth::default(), 1.0, Shading::Direct, true, rng) } else { Vec3::ZERO };
         let emitter = s.face == Face::Front && s.material.is_emitter();
         Sample { combined, radiosity, raytrace, emitter }
     }

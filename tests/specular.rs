@@ -1,0 +1,198 @@
+//! Specular surfaces through both passes, each against an analytic or independent expectation:
+//! pass two's mirror, pane and glass (issue 4), and pass one's window form factors and mirror
+//! images against ray-cast extended form factors (issue 3).
+
+mod common;
+
+use glam::Vec3;
+use radray_radiosity::extended::MirrorMethod;
+use radray_scene::optics::thin_slab;
+use radray_scenegen::{CameraDef, GltfBuilder, MaterialDef};
+use radray_trace::RenderSettings;
+
+fn camera(b: &mut GltfBuilder, position: [f32; 3], forward: [f32; 3], yfov: f32) {
+    b.camera(CameraDef { name: "camera".into(), position, forward, up: [0.0, 1.0, 0.0], yfov, aspect_ratio: 1.0 });
+}
+
+fn quick() -> RenderSettings {
+    RenderSettings { samples: 2, edge_samples: 2, raytrace: false, ..RenderSettings::default() }
+}
+
+fn coarse() -> radray_radiosity::Settings {
+    let mut s = radray_radiosity::Settings::preset(radray_radiosity::Quality::Draft);
+    s.refine.threshold = 0.0;
+    s
+}
+
+/// A mirror of reflectance 0.8 facing a uniform emitting panel of radiance 1: every pixel that
+/// sees the mirror shows 0.8.
+#[test]
+fn mirror_shows_the_panel_times_its_reflectance() {
+    let mut b = GltfBuilder::new();
+    let mirror = b.material(MaterialDef::mirror("mirror", [0.8, 0.8, 0.8]));
+    let panel = b.material(MaterialDef::emitter("panel", [0.0; 3], [1.0; 3]));
+    b.quads("mirror", &[[[-2.0, -2.0, 0.0], [2.0, -2.0, 0.0], [2.0, 2.0, 0.0], [-2.0, 2.0, 0.0]]], Some(mirror));
+    b.quads("panel", &[[[-20.0, -20.0, 3.0], [-20.0, 20.0, 3.0], [20.0, 20.0, 3.0], [20.0, -20.0, 3.0]]], Some(panel));
+    camera(&mut b, [0.0, 0.0, 1.0], [0.0, 0.0, -1.0], 0.8);
+    let scene = common::scene_from(&b, "mirror-panel.glb");
+    let (frame, _) = common::render(&scene, &coarse(), 32, 32, &quick());
+    for (p, s) in frame.combined.pixels.iter().zip(&frame.specular_hit) {
+        assert!(*s, "every pixel sees the mirror");
+        assert!((*p - Vec3::splat(0.8)).abs().max_element() < 1e-4, "{p}");
+    }
+}
+
+/// A thin pane (index 1.5) in front of a uniform panel of radiance 1: each pixel shows the
+/// slab transmittance T'(theta) of its ray (nothing is behind the camera to reflect).
+#[test]
+fn pane_shows_the_slab_transmittance() {
+    let mut b = GltfBuilder::new();
+    let pane = b.material(MaterialDef::thin_window("pane", 1.5));
+    let panel = b.material(MaterialDef::emitter("panel", [0.0; 3], [1.0; 3]));
+    b.quads("pane", &[[[-5.0, -5.0, 0.0], [5.0, -5.0, 0.0], [5.0, 5.0, 0.0], [-5.0, 5.0, 0.0]]], Some(pane));
+    b.quads("panel", &[[[-50.0, -50.0, -2.0], [50.0, -50.0, -2.0], [50.0, 50.0, -2.0], [-50.0, 50.0, -2.0]]], Some(panel));
+    camera(&mut b, [0.0, 0.0, 1.0], [0.0, 0.0, -1.0], 1.6);
+    let scene = common::scene_from(&b, "pane-panel.glb");
+    let (frame, _) = common::render(&scene, &coarse(), 24, 24, &RenderSettings { samples: 4, ..quick() });
+    let view = radray_trace::View::new(&scene.cameras[0], 24, 24);
+    let mut worst = 0.0f32;
+    for y in 0..24 {
+        for x in 0..24 {
+            // The pixel's box average of T'(theta), by a fine grid.
+            let mut expected = 0.0;
+            for j in 0..8 {
+                for i in 0..8 {
+                    let d = view.direction(x as f32 + (i as f32 + 0.5) / 8.0, y as f32 + (j as f32 + 0.5) / 8.0);
+                    expected += thin_slab(d.z.abs(), 1.5).1 / 64.0;
+                }
+            }
+            worst = worst.max((frame.combined.get(x, y).x / expected - 1.0).abs());
+        }
+    }
+    println!("worst relative deviation from T'(theta): {worst:.2e}; centre {}", frame.combined.get(12, 12).x);
+    assert!(worst < 0.01, "{worst}");
+    assert!((frame.combined.get(12, 12).x - 2.0 * 1.5 / (1.5 * 1.5 + 1.0)).abs() < 0.005);
+}
+
+/// Lossless glass inside the white furnace (radiance 2 everywhere): a sphere and a cube whose
+/// grazing rays are totally reflected inside still show 2, and every path terminates.
+#[test]
+fn lossless_glass_in_the_furnace_shows_the_furnace() {
+    let b = radray_scenegen::scenes::glass_furnace();
+    let scene = common::scene_from(&b, "glass-furnace.glb");
+    let mut s = coarse();
+    s.solve.ambient = false;
+    let (frame, solution) = common::render(&scene, &s, 48, 48, &RenderSettings { samples: 3, ..quick() });
+    assert!(solution.stats.plan.iter().any(|l| l.contains("ray-cast extended form factors: on (sphere, cube")), "{:?}", solution.stats.plan);
+    let glass_pixels = frame.specular_hit.iter().filter(|&&s| s).count();
+    assert!(glass_pixels > 150, "{glass_pixels}");
+    let dev: Vec<f32> = frame.combined.pixels.iter().map(|p| (p.x / 2.0 - 1.0).abs()).collect();
+    let worst = dev.iter().copied().fold(0.0f32, f32::max);
+    let off = dev.iter().filter(|&&d| d > 0.03).count();
+    let mean = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / dev.len() as f64;
+    println!("{glass_pixels} glass pixels, mean {mean:.4}, worst deviation {worst:.2e}, {off} pixels off by more than 3%");
+    assert!(frame.combined.pixels.iter().all(|p| p.is_finite()));
+    // Rays trapped in the faceted glass beyond the event cap, and the draft ray-cast noise, leave
+    // a few silhouette pixels dark; the rest shows the furnace.
+    assert!((mean / 2.0 - 1.0).abs() < 0.01, "mean {mean}");
+    assert!(off * 100 < dev.len(), "{off} pixels off by more than 3%");
+    assert!(worst < 0.2, "{worst}");
+}
+
+/// Window form factors: a pane between an emitter and a receiver passes the kernel-weighted mean
+/// of T'(theta), here computed by an independent quadrature over both squares; for a small,
+/// distant pair that tends to 2n / (n^2 + 1).
+#[test]
+fn pane_between_plates_passes_the_mean_slab_transmittance() {
+    let plates = |with_pane: bool, size: f32, gap: f32| {
+        let mut b = GltfBuilder::new();
+        let emitter = b.material(MaterialDef::emitter("emitter", [0.0; 3], [1.0; 3]));
+        let black = b.material(MaterialDef::diffuse("receiver", [0.0; 3]));
+        let pane = b.material(MaterialDef::thin_window("pane", 1.5));
+        let h = size / 2.0;
+        b.quads("receiver", &[[[-h, 0.0, -h], [-h, 0.0, h], [h, 0.0, h], [h, 0.0, -h]]], Some(black));
+        b.quads("emitter", &[[[-h, gap, -h], [h, gap, -h], [h, gap, h], [-h, gap, h]]], Some(emitter));
+        if with_pane {
+            let w = size * 2.0;
+            b.quads("pane", &[[[-w, gap / 2.0, -w], [w, gap / 2.0, -w], [w, gap / 2.0, w], [-w, gap / 2.0, w]]], Some(pane));
+        }
+        camera(&mut b, [0.0, gap / 2.0, 3.0 * gap], [0.0, 0.0, -1.0], 0.5);
+        common::scene_from(&b, "pane-plates.glb")
+    };
+    let receiver_irradiance = |scene: &radray_scene::Scene| {
+        let mut s = radray_radiosity::Settings::preset(radray_radiosity::Quality::High);
+        s.refine.threshold = 0.0;
+        s.formfactor.receiver_samples = 4;
+        s.formfactor.source_samples = 4;
+        let (solution, _) = common::solve(scene, &s);
+        let report = radray_radiosity::report::Report::new(scene, &solution);
+        let v: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
+        v["surfaces"].as_array().unwrap().iter().find(|s| s["name"] == "receiver").unwrap()["irradiance"][0].as_f64().unwrap()
+    };
+    // Independent quadrature: kernel-weighted mean of T'(theta) over two unit squares 1 apart.
+    let quadrature = |size: f64, gap: f64| {
+        let n = 24;
+        let (mut num, mut den) = (0.0, 0.0);
+        let at = |i: usize| (i as f64 + 0.5) / n as f64 * size - size / 2.0;
+        for (a, b) in (0..n).flat_map(|a| (0..n).map(move |b| (a, b))) {
+            for (c, d) in (0..n).flat_map(|c| (0..n).map(move |d| (c, d))) {
+                let r2 = (at(a) - at(c)).powi(2) + (at(b) - at(d)).powi(2) + gap * gap;
+                let cos = gap / r2.sqrt();
+                let k = cos * cos / r2;
+                num += k * thin_slab(cos as f32, 1.5).1 as f64;
+                den += k;
+            }
+        }
+        num / den
+    };
+    for (size, gap, tolerance) in [(1.0f32, 1.0f32, 0.01), (0.1, 10.0, 0.01)] {
+        let ratio = receiver_irradiance(&plates(true, size, gap)) / receiver_irradiance(&plates(false, size, gap));
+        let expected = quadrature(size as f64, gap as f64);
+        println!("plates {size} m apart {gap} m: through the pane {ratio:.5}, quadrature {expected:.5}, 2n/(n^2+1) = {:.5}", 3.0 / 3.25);
+        assert!((ratio / expected - 1.0).abs() < tolerance, "{ratio} vs {expected}");
+    }
+    assert!((quadrature(0.1, 10.0) - 3.0 / 3.25).abs() < 1e-4);
+}
+
+/// A planar mirror's contribution to the diffuse surfaces by mirror images and by ray-cast
+/// extended form factors agrees within the ray casting's sampling error (and the paths only
+/// ray casting carries: mirror -> sphere -> diffuse).
+#[test]
+fn mirror_images_and_ray_cast_form_factors_agree() {
+    let scene = common::scene_from(&radray_scenegen::scenes::cornell_mirror_glass(), "cornell-mirror-glass.glb");
+    let run = |images: bool, method: MirrorMethod| {
+        let mut s = coarse();
+        s.extended.mirror_method = method;
+        s.extended.mirror_images = images;
+        s.extended.ray_cast = true;
+        s.extended.rays = 256;
+        let (solution, _) = common::solve(&scene, &s);
+        let report = radray_radiosity::report::Report::new(&scene, &solution);
+        let v: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
+        let mut out = std::collections::BTreeMap::new();
+        for s in v["surfaces"].as_array().unwrap() {
+            let h: Vec<f64> = s["irradiance"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+            out.insert(format!("{} {}", s["name"].as_str().unwrap(), s["face"].as_str().unwrap()), h.iter().sum::<f64>() * s["area"].as_f64().unwrap());
+        }
+        out
+    };
+    // The sphere is ray-cast in all three, so the differences are the mirror's alone.
+    let none = run(false, MirrorMethod::Image);
+    let images = run(true, MirrorMethod::Image);
+    let raycast = run(true, MirrorMethod::RayCast);
+    let (mut through_images, mut through_rays) = (0.0, 0.0);
+    for (name, base) in &none {
+        if name.starts_with("glass_sphere") || name.starts_with("mirror") {
+            continue;
+        }
+        let (a, b) = (images[name] - base, raycast[name] - base);
+        println!("{name}: received through the mirror (power): images {a:.5}, ray cast {b:.5}");
+        through_images += a;
+        through_rays += b;
+    }
+    println!("total through the mirror: images {through_images:.5}, ray cast {through_rays:.5}");
+    assert!(through_images > 0.0);
+    // Measured 7% apart: ray casting also carries receiver -> mirror -> sphere -> diffuse paths,
+    // which the sphere blocks for mirror images (see radray_radiosity::extended).
+    assert!(through_rays >= through_images * 0.97 && through_rays < through_images * 1.10, "{through_rays} vs {through_images}");
+}
