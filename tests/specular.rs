@@ -196,3 +196,83 @@ fn mirror_images_and_ray_cast_form_factors_agree() {
     // which the sphere blocks for mirror images (see radray_radiosity::extended).
     assert!(through_rays >= through_images * 0.97 && through_rays < through_images * 1.10, "{through_rays} vs {through_images}");
 }
+
+/// Issue 6: a right-angle glass prism seen through one leg shows, by total internal reflection
+/// at its hypotenuse, the panel beside it: radiance (1 - F0)^2 = 0.9216 of the panel's (in and
+/// out at normal incidence; nothing refracts out of the hypotenuse at 45 degrees, beyond the
+/// critical 41.8), and every path ends.
+#[test]
+fn glass_prism_reflects_totally_at_its_hypotenuse() {
+    let mut b = GltfBuilder::new();
+    let glass = b.material(MaterialDef::glass("glass", 1.5));
+    let panel = b.material(MaterialDef::emitter("panel", [0.0; 3], [1.0; 3]));
+    // Cross-section (x, z): P0 (0, 0), P1 (1, 0), P2 (0, -1), extruded along y in [-1, 1].
+    let (p0, p1, p2) = ([0.0f32, 0.0], [1.0f32, 0.0], [0.0f32, -1.0]);
+    let at = |p: [f32; 2], y: f32| [p[0], y, p[1]];
+    let centre = [1.0 / 3.0, 0.0, -1.0 / 3.0];
+    let away = |q: [[f32; 3]; 4]| {
+        let f = radray_scenegen::scenes::facing(q, centre);
+        [f[3], f[2], f[1], f[0]]
+    };
+    let faces = [
+        away([at(p0, -1.0), at(p1, -1.0), at(p1, 1.0), at(p0, 1.0)]),
+        away([at(p0, -1.0), at(p2, -1.0), at(p2, 1.0), at(p0, 1.0)]),
+        away([at(p1, -1.0), at(p2, -1.0), at(p2, 1.0), at(p1, 1.0)]),
+    ];
+    b.quads("prism_sides", &faces, Some(glass));
+    let cap = |y: f32, up: bool| {
+        let (a, bb, c) = (at(p0, y), at(p1, y), at(p2, y));
+        let n_up = (bb[2] - a[2]) * (c[0] - a[0]) - (bb[0] - a[0]) * (c[2] - a[2]) > 0.0;
+        if n_up == up {
+            (vec![a, bb, c], vec![0u32, 1, 2])
+        } else {
+            (vec![a, c, bb], vec![0u32, 1, 2])
+        }
+    };
+    let (top, ti) = cap(1.0, true);
+    let (bottom, bi) = cap(-1.0, false);
+    b.mesh("prism_top", top, ti, Some(glass));
+    b.mesh("prism_bottom", bottom, bi, Some(glass));
+    b.quads("panel", &[facing_x([[-2.0, -20.0, -20.0], [-2.0, -20.0, 20.0], [-2.0, 20.0, 20.0], [-2.0, 20.0, -20.0]])], Some(panel));
+    camera(&mut b, [0.5, 0.0, 3.0], [0.0, 0.0, -1.0], 0.05);
+    let scene = common::scene_from(&b, "prism.glb");
+    let (frame, _) = common::render(&scene, &coarse(), 16, 16, &quick());
+    let expected = (1.0 - ((1.5f32 - 1.0) / 2.5).powi(2)).powi(2);
+    for p in &frame.combined.pixels {
+        assert!(p.is_finite());
+        assert!((p.x / expected - 1.0).abs() < 0.01, "{} vs {expected}", p.x);
+    }
+}
+
+fn facing_x(q: [[f32; 3]; 4]) -> [[f32; 3]; 4] {
+    radray_scenegen::scenes::facing(q, [0.0, 0.0, 0.0])
+}
+
+/// Issue 6: two facing mirrors (reflectance 0.9) in a lit room. Mirror images stop at the
+/// depth (chains grow linearly, not exponentially: two mirrors alternate), pass two stops at its
+/// depth; the solution is finite and bounded by the lossless one, and depth 8 adds little to 2.
+#[test]
+fn two_facing_mirrors_terminate_by_depth() {
+    let mut b = radray_scenegen::scenes::furnace(0.5, 0.0);
+    let lamp = b.material(MaterialDef::emitter("lamp", [0.5; 3], [5.0; 3]));
+    let mirror = b.material(MaterialDef::mirror("mirror", [0.9; 3]));
+    b.quads("lamp", &[[[-0.1, 0.499, -0.1], [0.1, 0.499, -0.1], [0.1, 0.499, 0.1], [-0.1, 0.499, 0.1]]], Some(lamp));
+    b.quads("mirror_a", &[radray_scenegen::scenes::facing([[-0.45, -0.3, -0.3], [-0.45, -0.3, 0.3], [-0.45, 0.3, 0.3], [-0.45, 0.3, -0.3]], [0.0; 3])], Some(mirror));
+    b.quads("mirror_b", &[radray_scenegen::scenes::facing([[0.45, -0.3, -0.3], [0.45, -0.3, 0.3], [0.45, 0.3, 0.3], [0.45, 0.3, -0.3]], [0.0; 3])], Some(mirror));
+    let scene = common::scene_from(&b, "facing-mirrors.glb");
+    let floor_of = |depth: u32| {
+        let mut s = coarse();
+        s.extended.mirror_depth = depth;
+        let (frame, solution) = common::render(&scene, &s, 32, 32, &RenderSettings { max_depth: depth, ..quick() });
+        let chains = solution.stats.plan.iter().find(|l| l.starts_with("mirror images")).cloned().unwrap();
+        assert!(frame.combined.pixels.iter().all(|p| p.is_finite() && p.max_element() < 10.0));
+        let mean = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / frame.combined.pixels.len() as f64;
+        println!("depth {depth}: {chains}; image mean {mean:.5}");
+        (chains, mean)
+    };
+    let (c2, m2) = floor_of(2);
+    let (c8, m8) = floor_of(8);
+    assert!(c2.contains("4 chain(s)"), "{c2}");
+    assert!(c8.contains("16 chain(s)"), "{c8}");
+    assert!(m8 >= m2 && m8 < m2 * 1.1, "{m2} -> {m8}");
+}
