@@ -3,6 +3,15 @@
 //! Exit codes: 0 success; 1 for every user error (bad arguments included); 2 for an internal
 //! error (a panic), with a request to report it.
 
+/// `println!` that ignores a closed stdout (`radray info | head` must not panic on the broken
+/// pipe).
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 mod checkpoint;
 mod progress;
 mod study;
@@ -465,7 +474,7 @@ fn run(cli: Cli) -> Result<()> {
                     write_text(path, &text)?;
                     log.info(format!("wrote {}", path.display()));
                 }
-                None if args.output.is_none() => println!("{}", report.to_json()),
+                None if args.output.is_none() => out!("{}", report.to_json()),
                 None => {}
             }
             Ok(())
@@ -608,17 +617,17 @@ fn plan_text(scene: &Scene, settings: &Settings) -> String {
 }
 
 fn info(scene: &Scene) -> Result<()> {
-    println!("scene: {}", scene.source);
+    out!("scene: {}", scene.source);
     let (min, max) = scene.bounds();
-    println!("bounds: {:?} to {:?} (diagonal {:.4} m)", min.to_array(), max.to_array(), scene.diagonal());
-    println!("surfaces: {}, triangles: {}", scene.surfaces.len(), scene.triangles.len());
+    out!("bounds: {:?} to {:?} (diagonal {:.4} m)", min.to_array(), max.to_array(), scene.diagonal());
+    out!("surfaces: {}, triangles: {}", scene.surfaces.len(), scene.triangles.len());
     let mut counts = std::collections::BTreeMap::new();
     for s in &scene.surfaces {
         *counts.entry(scene.materials[s.material as usize].kind.label()).or_insert(0) += 1;
     }
-    println!("surfaces by material kind: {}", counts.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "));
+    out!("surfaces by material kind: {}", counts.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "));
     for m in &scene.materials {
-        println!(
+        out!(
             "  material '{}': {}, base colour {:?}{}{}",
             m.name,
             m.kind.label(),
@@ -628,15 +637,15 @@ fn info(scene: &Scene) -> Result<()> {
         );
     }
     let emitters: Vec<&str> = scene.surfaces.iter().filter(|s| scene.materials[s.material as usize].is_emitter()).map(|s| s.name.as_str()).collect();
-    println!("emitters: {}", if emitters.is_empty() { "none (the scene renders black)".to_string() } else { emitters.join(", ") });
+    out!("emitters: {}", if emitters.is_empty() { "none (the scene renders black)".to_string() } else { emitters.join(", ") });
     match scene.cameras.first() {
-        Some(c) => println!("camera: '{}' at {:?} looking {:?}, yfov {:.2} deg", c.name, c.position.to_array(), c.forward.to_array(), c.yfov.to_degrees()),
-        None => println!("camera: none (the view frames the bounding box)"),
+        Some(c) => out!("camera: '{}' at {:?} looking {:?}, yfov {:.2} deg", c.name, c.position.to_array(), c.forward.to_array(), c.yfov.to_degrees()),
+        None => out!("camera: none (the view frames the bounding box)"),
     }
-    println!("closed enclosure: {}", if radray_radiosity::is_closed(scene) { "yes" } else { "no" });
-    println!("{}", plan_text(scene, &Settings::default()));
+    out!("closed enclosure: {}", if radray_radiosity::is_closed(scene) { "yes" } else { "no" });
+    out!("{}", plan_text(scene, &Settings::default()));
     for w in scene.warnings.iter().cloned().chain(radray_radiosity::unsupported_material_warnings(scene)) {
-        println!("warning: {w}");
+        out!("warning: {w}");
     }
     Ok(())
 }
@@ -814,19 +823,19 @@ fn compare(args: CompareArgs) -> Result<()> {
     }
     let c = radray_image::metrics::compare(&test, &reference, args.block, None).map_err(anyhow::Error::msg)?;
     let flip = radray_image::metrics::flip_mean(&test, &reference, 1.0).map_err(anyhow::Error::msg)?;
-    println!("compared {} against {} ({}x{}, {}x{} blocks: {})", args.test.display(), args.reference.display(), test.width, test.height, args.block, args.block, c.compared);
-    println!("mean ratio (R G B):     {:.4} {:.4} {:.4}", c.mean_ratio.x, c.mean_ratio.y, c.mean_ratio.z);
-    println!("RMSE (R G B):           {:.5} {:.5} {:.5}", c.rmse.x, c.rmse.y, c.rmse.z);
-    println!("relative RMSE (R G B):  {:.4} {:.4} {:.4}", c.relative_rmse.x, c.relative_rmse.y, c.relative_rmse.z);
-    println!("relative RMSE (all):    {:.4}", c.relative_rmse_all);
-    println!("max abs error:          {:.5}", c.max_abs_error);
-    println!("values off by > 5%:     {:.2}%", c.fraction_over_5_percent * 100.0);
-    println!("mean LDR-FLIP:          {flip:.4}");
+    out!("compared {} against {} ({}x{}, {}x{} blocks: {})", args.test.display(), args.reference.display(), test.width, test.height, args.block, args.block, c.compared);
+    out!("mean ratio (R G B):     {:.4} {:.4} {:.4}", c.mean_ratio.x, c.mean_ratio.y, c.mean_ratio.z);
+    out!("RMSE (R G B):           {:.5} {:.5} {:.5}", c.rmse.x, c.rmse.y, c.rmse.z);
+    out!("relative RMSE (R G B):  {:.4} {:.4} {:.4}", c.relative_rmse.x, c.relative_rmse.y, c.relative_rmse.z);
+    out!("relative RMSE (all):    {:.4}", c.relative_rmse_all);
+    out!("max abs error:          {:.5}", c.max_abs_error);
+    out!("values off by > 5%:     {:.2}%", c.fraction_over_5_percent * 100.0);
+    out!("mean LDR-FLIP:          {flip:.4}");
     if let Some(path) = &args.diff {
         let mean = reference.mean().dot(glam::Vec3::new(0.2126, 0.7152, 0.0722));
         let picture = radray_image::metrics::difference_image(&test, &reference, 0.1 * mean.max(1e-12));
         radray_image::png::write(path, &picture, 1.0).with_context(|| format!("cannot write {}", path.display()))?;
-        println!("difference picture:     {}", path.display());
+        out!("difference picture:     {}", path.display());
     }
     Ok(())
 }
