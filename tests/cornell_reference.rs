@@ -44,6 +44,11 @@ fn cornell_box_matches_mitsuba_reference() {
 /// reference: the `combined` layer over all non-emitter blocks, and pass one's `radiosity`
 /// layer over the blocks whose every pixel first hits a diffuse surface.
 struct SpecularMeasure {
+    /// Over every block, the ones that see emitters through glass included.
+    all_rmse: f32,
+    /// Summed radiance over the pixels the reference shows brighter than 2 (emitters seen
+    /// directly or through specular surfaces), radray over reference.
+    bright_ratio: Vec3,
     combined_rmse: f32,
     combined_means: Vec3,
     diffuse_rmse: f32,
@@ -63,6 +68,10 @@ fn measure_specular(builder: &radray_scenegen::GltfBuilder, name: &str, referenc
     let not_emitter: Vec<bool> = frame.emitter.iter().zip(&dim).map(|(e, d)| !e && *d).collect();
     let combined = compare(&frame.combined, &reference, 4, Some(&not_emitter)).unwrap();
     let whole = compare(&frame.combined, &reference, 1, None).unwrap();
+    let all = compare(&frame.combined, &reference, 4, None).unwrap();
+    let bright = |img: &radray_image::Image| -> Vec3 { img.pixels.iter().zip(&reference.pixels).filter(|(_, r)| r.max_element() > 2.0).map(|(p, _)| *p).sum() };
+    let bright_ratio = bright(&frame.combined) / bright(&reference);
+    println!("{name}: every block: relative RMSE {:.4}; bright pixels' summed radiance ratio {bright_ratio:?}", all.relative_rmse_all);
     let diffuse_first: Vec<bool> = not_emitter.iter().zip(&frame.specular_hit).map(|(e, s)| *e && !s).collect();
     let diffuse = compare(&frame.radiosity, &reference, 4, Some(&diffuse_first)).unwrap();
     println!(
@@ -74,7 +83,7 @@ fn measure_specular(builder: &radray_scenegen::GltfBuilder, name: &str, referenc
         radray_image::png::write(&dir.join("radray.png"), &frame.combined, 1.0).unwrap();
         radray_image::png::write(&dir.join("difference.png"), &difference_image(&frame.combined, &reference, 0.05), 1.0).unwrap();
     }
-    SpecularMeasure { combined_rmse: combined.relative_rmse_all, combined_means: whole.mean_ratio, diffuse_rmse: diffuse.relative_rmse_all, diffuse_means: diffuse.mean_ratio }
+    SpecularMeasure { all_rmse: all.relative_rmse_all, bright_ratio, combined_rmse: combined.relative_rmse_all, combined_means: whole.mean_ratio, diffuse_rmse: diffuse.relative_rmse_all, diffuse_means: diffuse.mean_ratio }
 }
 
 /// Issues 3 and 4: the Cornell box with a mirror and a glass sphere. Expected differences: the
@@ -91,10 +100,13 @@ fn cornell_mirror_glass_matches_mitsuba_reference() {
     assert!(m.diffuse_rmse <= 0.08, "radiosity relative RMSE on diffuse first hits {}", m.diffuse_rmse);
 }
 
-/// Issues 3 and 4: a room lit only through a thin pane, the pane's own pixels included.
+/// Issues 3 and 4: a room lit only through a thin pane, the pane's own pixels included (the sky
+/// panel seen through it, and the room reflected in it).
 #[test]
 fn window_room_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::window_room(), "window-room.glb", "reference/window-room.exr");
+    assert!(m.all_rmse <= 0.10, "relative RMSE over every block {}", m.all_rmse);
+    assert!((m.bright_ratio - Vec3::ONE).abs().max_element() <= 0.03, "the sky through the pane {:?}", m.bright_ratio);
     assert!((m.combined_means - Vec3::ONE).abs().max_element() <= 0.03, "combined means {:?}", m.combined_means);
     assert!(m.combined_rmse <= 0.10, "combined relative RMSE {}", m.combined_rmse);
     assert!((m.diffuse_means - Vec3::ONE).abs().max_element() <= 0.03, "diffuse means {:?}", m.diffuse_means);

@@ -71,7 +71,7 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
             return 0.0;
         }
         ctx.point_candidates(p.shaft, p.x, p.corners, &mut candidates);
-        let visible = if candidates.is_empty() { 1.0 } else { visible_fraction(ctx, &candidates, p.x, p.n, p.j, p.nj, e, p.k, &mut points) };
+        let visible = if candidates.is_empty() { 1.0 } else { visible_fraction(ctx, p.shaft, &candidates, p.x, p.n, p.j, p.nj, e, p.k, &mut points) };
         fa * visible
     })
 }
@@ -85,7 +85,7 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
 /// finer grid is tried; if that finds none either, the sliver counts as unseen, a bias of at
 /// most that sliver's tiny form factor and never a leak.
 #[allow(clippy::too_many_arguments)]
-fn visible_fraction(ctx: &Context, candidates: &[u32], x: DVec3, n: DVec3, j: u32, nj: DVec3, e: u32, k: u32, points: &mut Vec<(DVec3, f64)>) -> f64 {
+fn visible_fraction(ctx: &Context, shaft: &Shaft, candidates: &[u32], x: DVec3, n: DVec3, j: u32, nj: DVec3, e: u32, k: u32, points: &mut Vec<(DVec3, f64)>) -> f64 {
     for samples in [ctx.settings.source_samples, 8.max(ctx.settings.source_samples * 2)] {
         let (mut seen, mut total) = (0.0, 0.0);
         source_points_into(ctx.mesh, j, samples, e, k, points);
@@ -95,7 +95,7 @@ fn visible_fraction(ctx: &Context, candidates: &[u32], x: DVec3, n: DVec3, j: u3
                 continue;
             }
             total += weight;
-            seen += weight * ctx.visibility(candidates, x, y);
+            seen += weight * ctx.visibility(shaft, candidates, x, y);
         }
         if total > 0.0 {
             return seen / total;

@@ -87,6 +87,8 @@ impl Counters {
 pub struct Shaft {
     /// Sorted triangle ids.
     pub candidates: Vec<u32>,
+    /// The two polygons' own triangles (`u32::MAX` where absent): never occluders of the pair.
+    pub own: [u32; 4],
     /// Their vertices in f64, in the same order (tested once per receiver point).
     pub vertices: Vec<[DVec3; 3]>,
 }
@@ -138,7 +140,8 @@ impl Context<'_> {
         });
         candidates.sort_unstable();
         let vertices = candidates.iter().map(|&t| self.accel_triangle(t)).collect();
-        Shaft { candidates, vertices }
+        let own = [poly_i.triangles[0], poly_i.triangles[1], poly_j.triangles[0], poly_j.triangles[1]];
+        Shaft { candidates, vertices, own }
     }
 
     fn accel_triangle(&self, t: u32) -> [DVec3; 3] {
@@ -147,12 +150,20 @@ impl Context<'_> {
 
     /// How much of the segment between two points gets past `candidates` (sorted ids): 0 or 1,
     /// or the product of T'(theta) of the panes it crosses (window form factors).
-    pub fn visibility(&self, candidates: &[u32], from: DVec3, to: DVec3) -> f64 {
+    ///
+    /// A long list (a tessellated object in the shaft) is traced through the whole BVH with
+    /// only the pair's own triangles left out: whatever else the segment between the two
+    /// polygons hits is an occluder, and no per-triangle list lookup is paid.
+    pub fn visibility(&self, shaft: &Shaft, candidates: &[u32], from: DVec3, to: DVec3) -> f64 {
         self.counters.rays.fetch_add(1, Ordering::Relaxed);
+        let own = shaft.own;
+        let long = candidates.len() > 24;
         if self.plan.has_windows() && candidates.iter().any(|&t| self.plan.pane_ior[t as usize] > 0.0) {
-            return self.accel.transmittance_among(from.as_vec3(), to.as_vec3(), candidates, |t, d| crate::extended::pane_pass(self.accel, self.plan, t, d)) as f64;
+            let pass = |t: u32, d| if own.contains(&t) { 1.0 } else { crate::extended::pane_pass(self.accel, self.plan, t, d) };
+            return if long { self.accel.transmittance(from.as_vec3(), to.as_vec3(), pass) } else { self.accel.transmittance_among(from.as_vec3(), to.as_vec3(), candidates, pass) } as f64;
         }
-        if self.accel.occluded_among(from.as_vec3(), to.as_vec3(), candidates) {
+        let blocked = if long { self.accel.occluded(from.as_vec3(), to.as_vec3(), |t| !own.contains(&t)) } else { self.accel.occluded_among(from.as_vec3(), to.as_vec3(), candidates) };
+        if blocked {
             0.0
         } else {
             1.0

@@ -62,7 +62,7 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
                     0.0
                 };
                 if contribution > 0.0 {
-                    f += contribution * if candidates.is_empty() { 1.0 } else { ctx.visibility(&candidates, x, y) };
+                    f += contribution * if candidates.is_empty() { 1.0 } else { ctx.visibility(p.shaft, &candidates, x, y) };
                 }
             }
         }
