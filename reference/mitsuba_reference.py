@@ -6,8 +6,9 @@ reference does not depend on radray's loader; converts each mesh to PLY; renders
 `path` integrator (unbounded depth, Russian roulette), a box pixel filter and the scene's glTF
 camera; and writes a linear-RGB EXR plus a JSON file with the version, sample count and time.
 
-Supported here: every SCENES.md material but translucent diffuse (Mitsuba 3 has no diffuse
-transmission BSDF): one-sided or `twosided` Lambertian surfaces, front-face area emitters,
+Supported here: every SCENES.md material: one-sided or `twosided` Lambertian surfaces,
+translucent diffuse (a diffuse-transmission BSDF defined below in Python, as Mitsuba 3 has none),
+front-face area emitters,
 mirrors (`conductor`, material none), glossy metals (`roughconductor`, GGX, alpha = roughness^2),
 thin windows (`thindielectric`) and glass (`dielectric`).
 
@@ -109,7 +110,11 @@ def material_of(doc, index):
     ior = ext.get("KHR_materials_ior", {}).get("ior", 1.5)
     two_sided = m.get("doubleSided", False)
     if "KHR_materials_diffuse_transmission" in ext:
-        sys.exit("reference: Mitsuba 3 has no diffuse transmission BSDF; translucent scenes have no reference here")
+        d = ext["KHR_materials_diffuse_transmission"]
+        t = d.get("diffuseTransmissionFactor", 0.0)
+        c = d.get("diffuseTransmissionColorFactor", [1.0, 1.0, 1.0])
+        name = register_diffuse_transmission(index, [b * (1 - t) for b in base], [k * t for k in c])
+        return {"bsdf": {"type": name}, "emission": emission, "two_sided": False}
     if ext.get("KHR_materials_transmission", {}).get("transmissionFactor", 0.0) > 0.0:
         thick = ext.get("KHR_materials_volume", {}).get("thicknessFactor", 0.0)
         kind = "dielectric" if thick > 0 else "thindielectric"
@@ -122,6 +127,59 @@ def material_of(doc, index):
     else:
         bsdf = {"type": "diffuse", "reflectance": rgb(base)}
     return {"bsdf": bsdf, "emission": emission, "two_sided": two_sided}
+
+
+def register_diffuse_transmission(index, reflect, transmit):
+    """Mitsuba 3 has no diffuse transmission BSDF, so this script defines one in Python (traced
+    by Dr.Jit like a built-in): Lambertian reflection `reflect` on the side light arrives from,
+    Lambertian transmission `transmit` to the other side, both faces alike, exactly SCENES.md's
+    `KHR_materials_diffuse_transmission` meaning. Sampled by choosing reflection or transmission
+    in proportion to their mean albedos, then a cosine lobe."""
+    import drjit as dr
+    import mitsuba as mi
+
+    class DiffuseTransmission(mi.BSDF):
+        def __init__(self, props):
+            mi.BSDF.__init__(self, props)
+            self.r, self.t = mi.Color3f(reflect), mi.Color3f(transmit)
+            total = sum(reflect) + sum(transmit)
+            self.pr = sum(reflect) / total if total > 0 else 0.5
+            refl = mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.FrontSide | mi.BSDFFlags.BackSide
+            tran = mi.BSDFFlags.DiffuseTransmission | mi.BSDFFlags.FrontSide | mi.BSDFFlags.BackSide
+            self.m_components = [refl, tran]
+            self.m_flags = refl | tran
+
+        def sample(self, ctx, si, sample1, sample2, active):
+            side = dr.select(mi.Frame3f.cos_theta(si.wi) >= 0, 1.0, -1.0)
+            reflect_ = sample1 < self.pr
+            wo = mi.warp.square_to_cosine_hemisphere(sample2)
+            wo = mi.Vector3f(wo.x, wo.y, dr.abs(wo.z) * side * dr.select(reflect_, 1.0, -1.0))
+            bs = mi.BSDFSample3f()
+            bs.wo = wo
+            bs.pdf = dr.select(reflect_, self.pr, 1.0 - self.pr) * dr.abs(wo.z) / dr.pi
+            bs.eta = 1.0
+            bs.sampled_type = dr.select(reflect_, mi.UInt32(+mi.BSDFFlags.DiffuseReflection), mi.UInt32(+mi.BSDFFlags.DiffuseTransmission))
+            bs.sampled_component = dr.select(reflect_, mi.UInt32(0), mi.UInt32(1))
+            value = dr.select(reflect_, self.r / max(self.pr, 1e-12), self.t / max(1.0 - self.pr, 1e-12))
+            return (bs, dr.select(active & (bs.pdf > 0), value, 0.0))
+
+        def eval(self, ctx, si, wo, active):
+            same = mi.Frame3f.cos_theta(si.wi) * mi.Frame3f.cos_theta(wo) > 0
+            return dr.select(active, dr.select(same, self.r, self.t) * dr.abs(mi.Frame3f.cos_theta(wo)) / dr.pi, 0.0)
+
+        def pdf(self, ctx, si, wo, active):
+            same = mi.Frame3f.cos_theta(si.wi) * mi.Frame3f.cos_theta(wo) > 0
+            return dr.select(active, dr.select(same, self.pr, 1.0 - self.pr) * dr.abs(mi.Frame3f.cos_theta(wo)) / dr.pi, 0.0)
+
+        def eval_pdf(self, ctx, si, wo, active):
+            return self.eval(ctx, si, wo, active), self.pdf(ctx, si, wo, active)
+
+        def to_string(self):
+            return f"DiffuseTransmission[reflect={reflect}, transmit={transmit}]"
+
+    name = f"radray_diffuse_transmission_{index}"
+    mi.register_bsdf(name, lambda props: DiffuseTransmission(props))
+    return name
 
 
 def rgb(v):

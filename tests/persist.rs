@@ -43,19 +43,21 @@ fn report_values(path: &Path) -> Vec<u64> {
 fn an_interrupted_solve_resumes_to_the_same_result() {
     let dir = common::scratch("persist_resume");
     // A coarser mesh than the default keeps this quick; it still refines for three rounds.
+    // The classical Cornell box: its progressive solve takes enough shots to stop twice.
+    let scene = common::repo_path("scenes/cornell.glb");
     let coarse = ["--element-size", "0.05", "--patch-size", "0.15"];
     for (solver, stops) in [("gauss-seidel", ["3", "8"]), ("progressive", ["40", "200"])] {
         let whole = dir.join(format!("whole-{solver}.json"));
-        let (code, err) = run(radray().args(["solve", "--solver", solver]).args(coarse).arg("--report").arg(&whole));
+        let (code, err) = run(radray().arg("solve").arg(&scene).args(["--solver", solver]).args(coarse).arg("--report").arg(&whole));
         assert_eq!(code, 0, "{err}");
         for stop_after in stops {
             let cp = dir.join(format!("{solver}-{stop_after}.ckpt"));
             let resumed = dir.join(format!("resumed-{solver}-{stop_after}.json"));
-            let (code, err) = run(radray().args(["solve", "--solver", solver]).args(coarse).arg("--checkpoint").arg(&cp).arg("--report").arg(&resumed).env("RADRAY_TEST_STOP_AFTER", stop_after));
+            let (code, err) = run(radray().arg("solve").arg(&scene).args(["--solver", solver]).args(coarse).arg("--checkpoint").arg(&cp).arg("--report").arg(&resumed).env("RADRAY_TEST_STOP_AFTER", stop_after));
             assert_eq!(code, 130, "an interruption exits 130: {err}");
             assert!(err.contains("run the same command to resume"), "{err}");
             assert!(cp.exists() && !resumed.exists());
-            let (code, err) = run(radray().args(["solve", "--solver", solver]).args(coarse).arg("--checkpoint").arg(&cp).arg("--report").arg(&resumed));
+            let (code, err) = run(radray().arg("solve").arg(&scene).args(["--solver", solver]).args(coarse).arg("--checkpoint").arg(&cp).arg("--report").arg(&resumed));
             assert_eq!(code, 0, "{err}");
             assert!(err.contains("resuming from the checkpoint"), "{err}");
             assert!(!cp.exists(), "a completed solve removes its checkpoint");
@@ -63,9 +65,9 @@ fn an_interrupted_solve_resumes_to_the_same_result() {
         }
         // Resuming with other options is refused, not silently mixed.
         let cp = dir.join(format!("{solver}-mismatch.ckpt"));
-        let (code, _) = run(radray().args(["solve", "--solver", solver]).args(coarse).arg("--checkpoint").arg(&cp).env("RADRAY_TEST_STOP_AFTER", "2"));
+        let (code, _) = run(radray().arg("solve").arg(&scene).args(["--solver", solver]).args(coarse).arg("--checkpoint").arg(&cp).env("RADRAY_TEST_STOP_AFTER", "2"));
         assert_eq!(code, 130);
-        let (code, err) = run(radray().args(["solve", "--solver", solver, "--tolerance", "0.01"]).args(coarse).arg("--checkpoint").arg(&cp));
+        let (code, err) = run(radray().arg("solve").arg(&scene).args(["--solver", solver, "--tolerance", "0.01"]).args(coarse).arg("--checkpoint").arg(&cp));
         assert_eq!(code, 1);
         assert!(err.contains("different settings"), "{err}");
     }

@@ -335,17 +335,39 @@ fn reflect_point(p: DVec3, o: DVec3, n: DVec3) -> DVec3 {
     p - 2.0 * n.dot(p - o) * n
 }
 
+/// A small convex polygon on the stack: clipping runs millions of times (a quad clipped by five planes has at most nine corners).
+#[derive(Clone, Copy)]
+struct SmallPoly {
+    len: usize,
+    v: [DVec3; 10],
+}
+
+impl SmallPoly {
+    fn new(points: &[DVec3]) -> SmallPoly {
+        let mut p = SmallPoly { len: points.len().min(10), v: [DVec3::ZERO; 10] };
+        p.v[..p.len].copy_from_slice(&points[..p.len]);
+        p
+    }
+
+    fn as_slice(&self) -> &[DVec3] {
+        &self.v[..self.len]
+    }
+}
+
 /// Sutherland-Hodgman: the part of convex `poly` with n . p >= d.
-fn clip(poly: &[DVec3], n: DVec3, d: f64) -> Vec<DVec3> {
-    let mut out = Vec::with_capacity(poly.len() + 2);
-    for i in 0..poly.len() {
-        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+fn clip(poly: &SmallPoly, n: DVec3, d: f64) -> SmallPoly {
+    let mut out = SmallPoly { len: 0, v: [DVec3::ZERO; 10] };
+    let pts = poly.as_slice();
+    for i in 0..pts.len() {
+        let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
         let (ha, hb) = (n.dot(a) - d, n.dot(b) - d);
-        if ha >= 0.0 {
-            out.push(a);
+        if ha >= 0.0 && out.len < 10 {
+            out.v[out.len] = a;
+            out.len += 1;
         }
-        if (ha >= 0.0) != (hb >= 0.0) {
-            out.push(a + (b - a) * (ha / (ha - hb)));
+        if (ha >= 0.0) != (hb >= 0.0) && out.len < 10 {
+            out.v[out.len] = a + (b - a) * (ha / (ha - hb));
+            out.len += 1;
         }
     }
     out
@@ -353,12 +375,12 @@ fn clip(poly: &[DVec3], n: DVec3, d: f64) -> Vec<DVec3> {
 
 /// `poly` clipped to what `x` sees through the convex aperture `a`: inside the pyramid from `x`
 /// over `a`, and beyond `a`'s plane.
-fn clip_to_aperture(poly: Vec<DVec3>, x: DVec3, a: &[DVec3]) -> Vec<DVec3> {
+fn clip_to_aperture(poly: SmallPoly, x: DVec3, a: &[DVec3]) -> SmallPoly {
     let centre = a.iter().copied().sum::<DVec3>() / a.len() as f64;
     let mut p = poly;
     for k in 0..a.len() {
-        if p.len() < 3 {
-            return Vec::new();
+        if p.len < 3 {
+            return SmallPoly { len: 0, ..p };
         }
         let mut n = (a[k] - x).cross(a[(k + 1) % a.len()] - x);
         if n.dot(centre - x) < 0.0 {
@@ -366,8 +388,8 @@ fn clip_to_aperture(poly: Vec<DVec3>, x: DVec3, a: &[DVec3]) -> Vec<DVec3> {
         }
         p = clip(&p, n, n.dot(x));
     }
-    if p.len() < 3 {
-        return Vec::new();
+    if p.len < 3 {
+        return p;
     }
     let na = (a[1] - a[0]).cross(a[2 % a.len()] - a[0]);
     let na = if na.dot(x - a[0]) > 0.0 { -na } else { na };
@@ -493,17 +515,17 @@ fn mirror_images(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, n: DVec3, recv
             if dist > vr && to_v.dot(*axis) / dist < (half + (vr / dist).asin()).min(std::f64::consts::PI).cos() {
                 continue;
             }
-            let mut seen = virtual_poly.clone();
+            let mut seen = SmallPoly::new(&virtual_poly);
             for a in &apertures {
                 seen = clip_to_aperture(seen, x, a);
-                if seen.len() < 3 {
+                if seen.len < 3 {
                     break;
                 }
             }
-            if seen.len() < 3 {
+            if seen.len < 3 {
                 continue;
             }
-            let f = point_polygon_form_factor(x, n, &seen);
+            let f = point_polygon_form_factor(x, n, seen.as_slice());
             if f <= 0.0 {
                 continue;
             }
@@ -714,12 +736,12 @@ mod tests {
         // A unit-square aperture at z = 1 seen from the origin; a big square at z = 2 behind it.
         let a = vec![DVec3::new(-0.5, -0.5, 1.0), DVec3::new(0.5, -0.5, 1.0), DVec3::new(0.5, 0.5, 1.0), DVec3::new(-0.5, 0.5, 1.0)];
         let big = vec![DVec3::new(-5.0, -5.0, 2.0), DVec3::new(5.0, -5.0, 2.0), DVec3::new(5.0, 5.0, 2.0), DVec3::new(-5.0, 5.0, 2.0)];
-        let seen = clip_to_aperture(big, DVec3::ZERO, &a);
-        let (lo, hi) = seen.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.x), hi.max(p.x)));
-        assert!((lo + 1.0).abs() < 1e-9 && (hi - 1.0).abs() < 1e-9, "{seen:?}");
+        let seen = clip_to_aperture(SmallPoly::new(&big), DVec3::ZERO, &a);
+        let (lo, hi) = seen.as_slice().iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.x), hi.max(p.x)));
+        assert!((lo + 1.0).abs() < 1e-9 && (hi - 1.0).abs() < 1e-9, "{:?}", seen.as_slice());
         // A polygon in front of the aperture is not seen through it.
         let near = vec![DVec3::new(-0.1, -0.1, 0.5), DVec3::new(0.1, -0.1, 0.5), DVec3::new(0.0, 0.1, 0.5)];
-        assert!(clip_to_aperture(near, DVec3::ZERO, &a).len() < 3);
+        assert!(clip_to_aperture(SmallPoly::new(&near), DVec3::ZERO, &a).len < 3);
     }
 
     #[test]
