@@ -112,3 +112,13 @@ fn window_room_matches_mitsuba_reference() {
     assert!((m.diffuse_means - Vec3::ONE).abs().max_element() <= 0.03, "diffuse means {:?}", m.diffuse_means);
     assert!(m.diffuse_rmse <= 0.08, "radiosity relative RMSE on diffuse first hits {}", m.diffuse_rmse);
 }
+
+/// Issue 3: a ceiling light above a translucent panel that hides it from the floor, against a
+/// Mitsuba reference whose diffuse-transmission BSDF is the reference script's own (Mitsuba 3
+/// has none): every pixel's first hit is diffuse.
+#[test]
+fn translucent_screen_matches_mitsuba_reference() {
+    let m = measure_specular(&radray_scenegen::scenes::translucent_screen(), "translucent-screen.glb", "reference/translucent-screen.exr");
+    assert!((m.diffuse_means - Vec3::ONE).abs().max_element() <= 0.03, "means {:?}", m.diffuse_means);
+    assert!(m.diffuse_rmse <= 0.08, "relative RMSE {}", m.diffuse_rmse);
+}

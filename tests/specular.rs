@@ -276,3 +276,25 @@ fn two_facing_mirrors_terminate_by_depth() {
     assert!(c8.contains("16 chain(s)"), "{c8}");
     assert!(m8 >= m2 && m8 < m2 * 1.1, "{m2} -> {m8}");
 }
+
+/// A glossy metal (colour 1, roughness 0.2) in the furnace: pass one ray-casts it (its GGX lobe
+/// sampled), pass two gathers its lobe through the frustum; single-scattering GGX keeps all but
+/// a few percent at this roughness, so the image stays just below 2 and never above.
+#[test]
+fn glossy_metal_in_the_furnace_keeps_almost_everything() {
+    let mut b = radray_scenegen::scenes::furnace(0.5, 1.0);
+    let metal = b.material(MaterialDef::glossy_metal("brushed", [1.0; 3], 0.2).double_sided());
+    b.quads("plate", &[[[-0.3, -0.4, -0.1], [0.3, -0.4, -0.1], [0.3, -0.1, -0.35], [-0.3, -0.1, -0.35]]], Some(metal));
+    let scene = common::scene_from(&b, "glossy-furnace.glb");
+    let mut s = coarse();
+    s.solve.ambient = false;
+    let (frame, solution) = common::render(&scene, &s, 32, 32, &RenderSettings { samples: 3, ..quick() });
+    assert!(solution.stats.plan.iter().any(|l| l.contains("ray-cast extended form factors: on (plate")), "{:?}", solution.stats.plan);
+    let metal_pixels: Vec<f32> = frame.combined.pixels.iter().zip(&frame.specular_hit).filter(|(_, s)| **s).map(|(p, _)| p.x).collect();
+    let mean = metal_pixels.iter().sum::<f32>() / metal_pixels.len().max(1) as f32;
+    let max = frame.combined.pixels.iter().map(|p| p.x).fold(0.0f32, f32::max);
+    println!("{} metal pixels, mean {mean:.4}; image max {max:.4}", metal_pixels.len());
+    assert!(metal_pixels.len() > 100);
+    assert!(mean > 1.85 && mean < 2.0, "{mean}");
+    assert!(max < 2.06, "{max}");
+}

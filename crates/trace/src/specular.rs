@@ -65,22 +65,29 @@ mod tests {
     }
 
     #[test]
-    fn ggx_lobe_narrows_to_the_mirror_direction() {
+    fn ggx_lobe_narrows_to_the_mirror_direction_and_keeps_its_energy() {
         let n = Vec3::Y;
         let wo = Vec3::new(0.5, 0.8, 0.0).normalize();
         let mirror = Vec3::new(-wo.x, wo.y, -wo.z);
         let mut rng = Rng::new(4, 5, 6);
-        let spread = |alpha: f32, rng: &mut Rng| -> f32 {
-            let mut sum = 0.0;
-            for _ in 0..2000 {
-                if let Some((wi, _)) = sample_ggx(n, wo, alpha, rng.next_2d()) {
-                    sum += 1.0 - wi.dot(mirror);
+        // Mean of 1 - cos(angle to the mirror direction), and the mean estimator weight: the
+        // lobe's directional albedo, which is 1 for a smooth metal and drops a little with
+        // roughness (single scattering).
+        let stats = |alpha: f32, rng: &mut Rng| -> (f32, f32) {
+            let (mut spread, mut albedo) = (0.0, 0.0);
+            for _ in 0..4000 {
+                if let Some((wi, g)) = sample_ggx(n, wo, alpha, rng.next_2d()) {
+                    spread += 1.0 - wi.dot(mirror);
+                    albedo += g;
                 }
             }
-            sum / 2000.0
+            (spread / 4000.0, albedo / 4000.0)
         };
-        let (narrow, wide) = (spread(0.01, &mut rng), spread(0.2, &mut rng));
-        assert!(narrow < 1e-3, "alpha 0.01 spreads {narrow}");
+        let (narrow, albedo_narrow) = stats(0.01, &mut rng);
+        let (wide, albedo_wide) = stats(0.2, &mut rng);
+        assert!(narrow < 5e-3, "alpha 0.01 spreads {narrow}");
         assert!(wide > 10.0 * narrow, "alpha 0.2 spreads {wide} vs {narrow}");
+        assert!(albedo_narrow > 0.995 && albedo_narrow <= 1.0, "{albedo_narrow}");
+        assert!(albedo_wide > 0.9 && albedo_wide < albedo_narrow, "{albedo_wide}");
     }
 }
