@@ -583,6 +583,15 @@ fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path>, c
     if !s.converged {
         log.warn(format!("the solver stopped at --max-iterations before reaching --tolerance {}", settings.solve.tolerance));
     }
+    if !s.plan.is_empty() && (s.window_pairs + s.virtual_pairs + s.ray_cast_paths) > 0 {
+        log.info(format!(
+            "extended: {} window pairs (visibility through panes), {} virtual patches seen through mirrors ({:.1} M unfolded rays), {:.1} M ray-cast paths",
+            s.window_pairs,
+            s.virtual_pairs,
+            s.image_rays as f64 / 1e6,
+            s.ray_cast_paths as f64 / 1e6
+        ));
+    }
     log.info(format!("times: mesh {:.3} s, form factors {:.3} s, extended {:.3} s, solve {:.3} s, display {:.3} s", s.time_mesh_s, s.time_form_factors_s, s.time_extended_s, s.time_solve_s, s.time_display_s));
     Ok((solution, accel))
 }

@@ -298,3 +298,24 @@ fn glossy_metal_in_the_furnace_keeps_almost_everything() {
     assert!(mean > 1.85 && mean < 2.0, "{mean}");
     assert!(max < 2.06, "{max}");
 }
+
+/// Issue 4: the layers written to EXR read back, through the exr crate, under their
+/// `layer.R/G/B` names with the very values rendered.
+#[test]
+fn exr_layers_round_trip() {
+    use radray_image::exr_io::{read_channels, read_layer, write, Channels};
+    let scene = common::scene_from(&radray_scenegen::scenes::cornell_mirror_glass(), "cornell-mirror-glass.glb");
+    let (frame, _) = common::render(&scene, &coarse(), 24, 24, &RenderSettings { samples: 1, edge_samples: 1, ..RenderSettings::default() });
+    let raytrace = frame.raytrace.as_ref().expect("asked for");
+    let path = common::scratch("exr_round_trip").join("layers.exr");
+    write(&path, 24, 24, &[Channels::Rgb("combined", &frame.combined), Channels::Rgb("radiosity", &frame.radiosity), Channels::Rgb("specular", &frame.specular), Channels::Rgb("raytrace", raytrace), Channels::Single("depth.Z", &frame.depth)]).unwrap();
+    let (_, _, channels) = read_channels(&path).unwrap();
+    let mut names: Vec<&str> = channels.iter().map(|(n, _)| n.as_str()).collect();
+    names.sort();
+    assert_eq!(names, ["combined.B", "combined.G", "combined.R", "depth.Z", "radiosity.B", "radiosity.G", "radiosity.R", "raytrace.B", "raytrace.G", "raytrace.R", "specular.B", "specular.G", "specular.R"]);
+    for (name, image) in [("combined", &frame.combined), ("radiosity", &frame.radiosity), ("specular", &frame.specular), ("raytrace", raytrace)] {
+        assert_eq!(&read_layer(&path, name).unwrap(), image, "layer {name}");
+    }
+    let depth = &channels.iter().find(|(n, _)| n == "depth.Z").unwrap().1;
+    assert!(depth.iter().zip(&frame.depth).all(|(a, b)| a.to_bits() == b.to_bits()));
+}

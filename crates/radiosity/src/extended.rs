@@ -120,6 +120,18 @@ pub struct Plan {
     pub windows: bool,
 }
 
+/// What computing the extended rows did, for the log and the report.
+#[derive(Debug, Default)]
+pub struct ExtendedCounters {
+    /// (receiver point, chain, source patch) triples whose virtual patch is seen through the
+    /// chain's apertures.
+    pub virtual_pairs: std::sync::atomic::AtomicU64,
+    /// Unfolded visibility rays of the mirror images.
+    pub image_rays: std::sync::atomic::AtomicU64,
+    /// Ray-cast extended form-factor paths started (rays towards the objects).
+    pub ray_cast_paths: std::sync::atomic::AtomicU64,
+}
+
 /// The most mirror-image chains pass one will follow.
 pub const MAX_CHAINS: usize = 4096;
 
@@ -412,7 +424,8 @@ fn inside(p: DVec3, poly: &[DVec3], n: DVec3) -> bool {
 }
 
 /// Computes the extended rows of `elements`, in parallel.
-pub fn compute_rows(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, progress: &dyn crate::Progress) -> Vec<ExtRow> {
+#[allow(clippy::too_many_arguments)]
+pub fn compute_rows(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress) -> Vec<ExtRow> {
     if !plan.has_extended() {
         return vec![ExtRow::new(); elements.len()];
     }
@@ -420,7 +433,7 @@ pub fn compute_rows(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elem
     let rows = elements
         .par_iter()
         .map(|&e| {
-            let r = element_row(plan, scene, mesh, accel, e, receiver_samples, source_samples);
+            let r = element_row(plan, scene, mesh, accel, e, receiver_samples, source_samples, counters);
             progress.advance(1);
             r
         })
@@ -431,7 +444,8 @@ pub fn compute_rows(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elem
 
 const SALT_EXTENDED: u64 = 0x5EED_0E01;
 
-fn element_row(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, e: u32, receiver_samples: u32, source_samples: u32) -> ExtRow {
+#[allow(clippy::too_many_arguments)]
+fn element_row(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, e: u32, receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters) -> ExtRow {
     let el = &mesh.elements[e as usize];
     let poly = &mesh.polygons[el.polygon as usize];
     if poly.specular {
@@ -442,13 +456,13 @@ fn element_row(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, e: u32, r
     let mut acc: BTreeMap<u32, DVec3> = BTreeMap::new();
     let mut points = Vec::new();
     for chain in &plan.chains {
-        mirror_images(plan, mesh, accel, e, n, &recv, chain, source_samples, &mut points, &mut acc);
+        mirror_images(plan, mesh, accel, e, n, &recv, chain, source_samples, &mut points, &mut acc, counters);
     }
     if !plan.objects.is_empty() {
         let mut rng = Rng::new(crate::formfactor::element_seed(mesh, e), 0, SALT_EXTENDED);
-        for (k, &(x, w)) in recv.iter().enumerate() {
+        for &(x, w) in recv.iter() {
             for (o, object) in plan.objects.iter().enumerate() {
-                ray_cast(plan, scene, mesh, accel, poly, x, n, w, o as u32, object, k as u32, &mut rng, &mut acc);
+                ray_cast(plan, scene, mesh, accel, poly, x, n, w, o as u32, object, &mut rng, &mut acc, counters);
             }
         }
     }
@@ -457,7 +471,8 @@ fn element_row(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, e: u32, r
 
 /// Adds the contributions of every patch seen through `chain` to `acc`.
 #[allow(clippy::too_many_arguments)]
-fn mirror_images(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u32], source_samples: u32, points: &mut Vec<(DVec3, f64)>, acc: &mut BTreeMap<u32, DVec3>) {
+fn mirror_images(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u32], source_samples: u32, points: &mut Vec<(DVec3, f64)>, acc: &mut BTreeMap<u32, DVec3>, counters: &ExtendedCounters) {
+    use std::sync::atomic::Ordering::Relaxed;
     let eps = mesh.diagonal * 1e-9;
     let refl: Vec<&Reflector> = chain.iter().map(|&r| &plan.reflectors[r as usize]).collect();
     if !recv.iter().any(|(x, _)| refl[0].normal.dot(*x - refl[0].corners[0]) > eps) {
@@ -529,7 +544,8 @@ fn mirror_images(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, n: DVec3, recv
             if f <= 0.0 {
                 continue;
             }
-            let vis = unfolded_visibility(plan, mesh, accel, e, k as u32, x, n, j, nv, &refl, source_samples, points);
+            counters.virtual_pairs.fetch_add(1, Relaxed);
+            let vis = unfolded_visibility(plan, mesh, accel, e, k as u32, x, n, j, nv, &refl, source_samples, points, counters);
             total += w * f * vis;
         }
         if total > 0.0 {
@@ -541,7 +557,7 @@ fn mirror_images(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, n: DVec3, recv
 /// The kernel-weighted share of rays from `x` to patch `j`, unfolded through `refl`, that pass
 /// every reflector's aperture and get through (times R'(theta) at panes, T' through panes).
 #[allow(clippy::too_many_arguments)]
-fn unfolded_visibility(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, k: u32, x: DVec3, n: DVec3, j: u32, nv: DVec3, refl: &[&Reflector], source_samples: u32, points: &mut Vec<(DVec3, f64)>) -> f64 {
+fn unfolded_visibility(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, k: u32, x: DVec3, n: DVec3, j: u32, nv: DVec3, refl: &[&Reflector], source_samples: u32, points: &mut Vec<(DVec3, f64)>, counters: &ExtendedCounters) -> f64 {
     for samples in [source_samples.max(1), 4] {
         source_points_into(mesh, j, samples, e, k ^ 0x8000_0000, points);
         let (mut seen, mut total) = (0.0, 0.0);
@@ -581,6 +597,7 @@ fn unfolded_visibility(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, k: u32, 
                 o = p;
             }
             total += weight;
+            counters.image_rays.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             let mut from = x;
             for &p in hits.iter().chain(std::iter::once(&y)) {
                 pass *= transmittance(accel, plan, from, p);
@@ -595,20 +612,20 @@ fn unfolded_visibility(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, k: u32, 
             return seen / total;
         }
     }
-    let _ = mesh;
     0.0
 }
 
 /// Adds what rays from receiver point `x` (quadrature weight `w`) through ray-cast object
 /// `object` reach to `acc`.
 #[allow(clippy::too_many_arguments)]
-fn ray_cast(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, poly: &crate::mesh::Polygon, x: DVec3, n: DVec3, w: f64, o: u32, object: &RayObject, _k: u32, rng: &mut Rng, acc: &mut BTreeMap<u32, DVec3>) {
+fn ray_cast(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, poly: &crate::mesh::Polygon, x: DVec3, n: DVec3, w: f64, o: u32, object: &RayObject, rng: &mut Rng, acc: &mut BTreeMap<u32, DVec3>, counters: &ExtendedCounters) {
     let to_c = object.centre - x;
     let dist = to_c.length();
     if n.dot(to_c) <= -object.radius {
         return;
     }
     let rays = plan.settings.rays.max(1);
+    counters.ray_cast_paths.fetch_add(rays as u64, std::sync::atomic::Ordering::Relaxed);
     let own = poly.triangles;
     let (axis, cos_max, inside_sphere) = if dist > object.radius {
         (to_c / dist, (1.0 - (object.radius / dist).powi(2)).max(0.0).sqrt(), false)

@@ -180,6 +180,14 @@ pub struct Stats {
     pub form_factor_entries: usize,
     /// Extended form-factor entries (through mirrors, panes, glass).
     pub extended_entries: usize,
+    /// Patch pairs whose visibility passes through a pane (window form factors).
+    pub window_pairs: u64,
+    /// (receiver point, chain, patch) triples seen through mirrors: the virtual patches used.
+    pub virtual_pairs: u64,
+    /// Unfolded visibility rays of the mirror images.
+    pub image_rays: u64,
+    /// Ray-cast extended form-factor paths.
+    pub ray_cast_paths: u64,
     /// What pass one simulated and why, one line per effect (see [`extended::Plan`]).
     pub plan: Vec<String>,
     pub renormalized: bool,
@@ -370,6 +378,7 @@ pub fn solve_with(
     let mut rows_by_element: Vec<Row> = Vec::new();
     let mut ext_by_element: Vec<ExtRow> = Vec::new();
     let mut extended_time = Duration::ZERO;
+    let ext_counters = extended::ExtendedCounters::default();
     let mut form_factor_time = Duration::ZERO;
     let mut solve_time = Duration::ZERO;
 
@@ -420,7 +429,7 @@ pub fn solve_with(
         }
         let t = Instant::now();
         ext.resize(mesh.elements.len(), ExtRow::new());
-        let rows = extended::compute_rows(&plan, scene, mesh, accel, elements, settings.formfactor.receiver_samples, settings.formfactor.source_samples, progress);
+        let rows = extended::compute_rows(&plan, scene, mesh, accel, elements, settings.formfactor.receiver_samples, settings.formfactor.source_samples, &ext_counters, progress);
         for (&e, row) in elements.iter().zip(rows) {
             ext[e as usize] = row;
         }
@@ -512,6 +521,11 @@ pub fn solve_with(
     let irradiance = system.irradiance(&solution.radiosity);
     stats.extended_entries = leaves.iter().map(|&e| ext_by_element.get(e as usize).map_or(0, Vec::len)).sum();
     stats.time_extended_s = secs(extended_time);
+    let load = |a: &std::sync::atomic::AtomicU64| a.load(std::sync::atomic::Ordering::Relaxed);
+    stats.virtual_pairs = load(&ext_counters.virtual_pairs);
+    stats.image_rays = load(&ext_counters.image_rays);
+    stats.ray_cast_paths = load(&ext_counters.ray_cast_paths);
+    stats.window_pairs = load(&counters.window_pairs);
     stats.elements = leaves.len();
     stats.rays = counters.rays();
     stats.cached_rows = cache.as_deref().map_or(0, |c| c.hits);

@@ -75,6 +75,8 @@ pub struct Counters {
     pub rays: AtomicU64,
     pub pairs: AtomicU64,
     pub unoccluded_pairs: AtomicU64,
+    /// Pairs whose shaft holds a pane (their visibility passes T'(theta)).
+    pub window_pairs: AtomicU64,
 }
 
 impl Counters {
@@ -351,6 +353,9 @@ pub(crate) fn shaft_for<'s>(ctx: &Context, shafts: &'s mut [Option<Shaft>], i: u
         ctx.counters.pairs.fetch_add(1, Ordering::Relaxed);
         if s.candidates.is_empty() {
             ctx.counters.unoccluded_pairs.fetch_add(1, Ordering::Relaxed);
+        }
+        if ctx.plan.has_windows() && s.candidates.iter().any(|&t| ctx.plan.pane_ior[t as usize] > 0.0) {
+            ctx.counters.window_pairs.fetch_add(1, Ordering::Relaxed);
         }
         *slot = Some(s);
     }
