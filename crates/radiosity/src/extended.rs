@@ -423,17 +423,80 @@ fn inside(p: DVec3, poly: &[DVec3], n: DVec3) -> bool {
     true
 }
 
+/// The shafts of the straight legs of mirror-image paths, computed once per solve round: from
+/// each diffuse patch to each reflector (a path's first and last legs) and between reflectors
+/// (its middle legs). A leg whose shaft is empty is unoccluded and casts no ray.
+struct Legs {
+    patch_reflector: std::collections::HashMap<(u32, u32), crate::formfactor::Shaft>,
+    reflector_pair: std::collections::HashMap<(u32, u32), crate::formfactor::Shaft>,
+}
+
+impl Legs {
+    fn new(plan: &Plan, mesh: &Mesh, accel: &Accel) -> Legs {
+        use crate::formfactor::shaft_between;
+        let eps = mesh.diagonal * 1e-9;
+        let piece = |r: &Reflector| (r.corners.clone(), r.normal, mesh.polygons[r.polygon as usize].triangles);
+        let pairs: Vec<(u32, u32)> = (0..mesh.patches.len() as u32)
+            .filter(|&j| !mesh.polygons[mesh.patches[j as usize].polygon as usize].specular)
+            .flat_map(|j| (0..plan.reflectors.len() as u32).map(move |r| (j, r)))
+            .filter(|&(j, r)| {
+                let (patch, refl) = (&mesh.patches[j as usize], &plan.reflectors[r as usize]);
+                in_front(&patch.corners, refl.corners[0], refl.normal, eps) && in_front(&refl.corners, patch.corners[0], mesh.polygons[patch.polygon as usize].normal, eps)
+            })
+            .collect();
+        let patch_reflector = pairs
+            .par_iter()
+            .map(|&(j, r)| {
+                let patch = &mesh.patches[j as usize];
+                let poly = &mesh.polygons[patch.polygon as usize];
+                let (rc, rn, rt) = piece(&plan.reflectors[r as usize]);
+                let own = [poly.triangles[0], poly.triangles[1], rt[0], rt[1]];
+                ((j, r), shaft_between(mesh, accel, (&patch.corners, poly.normal), (&rc, rn), own))
+            })
+            .collect();
+        let mut reflector_pair = std::collections::HashMap::new();
+        for chain in plan.chains.iter().filter(|c| c.len() > 1) {
+            for w in chain.windows(2) {
+                let key = (w[0].min(w[1]), w[0].max(w[1]));
+                reflector_pair.entry(key).or_insert_with(|| {
+                    let (ac, an, at) = piece(&plan.reflectors[key.0 as usize]);
+                    let (bc, bn, bt) = piece(&plan.reflectors[key.1 as usize]);
+                    shaft_between(mesh, accel, (&ac, an), (&bc, bn), [at[0], at[1], bt[0], bt[1]])
+                });
+            }
+        }
+        Legs { patch_reflector, reflector_pair }
+    }
+
+    /// What gets through the straight leg `from` -> `to` whose shaft is `shaft` (none: the
+    /// whole scene).
+    fn pass(&self, plan: &Plan, accel: &Accel, shaft: Option<&crate::formfactor::Shaft>, from: DVec3, to: DVec3) -> f64 {
+        let Some(shaft) = shaft else { return transmittance(accel, plan, from, to) };
+        if shaft.candidates.is_empty() {
+            return 1.0;
+        }
+        if plan.windows {
+            accel.transmittance_among(from.as_vec3(), to.as_vec3(), &shaft.candidates, |t, d| pane_pass(accel, plan, t, d)) as f64
+        } else if accel.occluded_among(from.as_vec3(), to.as_vec3(), &shaft.candidates) {
+            0.0
+        } else {
+            1.0
+        }
+    }
+}
+
 /// Computes the extended rows of `elements`, in parallel.
 #[allow(clippy::too_many_arguments)]
 pub fn compute_rows(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress) -> Vec<ExtRow> {
     if !plan.has_extended() {
         return vec![ExtRow::new(); elements.len()];
     }
+    let legs = Legs::new(plan, mesh, accel);
     progress.start("extended form factors", elements.len() as u64);
     let rows = elements
         .par_iter()
         .map(|&e| {
-            let r = element_row(plan, scene, mesh, accel, e, receiver_samples, source_samples, counters);
+            let r = element_row(plan, scene, mesh, accel, &legs, e, receiver_samples, source_samples, counters);
             progress.advance(1);
             r
         })
@@ -445,7 +508,7 @@ pub fn compute_rows(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elem
 const SALT_EXTENDED: u64 = 0x5EED_0E01;
 
 #[allow(clippy::too_many_arguments)]
-fn element_row(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, e: u32, receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters) -> ExtRow {
+fn element_row(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, legs: &Legs, e: u32, receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters) -> ExtRow {
     let el = &mesh.elements[e as usize];
     let poly = &mesh.polygons[el.polygon as usize];
     if poly.specular {
@@ -456,7 +519,7 @@ fn element_row(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, e: u32, r
     let mut acc: BTreeMap<u32, DVec3> = BTreeMap::new();
     let mut points = Vec::new();
     for chain in &plan.chains {
-        mirror_images(plan, mesh, accel, e, n, &recv, chain, source_samples, &mut points, &mut acc, counters);
+        mirror_images(plan, mesh, accel, legs, e, n, &recv, chain, source_samples, &mut points, &mut acc, counters);
     }
     if !plan.objects.is_empty() {
         let mut rng = Rng::new(crate::formfactor::element_seed(mesh, e), 0, SALT_EXTENDED);
@@ -471,7 +534,7 @@ fn element_row(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, e: u32, r
 
 /// Adds the contributions of every patch seen through `chain` to `acc`.
 #[allow(clippy::too_many_arguments)]
-fn mirror_images(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u32], source_samples: u32, points: &mut Vec<(DVec3, f64)>, acc: &mut BTreeMap<u32, DVec3>, counters: &ExtendedCounters) {
+fn mirror_images(plan: &Plan, mesh: &Mesh, accel: &Accel, legs: &Legs, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u32], source_samples: u32, points: &mut Vec<(DVec3, f64)>, acc: &mut BTreeMap<u32, DVec3>, counters: &ExtendedCounters) {
     use std::sync::atomic::Ordering::Relaxed;
     let eps = mesh.diagonal * 1e-9;
     let refl: Vec<&Reflector> = chain.iter().map(|&r| &plan.reflectors[r as usize]).collect();
@@ -487,15 +550,25 @@ fn mirror_images(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, n: DVec3, recv
     };
     let apertures: Vec<Vec<DVec3>> = (0..refl.len()).map(|i| refl[i].corners.iter().map(|&c| to_virtual(c, i)).collect()).collect();
     let colour: DVec3 = refl.iter().map(|r| r.colour.as_dvec3()).product();
-    // The cone from each receiver point around the first aperture: axis and half-angle.
+    // For each receiver point, the unit planes (n, d: inside where n . p >= d) of the pyramid
+    // through the first aperture and of the aperture's own plane (inside: beyond it): a virtual
+    // patch whose bounding sphere is wholly outside one is not seen, with no clipping done.
     let a0 = &apertures[0];
     let a0_centre = a0.iter().copied().sum::<DVec3>() / a0.len() as f64;
-    let cones: Vec<(DVec3, f64)> = recv
+    let pyramids: Vec<Vec<(DVec3, f64)>> = recv
         .iter()
         .map(|&(x, _)| {
-            let axis = (a0_centre - x).normalize_or_zero();
-            let half = a0.iter().map(|c| (*c - x).normalize_or_zero().dot(axis).clamp(-1.0, 1.0).acos()).fold(0.0, f64::max);
-            (axis, half)
+            let mut planes = Vec::with_capacity(a0.len() + 1);
+            for k in 0..a0.len() {
+                let mut n = (a0[k] - x).cross(a0[(k + 1) % a0.len()] - x).normalize_or_zero();
+                if n.dot(a0_centre - x) < 0.0 {
+                    n = -n;
+                }
+                planes.push((n, n.dot(x)));
+            }
+            let na = if refl[0].normal.dot(x - a0[0]) > 0.0 { -refl[0].normal } else { refl[0].normal };
+            planes.push((na, na.dot(a0[0])));
+            planes
         })
         .collect();
     let last = refl[refl.len() - 1];
@@ -522,12 +595,7 @@ fn mirror_images(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, n: DVec3, recv
         let vr = virtual_poly.iter().map(|p| (*p - vc).length()).fold(0.0, f64::max);
         let mut total = 0.0;
         for (k, &(x, w)) in recv.iter().enumerate() {
-            // Cheap cull: the virtual patch's bounding sphere against the cone from x around
-            // the first aperture.
-            let (axis, half) = &cones[k];
-            let to_v = vc - x;
-            let dist = to_v.length();
-            if dist > vr && to_v.dot(*axis) / dist < (half + (vr / dist).asin()).min(std::f64::consts::PI).cos() {
+            if pyramids[k].iter().any(|&(pn, d)| pn.dot(vc) - d < -vr) {
                 continue;
             }
             let mut seen = SmallPoly::new(&virtual_poly);
@@ -545,7 +613,7 @@ fn mirror_images(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, n: DVec3, recv
                 continue;
             }
             counters.virtual_pairs.fetch_add(1, Relaxed);
-            let vis = unfolded_visibility(plan, mesh, accel, e, k as u32, x, n, j, nv, &refl, source_samples, points, counters);
+            let vis = unfolded_visibility(plan, mesh, accel, legs, e, k as u32, x, n, j, nv, chain, &refl, source_samples, points, counters);
             total += w * f * vis;
         }
         if total > 0.0 {
@@ -557,7 +625,7 @@ fn mirror_images(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, n: DVec3, recv
 /// The kernel-weighted share of rays from `x` to patch `j`, unfolded through `refl`, that pass
 /// every reflector's aperture and get through (times R'(theta) at panes, T' through panes).
 #[allow(clippy::too_many_arguments)]
-fn unfolded_visibility(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, k: u32, x: DVec3, n: DVec3, j: u32, nv: DVec3, refl: &[&Reflector], source_samples: u32, points: &mut Vec<(DVec3, f64)>, counters: &ExtendedCounters) -> f64 {
+fn unfolded_visibility(plan: &Plan, mesh: &Mesh, accel: &Accel, legs: &Legs, e: u32, k: u32, x: DVec3, n: DVec3, j: u32, nv: DVec3, chain: &[u32], refl: &[&Reflector], source_samples: u32, points: &mut Vec<(DVec3, f64)>, counters: &ExtendedCounters) -> f64 {
     for samples in [source_samples.max(1), 4] {
         source_points_into(mesh, j, samples, e, k ^ 0x8000_0000, points);
         let (mut seen, mut total) = (0.0, 0.0);
@@ -598,9 +666,18 @@ fn unfolded_visibility(plan: &Plan, mesh: &Mesh, accel: &Accel, e: u32, k: u32, 
             }
             total += weight;
             counters.image_rays.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            // The legs: receiver patch -> first reflector, reflector -> reflector, last
+            // reflector -> source patch, each tested only against its shaft.
+            let receiver_patch = mesh.elements[e as usize].patch;
+            let last = chain.len() - 1;
             let mut from = x;
-            for &p in hits.iter().chain(std::iter::once(&y)) {
-                pass *= transmittance(accel, plan, from, p);
+            for (leg, &p) in hits.iter().chain(std::iter::once(&y)).enumerate() {
+                let shaft = match leg {
+                    0 => legs.patch_reflector.get(&(receiver_patch, chain[0])),
+                    l if l > last => legs.patch_reflector.get(&(j, chain[last])),
+                    l => legs.reflector_pair.get(&(chain[l - 1].min(chain[l]), chain[l - 1].max(chain[l]))),
+                };
+                pass *= legs.pass(plan, accel, shaft, from, p);
                 if pass <= 0.0 {
                     break;
                 }

@@ -114,40 +114,8 @@ impl Context<'_> {
         let mesh = self.mesh;
         let (pi, pj) = (&mesh.patches[i as usize], &mesh.patches[j as usize]);
         let (poly_i, poly_j) = (&mesh.polygons[pi.polygon as usize], &mesh.polygons[pj.polygon as usize]);
-        let mut min = DVec3::splat(f64::INFINITY);
-        let mut max = DVec3::splat(f64::NEG_INFINITY);
-        for p in pi.corners.iter().chain(pj.corners.iter()) {
-            min = min.min(*p);
-            max = max.max(*p);
-        }
-        let pad = (max - min).max_element() * 1e-6 + mesh.diagonal * 1e-9;
-        let own = |t: u32| poly_i.triangles.contains(&t) || poly_j.triangles.contains(&t);
-        let eps = mesh.diagonal * 1e-9;
-        let hull = hull_planes(&[pi.corners, pj.corners].concat(), eps);
-        let mut candidates = Vec::new();
-        self.accel.overlapping((min - pad).as_vec3(), (max + pad).as_vec3(), |t| {
-            if own(t) {
-                return;
-            }
-            let verts = self.accel_triangle(t);
-            let in_front = |n: DVec3, o: DVec3| verts.iter().any(|v| n.dot(*v - o) > eps);
-            if !(in_front(poly_i.normal, pi.corners[0]) && in_front(poly_j.normal, pj.corners[0])) {
-                return;
-            }
-            // Outside the convex hull of the two patches: it cannot block a segment between them.
-            if hull.iter().any(|&(n, d)| verts.iter().all(|v| n.dot(*v) > d + eps)) {
-                return;
-            }
-            candidates.push(t);
-        });
-        candidates.sort_unstable();
-        let vertices = candidates.iter().map(|&t| self.accel_triangle(t)).collect();
         let own = [poly_i.triangles[0], poly_i.triangles[1], poly_j.triangles[0], poly_j.triangles[1]];
-        Shaft { candidates, vertices, own }
-    }
-
-    fn accel_triangle(&self, t: u32) -> [DVec3; 3] {
-        self.accel.triangle(t).map(|p| p.as_dvec3())
+        shaft_between(mesh, self.accel, (&pi.corners, poly_i.normal), (&pj.corners, poly_j.normal), own)
     }
 
     /// How much of the segment between two points gets past `candidates` (sorted ids): 0 or 1,
@@ -214,6 +182,42 @@ impl Context<'_> {
             }
         }
     }
+}
+
+/// The shaft between two planar convex pieces `(corners, facing normal)`: the triangles, other
+/// than `own` (`u32::MAX` for none), whose bounding box meets the pair's, that reach into the
+/// front half-space of both and are not wholly outside the pair's convex hull: only these can
+/// block a segment between the two.
+pub fn shaft_between(mesh: &Mesh, accel: &Accel, a: (&[DVec3], DVec3), b: (&[DVec3], DVec3), own: [u32; 4]) -> Shaft {
+    let mut min = DVec3::splat(f64::INFINITY);
+    let mut max = DVec3::splat(f64::NEG_INFINITY);
+    for p in a.0.iter().chain(b.0.iter()) {
+        min = min.min(*p);
+        max = max.max(*p);
+    }
+    let pad = (max - min).max_element() * 1e-6 + mesh.diagonal * 1e-9;
+    let eps = mesh.diagonal * 1e-9;
+    let hull = hull_planes(&[a.0, b.0].concat(), eps);
+    let tri = |t: u32| accel.triangle(t).map(|p| p.as_dvec3());
+    let mut candidates = Vec::new();
+    accel.overlapping((min - pad).as_vec3(), (max + pad).as_vec3(), |t| {
+        if own.contains(&t) {
+            return;
+        }
+        let verts = tri(t);
+        let in_front = |n: DVec3, o: DVec3| verts.iter().any(|v| n.dot(*v - o) > eps);
+        if !(in_front(a.1, a.0[0]) && in_front(b.1, b.0[0])) {
+            return;
+        }
+        // Outside the convex hull of the two pieces: it cannot block a segment between them.
+        if hull.iter().any(|&(n, d)| verts.iter().all(|v| n.dot(*v) > d + eps)) {
+            return;
+        }
+        candidates.push(t);
+    });
+    candidates.sort_unstable();
+    let vertices = candidates.iter().map(|&t| tri(t)).collect();
+    Shaft { candidates, vertices, own }
 }
 
 /// The seed of element `e`'s random streams: its geometric identity (polygon and lattice
