@@ -93,10 +93,7 @@ fn cornell_mirror_glass_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::cornell_mirror_glass(), "cornell-mirror-glass.glb", "reference/cornell-mirror-glass.exr");
     assert!((m.combined_means - Vec3::ONE).abs().max_element() <= 0.03, "combined means {:?}", m.combined_means);
     assert!(m.combined_rmse <= 0.10, "combined relative RMSE {}", m.combined_rmse);
-    // Measured 2.6 / 3.5 / 2.4% low (R G B) where issue 3 asks 3%: the diffuse surfaces lose
-    // the paths pass one drops (mirror -> sphere chains, beyond depth) on top of the classical
-    // box's 1% (see the closing note). Held at 4% so a regression still fails.
-    assert!((m.diffuse_means - Vec3::ONE).abs().max_element() <= 0.04, "diffuse means {:?}", m.diffuse_means);
+    assert!((m.diffuse_means - Vec3::ONE).abs().max_element() <= 0.03, "diffuse means {:?}", m.diffuse_means);
     assert!(m.diffuse_rmse <= 0.08, "radiosity relative RMSE on diffuse first hits {}", m.diffuse_rmse);
 }
 

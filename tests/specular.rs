@@ -155,11 +155,11 @@ fn pane_between_plates_passes_the_mean_slab_transmittance() {
 }
 
 /// A planar mirror's contribution to the diffuse surfaces by mirror images and by ray-cast
-/// extended form factors agrees within the ray casting's sampling error (and the paths only
-/// ray casting carries: mirror -> sphere -> diffuse).
+/// extended form factors agrees within the ray casting's sampling error (the Cornell box with
+/// the mirror and no other specular surface).
 #[test]
 fn mirror_images_and_ray_cast_form_factors_agree() {
-    let scene = common::scene_from(&radray_scenegen::scenes::cornell_mirror_glass(), "cornell-mirror-glass.glb");
+    let scene = common::scene_from(&radray_scenegen::scenes::cornell_mirror(), "cornell-mirror.glb");
     let run = |images: bool, method: MirrorMethod| {
         let mut s = coarse();
         s.extended.mirror_method = method;
@@ -176,7 +176,7 @@ fn mirror_images_and_ray_cast_form_factors_agree() {
         }
         out
     };
-    // The sphere is ray-cast in all three, so the differences are the mirror's alone.
+    // Nothing else is specular, so the differences are the mirror's alone.
     let none = run(false, MirrorMethod::Image);
     let images = run(true, MirrorMethod::Image);
     let raycast = run(true, MirrorMethod::RayCast);
@@ -192,9 +192,8 @@ fn mirror_images_and_ray_cast_form_factors_agree() {
     }
     println!("total through the mirror: images {through_images:.5}, ray cast {through_rays:.5}");
     assert!(through_images > 0.0);
-    // Measured 7% apart: ray casting also carries receiver -> mirror -> sphere -> diffuse paths,
-    // which the sphere blocks for mirror images (see radray_radiosity::extended).
-    assert!(through_rays >= through_images * 0.97 && through_rays < through_images * 1.10, "{through_rays} vs {through_images}");
+    // Measured 2.3% apart (256 rays per receiver point).
+    assert!((through_rays / through_images - 1.0).abs() < 0.05, "{through_rays} vs {through_images}");
 }
 
 /// Issue 6: a right-angle glass prism seen through one leg shows, by total internal reflection

@@ -21,12 +21,16 @@
 //!   `max_depth` is spent; the patch reached gets the ray's share of the cone, times the
 //!   colours met.
 //!
+//! Paths that first meet a planar mirror or pane and then a ray-cast object are ray-cast too,
+//! through the mirror as a *relay*: rays aimed at the objects' mirror images that hit the relay
+//! first and then meet an object count; relay paths that meet none are the mirror images'.
+//!
 //! Paths pass one carries (Heckbert's notation): L (D | S)* D, where each S run is a chain of
 //! mirror images and window transmissions of at most `mirror_depth` reflections, or a ray-cast
-//! chain starting at a ray-cast object. Paths it drops (documented limits): a chain longer than
-//! the depth, a mirror-image path through a ray-cast object (the object blocks it) and a
-//! ray-cast path whose first specular surface is an image-class one. Pass two carries only the
-//! eye's specular chain, E S* D, reading this solution where it meets a diffuse surface.
+//! chain meeting a ray-cast object. Paths it drops (documented limits): an image chain longer
+//! than the depth, a relay path through two image-class surfaces before an object, ray-cast
+//! paths beyond `max_depth`. Pass two carries only the eye's specular chain, E S* D, reading
+//! this solution where it meets a diffuse surface.
 
 use std::collections::BTreeMap;
 
@@ -97,6 +101,14 @@ pub struct RayObject {
     pub name: String,
     pub centre: DVec3,
     pub radius: f64,
+    /// A relay: an image-class surface (planar mirror, pane) sampled only for the paths that go
+    /// on to meet a real ray-cast object (receiver -> mirror -> sphere -> ...), which mirror
+    /// images cannot carry (the object blocks them); its other paths are the images'.
+    pub relay: bool,
+    /// Bounding spheres `(centre, radius)` whose cones of directions are sampled: the object's
+    /// own; for a relay, the real objects' mirror images in its plane (and, for a pane, the
+    /// objects themselves, seen through it), so that its rays aim at what they must reach.
+    pub targets: Vec<(DVec3, f64)>,
 }
 
 /// What pass one will simulate, and why: made before solving, printed by `radray info` and
@@ -280,9 +292,17 @@ impl Plan {
             )
         });
 
-        // Ray-cast objects.
+        // Ray-cast objects, then relays (image-class surfaces, for the chains that reach one).
         if settings.ray_cast {
-            for &s in &ray_surfaces {
+            let mut relays: Vec<u32> = plan.reflectors.iter().map(|r| mesh.polygons[r.polygon as usize].surface).collect();
+            if plan.windows {
+                relays.extend(panes.iter().copied());
+            }
+            relays.sort_unstable();
+            relays.dedup();
+            let real = ray_surfaces.len();
+            for (k, &s) in ray_surfaces.iter().chain(relays.iter().filter(|_| !ray_surfaces.is_empty())).enumerate() {
+                let relay = k >= real;
                 let tris: Vec<&radray_scene::Triangle> = scene.triangles.iter().filter(|t| t.surface == s).collect();
                 if tris.is_empty() {
                     continue;
@@ -296,7 +316,19 @@ impl Plan {
                 let centre = (lo + hi) * 0.5;
                 let radius = pts.iter().map(|p| (*p - centre).length()).fold(0.0, f64::max) * (1.0 + 1e-6) + mesh.diagonal * 1e-7;
                 plan.object_of_surface[s as usize] = plan.objects.len() as u32;
-                plan.objects.push(RayObject { surface: s, name: scene.surfaces[s as usize].name.clone(), centre, radius });
+                let targets = if relay {
+                    let real: Vec<(DVec3, f64)> = plan.objects.iter().filter(|o| !o.relay).map(|o| (o.centre, o.radius)).collect();
+                    let front = mesh.polygons.iter().find(|p| p.surface == s && p.face == Face::Front).expect("a relay has polygons");
+                    let (o, m) = (front.corners[0], front.normal);
+                    let mut t: Vec<(DVec3, f64)> = real.iter().map(|&(c, r)| (reflect_point(c, o, m), r)).collect();
+                    if matches!(kind_of(s), MaterialKind::ThinWindow { .. }) {
+                        t.extend(real.iter().copied());
+                    }
+                    t
+                } else {
+                    vec![(centre, radius)]
+                };
+                plan.objects.push(RayObject { surface: s, name: scene.surfaces[s as usize].name.clone(), centre, radius, relay, targets });
             }
         }
         plan.lines.push(if plan.objects.is_empty() {
@@ -306,8 +338,15 @@ impl Plan {
                 "ray-cast extended form factors: off (forced)".into()
             }
         } else {
-            let names: Vec<&str> = plan.objects.iter().map(|o| o.name.as_str()).collect();
-            format!("ray-cast extended form factors: on ({}; {} ray(s) per receiver point per object, depth {})", names.join(", "), settings.rays, settings.max_depth)
+            let names: Vec<&str> = plan.objects.iter().filter(|o| !o.relay).map(|o| o.name.as_str()).collect();
+            let relays: Vec<&str> = plan.objects.iter().filter(|o| o.relay).map(|o| o.name.as_str()).collect();
+            format!(
+                "ray-cast extended form factors: on ({}{}; {} ray(s) per receiver point per object, depth {})",
+                names.join(", "),
+                if relays.is_empty() { String::new() } else { format!(", and through {} on the way to them", relays.join(", ")) },
+                settings.rays,
+                settings.max_depth
+            )
         });
         plan
     }
@@ -696,59 +735,73 @@ fn unfolded_visibility(plan: &Plan, mesh: &Mesh, accel: &Accel, legs: &Legs, e: 
 /// `object` reach to `acc`.
 #[allow(clippy::too_many_arguments)]
 fn ray_cast(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, poly: &crate::mesh::Polygon, x: DVec3, n: DVec3, w: f64, o: u32, object: &RayObject, rng: &mut Rng, acc: &mut BTreeMap<u32, DVec3>, counters: &ExtendedCounters) {
-    let to_c = object.centre - x;
-    let dist = to_c.length();
-    if n.dot(to_c) <= -object.radius {
-        return;
-    }
     let rays = plan.settings.rays.max(1);
-    counters.ray_cast_paths.fetch_add(rays as u64, std::sync::atomic::Ordering::Relaxed);
     let own = poly.triangles;
-    let (axis, cos_max, inside_sphere) = if dist > object.radius {
-        (to_c / dist, (1.0 - (object.radius / dist).powi(2)).max(0.0).sqrt(), false)
-    } else {
-        (n, 0.0, true)
-    };
-    let solid = 2.0 * std::f64::consts::PI * (1.0 - cos_max);
-    let (t1, t2) = {
-        let (a, b) = radray_scene::optics::frame(axis.as_vec3());
-        (a.as_dvec3(), b.as_dvec3())
-    };
-    for r in 0..rays {
-        let (u1, u2) = ((r as f64 + rng.next_f64()) / rays as f64, rng.next_f64());
-        let (dir, weight) = if inside_sphere {
-            // Cosine-weighted hemisphere: each ray carries 1 / rays of the form factor.
-            let (sr, phi) = (u1.sqrt(), 2.0 * std::f64::consts::PI * u2);
-            let d = t1 * (sr * phi.cos()) + t2 * (sr * phi.sin()) + axis * (1.0 - u1).max(0.0).sqrt();
-            (d, 1.0 / rays as f64)
-        } else {
-            let cos_t = 1.0 - u1 * (1.0 - cos_max);
-            let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
-            let phi = 2.0 * std::f64::consts::PI * u2;
-            let d = axis * cos_t + (t1 * phi.cos() + t2 * phi.sin()) * sin_t;
-            let c = n.dot(d);
-            if c <= 0.0 {
+    // The cones to sample: one per target sphere in front of x; inside one, the hemisphere.
+    let cones: Vec<(DVec3, f64)> = object
+        .targets
+        .iter()
+        .filter(|&&(c, r)| n.dot(c - x) > -r)
+        .map(|&(c, r)| {
+            let d = (c - x).length();
+            if d > r {
+                ((c - x) / d, (1.0 - (r / d).powi(2)).max(0.0).sqrt())
+            } else {
+                (n, -2.0)
+            }
+        })
+        .collect();
+    let hemisphere = cones.iter().any(|c| c.1 < -1.0);
+    let cones = if hemisphere { vec![(n, -2.0)] } else { cones };
+    for (k, &(axis, cos_max)) in cones.iter().enumerate() {
+        counters.ray_cast_paths.fetch_add(rays as u64, std::sync::atomic::Ordering::Relaxed);
+        let solid = 2.0 * std::f64::consts::PI * (1.0 - cos_max);
+        let (t1, t2) = {
+            let (a, b) = radray_scene::optics::frame(axis.as_vec3());
+            (a.as_dvec3(), b.as_dvec3())
+        };
+        for r in 0..rays {
+            let (u1, u2) = ((r as f64 + rng.next_f64()) / rays as f64, rng.next_f64());
+            let (dir, weight) = if hemisphere {
+                // Cosine-weighted hemisphere: each ray carries 1 / rays of the form factor.
+                let (sr, phi) = (u1.sqrt(), 2.0 * std::f64::consts::PI * u2);
+                let d = t1 * (sr * phi.cos()) + t2 * (sr * phi.sin()) + axis * (1.0 - u1).max(0.0).sqrt();
+                (d, 1.0 / rays as f64)
+            } else {
+                let cos_t = 1.0 - u1 * (1.0 - cos_max);
+                let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+                let phi = 2.0 * std::f64::consts::PI * u2;
+                let d = axis * cos_t + (t1 * phi.cos() + t2 * phi.sin()) * sin_t;
+                let c = n.dot(d);
+                // Where cones overlap, a direction belongs to the first that holds it, so the
+                // union is counted once.
+                if c <= 0.0 || cones[..k].iter().any(|&(a, cm)| d.dot(a) >= cm) {
+                    continue;
+                }
+                (d, solid * c / (std::f64::consts::PI * rays as f64))
+            };
+            let origin = x.as_vec3();
+            let Some(hit) = accel.intersect(origin, dir.as_vec3(), f32::INFINITY, |t| t != own[0] && t != own[1]) else { continue };
+            if plan.object_of_surface[scene.triangles[hit.triangle as usize].surface as usize] != o {
                 continue;
             }
-            (d, solid * c / (std::f64::consts::PI * rays as f64))
-        };
-        let origin = x.as_vec3();
-        let Some(hit) = accel.intersect(origin, dir.as_vec3(), f32::INFINITY, |t| t != own[0] && t != own[1]) else { continue };
-        if plan.object_of_surface[scene.triangles[hit.triangle as usize].surface as usize] != o {
-            continue;
-        }
-        if let Some((j, colour)) = follow(plan, scene, mesh, accel, origin, dir.as_vec3(), hit, rng) {
-            *acc.entry(j).or_insert(DVec3::ZERO) += colour.as_dvec3() * (w * weight);
+            match follow(plan, scene, mesh, accel, origin, dir.as_vec3(), hit, rng) {
+                // A relay's path counts only if it met a real object: the rest are the images'.
+                Some((j, colour, met)) if met || !object.relay => *acc.entry(j).or_insert(DVec3::ZERO) += colour.as_dvec3() * (w * weight),
+                _ => {}
+            }
         }
     }
 }
 
 /// Follows a ray from its first (specular) hit through reflections and refractions to the
-/// first diffuse surface: that surface's patch and the colour the path picked up.
+/// first diffuse surface: that surface's patch, the colour the path picked up, and whether it
+/// met a real (not relay) ray-cast object on the way.
 #[allow(clippy::too_many_arguments)]
-fn follow(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, mut origin: Vec3, mut dir: Vec3, mut hit: radray_accel::Hit, rng: &mut Rng) -> Option<(u32, Vec3)> {
+fn follow(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, mut origin: Vec3, mut dir: Vec3, mut hit: radray_accel::Hit, rng: &mut Rng) -> Option<(u32, Vec3, bool)> {
     let eps = mesh.diagonal as f32 * 1e-5;
     let mut colour = Vec3::ONE;
+    let mut met = false;
     // Total internal reflections do not spend the depth (as in pass two); the event cap ends
     // every path.
     let mut bounces = 0;
@@ -758,6 +811,8 @@ fn follow(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, mut origin: Ve
         }
         let tri = &scene.triangles[hit.triangle as usize];
         let material = scene.material_of(tri);
+        let object = plan.object_of_surface[tri.surface as usize];
+        met |= object != u32::MAX && !plan.objects[object as usize].relay;
         let ng = tri.cross().normalize_or_zero();
         let face = if ng.dot(dir) < 0.0 { Face::Front } else { Face::Back };
         let nf = if face == Face::Front { ng } else { -ng };
@@ -768,7 +823,7 @@ fn follow(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, mut origin: Ve
                 return None;
             }
             let leaf = mesh.leaf_at(poly, mesh.polygons[poly as usize].uv_of(point.as_dvec3()));
-            return Some((mesh.elements[leaf as usize].patch, colour));
+            return Some((mesh.elements[leaf as usize].patch, colour, met));
         }
         let u = Vec2::new(rng.next_f64() as f32, rng.next_f64() as f32);
         let new_dir = match material.kind {

@@ -29,13 +29,19 @@ fn a_diffuse_scene_gets_the_classical_path() {
 fn each_specular_surface_gets_exactly_one_method() {
     let plan = plan_of(&scenes::cornell_mirror_glass(), ExtendedSettings::default());
     assert_eq!(plan.reflectors.len(), 1, "the mirror, by image");
-    assert_eq!(plan.objects.len(), 1, "the sphere, by ray casting");
-    assert_eq!(plan.objects[0].name, "glass_sphere");
+    let real: Vec<&str> = plan.objects.iter().filter(|o| !o.relay).map(|o| o.name.as_str()).collect();
+    let relays: Vec<&str> = plan.objects.iter().filter(|o| o.relay).map(|o| o.name.as_str()).collect();
+    assert_eq!(real, ["glass_sphere"], "the sphere, by ray casting");
+    // The mirror relays ray-cast paths on their way to the sphere, aimed at the sphere's image.
+    assert_eq!(relays, ["mirror"]);
+    assert_eq!(plan.objects[1].targets.len(), 1);
+    assert!((plan.objects[1].targets[0].0.x - (0.002 - plan.objects[0].centre.x)).abs() < 1e-4, "the sphere mirrored in the plane x = 1 mm");
     assert!(line(&plan, "mirror images").starts_with("mirror images: on (1 reflecting surface(s), 1 reflector face(s), 1 chain(s)"));
     // Forcing the mirror to ray casting moves it there, and out of the images.
     let plan = plan_of(&scenes::cornell_mirror_glass(), ExtendedSettings { mirror_method: MirrorMethod::RayCast, ..ExtendedSettings::default() });
     assert!(plan.reflectors.is_empty());
-    assert_eq!(plan.objects.len(), 2);
+    assert_eq!(plan.objects.iter().filter(|o| !o.relay).count(), 2);
+    assert!(plan.objects.iter().all(|o| !o.relay));
     // And every effect can be forced off.
     let off = ExtendedSettings { mirror_images: false, ray_cast: false, windows: false, translucency: false, ..ExtendedSettings::default() };
     let plan = plan_of(&scenes::window_room(), off);

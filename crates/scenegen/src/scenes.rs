@@ -55,6 +55,19 @@ pub fn cornell_mirror_glass() -> GltfBuilder {
     b
 }
 
+/// The Cornell box of [`cornell`] with [`cornell_mirror_glass`]'s mirror and no sphere: what the
+/// mirror-image method is checked on against ray casting, with nothing else specular.
+pub fn cornell_mirror() -> GltfBuilder {
+    let mut b = cornell_shell();
+    let white = 0;
+    short_block(&mut b, white);
+    tall_block(&mut b, white);
+    let mirror = b.material(MaterialDef::mirror("mirror", [0.9, 0.9, 0.9]));
+    b.quads("mirror", &[facing(mm([[1.0, 60.0, 80.0], [1.0, 60.0, 480.0], [1.0, 440.0, 480.0], [1.0, 440.0, 80.0]]), [0.3, 0.3, 0.3])], Some(mirror));
+    cornell_camera(&mut b);
+    b
+}
+
 /// A sphere of `segments` x `rings` quads (triangles at the poles), counter-clockwise seen from
 /// outside.
 pub fn uv_sphere(centre: [f32; 3], radius: f32, segments: u32, rings: u32) -> (Vec<[f32; 3]>, Vec<u32>) {
