@@ -201,11 +201,34 @@ proptest! {
             let sums: Vec<f64> = rows.iter().map(|r| r.iter().map(|x| x.1 as f64).sum()).collect();
             let mean = sums.iter().sum::<f64>() / sums.len() as f64;
             prop_assert!((mean - 1.0).abs() < 0.01, "{}: mean row sum {}", method.label(), mean);
-            // Energy: sum A B = sum A E / (1 - R) in a closed room of uniform reflectance.
+            // Energy: sum A B = sum A E / (1 - R) in a closed room of uniform reflectance. It
+            // needs reciprocity as well as closure, so elements must be integrated finely
+            // enough where they are as wide as the room (see the regression test below).
             s.renormalize = radray_radiosity::Renormalize::On;
+            s.formfactor.receiver_samples = 6;
             let sol = radray_radiosity::solve(&scene, &accel(&scene), &s, &NoProgress).unwrap();
             let ratio = energy_ratio(&sol, r as f64);
             prop_assert!((ratio - 1.0).abs() < 0.01, "{}: energy ratio {}", method.label(), ratio);
         }
+    }
+}
+
+/// The case proptest found (a 0.3 x 2.29 x 0.3 m shaft, reflectance 0.72): with 2x2 receiver
+/// points per element the energy came out 2.9% low for every method, because elements as wide
+/// as the shaft are poorly integrated next to its corners (the rows still close, by
+/// renormalisation, but reciprocity does not hold); at 6x6 points it balances (measured
+/// 0.9717, 0.9845, 0.9934, 1.0001 at 2, 3, 4 and 6 points for ray casting).
+#[test]
+fn regression_tall_narrow_shaft_conserves_energy_with_enough_receiver_points() {
+    let r = 0.71903545;
+    let scene = load(&random_enclosure([0.3, 2.287719, 0.3], None, r));
+    for method in Method::ALL {
+        let mut s = settings(method);
+        s.sizes = MeshSizes { patch: 0.15, element: 0.08 };
+        s.renormalize = radray_radiosity::Renormalize::On;
+        s.formfactor.receiver_samples = 6;
+        let sol = radray_radiosity::solve(&scene, &accel(&scene), &s, &NoProgress).unwrap();
+        let ratio = energy_ratio(&sol, r as f64);
+        assert!((ratio - 1.0).abs() < 0.01, "{}: energy ratio {ratio}", method.label());
     }
 }
