@@ -88,7 +88,8 @@ struct RenderArgs {
     #[arg(long)]
     camera: Option<String>,
     /// Layers and AOVs to write, comma-separated, from: combined, radiosity, specular, raytrace,
-    /// depth, normal, albedo, element [all]. Leaving out raytrace skips its separate render.
+    /// depth, normal, albedo, element [all; raytrace only where something is specular].
+    /// Leaving out raytrace skips its separate render.
     #[arg(long, value_delimiter = ',', value_enum)]
     layers: Option<Vec<Layer>>,
     /// Specular bounces at most along a camera path [8].
@@ -710,7 +711,13 @@ fn render(args: RenderArgs, log: &Log) -> Result<()> {
     let t = Instant::now();
     let view = radray_trace::View::new(&camera, args.width, height);
     let samples = (spp as f64).sqrt().ceil() as u32;
-    let layers: Vec<Layer> = args.layers.clone().unwrap_or_else(|| Layer::ALL.to_vec());
+    // By default every layer, but no ray tracing where nothing is specular: the raytrace
+    // layer is then left out unless asked for by name.
+    let specular = radray_trace::has_specular(&scene);
+    let layers: Vec<Layer> = args.layers.clone().unwrap_or_else(|| Layer::ALL.iter().copied().filter(|l| specular || *l != Layer::Raytrace).collect());
+    if args.layers.is_none() && !specular {
+        log.info("layers: raytrace left out (nothing specular to trace; --layers combined,raytrace,... asks for it)");
+    }
     let render_settings = radray_trace::RenderSettings {
         samples,
         edge_samples: (samples * 4).max(16),
