@@ -594,7 +594,15 @@ fn mirror_images(plan: &Plan, mesh: &Mesh, accel: &Accel, legs: &Legs, e: u32, n
     // patch whose bounding sphere is wholly outside one is not seen, with no clipping done.
     let a0 = &apertures[0];
     let a0_centre = a0.iter().copied().sum::<DVec3>() / a0.len() as f64;
-    let pyramids: Vec<Vec<(DVec3, f64)>> = recv
+    // Far from a virtual patch (beyond 8 element radii) the element is integrated at its
+    // centre alone: the form factor varies little across it there, and most virtual patches
+    // are that far (behind the mirror). The centre is the last entry.
+    let el = &mesh.elements[e as usize];
+    let centre = recv.iter().map(|(x, w)| *x * *w).sum::<DVec3>();
+    let radius = mesh.rect_corners(el.polygon, el.rect).iter().map(|c| (*c - centre).length()).fold(0.0, f64::max);
+    let mut points_and_centre: Vec<(DVec3, f64)> = recv.to_vec();
+    points_and_centre.push((centre, 1.0));
+    let pyramids: Vec<Vec<(DVec3, f64)>> = points_and_centre
         .iter()
         .map(|&(x, _)| {
             let mut planes = Vec::with_capacity(a0.len() + 1);
@@ -633,7 +641,11 @@ fn mirror_images(plan: &Plan, mesh: &Mesh, accel: &Accel, legs: &Legs, e: u32, n
         let vc = virtual_poly.iter().copied().sum::<DVec3>() / virtual_poly.len() as f64;
         let vr = virtual_poly.iter().map(|p| (*p - vc).length()).fold(0.0, f64::max);
         let mut total = 0.0;
-        for (k, &(x, w)) in recv.iter().enumerate() {
+        let far = (vc - centre).length() > 8.0 * radius + vr;
+        let quadrature = if far { &points_and_centre[recv.len()..] } else { &points_and_centre[..recv.len()] };
+        let first = if far { recv.len() } else { 0 };
+        for (i, &(x, w)) in quadrature.iter().enumerate() {
+            let k = first + i;
             if pyramids[k].iter().any(|&(pn, d)| pn.dot(vc) - d < -vr) {
                 continue;
             }
