@@ -192,7 +192,7 @@ fn mirror_images_and_ray_cast_form_factors_agree() {
     }
     println!("total through the mirror: images {through_images:.5}, ray cast {through_rays:.5}");
     assert!(through_images > 0.0);
-    // Measured 2.3% apart (256 rays per receiver point).
+    // Measured 0.2% apart (256 rays per receiver point).
     assert!((through_rays / through_images - 1.0).abs() < 0.05, "{through_rays} vs {through_images}");
 }
 
