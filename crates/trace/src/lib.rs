@@ -253,19 +253,15 @@ impl<'a> Tracer<'a> {
                 let mut sum = Vec3::ZERO;
                 for k in 0..rays {
                     let u = rng.next_2d();
-                    let d = match kind {
-                        MaterialKind::GlossyMetal { roughness } => match sample_ggx(n, -dir, roughness * roughness, u) {
-                            Some((d, g)) => {
-                                sum += branch(d, w * g, rng) / w.max(1e-12) * colour;
-                                continue;
-                            }
-                            None => continue,
-                        },
-                        _ => cone_direction(reflect(dir, n), if first { self.footprint } else { 0.0 }, k, rays, u),
+                    // A direction and its weight: the GGX lobe's, or the mirror direction's
+                    // cone (whose rays near grazing can point into the mirror: those see its
+                    // back, and count nothing).
+                    let sample = match kind {
+                        MaterialKind::GlossyMetal { roughness } => sample_ggx(n, -dir, roughness * roughness, u),
+                        _ => Some((cone_direction(reflect(dir, n), if first { self.footprint } else { 0.0 }, k, rays, u), 1.0)).filter(|(d, _)| d.dot(n) > 0.0),
                     };
-                    // Cone rays near grazing can point into the mirror: they see its back.
-                    if d.dot(n) > 0.0 {
-                        sum += branch(d, w, rng) / w.max(1e-12) * colour;
+                    if let Some((d, g)) = sample {
+                        sum += branch(d, w * g, rng) / w.max(1e-12) * colour;
                     }
                 }
                 sum / rays as f32
