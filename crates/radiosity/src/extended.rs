@@ -223,45 +223,8 @@ impl Plan {
                 skipped.push(name.clone());
             }
         }
-        // Chains of reflectors, breadth first, pruned by depth, energy and count.
-        let energy = |r: &Reflector| match r.pane_ior {
-            Some(ior) => thin_slab(1.0, ior).0,
-            None => r.colour.max_element(),
-        };
-        let mut frontier: Vec<(Vec<u32>, f32)> = (0..plan.reflectors.len() as u32).map(|i| (vec![i], energy(&plan.reflectors[i as usize]))).filter(|c| c.1 >= settings.energy_threshold).collect();
-        let mut dropped = 0usize;
-        for _depth in 0..settings.mirror_depth.max(1) {
-            let mut next = Vec::new();
-            for (chain, e) in &frontier {
-                if plan.chains.len() >= MAX_CHAINS {
-                    dropped += 1;
-                    continue;
-                }
-                plan.chains.push(chain.clone());
-                if (chain.len() as u32) >= settings.mirror_depth {
-                    continue;
-                }
-                let last = &plan.reflectors[*chain.last().unwrap() as usize];
-                for (k, r) in plan.reflectors.iter().enumerate() {
-                    if k as u32 == *chain.last().unwrap() {
-                        continue;
-                    }
-                    let e2 = e * energy(r);
-                    if e2 < settings.energy_threshold {
-                        continue;
-                    }
-                    if in_front(&r.corners, last.corners[0], last.normal, eps) && in_front(&last.corners, r.corners[0], r.normal, eps) {
-                        let mut c = chain.clone();
-                        c.push(k as u32);
-                        next.push((c, e2));
-                    }
-                }
-            }
-            frontier = next;
-            if frontier.is_empty() {
-                break;
-            }
-        }
+        let (chains, dropped) = chains(&plan.reflectors, settings, eps);
+        plan.chains = chains;
 
         plan.lines.push(match (panes.len(), settings.windows) {
             (0, _) => "window form factors: off (no thin window)".into(),
@@ -269,7 +232,9 @@ impl Plan {
             (n, false) => format!("window form factors: off (forced; {n} pane(s) block light in pass one)"),
         });
         let mirrors_in_scene = used.iter().filter(|k| matches!(k, MaterialKind::Mirror | MaterialKind::ThinWindow { .. })).count();
-        plan.lines.push(if plan.reflectors.is_empty() {
+        plan.lines.push(if !plan.reflectors.is_empty() && plan.chains.is_empty() {
+            format!("mirror images: off (mirror depth {} or every reflector below the energy threshold {})", settings.mirror_depth, settings.energy_threshold)
+        } else if plan.reflectors.is_empty() {
             if mirrors_in_scene == 0 {
                 "mirror images: off (no planar mirror or pane)".into()
             } else if !settings.mirror_images {
@@ -360,6 +325,48 @@ impl Plan {
     pub fn has_windows(&self) -> bool {
         self.windows
     }
+}
+
+/// The chains of reflectors a receiver may look through, breadth first: each reflector faces
+/// the next and is not the last one again, up to `mirror_depth` long, while the product of the
+/// reflectances (R' at normal incidence for panes) stays above the energy threshold, and at
+/// most [`MAX_CHAINS`] of them; also how many were dropped by that cap.
+fn chains(reflectors: &[Reflector], settings: &ExtendedSettings, eps: f64) -> (Vec<Vec<u32>>, usize) {
+    let energy = |r: &Reflector| match r.pane_ior {
+        Some(ior) => thin_slab(1.0, ior).0,
+        None => r.colour.max_element(),
+    };
+    let mut chains = Vec::new();
+    let mut dropped = 0usize;
+    let mut frontier: Vec<(Vec<u32>, f32)> = if settings.mirror_depth == 0 {
+        Vec::new()
+    } else {
+        (0..reflectors.len() as u32).map(|i| (vec![i], energy(&reflectors[i as usize]))).filter(|c| c.1 >= settings.energy_threshold).collect()
+    };
+    while !frontier.is_empty() {
+        let mut next = Vec::new();
+        for (chain, e) in frontier {
+            if chains.len() >= MAX_CHAINS {
+                dropped += 1;
+                continue;
+            }
+            let tail = *chain.last().expect("chains are never empty");
+            if (chain.len() as u32) < settings.mirror_depth {
+                let last = &reflectors[tail as usize];
+                for (k, r) in reflectors.iter().enumerate().filter(|&(k, _)| k as u32 != tail) {
+                    let e2 = e * energy(r);
+                    if e2 >= settings.energy_threshold && in_front(&r.corners, last.corners[0], last.normal, eps) && in_front(&last.corners, r.corners[0], r.normal, eps) {
+                        let mut c = chain.clone();
+                        c.push(k as u32);
+                        next.push((c, e2));
+                    }
+                }
+            }
+            chains.push(chain);
+        }
+        frontier = next;
+    }
+    (chains, dropped)
 }
 
 /// The share of light getting straight from `from` to `to`: 0 if an opaque surface is in the
