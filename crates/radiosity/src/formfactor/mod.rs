@@ -85,6 +85,19 @@ impl Counters {
     }
 }
 
+thread_local! {
+    /// Visibility rays this thread has cast since it last reported them to [`Counters`].
+    static RAYS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// Adds this thread's uncounted rays to `counters`.
+fn report_rays(counters: &Counters) {
+    let n = RAYS.with(|r| r.replace(0));
+    if n > 0 {
+        counters.rays.fetch_add(n, Ordering::Relaxed);
+    }
+}
+
 /// The triangles that might block a segment between two patches.
 pub struct Shaft {
     /// Sorted triangle ids.
@@ -125,7 +138,9 @@ impl Context<'_> {
     /// only the pair's own triangles left out: whatever else the segment between the two
     /// polygons hits is an occluder, and no per-triangle list lookup is paid.
     pub fn visibility(&self, shaft: &Shaft, candidates: &[u32], from: DVec3, to: DVec3) -> f64 {
-        self.counters.rays.fetch_add(1, Ordering::Relaxed);
+        // Counted per thread and added to the shared counter once per row: an atomic add per
+        // ray from every thread would contend for one cache line.
+        RAYS.with(|r| r.set(r.get() + 1));
         let own = shaft.own;
         let long = candidates.len() > 24;
         if self.plan.has_windows() && candidates.iter().any(|&t| self.plan.pane_ior[t as usize] > 0.0) {
@@ -334,6 +349,7 @@ pub fn compute_rows(ctx: &Context, elements: &[u32], renormalize: bool, progress
                             }
                         }
                     }
+                    report_rays(ctx.counters);
                     (k, row)
                 })
                 .collect::<Vec<_>>()
