@@ -378,6 +378,29 @@ pub fn transmittance(accel: &Accel, plan: &Plan, from: DVec3, to: DVec3) -> f64 
     accel.transmittance(from.as_vec3(), to.as_vec3(), |t, d| pane_pass(accel, plan, t, d)) as f64
 }
 
+/// What gets through the open segment `from` -> `to` past `candidates` (sorted ids of the
+/// triangles that could block it; `own`, the triangles of the polygons it joins, never do): 0
+/// if an opaque one is in the way, else the product of T'(theta) of the panes it crosses.
+/// A long list (a tessellated object in the shaft) is traced through the whole BVH with only
+/// `own` left out, which costs less than looking every candidate hit up in the list.
+pub(crate) fn segment_pass(accel: &Accel, plan: &Plan, candidates: &[u32], own: [u32; 4], from: DVec3, to: DVec3) -> f64 {
+    if candidates.is_empty() {
+        return 1.0;
+    }
+    let (a, b) = (from.as_vec3(), to.as_vec3());
+    let long = candidates.len() > 24;
+    if plan.windows && candidates.iter().any(|&t| plan.pane_ior[t as usize] > 0.0) {
+        let pass = |t: u32, d| if own.contains(&t) { 1.0 } else { pane_pass(accel, plan, t, d) };
+        return if long { accel.transmittance(a, b, pass) } else { accel.transmittance_among(a, b, candidates, pass) } as f64;
+    }
+    let blocked = if long { accel.occluded(a, b, |t| !own.contains(&t)) } else { accel.occluded_among(a, b, candidates) };
+    if blocked {
+        0.0
+    } else {
+        1.0
+    }
+}
+
 /// What one crossed triangle lets through.
 pub(crate) fn pane_pass(accel: &Accel, plan: &Plan, t: u32, d: Vec3) -> f32 {
     let ior = plan.pane_ior.get(t as usize).copied().unwrap_or(0.0);
@@ -517,16 +540,9 @@ impl Legs {
     /// What gets through the straight leg `from` -> `to` whose shaft is `shaft` (none: the
     /// whole scene).
     fn pass(&self, plan: &Plan, accel: &Accel, shaft: Option<&crate::formfactor::Shaft>, from: DVec3, to: DVec3) -> f64 {
-        let Some(shaft) = shaft else { return transmittance(accel, plan, from, to) };
-        if shaft.candidates.is_empty() {
-            return 1.0;
-        }
-        if plan.windows {
-            accel.transmittance_among(from.as_vec3(), to.as_vec3(), &shaft.candidates, |t, d| pane_pass(accel, plan, t, d)) as f64
-        } else if accel.occluded_among(from.as_vec3(), to.as_vec3(), &shaft.candidates) {
-            0.0
-        } else {
-            1.0
+        match shaft {
+            Some(shaft) => segment_pass(accel, plan, &shaft.candidates, shaft.own, from, to),
+            None => transmittance(accel, plan, from, to),
         }
     }
 }

@@ -132,27 +132,13 @@ impl Context<'_> {
     }
 
     /// How much of the segment between two points gets past `candidates` (sorted ids): 0 or 1,
-    /// or the product of T'(theta) of the panes it crosses (window form factors).
-    ///
-    /// A long list (a tessellated object in the shaft) is traced through the whole BVH with
-    /// only the pair's own triangles left out: whatever else the segment between the two
-    /// polygons hits is an occluder, and no per-triangle list lookup is paid.
+    /// or the product of T'(theta) of the panes it crosses (window form factors); see
+    /// [`crate::extended::segment_pass`].
     pub fn visibility(&self, shaft: &Shaft, candidates: &[u32], from: DVec3, to: DVec3) -> f64 {
         // Counted per thread and added to the shared counter once per row: an atomic add per
         // ray from every thread would contend for one cache line.
         RAYS.with(|r| r.set(r.get() + 1));
-        let own = shaft.own;
-        let long = candidates.len() > 24;
-        if self.plan.has_windows() && candidates.iter().any(|&t| self.plan.pane_ior[t as usize] > 0.0) {
-            let pass = |t: u32, d| if own.contains(&t) { 1.0 } else { crate::extended::pane_pass(self.accel, self.plan, t, d) };
-            return if long { self.accel.transmittance(from.as_vec3(), to.as_vec3(), pass) } else { self.accel.transmittance_among(from.as_vec3(), to.as_vec3(), candidates, pass) } as f64;
-        }
-        let blocked = if long { self.accel.occluded(from.as_vec3(), to.as_vec3(), |t| !own.contains(&t)) } else { self.accel.occluded_among(from.as_vec3(), to.as_vec3(), candidates) };
-        if blocked {
-            0.0
-        } else {
-            1.0
-        }
+        crate::extended::segment_pass(self.accel, self.plan, candidates, shaft.own, from, to)
     }
 
     /// The shaft's candidates that can block a segment from point `x` to the patch polygon
