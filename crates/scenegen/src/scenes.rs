@@ -47,10 +47,9 @@ pub fn cornell_mirror_glass() -> GltfBuilder {
     let white = 0;
     tall_block(&mut b, white);
     let glass = b.material(MaterialDef::glass("glass", 1.5));
-    let mirror = b.material(MaterialDef::mirror("mirror", [0.9, 0.9, 0.9]));
     let (positions, indices) = uv_sphere([0.186, 0.1, 0.169], 0.1, 32, 16);
     b.mesh("glass_sphere", positions, indices, Some(glass));
-    b.quads("mirror", &[facing(mm([[1.0, 60.0, 80.0], [1.0, 60.0, 480.0], [1.0, 440.0, 480.0], [1.0, 440.0, 80.0]]), [0.3, 0.3, 0.3])], Some(mirror));
+    green_wall_mirror(&mut b);
     cornell_camera(&mut b);
     b
 }
@@ -62,10 +61,15 @@ pub fn cornell_mirror() -> GltfBuilder {
     let white = 0;
     short_block(&mut b, white);
     tall_block(&mut b, white);
-    let mirror = b.material(MaterialDef::mirror("mirror", [0.9, 0.9, 0.9]));
-    b.quads("mirror", &[facing(mm([[1.0, 60.0, 80.0], [1.0, 60.0, 480.0], [1.0, 440.0, 480.0], [1.0, 440.0, 80.0]]), [0.3, 0.3, 0.3])], Some(mirror));
+    green_wall_mirror(&mut b);
     cornell_camera(&mut b);
     b
+}
+
+/// The mirror of reflectance 0.9 hung 1 mm in front of the Cornell box's green wall.
+fn green_wall_mirror(b: &mut GltfBuilder) {
+    let mirror = b.material(MaterialDef::mirror("mirror", [0.9, 0.9, 0.9]));
+    b.quads("mirror", &[facing(mm([[1.0, 60.0, 80.0], [1.0, 60.0, 480.0], [1.0, 440.0, 480.0], [1.0, 440.0, 80.0]]), [0.3, 0.3, 0.3])], Some(mirror));
 }
 
 /// A sphere of `segments` x `rings` quads (triangles at the poles), counter-clockwise seen from
