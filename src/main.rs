@@ -618,7 +618,7 @@ fn plan_text(scene: &Scene, settings: &Settings) -> String {
         settings.sizes.patch,
         if settings.refine.threshold > 0.0 { format!("to {} at threshold {}", settings.refine.min_element_size, settings.refine.threshold) } else { "off".to_string() },
     ));
-    lines.push(if radray_trace::has_specular(scene) {
+    lines.push(if scene.has_specular() {
         "  pass two: Whitted ray tracing from the camera through the specular surfaces".to_string()
     } else {
         "  pass two: camera rays read the radiosity; nothing specular to trace".to_string()
@@ -713,7 +713,7 @@ fn render(args: RenderArgs, log: &Log) -> Result<()> {
     let samples = (spp as f64).sqrt().ceil() as u32;
     // By default every layer, but no ray tracing where nothing is specular: the raytrace
     // layer is then left out unless asked for by name.
-    let specular = radray_trace::has_specular(&scene);
+    let specular = scene.has_specular();
     let layers: Vec<Layer> = args.layers.clone().unwrap_or_else(|| Layer::ALL.iter().copied().filter(|l| specular || *l != Layer::Raytrace).collect());
     if args.layers.is_none() && !specular {
         log.info("layers: raytrace left out (nothing specular to trace; --layers combined,raytrace,... asks for it)");
@@ -733,7 +733,7 @@ fn render(args: RenderArgs, log: &Log) -> Result<()> {
     if render_settings.max_depth > 64 {
         bail!("--max-depth {} must be at most 64", render_settings.max_depth);
     }
-    log.info(if radray_trace::has_specular(&scene) {
+    log.info(if specular {
         format!("pass two: Whitted ray tracing of the specular surfaces, depth {}, {} frustum ray(s) at the first specular bounce", render_settings.max_depth, render_settings.frustum_rays)
     } else {
         "pass two: camera rays read the radiosity only (no specular surface to trace)".to_string()

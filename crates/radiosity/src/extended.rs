@@ -156,7 +156,7 @@ impl Plan {
         let mut plan = Plan { settings: *settings, object_of_surface: vec![u32::MAX; scene.surfaces.len()], pane_ior: vec![0.0; scene.triangles.len()], ..Plan::default() };
         let kind_of = |s: u32| scene.materials[scene.surfaces[s as usize].material as usize].kind;
         let used: Vec<MaterialKind> = scene.surfaces.iter().map(|s| scene.materials[s.material as usize].kind).collect();
-        plan.any_specular = used.iter().any(|k| k.is_specular());
+        plan.any_specular = scene.has_specular();
         let eps = mesh.diagonal * 1e-9;
 
         // Translucency.

@@ -96,6 +96,12 @@ impl Scene {
         &self.materials[self.surfaces[triangle.surface as usize].material as usize]
     }
 
+    /// Whether any surface is specular (mirror, glossy metal, window, glass): what pass two
+    /// traces beyond the first hit and pass one's extended form factors carry.
+    pub fn has_specular(&self) -> bool {
+        self.surfaces.iter().any(|s| self.materials[s.material as usize].kind.is_specular())
+    }
+
     /// Whether any surface emits light.
     pub fn has_emitters(&self) -> bool {
         self.triangles.iter().any(|t| self.material_of(t).is_emitter())

@@ -318,11 +318,6 @@ fn texture_detail(scene: &Scene, solution: &RadiositySolution, hit: &Hit, elemen
     Vec3::select(mean.cmpgt(Vec3::ZERO), texel / mean.max(Vec3::splat(f32::MIN_POSITIVE)), Vec3::ONE)
 }
 
-/// Whether the scene has anything pass two traces beyond the first hit.
-pub fn has_specular(scene: &Scene) -> bool {
-    scene.surfaces.iter().any(|s| scene.materials[s.material as usize].kind.is_specular())
-}
-
 /// One pixel's result.
 struct Pixel {
     combined: Vec3,
