@@ -55,6 +55,22 @@ struct SpecularMeasure {
     diffuse_means: Vec3,
 }
 
+impl SpecularMeasure {
+    /// Issue 4's targets for the two-pass image: each channel's mean within 3%, relative RMSE
+    /// at most 10%.
+    fn assert_combined(&self) {
+        assert!((self.combined_means - Vec3::ONE).abs().max_element() <= 0.03, "combined means {:?}", self.combined_means);
+        assert!(self.combined_rmse <= 0.10, "combined relative RMSE {}", self.combined_rmse);
+    }
+
+    /// Issue 3's targets for pass one alone over the pixels whose first hit is diffuse: each
+    /// channel's mean within 3%, relative RMSE at most 8%.
+    fn assert_diffuse(&self) {
+        assert!((self.diffuse_means - Vec3::ONE).abs().max_element() <= 0.03, "diffuse means {:?}", self.diffuse_means);
+        assert!(self.diffuse_rmse <= 0.08, "radiosity relative RMSE on diffuse first hits {}", self.diffuse_rmse);
+    }
+}
+
 fn measure_specular(builder: &radray_scenegen::GltfBuilder, name: &str, reference: &str) -> SpecularMeasure {
     let scene = common::scene_from(builder, name);
     let reference = radray_image::exr_io::read_layer(&common::repo_path(reference), "").expect("reference EXR");
@@ -91,10 +107,8 @@ fn measure_specular(builder: &radray_scenegen::GltfBuilder, name: &str, referenc
 #[test]
 fn cornell_mirror_glass_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::cornell_mirror_glass(), "cornell-mirror-glass.glb", "reference/cornell-mirror-glass.exr");
-    assert!((m.combined_means - Vec3::ONE).abs().max_element() <= 0.03, "combined means {:?}", m.combined_means);
-    assert!(m.combined_rmse <= 0.10, "combined relative RMSE {}", m.combined_rmse);
-    assert!((m.diffuse_means - Vec3::ONE).abs().max_element() <= 0.03, "diffuse means {:?}", m.diffuse_means);
-    assert!(m.diffuse_rmse <= 0.08, "radiosity relative RMSE on diffuse first hits {}", m.diffuse_rmse);
+    m.assert_combined();
+    m.assert_diffuse();
 }
 
 /// Issues 3 and 4: a room lit only through a thin pane, the pane's own pixels included (the sky
@@ -104,10 +118,8 @@ fn window_room_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::window_room(), "window-room.glb", "reference/window-room.exr");
     assert!(m.all_rmse <= 0.10, "relative RMSE over every block {}", m.all_rmse);
     assert!((m.bright_ratio - Vec3::ONE).abs().max_element() <= 0.03, "the sky through the pane {:?}", m.bright_ratio);
-    assert!((m.combined_means - Vec3::ONE).abs().max_element() <= 0.03, "combined means {:?}", m.combined_means);
-    assert!(m.combined_rmse <= 0.10, "combined relative RMSE {}", m.combined_rmse);
-    assert!((m.diffuse_means - Vec3::ONE).abs().max_element() <= 0.03, "diffuse means {:?}", m.diffuse_means);
-    assert!(m.diffuse_rmse <= 0.08, "radiosity relative RMSE on diffuse first hits {}", m.diffuse_rmse);
+    m.assert_combined();
+    m.assert_diffuse();
 }
 
 /// Issue 3: a ceiling light above a translucent panel that hides it from the floor, against a
@@ -116,6 +128,5 @@ fn window_room_matches_mitsuba_reference() {
 #[test]
 fn translucent_screen_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::translucent_screen(), "translucent-screen.glb", "reference/translucent-screen.exr");
-    assert!((m.diffuse_means - Vec3::ONE).abs().max_element() <= 0.03, "means {:?}", m.diffuse_means);
-    assert!(m.diffuse_rmse <= 0.08, "relative RMSE {}", m.diffuse_rmse);
+    m.assert_diffuse();
 }

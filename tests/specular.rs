@@ -232,7 +232,7 @@ fn glass_prism_reflects_totally_at_its_hypotenuse() {
     let (bottom, bi) = cap(-1.0, false);
     b.mesh("prism_top", top, ti, Some(glass));
     b.mesh("prism_bottom", bottom, bi, Some(glass));
-    b.quads("panel", &[facing_x([[-2.0, -20.0, -20.0], [-2.0, -20.0, 20.0], [-2.0, 20.0, 20.0], [-2.0, 20.0, -20.0]])], Some(panel));
+    b.quads("panel", &[radray_scenegen::scenes::facing([[-2.0, -20.0, -20.0], [-2.0, -20.0, 20.0], [-2.0, 20.0, 20.0], [-2.0, 20.0, -20.0]], [0.0; 3])], Some(panel));
     camera(&mut b, [0.5, 0.0, 3.0], [0.0, 0.0, -1.0], 0.05);
     let scene = common::scene_from(&b, "prism.glb");
     let (frame, _) = common::render(&scene, &coarse(), 16, 16, &quick());
@@ -241,10 +241,6 @@ fn glass_prism_reflects_totally_at_its_hypotenuse() {
         assert!(p.is_finite());
         assert!((p.x / expected - 1.0).abs() < 0.01, "{} vs {expected}", p.x);
     }
-}
-
-fn facing_x(q: [[f32; 3]; 4]) -> [[f32; 3]; 4] {
-    radray_scenegen::scenes::facing(q, [0.0, 0.0, 0.0])
 }
 
 /// Issue 6: two facing mirrors (reflectance 0.9) in a lit room. Mirror images stop at the
