@@ -1,8 +1,8 @@
 //! Sampling helpers of pass two: cones of directions (the diffuse-to-specular frustum) and a
-//! small deterministic random stream; the GGX lobe and frames are `radray_scene::optics`'.
+//! small deterministic random stream (the GGX lobe is `radray_scene::optics::sample_ggx`).
 
 use glam::{Vec2, Vec3};
-pub use radray_scene::optics::{frame, sample_ggx};
+use radray_scene::optics::frame;
 
 /// A deterministic stream (splitmix64) per pixel sample: the same image at any thread count.
 pub struct Rng(u64);
@@ -44,6 +44,7 @@ pub fn cone_direction(axis: Vec3, half_angle: f32, k: u32, count: u32, u: Vec2) 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use radray_scene::optics::sample_ggx;
 
     #[test]
     fn frame_is_orthonormal() {
