@@ -1,5 +1,6 @@
-//! Deterministic random numbers and stratified points: every stream is seeded from the indices of
-//! what it samples (element, patch, pixel), so results are identical at any thread count.
+//! Deterministic random numbers and stratified points, for both passes: every stream is seeded
+//! from the indices of what it samples (element, patch, pixel), so results are identical at any
+//! thread count.
 
 use glam::DVec2;
 
@@ -26,6 +27,16 @@ impl Rng {
     /// Uniform in [0, 1).
     pub fn next_f64(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// Uniform in [0, 1), single precision (24 bits, so never rounded up to 1).
+    pub fn next_f32(&mut self) -> f32 {
+        (self.next_u64() >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+    }
+
+    /// A point uniform in the unit square, single precision.
+    pub fn next_2d(&mut self) -> glam::Vec2 {
+        glam::Vec2::new(self.next_f32(), self.next_f32())
     }
 }
 

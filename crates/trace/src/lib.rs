@@ -27,13 +27,14 @@ use glam::Vec3;
 use radray_accel::{Accel, Hit};
 use radray_image::Image;
 use radray_radiosity::mesh::Face;
+use radray_radiosity::sampling::Rng;
 use radray_radiosity::{Progress, RadiositySolution};
 use radray_scene::optics::{fresnel_dielectric, reflect, refract, sample_ggx, thin_slab};
 use radray_scene::{Camera, MaterialKind, Scene};
 use rayon::prelude::*;
 
 use lights::Emitters;
-use specular::{cone_direction, Rng};
+use specular::cone_direction;
 
 /// A camera and the image it makes.
 #[derive(Clone, Debug)]

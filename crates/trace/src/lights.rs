@@ -6,7 +6,7 @@ use radray_accel::Accel;
 use radray_scene::optics::thin_slab;
 use radray_scene::{MaterialKind, Scene};
 
-use crate::specular::Rng;
+use radray_radiosity::sampling::Rng;
 
 /// The emitting triangles and their cumulative areas.
 pub struct Emitters {

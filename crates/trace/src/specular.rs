@@ -1,30 +1,9 @@
-//! Sampling helpers of pass two: cones of directions (the diffuse-to-specular frustum) and a
-//! small deterministic random stream (the GGX lobe is `radray_scene::optics::sample_ggx`).
+//! Sampling helpers of pass two: cones of directions (the diffuse-to-specular frustum); the
+//! random streams are pass one's (`radray_radiosity::sampling::Rng`), the GGX lobe is
+//! `radray_scene::optics::sample_ggx`.
 
 use glam::{Vec2, Vec3};
 use radray_scene::optics::frame;
-
-/// A deterministic stream (splitmix64) per pixel sample: the same image at any thread count.
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(pixel: u64, sample: u64, salt: u64) -> Rng {
-        Rng(pixel.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ sample.wrapping_mul(0xD1B5_4A32_D192_ED03) ^ salt.wrapping_mul(0x94D0_49BB_1331_11EB))
-    }
-
-    pub fn next_f32(&mut self) -> f32 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 40) as f32 / (1u64 << 24) as f32
-    }
-
-    pub fn next_2d(&mut self) -> Vec2 {
-        Vec2::new(self.next_f32(), self.next_f32())
-    }
-}
 
 /// The `k`-th of `count` stratified directions within the cone of half-angle `half_angle`
 /// around `axis`, uniform in solid angle, jittered by `u`.
@@ -44,6 +23,7 @@ pub fn cone_direction(axis: Vec3, half_angle: f32, k: u32, count: u32, u: Vec2) 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use radray_radiosity::sampling::Rng;
     use radray_scene::optics::sample_ggx;
 
     #[test]
