@@ -212,3 +212,18 @@ fn reciprocity_holds_for_every_method() {
         assert!(fine_mean < 0.6 * mean && fine_worst < worst, "{}: more receiver points did not help: {fine_mean} {fine_worst}", method.label());
     }
 }
+
+#[test]
+fn analytic_rows_keep_exact_closure_with_far_pairs_at_the_centroid() {
+    // Small elements in an empty closed room: most element-patch pairs are beyond
+    // `FAR_RATIO` element diameters and are integrated at the centroid, the near ones at every
+    // receiver point. Each rule alone sums to exactly 1 at a point; the far share is scaled so
+    // that the mix does too (without the scaling the worst row here is 1.1% off).
+    let scene = load(&scenes::furnace(0.5, 1.0));
+    let (mesh, _, rows) = rows(&scene, &settings(Method::Analytic), MeshSizes { patch: 0.12, element: 0.02 });
+    let el = mesh.diagonal * 0.02 * std::f64::consts::SQRT_2;
+    assert!(mesh.diagonal * 0.3 > radray_radiosity::formfactor::ANALYTIC_FAR_RATIO * el, "the room is too small for far pairs");
+    let worst = rows.iter().map(|r| (r.iter().map(|x| x.1 as f64).sum::<f64>() - 1.0).abs()).fold(0.0, f64::max);
+    println!("analytic closure with far pairs: worst {worst:.2e} over {} elements", rows.len());
+    assert!(worst < 2e-5, "worst row sum off by {worst}");
+}

@@ -63,17 +63,70 @@ fn contour_integral(x: DVec3, n: DVec3, poly: &[DVec3]) -> f64 {
     (sum.abs() / (2.0 * std::f64::consts::PI)).min(1.0)
 }
 
+/// Element-to-patch pairs at least this many element diameters apart (centroid to the patch's
+/// bounding sphere) integrate the unoccluded form factor at the element's centroid alone.
+///
+/// Over a far element the point form factor is smooth: the one-point centroid rule's error is
+/// second order in diameter / distance, against the first-order scatter of a 2x2 jittered rule.
+/// The visibility, which is not smooth, is still sampled at every receiver point. This saves
+/// three of four contour integrals on most pairs.
+pub const FAR_RATIO: f64 = 6.0;
+
+/// The analytic row of element `e`.
+///
+/// Near patches are integrated at every receiver point, far ones at the centroid (see
+/// [`FAR_RATIO`]). Mixing the two rules would break closure, which each rule alone keeps exactly
+/// (a point's form factors to a closed room sum to 1): so the far patches are scaled to take
+/// what the near ones leave of the hemisphere. Their total becomes
+/// `sum_far F_c - sum_near (mean_k F_k - F_c)`, and a closed room's unoccluded row sums to 1
+/// again to rounding, whatever the mix.
 pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaft>]) -> Row {
     let (mut candidates, mut points) = (Vec::new(), Vec::new());
-    point_sampled_row(ctx, e, patch_i, shafts, |p| {
-        let fa = point_polygon_form_factor(p.x, p.n, p.corners);
-        if fa <= 0.0 {
-            return 0.0;
+    let mut far = Vec::new();
+    let (mut far_sum, mut defect) = (0.0f64, 0.0f64);
+    let mut row = point_sampled_row(ctx, e, patch_i, shafts, |pair| {
+        let mut visible_at = |p: &super::PointToPatch| {
+            ctx.point_candidates(p.shaft, p.x, p.corners, &mut candidates);
+            if candidates.is_empty() {
+                1.0
+            } else {
+                visible_fraction(ctx, p.shaft, &candidates, p.x, p.n, p.j, p.nj, e, p.k, &mut points)
+            }
+        };
+        let patch = &ctx.mesh.patches[pair.j as usize];
+        let patch_radius = patch.corners.iter().map(|c| (*c - patch.center).length()).fold(0.0, f64::max);
+        let distance = (pair.centroid - patch.center).length() - patch_radius;
+        let at_centroid = point_polygon_form_factor(pair.centroid, pair.n, pair.corners);
+        if distance >= FAR_RATIO * 2.0 * pair.radius {
+            if at_centroid <= 0.0 {
+                return 0.0;
+            }
+            far.push(pair.j);
+            far_sum += at_centroid;
+            let visible = if pair.shaft.candidates.is_empty() { 1.0 } else { pair.integrate(&mut visible_at) };
+            return at_centroid * visible;
         }
-        ctx.point_candidates(p.shaft, p.x, p.corners, &mut candidates);
-        let visible = if candidates.is_empty() { 1.0 } else { visible_fraction(ctx, p.shaft, &candidates, p.x, p.n, p.j, p.nj, e, p.k, &mut points) };
-        fa * visible
-    })
+        let mut unoccluded = 0.0;
+        let f = pair.integrate(|p| {
+            let fa = point_polygon_form_factor(p.x, p.n, p.corners);
+            if fa <= 0.0 {
+                return 0.0;
+            }
+            unoccluded += pair.recv[p.k as usize].1 * fa;
+            fa * visible_at(p)
+        });
+        defect += unoccluded - at_centroid;
+        f
+    });
+    if far_sum > 0.0 && defect != 0.0 {
+        let scale = (1.0 - defect / far_sum).max(0.0);
+        for entry in row.iter_mut() {
+            if far.binary_search(&entry.0).is_ok() {
+                entry.1 = (entry.1 as f64 * scale) as f32;
+            }
+        }
+    }
+    row
 }
 
 /// The kernel-weighted share of visibility rays from `x` that reach patch `j` unblocked (panes

@@ -28,7 +28,7 @@ use rayon::prelude::*;
 use crate::mesh::Mesh;
 use crate::sampling::{stratified, Rng};
 
-pub use analytic::point_polygon_form_factor;
+pub use analytic::{point_polygon_form_factor, FAR_RATIO as ANALYTIC_FAR_RATIO};
 pub use hemicube::HemicubeTables;
 
 /// How form factors are computed.
@@ -154,7 +154,7 @@ impl Context<'_> {
         // A long list (a finely tessellated object in the shaft) is left to the BVH whole:
         // culling it point by point would cost more than the rays.
         let rays = (self.settings.source_samples * self.settings.source_samples) as usize;
-        if rays * shaft.candidates.len() < 8 || shaft.candidates.len() > 64 {
+        if rays < 4 || rays * shaft.candidates.len() < 8 || shaft.candidates.len() > 64 {
             out.extend_from_slice(&shaft.candidates);
             return;
         }
@@ -263,6 +263,13 @@ pub fn source_points_into(mesh: &Mesh, j: u32, n: u32, e: u32, k: u32, out: &mut
     let [u0, v0, u1, v1] = mesh.uv_rect(patch.polygon, patch.rect);
     let mut rng = Rng::new(element_seed(mesh, e), ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
     out.clear();
+    if n == 1 {
+        // One point carries the whole area: no Jacobian to weigh it by (the common case, run
+        // for every receiver point of every occluded pair).
+        let (a, b) = (rng.next_f64(), rng.next_f64());
+        out.push((poly.point(u0 + a * (u1 - u0), v0 + b * (v1 - v0)), patch.area));
+        return;
+    }
     let inv = 1.0 / n as f64;
     let mut total = 0.0;
     for sj in 0..n {
@@ -449,14 +456,54 @@ pub(crate) struct PointToPatch<'a> {
     pub shaft: &'a Shaft,
 }
 
+/// One element facing one source patch: its receiver quadrature and what the point-sampled
+/// methods need to decide how finely to integrate.
+pub(crate) struct ElementToPatch<'a> {
+    /// Receiver points and their weights (summing to 1).
+    pub recv: &'a [(DVec3, f64)],
+    /// The element's area centroid and the radius of a sphere about it holding the element.
+    pub centroid: DVec3,
+    pub radius: f64,
+    pub n: DVec3,
+    pub j: u32,
+    pub corners: &'a [DVec3],
+    pub nj: DVec3,
+    pub shaft: &'a Shaft,
+}
+
+impl ElementToPatch<'_> {
+    /// Receiver point `k` of the element.
+    pub fn point(&self, k: usize) -> PointToPatch<'_> {
+        PointToPatch { k: k as u32, x: self.recv[k].0, n: self.n, j: self.j, corners: self.corners, nj: self.nj, shaft: self.shaft }
+    }
+
+    /// The quadrature over the receiver points of `at_point`.
+    pub fn integrate(&self, mut at_point: impl FnMut(&PointToPatch) -> f64) -> f64 {
+        (0..self.recv.len()).map(|k| self.recv[k].1 * at_point(&self.point(k))).sum()
+    }
+}
+
+/// The area centroid of a planar quad (a triangle where two corners coincide) and the radius of
+/// the sphere about it that holds the quad.
+fn centroid_and_radius(c: &[DVec3; 4]) -> (DVec3, f64) {
+    let (a1, a2) = ((c[1] - c[0]).cross(c[2] - c[0]).length(), (c[2] - c[0]).cross(c[3] - c[0]).length());
+    let centroid = if a1 + a2 > 0.0 {
+        ((c[0] + c[1] + c[2]) * a1 + (c[0] + c[2] + c[3]) * a2) / (3.0 * (a1 + a2))
+    } else {
+        (c[0] + c[1] + c[2] + c[3]) / 4.0
+    };
+    (centroid, c.iter().map(|p| (*p - centroid).length()).fold(0.0, f64::max))
+}
+
 /// The row of element `e` for the point-sampled methods (analytic, ray casting): for every patch
-/// that can face it, the quadrature over `e`'s receiver points of `at_point` (that point's form
-/// factor to the patch, visibility included).
-pub(crate) fn point_sampled_row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaft>], mut at_point: impl FnMut(&PointToPatch) -> f64) -> Row {
+/// that can face it, `pair`'s value (the element's form factor to the patch, visibility
+/// included).
+pub(crate) fn point_sampled_row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaft>], mut pair: impl FnMut(&ElementToPatch) -> f64) -> Row {
     let mesh = ctx.mesh;
     let el = &mesh.elements[e as usize];
     let n = mesh.polygons[el.polygon as usize].normal;
     let ce = mesh.rect_corners(el.polygon, el.rect);
+    let (centroid, radius) = centroid_and_radius(&ce);
     let recv = receiver_points(mesh, e, ctx.settings.receiver_samples, SALT_RECEIVER);
     let mut acc = Vec::new();
     for j in 0..mesh.patches.len() as u32 {
@@ -467,7 +514,7 @@ pub(crate) fn point_sampled_row(ctx: &Context, e: u32, patch_i: u32, shafts: &mu
         let nj = mesh.polygons[patch.polygon as usize].normal;
         let corners = patch_polygon(&patch.corners);
         let shaft = shaft_for(ctx, shafts, patch_i, j);
-        let f: f64 = recv.iter().enumerate().map(|(k, &(x, w))| w * at_point(&PointToPatch { k: k as u32, x, n, j, corners: &corners, nj, shaft })).sum();
+        let f = pair(&ElementToPatch { recv: &recv, centroid, radius, n, j, corners: &corners, nj, shaft });
         acc.push((j, f));
     }
     sparse(&acc)

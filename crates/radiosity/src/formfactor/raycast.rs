@@ -24,7 +24,7 @@ pub const NEAR_FIELD: f64 = 16.0;
 pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaft>]) -> Row {
     let mesh = ctx.mesh;
     let mut candidates = Vec::new();
-    point_sampled_row(ctx, e, patch_i, shafts, |p| {
+    point_sampled_row(ctx, e, patch_i, shafts, |pair| pair.integrate(|p| {
         let (x, n, nj, j, k) = (p.x, p.n, p.nj, p.j, p.k);
         let patch = &mesh.patches[j as usize];
         let poly = &mesh.polygons[patch.polygon as usize];
@@ -67,7 +67,7 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
             }
         }
         f
-    })
+    }))
 }
 
 /// Source cells per axis for a receiver at `x`: the base count, or enough that the spacing is
