@@ -50,6 +50,7 @@ pub struct BuildStats {
 struct Segment {
     origin: Vec3A,
     dir: Vec3A,
+    end: Vec3A,
     ray: WatertightRay,
     tmin: f32,
     tmax: f32,
@@ -67,6 +68,8 @@ pub struct Accel {
     tris: Vec<[Vec3A; 3]>,
     /// The triangles as given, in world space.
     world: Vec<[Vec3; 3]>,
+    /// Each normalised triangle's plane: unit normal and offset (zero normal when degenerate).
+    planes: Vec<(Vec3A, f32)>,
     origin: Vec3,
     scale: f32,
     pub stats: BuildStats,
@@ -99,9 +102,16 @@ impl Accel {
             let b2 = obvhs::bvh2::builder::build_bvh2_from_tris(&obvhs_tris, BvhBuildParams::fast_build(), &mut build_time);
             (cw, b2)
         };
+        let planes = tris
+            .iter()
+            .map(|t| {
+                let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
+                (n, n.dot(t[0]))
+            })
+            .collect();
         let ordered_ids: Vec<u32> = cwbvh.primitive_indices.clone();
         let ordered = ordered_ids.iter().map(|&i| tris[i as usize]).collect();
-        Accel { cwbvh, bvh2, ordered, ordered_ids, tris, world: triangles.to_vec(), origin, scale, stats: BuildStats { triangles: triangles.len(), build_time } }
+        Accel { cwbvh, bvh2, ordered, ordered_ids, tris, world: triangles.to_vec(), planes, origin, scale, stats: BuildStats { triangles: triangles.len(), build_time } }
     }
 
     fn to_local(&self, p: Vec3) -> Vec3A {
@@ -165,7 +175,7 @@ impl Accel {
         let world_dir = Vec3::from(seg.dir);
         let mut product = 1.0f32;
         for &c in candidates {
-            if matches!(seg.ray.intersect(&self.tris[c as usize]), Some((t, _)) if t > seg.tmin && t < seg.tmax) {
+            if self.crosses(&seg, c) {
                 product *= pass(c, world_dir);
                 if !(product > 0.0) {
                     return 0.0;
@@ -190,7 +200,20 @@ impl Accel {
             return self.occluded(from, to, |t| candidates.binary_search(&t).is_ok());
         }
         let Some(seg) = self.segment(from, to) else { return false };
-        candidates.iter().any(|&c| matches!(seg.ray.intersect(&self.tris[c as usize]), Some((t, _)) if t > seg.tmin && t < seg.tmax))
+        candidates.iter().any(|&c| self.crosses(&seg, c))
+    }
+
+    /// Whether `seg` crosses triangle `c`. Most candidates of a shaft lie wholly to one side of
+    /// the segment's ends, so their plane rejects them before the watertight test: ends more than
+    /// 1e-3 (about 1e-6 of the scene) to the same side cannot cross it, whatever the rounding.
+    #[inline]
+    fn crosses(&self, seg: &Segment, c: u32) -> bool {
+        let (n, d) = self.planes[c as usize];
+        let (da, db) = (n.dot(seg.origin) - d, n.dot(seg.end) - d);
+        if (da > 1e-3 && db > 1e-3) || (da < -1e-3 && db < -1e-3) {
+            return false;
+        }
+        matches!(seg.ray.intersect(&self.tris[c as usize]), Some((t, _)) if t > seg.tmin && t < seg.tmax)
     }
 
     /// The open segment from `from` to `to` in traced coordinates, or `None` if it is empty.
@@ -204,7 +227,7 @@ impl Accel {
             return None;
         }
         let dir = d / len;
-        Some(Segment { origin, dir, ray: WatertightRay::new(origin, dir), tmin: len * 1e-6, tmax: len * (1.0 - 1e-6) })
+        Some(Segment { origin, dir, end: origin + d, ray: WatertightRay::new(origin, dir), tmin: len * 1e-6, tmax: len * (1.0 - 1e-6) })
     }
 
     /// The closest hit along the world-space ray `origin + t * direction` (`direction` unit) with
