@@ -105,6 +105,17 @@ impl Polygon {
             let u = if v < 1.0 { (wb / (1.0 - v)).clamp(0.0, 1.0) } else { 0.5 };
             return DVec2::new(u, v);
         }
+        let (du, dv) = (c1 - c0, c3 - c0);
+        if (c2 - c1 - dv).length_squared() <= 1e-24 * dv.length_squared().max(du.length_squared()) {
+            // A parallelogram (every merged rectangle): the map is affine, one solve is exact.
+            let d = p - c0;
+            let (a, b, c) = (du.dot(du), du.dot(dv), dv.dot(dv));
+            let (ru, rv) = (du.dot(d), dv.dot(d));
+            let det = a * c - b * b;
+            if det.abs() >= 1e-300 {
+                return DVec2::new((c * ru - b * rv) / det, (a * rv - b * ru) / det).clamp(DVec2::ZERO, DVec2::ONE);
+            }
+        }
         // Quad: Newton's method on the bilinear map, projected into the plane.
         let mut uv = DVec2::splat(0.5);
         for _ in 0..12 {
