@@ -199,18 +199,43 @@ impl Accel {
         if candidates.len() > 24 {
             return self.occluded(from, to, |t| candidates.binary_search(&t).is_ok());
         }
-        let Some(seg) = self.segment(from, to) else { return false };
-        candidates.iter().any(|&c| self.crosses(&seg, c))
+        // The exact test's ray is set up only once a candidate's plane separates the ends: most
+        // segments of a shaft pass every candidate's plane on one side.
+        let (a, b) = (self.to_local(from), self.to_local(to));
+        let mut seg = None;
+        for &c in candidates {
+            if !self.straddles(a, b, c) {
+                continue;
+            }
+            let seg = match &seg {
+                Some(s) => s,
+                None => match self.segment(from, to) {
+                    Some(s) => seg.insert(s),
+                    None => return false,
+                },
+            };
+            if self.crosses(seg, c) {
+                return true;
+            }
+        }
+        false
     }
 
-    /// Whether `seg` crosses triangle `c`. Most candidates of a shaft lie wholly to one side of
-    /// the segment's ends, so their plane rejects them before the watertight test: ends more than
-    /// 1e-3 (about 1e-6 of the scene) to the same side cannot cross it, whatever the rounding.
+    /// Whether the local points `a` and `b` are not both more than 1e-3 (about 1e-6 of the scene)
+    /// to the same side of triangle `c`'s plane: otherwise the segment between cannot cross it,
+    /// whatever the rounding.
+    #[inline]
+    fn straddles(&self, a: Vec3A, b: Vec3A, c: u32) -> bool {
+        let (n, d) = self.planes[c as usize];
+        let (da, db) = (n.dot(a) - d, n.dot(b) - d);
+        !((da > 1e-3 && db > 1e-3) || (da < -1e-3 && db < -1e-3))
+    }
+
+    /// Whether `seg` crosses triangle `c`: most candidates of a shaft are rejected by their plane
+    /// ([`Accel::straddles`]) before the watertight test.
     #[inline]
     fn crosses(&self, seg: &Segment, c: u32) -> bool {
-        let (n, d) = self.planes[c as usize];
-        let (da, db) = (n.dot(seg.origin) - d, n.dot(seg.end) - d);
-        if (da > 1e-3 && db > 1e-3) || (da < -1e-3 && db < -1e-3) {
+        if !self.straddles(seg.origin, seg.end, c) {
             return false;
         }
         matches!(seg.ray.intersect(&self.tris[c as usize]), Some((t, _)) if t > seg.tmin && t < seg.tmax)

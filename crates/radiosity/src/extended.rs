@@ -701,7 +701,7 @@ fn mirror_images(plan: &Plan, mesh: &Mesh, accel: &Accel, legs: &Legs, e: u32, n
 #[allow(clippy::too_many_arguments)]
 fn unfolded_visibility(plan: &Plan, mesh: &Mesh, accel: &Accel, legs: &Legs, e: u32, k: u32, x: DVec3, n: DVec3, j: u32, nv: DVec3, chain: &[u32], refl: &[&Reflector], source_samples: u32, points: &mut Vec<(DVec3, f64)>, counters: &ExtendedCounters) -> f64 {
     for samples in [source_samples.max(1), 4] {
-        source_points_into(mesh, j, samples, e, k ^ 0x8000_0000, points);
+        source_points_into(mesh, j, samples, crate::formfactor::element_seed(mesh, e), k ^ 0x8000_0000, points);
         let (mut seen, mut total) = (0.0, 0.0);
         'sample: for &(y, area) in points.iter() {
             // The virtual image of y.

@@ -114,13 +114,14 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
     let (mut candidates, mut points) = (Vec::new(), Vec::new());
     let mut far = Vec::new();
     let (mut far_sum, mut defect) = (0.0f64, 0.0f64);
+    let seed = super::element_seed(ctx.mesh, e);
     let mut row = point_sampled_row(ctx, e, patch_i, shafts, |pair| {
         let mut visible_at = |p: &super::PointToPatch| {
             ctx.point_candidates(p.shaft, p.x, p.corners, &mut candidates);
             if candidates.is_empty() {
                 1.0
             } else {
-                visible_fraction(ctx, p.shaft, &candidates, p.x, p.n, p.j, p.nj, e, p.k, &mut points)
+                visible_fraction(ctx, p.shaft, &candidates, p.x, p.n, p.j, p.nj, seed, p.k, &mut points)
             }
         };
         let patch = &ctx.mesh.patches[pair.j as usize];
@@ -168,10 +169,10 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
 /// finer grid is tried; if that finds none either, the sliver counts as unseen, a bias of at
 /// most that sliver's tiny form factor and never a leak.
 #[allow(clippy::too_many_arguments)]
-fn visible_fraction(ctx: &Context, shaft: &Shaft, candidates: &[u32], x: DVec3, n: DVec3, j: u32, nj: DVec3, e: u32, k: u32, points: &mut Vec<(DVec3, f64)>) -> f64 {
+fn visible_fraction(ctx: &Context, shaft: &Shaft, candidates: &[u32], x: DVec3, n: DVec3, j: u32, nj: DVec3, seed: u64, k: u32, points: &mut Vec<(DVec3, f64)>) -> f64 {
     for samples in [ctx.settings.source_samples, 8.max(ctx.settings.source_samples * 2)] {
         let (mut seen, mut total) = (0.0, 0.0);
-        source_points_into(ctx.mesh, j, samples, e, k, points);
+        source_points_into(ctx.mesh, j, samples, seed, k, points);
         for &(y, area) in points.iter() {
             let weight = kernel(x, n, y, nj).0 * area;
             if weight <= 0.0 {

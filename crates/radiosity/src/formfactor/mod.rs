@@ -255,13 +255,14 @@ pub fn receiver_points(mesh: &Mesh, e: u32, n: u32, salt: u64) -> Vec<(DVec3, f6
     }
 }
 
-/// Source quadrature of patch `j` for receiver point `k` of element `e`: points and their areas
-/// (summing to the patch's area), written into `out`.
-pub fn source_points_into(mesh: &Mesh, j: u32, n: u32, e: u32, k: u32, out: &mut Vec<(DVec3, f64)>) {
+/// Source quadrature of patch `j` for receiver point `k` of the element whose
+/// [`element_seed`] is `seed`: points and their areas (summing to the patch's area), written
+/// into `out`.
+pub fn source_points_into(mesh: &Mesh, j: u32, n: u32, seed: u64, k: u32, out: &mut Vec<(DVec3, f64)>) {
     let patch = &mesh.patches[j as usize];
     let poly = &mesh.polygons[patch.polygon as usize];
     let [u0, v0, u1, v1] = mesh.uv_rect(patch.polygon, patch.rect);
-    let mut rng = Rng::new(element_seed(mesh, e), ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
+    let mut rng = Rng::new(seed, ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
     out.clear();
     if n == 1 {
         // One point carries the whole area: no Jacobian to weigh it by (the common case, run
