@@ -740,7 +740,8 @@ fn render(args: RenderArgs, log: &Log) -> Result<()> {
     });
     let bar = progress::Bar::new(log.quiet);
     let frame = radray_trace::render(&scene, &accel, &solution, &view, &render_settings, &bar);
-    log.info(format!("render: {}x{} at {} spp in {:.3} s", args.width, height, samples * samples, t.elapsed().as_secs_f64()));
+    let corners = if frame.corner_pixels() > 0 { format!(" ({:.0}% of pixels from shared corners: plain surface across the pixel)", 100.0 * frame.corner_pixels() as f64 / (args.width * height) as f64) } else { String::new() };
+    log.info(format!("render: {}x{} at {} spp in {:.3} s{corners}", args.width, height, samples * samples, t.elapsed().as_secs_f64()));
     write_frame(&args.output, &frame, &layers, args.exposure)?;
     let names: Vec<&str> = layers.iter().map(Layer::name).collect();
     log.info(format!("wrote {} (layers {}) with PNG previews beside it", args.output.display(), names.join(", ")));

@@ -140,6 +140,15 @@ pub struct Frame {
     pub emitter: Vec<bool>,
     /// Whether the centre ray's first hit is a specular surface.
     pub specular_hit: Vec<bool>,
+    /// Whether the pixel was shaded from its shared corners rather than sampled.
+    pub from_corners: Vec<bool>,
+}
+
+impl Frame {
+    /// How many pixels were shaded from their shared corners.
+    pub fn corner_pixels(&self) -> usize {
+        self.from_corners.iter().filter(|&&c| c).count()
+    }
 }
 
 /// How diffuse hits are shaded.
@@ -291,6 +300,25 @@ impl<'a> Tracer<'a> {
         }
     }
 
+    /// The polygon and face of a hit whose radiance is pass one's smooth radiosity alone (a
+    /// diffuse, untextured surface): where all of a pixel's corners and its centre see the same
+    /// one, the pixel is shaded from its corners (see [`render`]).
+    fn plain(&self, s: &SurfaceHit) -> Option<(u32, Face)> {
+        if s.material.kind.is_specular() || s.material.base_color_texture.is_some() {
+            return None;
+        }
+        let poly = self.solution.mesh.triangle_polygons[s.hit.triangle as usize][(s.face == Face::Back) as usize];
+        (poly != u32::MAX).then_some((poly, s.face))
+    }
+
+    /// A corner of the pixel grid: its plain surface and the radiance there, if it sees one.
+    fn corner(&self, origin: Vec3, dir: Vec3) -> Option<Corner> {
+        let s = self.first_hit(origin, dir, u32::MAX)?;
+        let surface = self.plain(&s)?;
+        let radiance = self.diffuse(&s, Shading::Radiosity, &mut Rng::new(0, 0, 0));
+        Some(Corner { surface, radiance })
+    }
+
     /// One camera ray: its combined, radiosity and (if asked) raytrace radiance.
     fn camera_sample(&self, origin: Vec3, dir: Vec3, rng: &mut Rng) -> Sample {
         let Some(s) = self.first_hit(origin, dir, u32::MAX) else { return Sample::default() };
@@ -319,6 +347,13 @@ fn texture_detail(scene: &Scene, solution: &RadiositySolution, hit: &Hit, elemen
     Vec3::select(mean.cmpgt(Vec3::ZERO), texel / mean.max(Vec3::splat(f32::MIN_POSITIVE)), Vec3::ONE)
 }
 
+/// A pixel-grid corner that sees a plain surface ([`Tracer::plain`]).
+#[derive(Clone, Copy)]
+struct Corner {
+    surface: (u32, Face),
+    radiance: Vec3,
+}
+
 /// One pixel's result.
 struct Pixel {
     combined: Vec3,
@@ -330,6 +365,7 @@ struct Pixel {
     element: f32,
     emitter: bool,
     specular_hit: bool,
+    from_corners: bool,
 }
 
 /// Renders the scene from `view`: pass two over the pass-one `solution`.
@@ -344,11 +380,26 @@ pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: 
         footprint: 0.5 * view.pixel_angle(),
         eps: scene.diagonal().max(f32::MIN_POSITIVE) * 1e-5,
     };
+    // Shared corners: a pixel whose four corners and centre see the same plain surface is the
+    // mean of its corners' radiance (smooth radiosity varies bilinearly across an element, so
+    // over a pixel the corner mean is its box-filtered value to second order) and traces no
+    // samples. Two rays a pixel instead of ten; edges, specular surfaces, textures and the
+    // raytrace layer's shadows still take every sample. Constant elements (not smooth) do not
+    // vary smoothly, so they are always sampled.
+    let corners: Option<Vec<Option<Corner>>> = (settings.smooth && !settings.raytrace).then(|| {
+        (0..=h)
+            .into_par_iter()
+            .flat_map_iter(|y| {
+                let tracer = &tracer;
+                (0..=w).map(move |x| tracer.corner(view.position, view.direction(x as f32, y as f32)))
+            })
+            .collect()
+    });
     progress.start("render", h as u64);
     let rows: Vec<Vec<Pixel>> = (0..h)
         .into_par_iter()
         .map(|y| {
-            let row = (0..w).map(|x| pixel(&tracer, view, x, y)).collect();
+            let row = (0..w).map(|x| pixel(&tracer, view, x, y, corners.as_deref())).collect();
             progress.advance(1);
             row
         })
@@ -367,6 +418,7 @@ pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: 
         element: vec![-1.0; w * h],
         emitter: vec![false; w * h],
         specular_hit: vec![false; w * h],
+        from_corners: vec![false; w * h],
     };
     for (y, row) in rows.into_iter().enumerate() {
         for (x, p) in row.into_iter().enumerate() {
@@ -383,12 +435,23 @@ pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: 
             frame.element[i] = p.element;
             frame.emitter[i] = p.emitter;
             frame.specular_hit[i] = p.specular_hit;
+            frame.from_corners[i] = p.from_corners;
         }
     }
     frame
 }
 
-fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize) -> Pixel {
+fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Option<Corner>]>) -> Pixel {
+    let dir = view.direction(x as f32 + 0.5, y as f32 + 0.5);
+    let centre = tracer.first_hit(view.position, dir, u32::MAX);
+    let aovs = centre_aovs(tracer, centre.as_ref());
+    if let (Some(corners), Some(surface)) = (corners, centre.as_ref().and_then(|s| tracer.plain(s))) {
+        let at = |cx: usize, cy: usize| corners[cy * (view.width + 1) + cx].filter(|c| c.surface == surface);
+        if let (Some(a), Some(b), Some(c), Some(d)) = (at(x, y), at(x + 1, y), at(x, y + 1), at(x + 1, y + 1)) {
+            let radiance = (a.radiance + b.radiance + c.radiance + d.radiance) * 0.25;
+            return Pixel { combined: radiance, radiosity: radiance, from_corners: true, ..aovs.pixel() };
+        }
+    }
     let pixel = (y * view.width + x) as u64;
     let strat = |n: u32, salt: u64| -> (Sample, usize, usize) {
         let mut sum = Sample::default();
@@ -419,9 +482,28 @@ fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize) -> Pixel {
         count += c2;
     }
     let inv = 1.0 / count as f32;
-    let dir = view.direction(x as f32 + 0.5, y as f32 + 0.5);
-    let centre = tracer.first_hit(view.position, dir, u32::MAX);
-    let (depth, normal, albedo, element, specular_hit, centre_emitter) = match &centre {
+    Pixel { combined: sum.combined * inv, radiosity: sum.radiosity * inv, raytrace: sum.raytrace * inv, emitter: emitters > 0 || aovs.centre_emitter, ..aovs.pixel() }
+}
+
+/// What a pixel's centre ray sees: the AOVs.
+struct Aovs {
+    depth: f32,
+    normal: Vec3,
+    albedo: Vec3,
+    element: f32,
+    specular_hit: bool,
+    centre_emitter: bool,
+}
+
+impl Aovs {
+    /// A pixel with these AOVs and no radiance yet.
+    fn pixel(&self) -> Pixel {
+        Pixel { combined: Vec3::ZERO, radiosity: Vec3::ZERO, raytrace: Vec3::ZERO, depth: self.depth, normal: self.normal, albedo: self.albedo, element: self.element, emitter: self.centre_emitter, specular_hit: self.specular_hit, from_corners: false }
+    }
+}
+
+fn centre_aovs(tracer: &Tracer, centre: Option<&SurfaceHit>) -> Aovs {
+    match centre {
         Some(s) => {
             let element = tracer.solution.at(s.hit.triangle, s.point, s.face, false).map(|p| p.element);
             let albedo = if s.material.kind.is_specular() {
@@ -429,19 +511,15 @@ fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize) -> Pixel {
             } else {
                 element.map(|e| tracer.solution.mesh.elements[e as usize].reflectance).unwrap_or(Vec3::ZERO)
             };
-            (s.hit.t, s.normal, albedo, element.map(|e| e as f32).unwrap_or(-1.0), s.material.kind.is_specular(), s.face == Face::Front && s.material.is_emitter())
+            Aovs {
+                depth: s.hit.t,
+                normal: s.normal,
+                albedo,
+                element: element.map(|e| e as f32).unwrap_or(-1.0),
+                specular_hit: s.material.kind.is_specular(),
+                centre_emitter: s.face == Face::Front && s.material.is_emitter(),
+            }
         }
-        None => (f32::INFINITY, Vec3::ZERO, Vec3::ZERO, -1.0, false, false),
-    };
-    Pixel {
-        combined: sum.combined * inv,
-        radiosity: sum.radiosity * inv,
-        raytrace: sum.raytrace * inv,
-        depth,
-        normal,
-        albedo,
-        element,
-        emitter: emitters > 0 || centre_emitter,
-        specular_hit,
+        None => Aovs { depth: f32::INFINITY, normal: Vec3::ZERO, albedo: Vec3::ZERO, element: -1.0, specular_hit: false, centre_emitter: false },
     }
 }
