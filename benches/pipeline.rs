@@ -186,7 +186,12 @@ fn bench_solve_and_frame(c: &mut Criterion) {
     g.sample_size(10);
     for (w, name) in [(256, "256x256"), (512, "512x512")] {
         let view = radray_trace::View::new(&scene.cameras[0], w, w);
-        g.bench_function(format!("frame {name}, 9 spp"), |b| b.iter(|| radray_trace::render(&scene, &accel, &solution, &view, &radray_trace::RenderSettings::default(), &NoProgress)));
+        // As `radray render` does for a scene with nothing specular: no raytrace layer, so
+        // plain pixels are shaded from shared corners.
+        let diffuse = radray_trace::RenderSettings { raytrace: false, ..Default::default() };
+        g.bench_function(format!("frame {name}, 9 spp"), |b| b.iter(|| radray_trace::render(&scene, &accel, &solution, &view, &diffuse, &NoProgress)));
+        let sampled = radray_trace::RenderSettings::default();
+        g.bench_function(format!("frame {name}, 9 spp, every pixel sampled (raytrace layer on)"), |b| b.iter(|| radray_trace::render(&scene, &accel, &solution, &view, &sampled, &NoProgress)));
     }
     g.finish();
 }
