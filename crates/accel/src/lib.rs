@@ -214,7 +214,7 @@ impl Accel {
                     None => return false,
                 },
             };
-            if self.crosses(seg, c) {
+            if self.hits(seg, c) {
                 return true;
             }
         }
@@ -235,9 +235,12 @@ impl Accel {
     /// ([`Accel::straddles`]) before the watertight test.
     #[inline]
     fn crosses(&self, seg: &Segment, c: u32) -> bool {
-        if !self.straddles(seg.origin, seg.end, c) {
-            return false;
-        }
+        self.straddles(seg.origin, seg.end, c) && self.hits(seg, c)
+    }
+
+    /// The watertight test of `seg` against triangle `c`.
+    #[inline]
+    fn hits(&self, seg: &Segment, c: u32) -> bool {
         matches!(seg.ray.intersect(&self.tris[c as usize]), Some((t, _)) if t > seg.tmin && t < seg.tmax)
     }
 

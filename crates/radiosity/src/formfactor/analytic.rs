@@ -117,11 +117,11 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
     let seed = super::element_seed(ctx.mesh, e);
     let mut row = point_sampled_row(ctx, e, patch_i, shafts, |pair| {
         let mut visible_at = |p: &super::PointToPatch| {
-            ctx.point_candidates(p.shaft, p.x, p.corners, &mut candidates);
+            ctx.point_candidates(p.pair.shaft, p.x, p.pair.corners, &mut candidates);
             if candidates.is_empty() {
                 1.0
             } else {
-                visible_fraction(ctx, p.shaft, &candidates, p.x, p.n, p.j, p.nj, seed, p.k, &mut points)
+                visible_fraction(ctx, p.pair.shaft, &candidates, p.x, p.pair.n, p.pair.j, p.pair.nj, seed, p.k, &mut points)
             }
         };
         let patch = &ctx.mesh.patches[pair.j as usize];
@@ -139,7 +139,7 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
         }
         let mut unoccluded = 0.0;
         let f = pair.integrate(|p| {
-            let fa = point_polygon_form_factor(p.x, p.n, p.corners);
+            let fa = point_polygon_form_factor(p.x, p.pair.n, p.pair.corners);
             if fa <= 0.0 {
                 return 0.0;
             }

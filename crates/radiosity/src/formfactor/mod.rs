@@ -448,13 +448,7 @@ pub(crate) struct PointToPatch<'a> {
     /// Index of the receiver point within its element.
     pub k: u32,
     pub x: DVec3,
-    /// The receiver's unit normal.
-    pub n: DVec3,
-    pub j: u32,
-    /// The patch's corners as a polygon, and its unit normal.
-    pub corners: &'a [DVec3],
-    pub nj: DVec3,
-    pub shaft: &'a Shaft,
+    pub pair: &'a ElementToPatch<'a>,
 }
 
 /// One element facing one source patch: its receiver quadrature and what the point-sampled
@@ -465,8 +459,10 @@ pub(crate) struct ElementToPatch<'a> {
     /// The element's area centroid and the radius of a sphere about it holding the element.
     pub centroid: DVec3,
     pub radius: f64,
+    /// The receiver's unit normal.
     pub n: DVec3,
     pub j: u32,
+    /// The patch's corners as a polygon, and its unit normal.
     pub corners: &'a [DVec3],
     pub nj: DVec3,
     pub shaft: &'a Shaft,
@@ -475,7 +471,7 @@ pub(crate) struct ElementToPatch<'a> {
 impl ElementToPatch<'_> {
     /// Receiver point `k` of the element.
     pub fn point(&self, k: usize) -> PointToPatch<'_> {
-        PointToPatch { k: k as u32, x: self.recv[k].0, n: self.n, j: self.j, corners: self.corners, nj: self.nj, shaft: self.shaft }
+        PointToPatch { k: k as u32, x: self.recv[k].0, pair: self }
     }
 
     /// The quadrature over the receiver points of `at_point`.

@@ -25,11 +25,11 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
     let mesh = ctx.mesh;
     let mut candidates = Vec::new();
     point_sampled_row(ctx, e, patch_i, shafts, |pair| pair.integrate(|p| {
-        let (x, n, nj, j, k) = (p.x, p.n, p.nj, p.j, p.k);
+        let (x, n, nj, j, k) = (p.x, p.pair.n, p.pair.nj, p.pair.j, p.k);
         let patch = &mesh.patches[j as usize];
         let poly = &mesh.polygons[patch.polygon as usize];
         let [u0, v0, u1, v1] = mesh.uv_rect(patch.polygon, patch.rect);
-        ctx.point_candidates(p.shaft, x, p.corners, &mut candidates);
+        ctx.point_candidates(p.pair.shaft, x, p.pair.corners, &mut candidates);
         let cells = source_samples_near(x, &patch.corners, patch.center, nj, ctx.settings.source_samples);
         let mut rng = Rng::new(super::element_seed(mesh, e), ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
         let step = 1.0 / cells as f64;
@@ -62,7 +62,7 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
                     0.0
                 };
                 if contribution > 0.0 {
-                    f += contribution * if candidates.is_empty() { 1.0 } else { ctx.visibility(p.shaft, &candidates, x, y) };
+                    f += contribution * if candidates.is_empty() { 1.0 } else { ctx.visibility(p.pair.shaft, &candidates, x, y) };
                 }
             }
         }
