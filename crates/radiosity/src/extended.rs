@@ -853,10 +853,7 @@ fn follow(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, mut origin: Ve
         let nf = if face == Face::Front { ng } else { -ng };
         let point = origin + dir * hit.t;
         if !material.kind.is_specular() {
-            let poly = mesh.triangle_polygons[hit.triangle as usize][(face == Face::Back) as usize];
-            if poly == u32::MAX {
-                return None;
-            }
+            let poly = mesh.polygon_of(hit.triangle, face)?;
             let leaf = mesh.leaf_at(poly, mesh.polygons[poly as usize].uv_of(point.as_dvec3()));
             return Some((mesh.elements[leaf as usize].patch, colour, met));
         }

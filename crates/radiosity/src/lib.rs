@@ -232,10 +232,7 @@ impl RadiositySolution {
     /// The solution at `point` on input triangle `triangle`, seen from the side of its `face`;
     /// `None` for a black back face. `smooth` interpolates vertex values, else the element's own.
     pub fn at(&self, triangle: u32, point: Vec3, face: Face, smooth: bool) -> Option<SurfacePoint> {
-        let poly = self.mesh.triangle_polygons[triangle as usize][(face == Face::Back) as usize];
-        if poly == u32::MAX {
-            return None;
-        }
+        let poly = self.mesh.polygon_of(triangle, face)?;
         Some(self.at_uv(poly, self.mesh.polygons[poly as usize].uv_of(point.as_dvec3()), smooth))
     }
 

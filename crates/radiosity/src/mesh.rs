@@ -335,6 +335,13 @@ impl Mesh {
         (0..self.elements.len() as u32).filter(|&e| self.elements[e as usize].children.is_none()).collect()
     }
 
+    /// The polygon that input triangle `triangle` belongs to on the side of `face`, or `None`
+    /// where that side has none (a black back face).
+    pub fn polygon_of(&self, triangle: u32, face: Face) -> Option<u32> {
+        let poly = self.triangle_polygons[triangle as usize][(face == Face::Back) as usize];
+        (poly != u32::MAX).then_some(poly)
+    }
+
     /// The rectangle of an element or patch in (u, v) parameters.
     pub fn uv_rect(&self, polygon: u32, rect: [u32; 4]) -> [f64; 4] {
         let [lu, lv] = self.polygons[polygon as usize].lattice();

@@ -307,8 +307,7 @@ impl<'a> Tracer<'a> {
         if s.material.kind.is_specular() || s.material.base_color_texture.is_some() {
             return None;
         }
-        let poly = self.solution.mesh.triangle_polygons[s.hit.triangle as usize][(s.face == Face::Back) as usize];
-        (poly != u32::MAX).then_some((poly, s.face))
+        Some((self.solution.mesh.polygon_of(s.hit.triangle, s.face)?, s.face))
     }
 
     /// A corner of the pixel grid: its plain surface and the radiance there, if it sees one.
