@@ -848,6 +848,7 @@ fn compare(args: CompareArgs) -> Result<()> {
     out!("max abs error:          {:.5}", c.max_abs_error);
     out!("values off by > 5%:     {:.2}%", c.fraction_over_5_percent * 100.0);
     out!("mean LDR-FLIP:          {flip:.4}");
+    out!("pixels differing:       {} of {} (bit for bit)", c.differing_pixels, test.pixels.len());
     if let Some(path) = &args.diff {
         let mean = reference.mean().dot(glam::Vec3::new(0.2126, 0.7152, 0.0722));
         let picture = radray_image::metrics::difference_image(&test, &reference, 0.1 * mean.max(1e-12));

@@ -21,6 +21,9 @@ pub struct Comparison {
     /// Share of compared values (pixels x channels) off by more than 5% of the reference's mean.
     pub fraction_over_5_percent: f32,
     pub compared: usize,
+    /// Pixels (of the whole images, masks and blocks aside) whose value differs at all, bit for
+    /// bit: 0 means the images are identical.
+    pub differing_pixels: usize,
 }
 
 /// Compares `test` with `reference` on `block x block` averages, using only blocks all of whose
@@ -89,6 +92,7 @@ pub fn compare(test: &Image, reference: &Image, block: usize, include: Option<&[
         max_abs_error: max_abs,
         fraction_over_5_percent: over as f32 / (3.0 * n) as f32,
         compared: pairs.len(),
+        differing_pixels: test.pixels.iter().zip(&reference.pixels).filter(|(t, r)| t.to_array().map(f32::to_bits) != r.to_array().map(f32::to_bits)).count(),
     })
 }
 
