@@ -6,7 +6,7 @@ mod common;
 
 use glam::Vec3;
 use radray_radiosity::extended::MirrorMethod;
-use radray_scene::optics::thin_slab;
+use radray_optics::thin_slab;
 use radray_scenegen::{CameraDef, GltfBuilder, MaterialDef};
 use radray_trace::RenderSettings;
 

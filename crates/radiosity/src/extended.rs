@@ -36,13 +36,13 @@ use std::collections::BTreeMap;
 
 use glam::{DVec3, Vec2, Vec3};
 use radray_accel::Accel;
-use radray_scene::optics::{fresnel_dielectric, reflect, refract, sample_ggx, thin_slab};
+use radray_optics::sampling::{cosine_hemisphere, uniform_cone};
+use radray_optics::{reflect, scatter, thin_slab, Rng};
 use radray_scene::{MaterialKind, Scene};
 use rayon::prelude::*;
 
 use crate::formfactor::{kernel, point_polygon_form_factor, receiver_points, source_points_into};
 use crate::mesh::{Face, Mesh};
-use crate::sampling::Rng;
 
 /// An element's extended form factors: (source patch, RGB factor), the specular colours folded in.
 pub type ExtRow = Vec<(u32, Vec3)>;
@@ -791,22 +791,13 @@ fn ray_cast(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, poly: &crate
     for (k, &(axis, cos_max)) in cones.iter().enumerate() {
         counters.ray_cast_paths.fetch_add(rays as u64, std::sync::atomic::Ordering::Relaxed);
         let solid = 2.0 * std::f64::consts::PI * (1.0 - cos_max);
-        let (t1, t2) = {
-            let (a, b) = radray_scene::optics::frame(axis.as_vec3());
-            (a.as_dvec3(), b.as_dvec3())
-        };
         for r in 0..rays {
             let (u1, u2) = ((r as f64 + rng.next_f64()) / rays as f64, rng.next_f64());
             let (dir, weight) = if hemisphere {
                 // Cosine-weighted hemisphere: each ray carries 1 / rays of the form factor.
-                let (sr, phi) = (u1.sqrt(), 2.0 * std::f64::consts::PI * u2);
-                let d = t1 * (sr * phi.cos()) + t2 * (sr * phi.sin()) + axis * (1.0 - u1).max(0.0).sqrt();
-                (d, 1.0 / rays as f64)
+                (cosine_hemisphere(axis, u1, u2), 1.0 / rays as f64)
             } else {
-                let cos_t = 1.0 - u1 * (1.0 - cos_max);
-                let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
-                let phi = 2.0 * std::f64::consts::PI * u2;
-                let d = axis * cos_t + (t1 * phi.cos() + t2 * phi.sin()) * sin_t;
+                let d = uniform_cone(axis, cos_max, u1, u2);
                 let c = n.dot(d);
                 // Where cones overlap, a direction belongs to the first that holds it, so the
                 // union is counted once.
@@ -858,48 +849,12 @@ fn follow(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, mut origin: Ve
             return Some((mesh.elements[leaf as usize].patch, colour, met));
         }
         let u = Vec2::new(rng.next_f64() as f32, rng.next_f64() as f32);
-        let new_dir = match material.kind {
-            MaterialKind::Mirror => {
-                if face == Face::Back && !material.double_sided {
-                    return None;
-                }
-                colour *= material.base_color;
-                reflect(dir, nf)
-            }
-            MaterialKind::GlossyMetal { roughness } => {
-                if face == Face::Back && !material.double_sided {
-                    return None;
-                }
-                let (d, g) = sample_ggx(nf, -dir, roughness * roughness, u)?;
-                colour *= material.base_color * g;
-                d
-            }
-            MaterialKind::ThinWindow { ior } => {
-                let (r, _) = thin_slab(dir.dot(nf), ior);
-                if u.x < r {
-                    reflect(dir, nf)
-                } else {
-                    dir
-                }
-            }
-            MaterialKind::Glass { ior } => {
-                let eta = if face == Face::Front { 1.0 / ior } else { ior };
-                let f = fresnel_dielectric(-dir.dot(nf), 1.0 / eta);
-                match refract(dir, nf, eta) {
-                    Some(t) if u.x >= f => t,
-                    Some(_) => reflect(dir, nf),
-                    None => {
-                        bounces -= 1;
-                        reflect(dir, nf)
-                    }
-                }
-            }
-            _ => return None,
-        };
+        let (new_dir, weight, spends_depth) = scatter(material, face, dir, nf).pick(u)?;
+        colour *= weight;
         if colour.max_element() <= 0.0 {
             return None;
         }
-        bounces += 1;
+        bounces += spends_depth as u32;
         dir = new_dir;
         origin = point + nf * if dir.dot(nf) > 0.0 { eps } else { -eps };
         let skip = hit.triangle;

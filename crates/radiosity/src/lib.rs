@@ -19,7 +19,6 @@ pub mod formfactor;
 pub mod mesh;
 pub mod persist;
 pub mod report;
-pub mod sampling;
 pub mod solve;
 
 use std::time::{Duration, Instant};

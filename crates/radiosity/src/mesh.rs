@@ -19,13 +19,7 @@ use radray_scene::{MaterialKind, Scene};
 /// The most quadtree levels an element may be refined below its starting size.
 pub const MAX_LEVEL: u32 = 8;
 
-/// Which face of a surface: the front is the one its counter-clockwise winding faces.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Face {
-    Front,
-    Back,
-}
+pub use radray_scene::Face;
 
 /// One face of one planar polygon of the input: the unit that carries patches and elements.
 #[derive(Clone, Debug)]

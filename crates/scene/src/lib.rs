@@ -12,7 +12,6 @@ mod diagnose;
 mod error;
 mod load;
 mod material;
-pub mod optics;
 mod texture;
 
 pub use camera::Camera;
@@ -22,6 +21,15 @@ pub use material::{Material, MaterialKind};
 pub use texture::Texture;
 
 use glam::{Vec2, Vec3};
+
+/// Which face of a surface: the front is the one its counter-clockwise winding faces
+/// (../shared/SCENES.md, "sides").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Face {
+    Front,
+    Back,
+}
 
 /// One world-space triangle of the scene, counter-clockwise seen from its front face.
 #[derive(Clone, Copy, Debug)]

@@ -8,7 +8,8 @@
 //! recursion stops at a depth or when a branch's weight falls below a cutoff. Where a camera
 //! path first leaves a specular surface it gathers through a small frustum (a cone of rays: the
 //! pixel's footprint for a mirror, the GGX lobe for a glossy metal), so reflections of the
-//! radiosity mesh are smooth (`specular.rs`).
+//! radiosity mesh are smooth. What each specular kind does is `radray_optics::scatter`, the model
+//! pass one's extended form factors use too.
 //!
 //! Light is counted once: pass one carries every path from the lights to the diffuse surfaces,
 //! through specular surfaces included (Heckbert: L (D|S)* D); pass two adds only the eye's
@@ -21,20 +22,17 @@
 //! id). The tracer sees radiosity only through [`radray_radiosity::RadiositySolution`].
 
 mod lights;
-pub mod specular;
 
 use glam::Vec3;
 use radray_accel::{Accel, Hit};
 use radray_image::Image;
-use radray_radiosity::mesh::Face;
-use radray_radiosity::sampling::Rng;
+use radray_optics::sampling::cone_direction;
+use radray_optics::{scatter, Rng, Scatter};
 use radray_radiosity::{Progress, RadiositySolution};
-use radray_scene::optics::{fresnel_dielectric, reflect, refract, sample_ggx, thin_slab};
-use radray_scene::{Camera, MaterialKind, Scene};
+use radray_scene::{Camera, Face, Scene};
 use rayon::prelude::*;
 
 use lights::Emitters;
-use specular::cone_direction;
 
 /// A camera and the image it makes.
 #[derive(Clone, Debug)]
@@ -238,8 +236,7 @@ impl<'a> Tracer<'a> {
     /// a frustum of rays is gathered.
     #[allow(clippy::too_many_arguments)]
     fn scatter(&self, s: &SurfaceHit, dir: Vec3, depth: Depth, weight: f32, shading: Shading, first: bool, rng: &mut Rng) -> Vec3 {
-        let kind = s.material.kind;
-        if !kind.is_specular() || depth.bounces >= self.settings.max_depth || depth.events >= 8 * self.settings.max_depth.max(1) {
+        if !s.material.kind.is_specular() || depth.bounces >= self.settings.max_depth || depth.events >= 8 * self.settings.max_depth.max(1) {
             return Vec3::ZERO;
         }
         let next = Depth { bounces: depth.bounces + 1, events: depth.events + 1 };
@@ -252,12 +249,9 @@ impl<'a> Tracer<'a> {
             }
             self.radiance(off(d), d, tri, next, w * weight, shading, rng) * w
         };
-        match kind {
-            MaterialKind::Mirror | MaterialKind::GlossyMetal { .. } => {
-                if s.face == Face::Back && !s.material.double_sided {
-                    return Vec3::ZERO;
-                }
-                let colour = s.material.base_color;
+        let event = scatter(s.material, s.face, dir, n);
+        match event {
+            Scatter::Mirror { colour, .. } | Scatter::Glossy { colour, .. } => {
                 let w = colour.max_element();
                 let rays = if first { self.settings.frustum_rays.max(1) } else { 1 };
                 let mut sum = Vec3::ZERO;
@@ -266,9 +260,9 @@ impl<'a> Tracer<'a> {
                     // A direction and its weight: the GGX lobe's, or the mirror direction's
                     // cone (whose rays near grazing can point into the mirror: those see its
                     // back, and count nothing).
-                    let sample = match kind {
-                        MaterialKind::GlossyMetal { roughness } => sample_ggx(n, -dir, roughness * roughness, u),
-                        _ => Some((cone_direction(reflect(dir, n), if first { self.footprint } else { 0.0 }, k, rays, u), 1.0)).filter(|(d, _)| d.dot(n) > 0.0),
+                    let sample = match event {
+                        Scatter::Mirror { dir: mirrored, .. } => Some((cone_direction(mirrored, if first { self.footprint } else { 0.0 }, k, rays, u), 1.0)).filter(|(d, _)| d.dot(n) > 0.0),
+                        _ => event.sample_lobe(u),
                     };
                     if let Some((d, g)) = sample {
                         sum += branch(d, w * g, rng) / w.max(1e-12) * colour;
@@ -276,27 +270,10 @@ impl<'a> Tracer<'a> {
                 }
                 sum / rays as f32
             }
-            MaterialKind::ThinWindow { ior } => {
-                let (r, t) = thin_slab(dir.dot(n), ior);
-                branch(reflect(dir, n), r, rng) + branch(dir, t, rng)
-            }
-            MaterialKind::Glass { ior } => {
-                // The front face looks out of the glass.
-                let eta = if s.face == Face::Front { 1.0 / ior } else { ior };
-                let cos_i = -dir.dot(n);
-                let f = fresnel_dielectric(cos_i, 1.0 / eta);
-                match refract(dir, n, eta).filter(|_| f < 1.0) {
-                    Some(t) => branch(reflect(dir, n), f, rng) + branch(t, 1.0 - f, rng),
-                    // Total internal reflection loses nothing and does not branch, so it does
-                    // not spend the depth (light trapped in faceted glass bounces many times);
-                    // the event cap still ends every path.
-                    None => {
-                        let d = reflect(dir, n);
-                        self.radiance(off(d), d, tri, Depth { bounces: depth.bounces, events: depth.events + 1 }, weight, shading, rng)
-                    }
-                }
-            }
-            _ => Vec3::ZERO,
+            Scatter::Split { reflected, transmitted, reflectance, transmittance } => branch(reflected, reflectance, rng) + branch(transmitted, transmittance, rng),
+            // Lossless and unbranched: the depth is not spent, the event cap still counts.
+            Scatter::TotalInternal { dir: d } => self.radiance(off(d), d, tri, Depth { bounces: depth.bounces, events: depth.events + 1 }, weight, shading, rng),
+            Scatter::Absorbed => Vec3::ZERO,
         }
     }
 

@@ -3,10 +3,10 @@
 
 use glam::Vec3;
 use radray_accel::Accel;
-use radray_scene::optics::thin_slab;
+use radray_optics::thin_slab;
 use radray_scene::{MaterialKind, Scene};
 
-use radray_radiosity::sampling::Rng;
+use radray_optics::Rng;
 
 /// The emitting triangles and their cumulative areas.
 pub struct Emitters {

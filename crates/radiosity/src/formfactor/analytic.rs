@@ -194,7 +194,7 @@ mod tests {
 
     #[test]
     fn angle_matches_libm_atan2_to_a_few_ulp() {
-        let mut rng = crate::sampling::Rng::new(7, 0, 0);
+        let mut rng = radray_optics::Rng::new(7, 0, 0);
         let mut worst = 0.0f64;
         let mut check = |y: f64, x: f64| {
             let (fast, exact) = (angle(y, x), y.atan2(x));

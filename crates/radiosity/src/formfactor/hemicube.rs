@@ -7,7 +7,7 @@
 use glam::{DVec2, DVec3};
 
 use super::{patch_polygon, point_polygon_form_factor, receiver_points, sparse, Context, Row, SALT_RECEIVER};
-use crate::sampling::Rng;
+use radray_optics::Rng;
 
 /// Exact delta form factors of a hemicube's pixels at one resolution.
 pub struct HemicubeTables {

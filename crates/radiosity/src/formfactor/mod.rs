@@ -26,7 +26,7 @@ use radray_accel::Accel;
 use rayon::prelude::*;
 
 use crate::mesh::Mesh;
-use crate::sampling::{stratified, Rng};
+use radray_optics::{stratified, Rng};
 
 pub use analytic::{point_polygon_form_factor, FAR_RATIO as ANALYTIC_FAR_RATIO};
 pub use hemicube::HemicubeTables;

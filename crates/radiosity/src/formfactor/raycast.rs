@@ -13,7 +13,7 @@
 use glam::DVec3;
 
 use super::{patch_polygon, point_polygon_form_factor, point_sampled_row, Context, Row, Shaft};
-use crate::sampling::Rng;
+use radray_optics::Rng;
 
 /// The most source cells per axis that nearness asks for.
 pub const MAX_SOURCE_SAMPLES: u32 = 16;

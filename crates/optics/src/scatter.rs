@@ -1,0 +1,135 @@
+//! The specular scattering model of both passes: what a mirror, a glossy metal, a thin pane or
+//! glass does to a ray that meets it (Whitted 1980 for the perfect kinds; Fresnel's equations
+//! for glass; the thin slab's summed internal bounces for panes; GGX for glossy metals).
+//!
+//! Pass two follows every branch of a [`Scatter`], weighted; pass one follows one, chosen by
+//! [`Scatter::pick`] with probability equal to its weight, so both estimate the same light.
+//! Rules both passes get from here, and nowhere else:
+//! - the back face of a one-sided mirror or metal scatters nothing (SCENES.md: one-sided
+//!   materials are black behind);
+//! - glass's front face looks out of it: entering, the relative index is 1 / ior;
+//! - a pane reflects R' and passes T' straight on, for either face;
+//! - total internal reflection loses nothing and does not branch, so it does not spend a path's
+//!   depth (light trapped in faceted glass bounces many times); callers cap all events apart.
+
+use glam::{Vec2, Vec3};
+use radray_scene::{Face, Material, MaterialKind};
+
+use crate::dielectric::{fresnel_dielectric, reflect, refract, thin_slab};
+use crate::ggx::sample_ggx;
+
+/// What leaves a specular surface, for a ray that met it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Scatter {
+    /// Nothing: the back of a one-sided metal, or a surface that is not specular.
+    Absorbed,
+    /// Perfect reflection into `dir`, tinted by `colour`.
+    Mirror { dir: Vec3, colour: Vec3 },
+    /// A GGX lobe of roughness `alpha` about the facing `normal` for light leaving towards `wo`,
+    /// tinted by `colour`; directions are drawn by [`Scatter::sample_lobe`].
+    Glossy { normal: Vec3, wo: Vec3, alpha: f32, colour: Vec3 },
+    /// Reflected into `reflected` with weight `reflectance`, transmitted into `transmitted` with
+    /// weight `transmittance` (the two sum to 1): Fresnel at glass, R' and T' at a pane (which
+    /// passes light straight on).
+    Split { reflected: Vec3, transmitted: Vec3, reflectance: f32, transmittance: f32 },
+    /// Total internal reflection into `dir`: lossless, and it spends no depth.
+    TotalInternal { dir: Vec3 },
+}
+
+/// How `material` scatters a ray of unit direction `dir` that met its `face`, whose unit
+/// geometric normal `n` points back against the ray.
+pub fn scatter(material: &Material, face: Face, dir: Vec3, n: Vec3) -> Scatter {
+    match material.kind {
+        MaterialKind::Mirror | MaterialKind::GlossyMetal { .. } if face == Face::Back && !material.double_sided => Scatter::Absorbed,
+        MaterialKind::Mirror => Scatter::Mirror { dir: reflect(dir, n), colour: material.base_color },
+        MaterialKind::GlossyMetal { roughness } => Scatter::Glossy { normal: n, wo: -dir, alpha: roughness * roughness, colour: material.base_color },
+        MaterialKind::ThinWindow { ior } => {
+            let (r, t) = thin_slab(dir.dot(n), ior);
+            Scatter::Split { reflected: reflect(dir, n), transmitted: dir, reflectance: r, transmittance: t }
+        }
+        MaterialKind::Glass { ior } => {
+            // The front face looks out of the glass.
+            let eta = if face == Face::Front { 1.0 / ior } else { ior };
+            let f = fresnel_dielectric(-dir.dot(n), 1.0 / eta);
+            match refract(dir, n, eta).filter(|_| f < 1.0) {
+                Some(t) => Scatter::Split { reflected: reflect(dir, n), transmitted: t, reflectance: f, transmittance: 1.0 - f },
+                None => Scatter::TotalInternal { dir: reflect(dir, n) },
+            }
+        }
+        MaterialKind::Diffuse | MaterialKind::Translucent { .. } => Scatter::Absorbed,
+    }
+}
+
+impl Scatter {
+    /// One direction of a glossy lobe and its estimator weight G1 (colour aside), from `u`;
+    /// `None` below the surface or for other kinds.
+    pub fn sample_lobe(&self, u: Vec2) -> Option<(Vec3, f32)> {
+        match *self {
+            Scatter::Glossy { normal, wo, alpha, .. } => sample_ggx(normal, wo, alpha, u),
+            _ => None,
+        }
+    }
+
+    /// One branch chosen with probability equal to its weight (pass one's Russian roulette):
+    /// its direction, the colour it carries and whether it spends a bounce of the path's depth.
+    pub fn pick(&self, u: Vec2) -> Option<(Vec3, Vec3, bool)> {
+        match *self {
+            Scatter::Absorbed => None,
+            Scatter::Mirror { dir, colour } => Some((dir, colour, true)),
+            Scatter::Glossy { colour, .. } => self.sample_lobe(u).map(|(d, g)| (d, colour * g, true)),
+            Scatter::Split { reflected, transmitted, reflectance, .. } => Some((if u.x < reflectance { reflected } else { transmitted }, Vec3::ONE, true)),
+            Scatter::TotalInternal { dir } => Some((dir, Vec3::ONE, false)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn material(kind: MaterialKind, double_sided: bool) -> Material {
+        Material { kind, double_sided, base_color: Vec3::splat(0.9), ..Material::default_diffuse() }
+    }
+
+    #[test]
+    fn one_sided_metals_are_black_behind() {
+        let d = Vec3::new(0.0, -1.0, 0.0);
+        for kind in [MaterialKind::Mirror, MaterialKind::GlossyMetal { roughness: 0.3 }] {
+            assert_eq!(scatter(&material(kind, false), Face::Back, d, Vec3::Y), Scatter::Absorbed);
+            assert_ne!(scatter(&material(kind, true), Face::Back, d, Vec3::Y), Scatter::Absorbed);
+        }
+    }
+
+    #[test]
+    fn glass_splits_by_fresnel_and_reflects_totally_beyond_the_critical_angle() {
+        let glass = material(MaterialKind::Glass { ior: 1.5 }, false);
+        let down = Vec3::new(0.0, -1.0, 0.0);
+        match scatter(&glass, Face::Front, down, Vec3::Y) {
+            Scatter::Split { reflectance, transmitted, .. } => {
+                assert!((reflectance - 0.04).abs() < 1e-6);
+                assert!((transmitted - down).length() < 1e-6);
+            }
+            other => panic!("{other:?}"),
+        }
+        // From inside (the back face) at 45 degrees: beyond asin(1/1.5) = 41.8 degrees.
+        let d = Vec3::new(45f32.to_radians().sin(), -45f32.to_radians().cos(), 0.0);
+        let tir = scatter(&glass, Face::Back, d, Vec3::Y);
+        assert!(matches!(tir, Scatter::TotalInternal { .. }));
+        assert_eq!(tir.pick(Vec2::new(0.5, 0.5)).map(|p| p.2), Some(false), "total internal reflection spends no depth");
+    }
+
+    #[test]
+    fn a_pane_reflects_r_prime_and_passes_the_rest_straight_on() {
+        let pane = material(MaterialKind::ThinWindow { ior: 1.5 }, false);
+        let d = Vec3::new(0.6, -0.8, 0.0);
+        let Scatter::Split { reflected, transmitted, reflectance, transmittance } = scatter(&pane, Face::Back, d, Vec3::Y) else { panic!() };
+        assert_eq!(transmitted, d);
+        assert!((reflected - Vec3::new(0.6, 0.8, 0.0)).length() < 1e-6);
+        assert!((reflectance - thin_slab(0.8, 1.5).0).abs() < 1e-7);
+        assert!((reflectance + transmittance - 1.0).abs() < 1e-6);
+        // Roulette: reflected below the reflectance, transmitted above it.
+        let s = scatter(&pane, Face::Back, d, Vec3::Y);
+        assert_eq!(s.pick(Vec2::new(reflectance * 0.5, 0.0)).unwrap().0, reflected);
+        assert_eq!(s.pick(Vec2::new(0.99, 0.0)).unwrap().0, transmitted);
+    }
+}
