@@ -150,7 +150,7 @@ fn bench_form_factors(c: &mut Criterion) {
         let counters = Counters::default();
         let mut ff = settings.formfactor;
         ff.method = method;
-        let ctx = formfactor::Context { mesh: &mesh, accel: &accel, settings: ff, counters: &counters, hemicube: Some(&tables), plan: &plan };
+        let ctx = formfactor::Context { mesh: &mesh, accel: &accel, settings: ff, counters: &counters, hemicube: Some(&tables), panes: &plan.panes };
         g.bench_function(method.label(), |b| b.iter(|| formfactor::compute_rows(&ctx, black_box(&leaves), false, &NoProgress)));
     }
     g.finish();
@@ -170,7 +170,7 @@ fn bench_solve_and_frame(c: &mut Criterion) {
     let leaves = mesh.leaves();
     let counters = Counters::default();
     let plan = radray_radiosity::extended::Plan::new(&scene, &mesh, &settings.extended);
-    let ctx = formfactor::Context { mesh: &mesh, accel: &accel, settings: settings.formfactor, counters: &counters, hemicube: None, plan: &plan };
+    let ctx = formfactor::Context { mesh: &mesh, accel: &accel, settings: settings.formfactor, counters: &counters, hemicube: None, panes: &plan.panes };
     let rows_leaf = formfactor::compute_rows(&ctx, &leaves, false, &NoProgress);
     let mut rows = vec![Vec::new(); mesh.elements.len()];
     for (&e, r) in leaves.iter().zip(rows_leaf) {

@@ -18,8 +18,10 @@ pub mod extended;
 pub mod formfactor;
 pub mod mesh;
 pub mod persist;
+pub(crate) mod quadrature;
 pub mod report;
 pub mod solve;
+pub mod visibility;
 
 use std::time::{Duration, Instant};
 
@@ -396,7 +398,7 @@ pub fn solve_with(
             Some(c) => elements.iter().copied().filter(|&e| !c.rows.contains_key(&geometry(e))).collect(),
             None => elements.to_vec(),
         };
-        let ctx = formfactor::Context { mesh, accel, settings: settings.formfactor, counters: &counters, hemicube: tables.as_ref(), plan: &plan };
+        let ctx = formfactor::Context { mesh, accel, settings: settings.formfactor, counters: &counters, hemicube: tables.as_ref(), panes: &plan.panes };
         progress.start("form factors", missing.len() as u64);
         let rows = formfactor::compute_rows(&ctx, &missing, renormalize, progress);
         progress.finish();

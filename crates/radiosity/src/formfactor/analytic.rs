@@ -6,7 +6,8 @@
 
 use glam::DVec3;
 
-use super::{kernel, point_sampled_row, source_points_into, Context, Row, Shaft};
+use super::{point_sampled_row, Context, Row, Shaft};
+use crate::quadrature::{element_seed, kernel, source_points_into};
 
 /// The exact form factor from a differential area at `x` with unit normal `n` to the polygon
 /// `poly` (planar, convex, any winding), ignoring occlusion. Parts behind `x`'s tangent plane are
@@ -114,7 +115,7 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
     let (mut candidates, mut points) = (Vec::new(), Vec::new());
     let mut far = Vec::new();
     let (mut far_sum, mut defect) = (0.0f64, 0.0f64);
-    let seed = super::element_seed(ctx.mesh, e);
+    let seed = element_seed(ctx.mesh, e);
     let mut row = point_sampled_row(ctx, e, patch_i, shafts, |pair| {
         let mut visible_at = |p: &super::PointToPatch| {
             ctx.point_candidates(p.pair.shaft, p.x, p.pair.corners, &mut candidates);

@@ -155,7 +155,7 @@ pub(super) fn row(ctx: &Context, e: u32) -> Row {
     let near = mesh.diagonal * 1e-9;
     let mut acc: Vec<f64> = vec![0.0; mesh.patches.len()];
     let recv = receiver_points(mesh, e, ctx.settings.receiver_samples, SALT_RECEIVER);
-    let mut rng = Rng::new(super::element_seed(mesh, e), 1, 0x5EED_0003);
+    let mut rng = Rng::new(crate::quadrature::element_seed(mesh, e), 1, 0x5EED_0003);
     for &(x, w) in &recv {
         let phi = rng.next_f64() * std::f64::consts::TAU;
         let (t0, b0) = n.any_orthonormal_pair();

@@ -31,7 +31,7 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
         let [u0, v0, u1, v1] = mesh.uv_rect(patch.polygon, patch.rect);
         ctx.point_candidates(p.pair.shaft, x, p.pair.corners, &mut candidates);
         let cells = source_samples_near(x, &patch.corners, patch.center, nj, ctx.settings.source_samples);
-        let mut rng = Rng::new(super::element_seed(mesh, e), ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
+        let mut rng = Rng::new(crate::quadrature::element_seed(mesh, e), ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
         let step = 1.0 / cells as f64;
         let mut f = 0.0;
         for cj in 0..cells {

@@ -61,7 +61,7 @@ pub fn rows(scene: &Scene, settings: &Settings, sizes: MeshSizes) -> (Mesh, Vec<
     let tables = HemicubeTables::new(settings.formfactor.hemicube_resolution);
     let counters = Counters::default();
     let plan = radray_radiosity::extended::Plan::new(scene, &mesh, &settings.extended);
-    let ctx = formfactor::Context { mesh: &mesh, accel: &accel, settings: settings.formfactor, counters: &counters, hemicube: Some(&tables), plan: &plan };
+    let ctx = formfactor::Context { mesh: &mesh, accel: &accel, settings: settings.formfactor, counters: &counters, hemicube: Some(&tables), panes: &plan.panes };
     let rows = formfactor::compute_rows(&ctx, &leaves, false, &NoProgress);
     (mesh, leaves, rows)
 }

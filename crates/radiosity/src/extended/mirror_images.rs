@@ -1,0 +1,352 @@
+//! Mirror-image environments (Wallace, Cohen & Greenberg 1987; Rushmeier & Torrance's extended
+//! form factors): a receiver sees each source patch reflected through a chain of planar
+//! reflectors (mirrors, and each face of a pane). The virtual patch is clipped to the pyramid
+//! from the receiver point through each aperture, its exact contour-integral form factor is
+//! scaled by the share of unfolded visibility rays that get through, times R' at panes, times
+//! the mirrors' colours. Each straight leg is tested against its own shaft ([`Legs`]).
+
+use std::collections::BTreeMap;
+
+use glam::DVec3;
+use radray_accel::Accel;
+use radray_optics::{reflect, thin_slab};
+use rayon::prelude::*;
+
+use super::{Ctx, Plan, Reflector};
+use crate::formfactor::point_polygon_form_factor;
+use crate::mesh::Mesh;
+use crate::quadrature::{element_seed, kernel, patch_polygon, source_points_into};
+use crate::visibility::{in_front, segment_pass, shaft_between, transmittance, Shaft};
+
+/// Adds the contributions of every patch seen through `chain` to `acc`.
+pub(super) fn add(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u32], points: &mut Vec<(DVec3, f64)>, acc: &mut BTreeMap<u32, DVec3>) {
+    let Ctx { plan, mesh, counters, .. } = *cx;
+    use std::sync::atomic::Ordering::Relaxed;
+    let eps = mesh.diagonal * 1e-9;
+    let refl: Vec<&Reflector> = chain.iter().map(|&r| &plan.reflectors[r as usize]).collect();
+    if !recv.iter().any(|(x, _)| refl[0].normal.dot(*x - refl[0].corners[0]) > eps) {
+        return;
+    }
+    // Apertures in the receiver's (virtual) space: reflector i seen through reflectors 0..i.
+    let to_virtual = |mut p: DVec3, upto: usize| {
+        for r in refl[..upto].iter().rev() {
+            p = reflect_point(p, r.corners[0], r.normal);
+        }
+        p
+    };
+    let apertures: Vec<Vec<DVec3>> = (0..refl.len()).map(|i| refl[i].corners.iter().map(|&c| to_virtual(c, i)).collect()).collect();
+    let colour: DVec3 = refl.iter().map(|r| r.colour.as_dvec3()).product();
+    // For each receiver point, the unit planes (n, d: inside where n . p >= d) of the pyramid
+    // through the first aperture and of the aperture's own plane (inside: beyond it): a virtual
+    // patch whose bounding sphere is wholly outside one is not seen, with no clipping done.
+    let a0 = &apertures[0];
+    let a0_centre = a0.iter().copied().sum::<DVec3>() / a0.len() as f64;
+    // Far from a virtual patch (beyond 8 element radii) the element is integrated at its
+    // centre alone: the form factor varies little across it there, and most virtual patches
+    // are that far (behind the mirror). The centre is the last entry.
+    let el = &mesh.elements[e as usize];
+    let centre = recv.iter().map(|(x, w)| *x * *w).sum::<DVec3>();
+    let radius = mesh.rect_corners(el.polygon, el.rect).iter().map(|c| (*c - centre).length()).fold(0.0, f64::max);
+    let mut points_and_centre: Vec<(DVec3, f64)> = recv.to_vec();
+    points_and_centre.push((centre, 1.0));
+    let pyramids: Vec<Vec<(DVec3, f64)>> = points_and_centre
+        .iter()
+        .map(|&(x, _)| {
+            let mut planes = Vec::with_capacity(a0.len() + 1);
+            for k in 0..a0.len() {
+                let mut n = (a0[k] - x).cross(a0[(k + 1) % a0.len()] - x).normalize_or_zero();
+                if n.dot(a0_centre - x) < 0.0 {
+                    n = -n;
+                }
+                planes.push((n, n.dot(x)));
+            }
+            let na = if refl[0].normal.dot(x - a0[0]) > 0.0 { -refl[0].normal } else { refl[0].normal };
+            planes.push((na, na.dot(a0[0])));
+            planes
+        })
+        .collect();
+    let last = refl[refl.len() - 1];
+    for j in 0..mesh.patches.len() as u32 {
+        let patch = &mesh.patches[j as usize];
+        let pj = &mesh.polygons[patch.polygon as usize];
+        // A receiver may well see its own polygon in a mirror.
+        if pj.specular {
+            continue;
+        }
+        // The source must be in front of the last reflector, and face it.
+        if !in_front(&patch.corners, last.corners[0], last.normal, eps) || !in_front(&last.corners, patch.corners[0], pj.normal, eps) {
+            continue;
+        }
+        let virtual_poly: Vec<DVec3> = patch_polygon(&patch.corners).iter().map(|&c| to_virtual(c, refl.len())).collect();
+        let nv = {
+            let mut v = pj.normal;
+            for r in refl.iter().rev() {
+                v = reflect(v.as_vec3(), r.normal.as_vec3()).as_dvec3();
+            }
+            v
+        };
+        let vc = virtual_poly.iter().copied().sum::<DVec3>() / virtual_poly.len() as f64;
+        let vr = virtual_poly.iter().map(|p| (*p - vc).length()).fold(0.0, f64::max);
+        let mut total = 0.0;
+        let far = (vc - centre).length() > 8.0 * radius + vr;
+        let quadrature = if far { &points_and_centre[recv.len()..] } else { &points_and_centre[..recv.len()] };
+        let first = if far { recv.len() } else { 0 };
+        for (i, &(x, w)) in quadrature.iter().enumerate() {
+            let k = first + i;
+            if pyramids[k].iter().any(|&(pn, d)| pn.dot(vc) - d < -vr) {
+                continue;
+            }
+            let mut seen = SmallPoly::new(&virtual_poly);
+            for a in &apertures {
+                seen = clip_to_aperture(seen, x, a);
+                if seen.len < 3 {
+                    break;
+                }
+            }
+            if seen.len < 3 {
+                continue;
+            }
+            let f = point_polygon_form_factor(x, n, seen.as_slice());
+            if f <= 0.0 {
+                continue;
+            }
+            counters.virtual_pairs.fetch_add(1, Relaxed);
+            let vis = unfolded_visibility(cx, e, k as u32, x, n, j, nv, chain, &refl, points);
+            total += w * f * vis;
+        }
+        if total > 0.0 {
+            *acc.entry(j).or_insert(DVec3::ZERO) += colour * total;
+        }
+    }
+}
+
+/// The kernel-weighted share of rays from `x` to patch `j`, unfolded through `refl`, that pass
+/// every reflector's aperture and get through (times R'(theta) at panes, T' through panes).
+#[allow(clippy::too_many_arguments)]
+fn unfolded_visibility(cx: &Ctx, e: u32, k: u32, x: DVec3, n: DVec3, j: u32, nv: DVec3, chain: &[u32], refl: &[&Reflector], points: &mut Vec<(DVec3, f64)>) -> f64 {
+    let Ctx { plan, mesh, accel, legs, counters, source_samples, .. } = *cx;
+    for samples in [source_samples.max(1), 4] {
+        source_points_into(mesh, j, samples, element_seed(mesh, e), k ^ 0x8000_0000, points);
+        let (mut seen, mut total) = (0.0, 0.0);
+        'sample: for &(y, area) in points.iter() {
+            // The virtual image of y.
+            let mut yv = y;
+            for r in refl.iter().rev() {
+                yv = reflect_point(yv, r.corners[0], r.normal);
+            }
+            let weight = kernel(x, n, yv, nv).0 * area;
+            if weight <= 0.0 {
+                continue;
+            }
+            // Unfold: cross each reflector in turn.
+            let (mut o, mut target) = (x, yv);
+            let mut pass = 1.0;
+            let mut hits = Vec::with_capacity(refl.len());
+            for r in refl {
+                let d = target - o;
+                let denom = r.normal.dot(d);
+                if denom.abs() <= 1e-300 {
+                    continue 'sample;
+                }
+                let t = r.normal.dot(r.corners[0] - o) / denom;
+                if !(t > 0.0 && t < 1.0) {
+                    continue 'sample;
+                }
+                let p = o + d * t;
+                if !inside(p, &r.corners, r.normal) {
+                    continue 'sample;
+                }
+                if let Some(ior) = r.pane_ior {
+                    pass *= thin_slab((denom / d.length()) as f32, ior).0 as f64;
+                }
+                hits.push(p);
+                target = reflect_point(target, r.corners[0], r.normal);
+                o = p;
+            }
+            total += weight;
+            counters.image_rays.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            // The legs: receiver patch -> first reflector, reflector -> reflector, last
+            // reflector -> source patch, each tested only against its shaft.
+            let receiver_patch = mesh.elements[e as usize].patch;
+            let last = chain.len() - 1;
+            let mut from = x;
+            for (leg, &p) in hits.iter().chain(std::iter::once(&y)).enumerate() {
+                let shaft = match leg {
+                    0 => legs.patch_reflector.get(&(receiver_patch, chain[0])),
+                    l if l > last => legs.patch_reflector.get(&(j, chain[last])),
+                    l => legs.reflector_pair.get(&(chain[l - 1].min(chain[l]), chain[l - 1].max(chain[l]))),
+                };
+                pass *= legs.pass(plan, accel, shaft, from, p);
+                if pass <= 0.0 {
+                    break;
+                }
+                from = p;
+            }
+            seen += weight * pass;
+        }
+        if total > 0.0 {
+            return seen / total;
+        }
+    }
+    0.0
+}
+
+pub(super) fn reflect_point(p: DVec3, o: DVec3, n: DVec3) -> DVec3 {
+    p - 2.0 * n.dot(p - o) * n
+}
+
+/// A small convex polygon on the stack: clipping runs millions of times (a quad clipped by five planes has at most nine corners).
+#[derive(Clone, Copy)]
+struct SmallPoly {
+    len: usize,
+    v: [DVec3; 10],
+}
+
+impl SmallPoly {
+    fn new(points: &[DVec3]) -> SmallPoly {
+        let mut p = SmallPoly { len: points.len().min(10), v: [DVec3::ZERO; 10] };
+        p.v[..p.len].copy_from_slice(&points[..p.len]);
+        p
+    }
+
+    fn as_slice(&self) -> &[DVec3] {
+        &self.v[..self.len]
+    }
+}
+
+/// Sutherland-Hodgman: the part of convex `poly` with n . p >= d.
+fn clip(poly: &SmallPoly, n: DVec3, d: f64) -> SmallPoly {
+    let mut out = SmallPoly { len: 0, v: [DVec3::ZERO; 10] };
+    let pts = poly.as_slice();
+    for i in 0..pts.len() {
+        let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
+        let (ha, hb) = (n.dot(a) - d, n.dot(b) - d);
+        if ha >= 0.0 && out.len < 10 {
+            out.v[out.len] = a;
+            out.len += 1;
+        }
+        if (ha >= 0.0) != (hb >= 0.0) && out.len < 10 {
+            out.v[out.len] = a + (b - a) * (ha / (ha - hb));
+            out.len += 1;
+        }
+    }
+    out
+}
+
+/// `poly` clipped to what `x` sees through the convex aperture `a`: inside the pyramid from `x`
+/// over `a`, and beyond `a`'s plane.
+fn clip_to_aperture(poly: SmallPoly, x: DVec3, a: &[DVec3]) -> SmallPoly {
+    let centre = a.iter().copied().sum::<DVec3>() / a.len() as f64;
+    let mut p = poly;
+    for k in 0..a.len() {
+        if p.len < 3 {
+            return SmallPoly { len: 0, ..p };
+        }
+        let mut n = (a[k] - x).cross(a[(k + 1) % a.len()] - x);
+        if n.dot(centre - x) < 0.0 {
+            n = -n;
+        }
+        p = clip(&p, n, n.dot(x));
+    }
+    if p.len < 3 {
+        return p;
+    }
+    let na = (a[1] - a[0]).cross(a[2 % a.len()] - a[0]);
+    let na = if na.dot(x - a[0]) > 0.0 { -na } else { na };
+    clip(&p, na, na.dot(a[0]))
+}
+
+/// Whether `p` (on the plane of convex polygon `poly` of normal `n`) lies inside it.
+fn inside(p: DVec3, poly: &[DVec3], n: DVec3) -> bool {
+    let mut sign = 0.0f64;
+    for k in 0..poly.len() {
+        let s = n.dot((poly[(k + 1) % poly.len()] - poly[k]).cross(p - poly[k]));
+        if s != 0.0 {
+            if sign != 0.0 && s.signum() != sign {
+                return false;
+            }
+            sign = s.signum();
+        }
+    }
+    true
+}
+
+/// The shafts of the straight legs of mirror-image paths, computed once per solve round: from
+/// each diffuse patch to each reflector (a path's first and last legs) and between reflectors
+/// (its middle legs). A leg whose shaft is empty is unoccluded and casts no ray.
+pub(super) struct Legs {
+    patch_reflector: std::collections::HashMap<(u32, u32), Shaft>,
+    reflector_pair: std::collections::HashMap<(u32, u32), Shaft>,
+}
+
+impl Legs {
+    pub(super) fn new(plan: &Plan, mesh: &Mesh, accel: &Accel) -> Legs {
+        let eps = mesh.diagonal * 1e-9;
+        let piece = |r: &Reflector| (r.corners.clone(), r.normal, mesh.polygons[r.polygon as usize].triangles);
+        let pairs: Vec<(u32, u32)> = (0..mesh.patches.len() as u32)
+            .filter(|&j| !mesh.polygons[mesh.patches[j as usize].polygon as usize].specular)
+            .flat_map(|j| (0..plan.reflectors.len() as u32).map(move |r| (j, r)))
+            .filter(|&(j, r)| {
+                let (patch, refl) = (&mesh.patches[j as usize], &plan.reflectors[r as usize]);
+                in_front(&patch.corners, refl.corners[0], refl.normal, eps) && in_front(&refl.corners, patch.corners[0], mesh.polygons[patch.polygon as usize].normal, eps)
+            })
+            .collect();
+        let patch_reflector = pairs
+            .par_iter()
+            .map(|&(j, r)| {
+                let patch = &mesh.patches[j as usize];
+                let poly = &mesh.polygons[patch.polygon as usize];
+                let (rc, rn, rt) = piece(&plan.reflectors[r as usize]);
+                let own = [poly.triangles[0], poly.triangles[1], rt[0], rt[1]];
+                ((j, r), shaft_between(mesh, accel, (&patch.corners, poly.normal), (&rc, rn), own))
+            })
+            .collect();
+        let mut reflector_pair = std::collections::HashMap::new();
+        for chain in plan.chains.iter().filter(|c| c.len() > 1) {
+            for w in chain.windows(2) {
+                let key = (w[0].min(w[1]), w[0].max(w[1]));
+                reflector_pair.entry(key).or_insert_with(|| {
+                    let (ac, an, at) = piece(&plan.reflectors[key.0 as usize]);
+                    let (bc, bn, bt) = piece(&plan.reflectors[key.1 as usize]);
+                    shaft_between(mesh, accel, (&ac, an), (&bc, bn), [at[0], at[1], bt[0], bt[1]])
+                });
+            }
+        }
+        Legs { patch_reflector, reflector_pair }
+    }
+
+    /// What gets through the straight leg `from` -> `to` whose shaft is `shaft` (none: the
+    /// whole scene).
+    fn pass(&self, plan: &Plan, accel: &Accel, shaft: Option<&Shaft>, from: DVec3, to: DVec3) -> f64 {
+        match shaft {
+            Some(shaft) => segment_pass(accel, &plan.panes, &shaft.candidates, shaft.own, from, to),
+            None => transmittance(accel, &plan.panes, from, to),
+        }
+    }
+}
+
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clipping_to_an_aperture_keeps_what_is_seen_through_it() {
+        // A unit-square aperture at z = 1 seen from the origin; a big square at z = 2 behind it.
+        let a = vec![DVec3::new(-0.5, -0.5, 1.0), DVec3::new(0.5, -0.5, 1.0), DVec3::new(0.5, 0.5, 1.0), DVec3::new(-0.5, 0.5, 1.0)];
+        let big = vec![DVec3::new(-5.0, -5.0, 2.0), DVec3::new(5.0, -5.0, 2.0), DVec3::new(5.0, 5.0, 2.0), DVec3::new(-5.0, 5.0, 2.0)];
+        let seen = clip_to_aperture(SmallPoly::new(&big), DVec3::ZERO, &a);
+        let (lo, hi) = seen.as_slice().iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.x), hi.max(p.x)));
+        assert!((lo + 1.0).abs() < 1e-9 && (hi - 1.0).abs() < 1e-9, "{:?}", seen.as_slice());
+        // A polygon in front of the aperture is not seen through it.
+        let near = vec![DVec3::new(-0.1, -0.1, 0.5), DVec3::new(0.1, -0.1, 0.5), DVec3::new(0.0, 0.1, 0.5)];
+        assert!(clip_to_aperture(SmallPoly::new(&near), DVec3::ZERO, &a).len < 3);
+    }
+
+    #[test]
+    fn inside_convex_polygon() {
+        let sq = [DVec3::new(0.0, 0.0, 0.0), DVec3::new(1.0, 0.0, 0.0), DVec3::new(1.0, 1.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+        assert!(inside(DVec3::new(0.5, 0.5, 0.0), &sq, DVec3::Z));
+        assert!(!inside(DVec3::new(1.5, 0.5, 0.0), &sq, DVec3::Z));
+    }
+}

@@ -1,0 +1,167 @@
+//! Extended form factors: light that reaches a diffuse element through specular surfaces, as in
+//! the first pass of Wallace, Cohen & Greenberg (1987), with Rushmeier & Torrance's extended form
+//! factors and Sillion & Puech's ray-cast generalisation (1989). The solution stays
+//! view-independent: these terms are added to the element's row as RGB factors
+//! ([`ExtRow`]), so E + rho * (sum_j F_ej B_j + sum_j X_ej B_j) is solved as before.
+//!
+//! Each specular surface is carried by exactly one method, chosen by the [`Plan`]:
+//! - **thin windows** (panes): visibility passes straight through with the slab transmittance
+//!   T'(theta) = (1-R)/(1+R) (window form factors, in every visibility ray of pass one), and
+//!   the pane's reflection R'(theta) is a mirror image (below);
+//! - **planar mirrors** (and panes' reflection): mirror-image environments. The receiver sees
+//!   each source patch reflected through a chain of up to `mirror_depth` reflectors; the
+//!   virtual patch is clipped to the pyramid from the receiver point through each aperture and
+//!   its exact (contour-integral) form factor is scaled by the share of unfolded visibility rays
+//!   that get through, times R' at panes, times the mirrors' colours;
+//! - **glass, glossy metals and curved mirrors** (and planar mirrors with
+//!   `MirrorMethod::RayCast`): ray-cast extended form factors. From each receiver point, rays
+//!   uniform in the cone of the object's bounding sphere that hit the object first are followed
+//!   through reflection and refraction (Fresnel, total internal reflection; the GGX lobe of
+//!   glossy metals) by Russian-roulette choice until they reach a diffuse surface or
+//!   `max_depth` is spent; the patch reached gets the ray's share of the cone, times the
+//!   colours met.
+//!
+//! Paths that first meet a planar mirror or pane and then a ray-cast object are ray-cast too,
+//! through the mirror as a *relay*: rays aimed at the objects' mirror images that hit the relay
+//! first and then meet an object count; relay paths that meet none are the mirror images'.
+//!
+//! Paths pass one carries (Heckbert's notation): L (D | S)* D, where each S run is a chain of
+//! mirror images and window transmissions of at most `mirror_depth` reflections, or a ray-cast
+//! chain meeting a ray-cast object. Paths it drops (documented limits): an image chain longer
+//! than the depth, a relay path through two image-class surfaces before an object, ray-cast
+//! paths beyond `max_depth`. Pass two carries only the eye's specular chain, E S* D, reading
+//! this solution where it meets a diffuse surface.
+//!
+//! Files, one concept each: [`plan`] (what is simulated and why), [`windows`] (the panes that
+//! visibility passes through), `mirror_images.rs` (virtual patches through planar reflectors)
+//! and `ray_cast.rs` (paths through glass, glossy metals and curved mirrors). Visibility itself,
+//! panes' T' included, is [`crate::visibility`]'s.
+
+mod mirror_images;
+pub mod plan;
+mod ray_cast;
+pub mod windows;
+
+use std::collections::BTreeMap;
+
+use glam::{DVec3, Vec3};
+use radray_accel::Accel;
+use radray_optics::Rng;
+use radray_scene::Scene;
+use rayon::prelude::*;
+
+use crate::mesh::Mesh;
+use crate::quadrature::{element_seed, receiver_points};
+use mirror_images::Legs;
+pub use plan::{Plan, RayObject, Reflector, MAX_CHAINS};
+
+/// An element's extended form factors: (source patch, RGB factor), the specular colours folded in.
+pub type ExtRow = Vec<(u32, Vec3)>;
+
+/// How planar mirrors are carried.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MirrorMethod {
+    /// Mirror-image (virtual patch) environments.
+    Image,
+    /// Ray-cast extended form factors, as for curved surfaces (for comparison).
+    RayCast,
+}
+
+/// What the extended first pass may simulate; each effect runs only where the scene calls for it.
+#[derive(Clone, Copy, Debug)]
+pub struct ExtendedSettings {
+    pub translucency: bool,
+    pub windows: bool,
+    pub mirror_images: bool,
+    pub ray_cast: bool,
+    pub mirror_method: MirrorMethod,
+    /// Reflections at most in a mirror-image chain (mirrors seen in mirrors).
+    pub mirror_depth: u32,
+    /// Chains whose reflectance product falls below this are dropped.
+    pub energy_threshold: f32,
+    /// Ray-cast rays per receiver point per object.
+    pub rays: u32,
+    /// Specular events at most along a ray-cast path.
+    pub max_depth: u32,
+}
+
+impl Default for ExtendedSettings {
+    fn default() -> Self {
+        ExtendedSettings { translucency: true, windows: true, mirror_images: true, ray_cast: true, mirror_method: MirrorMethod::Image, mirror_depth: 2, energy_threshold: 1e-3, rays: 16, max_depth: 8 }
+    }
+}
+
+/// What computing the extended rows did, for the log and the report.
+#[derive(Debug, Default)]
+pub struct ExtendedCounters {
+    /// (receiver point, chain, source patch) triples whose virtual patch is seen through the
+    /// chain's apertures.
+    pub virtual_pairs: std::sync::atomic::AtomicU64,
+    /// Unfolded visibility rays of the mirror images.
+    pub image_rays: std::sync::atomic::AtomicU64,
+    /// Ray-cast extended form-factor paths started (rays towards the objects).
+    pub ray_cast_paths: std::sync::atomic::AtomicU64,
+}
+
+/// What every extended row of one solve round reads.
+#[derive(Clone, Copy)]
+struct Ctx<'a> {
+    plan: &'a Plan,
+    scene: &'a Scene,
+    mesh: &'a Mesh,
+    accel: &'a Accel,
+    /// The shafts of the mirror images' straight legs.
+    legs: &'a Legs,
+    counters: &'a ExtendedCounters,
+    receiver_samples: u32,
+    source_samples: u32,
+}
+
+/// Computes the extended rows of `elements`, in parallel.
+#[allow(clippy::too_many_arguments)]
+pub fn compute_rows(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress) -> Vec<ExtRow> {
+    if !plan.has_extended() {
+        return vec![ExtRow::new(); elements.len()];
+    }
+    let legs = Legs::new(plan, mesh, accel);
+    let cx = Ctx { plan, scene, mesh, accel, legs: &legs, counters, receiver_samples, source_samples };
+    progress.start("extended form factors", elements.len() as u64);
+    let rows = elements
+        .par_iter()
+        .map(|&e| {
+            let r = element_row(&cx, e);
+            progress.advance(1);
+            r
+        })
+        .collect();
+    progress.finish();
+    rows
+}
+
+const SALT_EXTENDED: u64 = 0x5EED_0E01;
+
+fn element_row(cx: &Ctx, e: u32) -> ExtRow {
+    let Ctx { plan, mesh, receiver_samples, .. } = *cx;
+    let el = &mesh.elements[e as usize];
+    let poly = &mesh.polygons[el.polygon as usize];
+    if poly.specular {
+        return ExtRow::new();
+    }
+    let n = poly.normal;
+    let recv = receiver_points(mesh, e, receiver_samples, SALT_EXTENDED);
+    let mut acc: BTreeMap<u32, DVec3> = BTreeMap::new();
+    let mut points = Vec::new();
+    for chain in &plan.chains {
+        mirror_images::add(cx, e, n, &recv, chain, &mut points, &mut acc);
+    }
+    if !plan.objects.is_empty() {
+        let mut rng = Rng::new(element_seed(mesh, e), 0, SALT_EXTENDED);
+        for &(x, w) in recv.iter() {
+            for (o, object) in plan.objects.iter().enumerate() {
+                ray_cast::add(cx, poly, x, n, w, o as u32, object, &mut rng, &mut acc);
+            }
+        }
+    }
+    acc.into_iter().filter(|(_, f)| f.max_element() > 0.0 && f.is_finite()).map(|(j, f)| (j, f.as_vec3())).collect()
+}

@@ -1,0 +1,269 @@
+//! The plan of the extended first pass: for each effect (diffuse transmission, windows,
+//! mirror images, ray-cast extended form factors) whether it runs, why, and with what: made
+//! before solving, printed by `radray info` and every solve. A specular surface is carried by
+//! exactly one method (see [`super`]).
+
+use glam::{DVec3, Vec3};
+use radray_optics::thin_slab;
+use radray_scene::{MaterialKind, Scene};
+
+use super::{ExtendedSettings, MirrorMethod};
+use crate::mesh::{Face, Mesh};
+use crate::quadrature::patch_polygon;
+use crate::visibility::{in_front, Panes};
+
+/// One planar reflector of the mirror-image method: a mirror polygon or one face of a pane.
+#[derive(Clone, Debug)]
+pub struct Reflector {
+    pub polygon: u32,
+    pub corners: Vec<DVec3>,
+    /// Unit normal of the reflecting face.
+    pub normal: DVec3,
+    /// Mirror colour (1 for a pane, whose R'(theta) is applied per ray).
+    pub colour: Vec3,
+    /// The pane's index, for a pane.
+    pub pane_ior: Option<f32>,
+}
+
+/// A surface carried by ray-cast extended form factors.
+#[derive(Clone, Debug)]
+pub struct RayObject {
+    pub surface: u32,
+    pub name: String,
+    pub centre: DVec3,
+    pub radius: f64,
+    /// A relay: an image-class surface (planar mirror, pane) sampled only for the paths that go
+    /// on to meet a real ray-cast object (receiver -> mirror -> sphere -> ...), which mirror
+    /// images cannot carry (the object blocks them); its other paths are the images'.
+    pub relay: bool,
+    /// Bounding spheres `(centre, radius)` whose cones of directions are sampled: the object's
+    /// own; for a relay, the real objects' mirror images in its plane (and, for a pane, the
+    /// objects themselves, seen through it), so that its rays aim at what they must reach.
+    pub targets: Vec<(DVec3, f64)>,
+}
+
+/// What pass one will simulate, and why: made before solving, printed by `radray info` and
+/// every solve.
+#[derive(Clone, Debug, Default)]
+pub struct Plan {
+    /// One line per effect: on or off, why, and its counts.
+    pub lines: Vec<String>,
+    /// The panes visibility passes through (window form factors).
+    pub panes: Panes,
+    pub reflectors: Vec<Reflector>,
+    /// Chains of reflector indices, outermost (seen first) first.
+    pub chains: Vec<Vec<u32>>,
+    pub objects: Vec<RayObject>,
+    /// Per surface: its ray-cast object, or `u32::MAX`.
+    pub object_of_surface: Vec<u32>,
+    pub settings: ExtendedSettings,
+    /// Whether the scene has any specular surface (rows are then never renormalised).
+    pub any_specular: bool,
+}
+
+/// The most mirror-image chains pass one will follow.
+pub const MAX_CHAINS: usize = 4096;
+
+impl Plan {
+    pub fn new(scene: &Scene, mesh: &Mesh, settings: &ExtendedSettings) -> Plan {
+        let mut plan = Plan { settings: *settings, object_of_surface: vec![u32::MAX; scene.surfaces.len()], panes: super::windows::panes(scene, settings), ..Plan::default() };
+        let kind_of = |s: u32| scene.materials[scene.surfaces[s as usize].material as usize].kind;
+        let used: Vec<MaterialKind> = scene.surfaces.iter().map(|s| scene.materials[s.material as usize].kind).collect();
+        plan.any_specular = scene.has_specular();
+        let eps = mesh.diagonal * 1e-9;
+
+        // Translucency.
+        let translucent = used.iter().filter(|k| matches!(k, MaterialKind::Translucent { .. })).count();
+        plan.lines.push(match (translucent, settings.translucency) {
+            (0, _) => "diffuse transmission: off (no translucent material)".into(),
+            (n, true) => format!("diffuse transmission: on ({n} translucent surface(s): both faces, light through them)"),
+            (n, false) => format!("diffuse transmission: off (forced; {n} translucent surface(s) are opaque)"),
+        });
+
+        let panes: Vec<u32> = (0..scene.surfaces.len() as u32).filter(|&s| matches!(kind_of(s), MaterialKind::ThinWindow { .. })).collect();
+
+        // Planar surfaces: every polygon of the surface in one plane.
+        let planar = |s: u32| {
+            let polys: Vec<&crate::mesh::Polygon> = mesh.polygons.iter().filter(|p| p.surface == s && p.face == Face::Front).collect();
+            let Some(first) = polys.first() else { return false };
+            polys.iter().all(|p| p.normal.dot(first.normal) > 1.0 - 1e-9 && p.corners.iter().all(|c| first.normal.dot(*c - first.corners[0]).abs() <= mesh.diagonal * 1e-7))
+        };
+        let diffuse_polys: Vec<&crate::mesh::Polygon> = mesh.polygons.iter().filter(|p| !p.specular).collect();
+        let faces_something = |corners: &[DVec3], normal: DVec3| diffuse_polys.iter().any(|p| in_front(&p.corners, corners[0], normal, eps));
+        let mut skipped = Vec::new();
+        let mut image_mirrors = 0;
+        let mut ray_surfaces: Vec<u32> = Vec::new();
+        for s in 0..scene.surfaces.len() as u32 {
+            let kind = kind_of(s);
+            let name = &scene.surfaces[s as usize].name;
+            let by_image = match kind {
+                MaterialKind::Mirror => planar(s) && settings.mirror_method == MirrorMethod::Image,
+                MaterialKind::ThinWindow { .. } => true,
+                MaterialKind::Glass { .. } | MaterialKind::GlossyMetal { .. } => false,
+                _ => continue,
+            };
+            if !by_image {
+                ray_surfaces.push(s);
+                continue;
+            }
+            if !settings.mirror_images {
+                continue;
+            }
+            let colour = scene.materials[scene.surfaces[s as usize].material as usize].base_color;
+            let mut any = false;
+            for (pi, p) in mesh.polygons.iter().enumerate().filter(|(_, p)| p.surface == s) {
+                let corners = patch_polygon(&p.corners);
+                if !faces_something(&corners, p.normal) {
+                    continue;
+                }
+                any = true;
+                let pane_ior = if let MaterialKind::ThinWindow { ior } = kind { Some(ior) } else { None };
+                plan.reflectors.push(Reflector { polygon: pi as u32, corners, normal: p.normal, colour: if pane_ior.is_some() { Vec3::ONE } else { colour }, pane_ior });
+            }
+            if any {
+                image_mirrors += 1;
+            } else {
+                skipped.push(name.clone());
+            }
+        }
+        let (chains, dropped) = chains(&plan.reflectors, settings, eps);
+        plan.chains = chains;
+
+        plan.lines.push(super::windows::plan_line(panes.len(), settings));
+        let mirrors_in_scene = used.iter().filter(|k| matches!(k, MaterialKind::Mirror | MaterialKind::ThinWindow { .. })).count();
+        plan.lines.push(if !plan.reflectors.is_empty() && plan.chains.is_empty() {
+            format!("mirror images: off (mirror depth {} or every reflector below the energy threshold {})", settings.mirror_depth, settings.energy_threshold)
+        } else if plan.reflectors.is_empty() {
+            if mirrors_in_scene == 0 {
+                "mirror images: off (no planar mirror or pane)".into()
+            } else if !settings.mirror_images {
+                "mirror images: off (forced)".into()
+            } else if settings.mirror_method == MirrorMethod::RayCast && panes.is_empty() {
+                "mirror images: off (planar mirrors are ray-cast, --mirror-method raycast)".into()
+            } else {
+                format!("mirror images: off (no reflector faces a diffuse surface; skipped {})", skipped.join(", "))
+            }
+        } else {
+            format!(
+                "mirror images: on ({} reflecting surface(s), {} reflector face(s), {} chain(s) to depth {}, energy threshold {}{}{})",
+                image_mirrors,
+                plan.reflectors.len(),
+                plan.chains.len(),
+                settings.mirror_depth,
+                settings.energy_threshold,
+                if skipped.is_empty() { String::new() } else { format!("; skipped, facing nothing: {}", skipped.join(", ")) },
+                if dropped > 0 { format!("; {dropped} chain(s) beyond the cap of {MAX_CHAINS} dropped") } else { String::new() }
+            )
+        });
+
+        // Ray-cast objects, then relays (image-class surfaces, for the chains that reach one).
+        if settings.ray_cast {
+            let mut relays: Vec<u32> = plan.reflectors.iter().map(|r| mesh.polygons[r.polygon as usize].surface).collect();
+            if plan.panes.any {
+                relays.extend(panes.iter().copied());
+            }
+            relays.sort_unstable();
+            relays.dedup();
+            let real = ray_surfaces.len();
+            for (k, &s) in ray_surfaces.iter().chain(relays.iter().filter(|_| !ray_surfaces.is_empty())).enumerate() {
+                let relay = k >= real;
+                let tris: Vec<&radray_scene::Triangle> = scene.triangles.iter().filter(|t| t.surface == s).collect();
+                if tris.is_empty() {
+                    continue;
+                }
+                let pts: Vec<DVec3> = tris.iter().flat_map(|t| t.positions.iter().map(|p| p.as_dvec3())).collect();
+                let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+                for p in &pts {
+                    lo = lo.min(*p);
+                    hi = hi.max(*p);
+                }
+                let centre = (lo + hi) * 0.5;
+                let radius = pts.iter().map(|p| (*p - centre).length()).fold(0.0, f64::max) * (1.0 + 1e-6) + mesh.diagonal * 1e-7;
+                plan.object_of_surface[s as usize] = plan.objects.len() as u32;
+                let targets = if relay {
+                    let real: Vec<(DVec3, f64)> = plan.objects.iter().filter(|o| !o.relay).map(|o| (o.centre, o.radius)).collect();
+                    let front = mesh.polygons.iter().find(|p| p.surface == s && p.face == Face::Front).expect("a relay has polygons");
+                    let (o, m) = (front.corners[0], front.normal);
+                    let mut t: Vec<(DVec3, f64)> = real.iter().map(|&(c, r)| (super::mirror_images::reflect_point(c, o, m), r)).collect();
+                    if matches!(kind_of(s), MaterialKind::ThinWindow { .. }) {
+                        t.extend(real.iter().copied());
+                    }
+                    t
+                } else {
+                    vec![(centre, radius)]
+                };
+                plan.objects.push(RayObject { surface: s, name: scene.surfaces[s as usize].name.clone(), centre, radius, relay, targets });
+            }
+        }
+        plan.lines.push(if plan.objects.is_empty() {
+            if ray_surfaces.is_empty() {
+                "ray-cast extended form factors: off (no glass, glossy metal or curved mirror)".into()
+            } else {
+                "ray-cast extended form factors: off (forced)".into()
+            }
+        } else {
+            let names: Vec<&str> = plan.objects.iter().filter(|o| !o.relay).map(|o| o.name.as_str()).collect();
+            let relays: Vec<&str> = plan.objects.iter().filter(|o| o.relay).map(|o| o.name.as_str()).collect();
+            format!(
+                "ray-cast extended form factors: on ({}{}; {} ray(s) per receiver point per object, depth {})",
+                names.join(", "),
+                if relays.is_empty() { String::new() } else { format!(", and through {} on the way to them", relays.join(", ")) },
+                settings.rays,
+                settings.max_depth
+            )
+        });
+        plan
+    }
+
+    /// Whether any extended form factor is to be computed.
+    pub fn has_extended(&self) -> bool {
+        !self.chains.is_empty() || !self.objects.is_empty()
+    }
+
+    /// Whether visibility must pass through panes.
+    pub fn has_windows(&self) -> bool {
+        self.panes.any
+    }
+}
+
+/// The chains of reflectors a receiver may look through, breadth first: each reflector faces
+/// the next and is not the last one again, up to `mirror_depth` long, while the product of the
+/// reflectances (R' at normal incidence for panes) stays above the energy threshold, and at
+/// most [`MAX_CHAINS`] of them; also how many were dropped by that cap.
+fn chains(reflectors: &[Reflector], settings: &ExtendedSettings, eps: f64) -> (Vec<Vec<u32>>, usize) {
+    let energy = |r: &Reflector| match r.pane_ior {
+        Some(ior) => thin_slab(1.0, ior).0,
+        None => r.colour.max_element(),
+    };
+    let mut chains = Vec::new();
+    let mut dropped = 0usize;
+    let mut frontier: Vec<(Vec<u32>, f32)> = if settings.mirror_depth == 0 {
+        Vec::new()
+    } else {
+        (0..reflectors.len() as u32).map(|i| (vec![i], energy(&reflectors[i as usize]))).filter(|c| c.1 >= settings.energy_threshold).collect()
+    };
+    while !frontier.is_empty() {
+        let mut next = Vec::new();
+        for (chain, e) in frontier {
+            if chains.len() >= MAX_CHAINS {
+                dropped += 1;
+                continue;
+            }
+            let tail = *chain.last().expect("chains are never empty");
+            if (chain.len() as u32) < settings.mirror_depth {
+                let last = &reflectors[tail as usize];
+                for (k, r) in reflectors.iter().enumerate().filter(|&(k, _)| k as u32 != tail) {
+                    let e2 = e * energy(r);
+                    if e2 >= settings.energy_threshold && in_front(&r.corners, last.corners[0], last.normal, eps) && in_front(&last.corners, r.corners[0], r.normal, eps) {
+                        let mut c = chain.clone();
+                        c.push(k as u32);
+                        next.push((c, e2));
+                    }
+                }
+            }
+            chains.push(chain);
+        }
+        frontier = next;
+    }
+    (chains, dropped)
+}
