@@ -202,3 +202,32 @@ pub fn plot(rows: &[Measurement], peer: Option<(&str, &[(f64, f64)])>, title: &s
     }
     Ok(svg)
 }
+
+pub fn run_study(args: crate::args::StudyArgs, log: &crate::Log) -> Result<()> {
+    let scene = crate::pipeline::load_scene(args.scene.as_deref(), log, true)?;
+    let reference = match radray_image::exr_io::read_layer(&args.reference, "") {
+        Ok(r) => r,
+        Err(_) => radray_image::exr_io::read_layer(&args.reference, "combined")?,
+    };
+    let peer = args.peer.as_deref().map(read_peer).transpose()?;
+    std::fs::create_dir_all(&args.output).with_context(|| format!("cannot create {}", args.output.display()))?;
+    let filters: Vec<String> = args.only.map(|o| o.split(',').map(|s| s.trim().to_string()).collect()).unwrap_or_default();
+    let configs: Vec<Config> = configurations().into_iter().filter(|c| filters.is_empty() || filters.iter().any(|f| c.name.contains(f.as_str()))).collect();
+    if configs.is_empty() {
+        bail!("--only matches no configuration");
+    }
+    let mut rows = Vec::new();
+    for c in &configs {
+        let m = measure(&scene, &reference, c)?;
+        log.info(format!("{:<24} {:>8.3} s  relative RMSE {:.4} (per pixel {:.4})  mean {:.4}  emitters {:.4}  FLIP {:.4}", m.name, m.seconds_total, m.relative_rmse, m.relative_rmse_pixel, m.mean_error, m.emitter_error, m.flip));
+        rows.push(m);
+    }
+    let csv = args.output.join("study.csv");
+    crate::output::write_text(&csv, &to_csv(&rows))?;
+    let svg = args.output.join("study.svg");
+    let title = format!("{}: error against time", scene.source);
+    let text = plot(&rows, peer.as_ref().map(|p| ("Mitsuba 3 path tracer", p.as_slice())), &title)?;
+    crate::output::write_text(&svg, &text)?;
+    log.info(format!("wrote {} and {}", csv.display(), svg.display()));
+    Ok(())
+}

@@ -105,7 +105,7 @@ fn check(bytes: &[u8], what: &str) -> bool {
         s.refine.threshold = 0.0;
         let accel = common::accel_for(&scene);
         match radray_radiosity::solve(&scene, &accel, &s, &radray_radiosity::NoProgress) {
-            Ok(sol) => assert!(sol.radiosity.iter().all(|b| b.is_finite()), "non-finite radiosity"),
+            Ok(sol) => assert!(sol.radiosity().iter().all(|b| b.is_finite()), "non-finite radiosity"),
             Err(_) => {}
         }
         true
@@ -156,7 +156,7 @@ fn mutated_solution_files_never_panic() {
     let mut refused = 0;
     for i in 0..2000 {
         let mutant = mutate_bytes(&bytes, &mut rng);
-        let result = std::panic::catch_unwind(|| radray_radiosity::RadiositySolution::from_bytes(&scene, &mutant).map(|s| s.radiosity.iter().all(|b| b.is_finite())));
+        let result = std::panic::catch_unwind(|| radray_radiosity::RadiositySolution::from_bytes(&scene, &mutant).map(|s| s.radiosity().iter().all(|b| b.is_finite())));
         match result {
             Ok(Ok(finite)) => assert!(finite, "mutant {i} loaded non-finite values"),
             Ok(Err(_)) => refused += 1,

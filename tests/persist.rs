@@ -132,9 +132,9 @@ fn form_factor_cache_serves_a_recoloured_scene_exactly() {
     let fresh = solve_with(&scene, &accel, &s, &NoProgress, &NoControl, None, None).unwrap();
     println!("recoloured Cornell: {} rows from the cache, {} computed", cache.hits, cache.misses);
     assert!(cache.hits > cache.misses, "most rows come from the cache");
-    assert_eq!(cached.leaves, fresh.leaves);
-    assert!(cached.radiosity.iter().zip(&fresh.radiosity).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)), "a cached re-solve equals a fresh one bit for bit");
-    assert!(cached.radiosity != first.radiosity, "the new colours and light did change the solution");
+    assert_eq!(cached.leaves(), fresh.leaves());
+    assert!(cached.radiosity().iter().zip(fresh.radiosity()).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)), "a cached re-solve equals a fresh one bit for bit");
+    assert!(cached.radiosity() != first.radiosity(), "the new colours and light did change the solution");
     // Other geometry: the cache is emptied, not misused.
     let furnace = common::scene_from(&radray_scenegen::scenes::furnace(0.5, 1.0), "furnace.glb");
     let other = solve_with(&furnace, &common::accel_for(&furnace), &s, &NoProgress, &NoControl, None, Some(&mut cache)).unwrap();

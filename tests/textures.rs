@@ -39,9 +39,9 @@ fn texture_detail_is_reapplied_over_the_mean_reflectance() {
 
     // Pass one sees the mean: area-weighted element reflectance of the floor is (0.2 + 0.8) / 2.
     let (mut area, mut refl) = (0.0f64, 0.0f64);
-    for &e in &solution.leaves {
-        let el = &solution.mesh.elements[e as usize];
-        if scene.surfaces[solution.mesh.polygons[el.polygon as usize].surface as usize].name == "floor" {
+    for &e in solution.leaves() {
+        let el = &solution.mesh().elements[e as usize];
+        if scene.surfaces[solution.mesh().polygons[el.polygon as usize].surface as usize].name == "floor" {
             area += el.area;
             refl += el.area * el.reflectance.x as f64;
         }

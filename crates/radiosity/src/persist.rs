@@ -17,6 +17,7 @@
 use glam::DVec3;
 use radray_scene::Scene;
 
+use crate::strategy::History;
 use crate::{Error, Settings};
 
 const MAGIC: &[u8; 8] = b"RADRAY\0S";
@@ -47,6 +48,60 @@ pub struct SolverState {
     pub iterations: u64,
     /// Progressive refinement's unshot radiosity per patch.
     pub unshot: Option<Vec<DVec3>>,
+}
+
+/// Where a resumed solve starts: a checkpoint's radiosity per leaf, progressive refinement's
+/// unshot radiosity per patch and the sweeps done; all empty for a fresh start.
+#[derive(Clone, Debug, Default)]
+pub struct Resume {
+    pub radiosity: Option<Vec<DVec3>>,
+    pub unshot: Option<Vec<DVec3>>,
+    pub iterations: usize,
+}
+
+impl Saved {
+    /// The checkpoint of a solve: its refinement `history`, the solver's state and per-leaf
+    /// radiosity `b`, tied to the scene and settings by their fingerprints.
+    pub fn checkpoint(history: &History, iterations: usize, unshot: Option<&[DVec3]>, b: &[DVec3], scene_fingerprint: u64, settings_fingerprint: u64, sizes: crate::mesh::MeshSizes) -> Saved {
+        Saved {
+            checkpoint: Some(SolverState { round: history.round, iterations: iterations as u64, unshot: unshot.map(<[DVec3]>::to_vec) }),
+            scene_fingerprint,
+            settings_fingerprint,
+            patch_size: sizes.patch,
+            element_size: sizes.element,
+            splits: history.splits.clone(),
+            radiosity: b.to_vec(),
+            irradiance: vec![DVec3::ZERO; b.len()],
+        }
+    }
+
+    /// The refinement history to replay, if this file is a checkpoint of this scene made with
+    /// these settings.
+    pub fn check_resumable(&self, scene_fingerprint: u64, settings_fingerprint: u64) -> Result<History, Error> {
+        let Some(state) = &self.checkpoint else {
+            return Err(Error::BadFile("this is a saved solution, not a checkpoint".into()));
+        };
+        if self.scene_fingerprint != scene_fingerprint {
+            return Err(Error::BadFile("the checkpoint was made for a different scene".into()));
+        }
+        if self.settings_fingerprint != settings_fingerprint {
+            return Err(Error::BadFile("the checkpoint was made with different settings; resume with the same options".into()));
+        }
+        Ok(History { splits: self.splits.clone(), round: state.round })
+    }
+
+    /// The solver's start, once the history is replayed onto `leaves` leaves over `patches`
+    /// patches: every count checked against them.
+    pub fn into_resume(self, leaves: usize, patches: usize) -> Result<Resume, Error> {
+        let state = self.checkpoint.ok_or_else(|| Error::BadFile("this is a saved solution, not a checkpoint".into()))?;
+        if self.radiosity.len() != leaves {
+            return Err(Error::BadFile(format!("the checkpoint holds {} elements but the mesh has {}", self.radiosity.len(), leaves)));
+        }
+        if state.unshot.as_ref().is_some_and(|u| u.len() != patches) {
+            return Err(Error::BadFile("the checkpoint's progressive state does not match the mesh".into()));
+        }
+        Ok(Resume { radiosity: Some(self.radiosity), unshot: state.unshot, iterations: state.iterations as usize })
+    }
 }
 
 /// FNV-1a, 64 bits: a stable fingerprint (not a cryptographic one).

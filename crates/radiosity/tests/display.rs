@@ -19,10 +19,10 @@ fn cornell() -> (radray_scene::Scene, radray_radiosity::RadiositySolution) {
 fn no_cracks_where_refined_elements_meet_coarse_ones() {
     let (_, sol) = cornell();
     assert!(sol.stats.refinement_rounds > 0, "the Cornell box refines at default settings");
-    let mesh = &sol.mesh;
-    let mean = sol.leaves.iter().map(|&e| sol.radiosity[e as usize].y as f64).sum::<f64>() / sol.leaves.len() as f64;
+    let mesh = &sol.mesh();
+    let mean = sol.leaves().iter().map(|&e| sol.radiosity()[e as usize].y as f64).sum::<f64>() / sol.leaves().len() as f64;
     let (mut checked, mut worst) = (0usize, 0.0f64);
-    for &e in &sol.leaves {
+    for &e in sol.leaves() {
         let el = &mesh.elements[e as usize];
         let [u0, v0, u1, v1] = mesh.uv_rect(el.polygon, el.rect);
         let eps = 1e-9;
@@ -57,11 +57,11 @@ fn vertices_on_a_crease_average_only_their_own_face() {
     // area-weighted mean of the floor's own elements there: had the walls' elements been averaged
     // in, the red wall's colour would be painted along the floor's edge.
     let (scene, sol) = cornell();
-    let mesh = &sol.mesh;
+    let mesh = &sol.mesh();
     let floor = mesh.polygons.iter().position(|p| scene.surfaces[p.surface as usize].name == "floor").unwrap() as u32;
     let [lu, lv] = mesh.polygons[floor as usize].lattice();
     let mut at: std::collections::HashMap<(u32, u32), Vec<(u32, usize)>> = std::collections::HashMap::new();
-    for &e in &sol.leaves {
+    for &e in sol.leaves() {
         let el = &mesh.elements[e as usize];
         if el.polygon != floor {
             continue;
@@ -82,12 +82,12 @@ fn vertices_on_a_crease_average_only_their_own_face() {
         let (mut sum, mut area) = (glam::DVec3::ZERO, 0.0);
         for &(e, _) in sharing {
             let el = &mesh.elements[e as usize];
-            sum += sol.radiosity[e as usize].as_dvec3() * el.area;
+            sum += sol.radiosity()[e as usize].as_dvec3() * el.area;
             area += el.area;
         }
         let expected = sum / area;
         for &(e, k) in sharing {
-            let shown = sol.corners[e as usize][k].as_dvec3();
+            let shown = sol.corners()[e as usize][k].as_dvec3();
             assert!((shown - expected).abs().max_element() <= 1e-5 * expected.max_element().max(1e-3), "floor vertex ({iu}, {iv}) shows {shown:?}, its own elements average {expected:?}");
         }
         checked += 1;
@@ -99,11 +99,11 @@ fn vertices_on_a_crease_average_only_their_own_face() {
 #[test]
 fn interpolate_none_shows_constant_elements() {
     let (_, sol) = cornell();
-    for &e in sol.leaves.iter().step_by(37) {
-        let el = &sol.mesh.elements[e as usize];
-        let [u0, v0, u1, v1] = sol.mesh.uv_rect(el.polygon, el.rect);
+    for &e in sol.leaves().iter().step_by(37) {
+        let el = &sol.mesh().elements[e as usize];
+        let [u0, v0, u1, v1] = sol.mesh().uv_rect(el.polygon, el.rect);
         let p = sol.at_uv(el.polygon, DVec2::new(0.3 * u0 + 0.7 * u1, 0.6 * v0 + 0.4 * v1), false);
         assert_eq!(p.element, e);
-        assert_eq!(p.radiosity, sol.radiosity[e as usize]);
+        assert_eq!(p.radiosity, sol.radiosity()[e as usize]);
     }
 }

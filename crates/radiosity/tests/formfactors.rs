@@ -106,14 +106,14 @@ fn errors_shrink_with_more_samples() {
         s.formfactor.hemicube_resolution = resolution;
         rel(receiver_form_factor(&pair(emitter, receiver), &s), exact)
     };
-    let (coarse, fine) = (error(Method::RayCast, 1, 0), error(Method::RayCast, 8, 0));
+    let (coarse, fine) = (error(Method::RayCast, 1, 64), error(Method::RayCast, 8, 64));
     println!("raycast 1x1 {coarse:.5} -> 8x8 {fine:.5}");
     assert!(fine < coarse && fine < 0.01);
     // With one element per plate the receiver quadrature (hemicubes per element) dominates.
     let (coarse, fine) = (error(Method::Hemicube, 1, 8), error(Method::Hemicube, 6, 256));
     println!("hemicube 8px x1 {coarse:.5} -> 256px x36 {fine:.5}");
     assert!(fine < coarse && fine < 0.01);
-    let (coarse, fine) = (error(Method::Analytic, 1, 0), error(Method::Analytic, 6, 0));
+    let (coarse, fine) = (error(Method::Analytic, 1, 64), error(Method::Analytic, 6, 64));
     println!("analytic 1x1 {coarse:.5} -> 6x6 {fine:.5}");
     assert!(fine < coarse && fine < 0.006);
 }

@@ -12,7 +12,7 @@ use radray_radiosity::{NoProgress, RadiositySolution};
 use radray_scenegen::{scenes, GltfBuilder, MaterialDef};
 
 fn surface_of<'a>(scene: &'a radray_scene::Scene, sol: &RadiositySolution, e: u32) -> &'a str {
-    let poly = &sol.mesh.polygons[sol.mesh.elements[e as usize].polygon as usize];
+    let poly = &sol.mesh().polygons[sol.mesh().elements[e as usize].polygon as usize];
     &scene.surfaces[poly.surface as usize].name
 }
 
@@ -40,8 +40,8 @@ fn light_does_not_leak_through_seams() {
         let mut s = settings(method);
         s.sizes = MeshSizes { patch: 0.1, element: 0.04 };
         let (scene, sol) = solve_scene(&dark_box_in_bright_room(), &s);
-        let inside = sol.leaves.iter().filter(|&&e| surface_of(&scene, &sol, e) == "dark_box");
-        let worst = inside.map(|&e| sol.irradiance[e as usize].max_element()).fold(0.0f32, f32::max);
+        let inside = sol.leaves().iter().filter(|&&e| surface_of(&scene, &sol, e) == "dark_box");
+        let worst = inside.map(|&e| sol.irradiance()[e as usize].max_element()).fold(0.0f32, f32::max);
         println!("{}: worst irradiance inside the dark box {worst:e} (outside about {:.3})", method.label(), 2.0 * std::f32::consts::PI);
         assert_eq!(worst, 0.0, "{}: light leaked in", method.label());
     }
@@ -146,9 +146,9 @@ fn emitters_a_billion_apart_stay_bounded_and_balanced() {
     b.quads("walls", &f[2..6], Some(wall));
     for method in Method::ALL {
         let (scene, sol) = solve_scene(&b, &settings(method));
-        for &e in &sol.leaves {
-            let el = &sol.mesh.elements[e as usize];
-            let bv = sol.radiosity[e as usize];
+        for &e in sol.leaves() {
+            let el = &sol.mesh().elements[e as usize];
+            let bv = sol.radiosity()[e as usize];
             assert!(bv.is_finite() && bv.min_element() >= 0.0, "{}: element {e} has {bv:?}", method.label());
             if surface_of(&scene, &sol, e) == "dim" {
                 assert!(bv.x as f64 >= el.emission.x as f64 * (1.0 - 1e-6));

@@ -24,7 +24,7 @@ fn coarse(method: Method, solver: Solver) -> Settings {
 
 /// Every leaf's radiosity, all channels, relative to `expected`: the worst deviation.
 fn worst_deviation(solution: &RadiositySolution, expected: f64) -> f64 {
-    solution.leaves.iter().map(|&e| solution.radiosity[e as usize].to_array().iter().map(|&b| (b as f64 / expected - 1.0).abs()).fold(0.0, f64::max)).fold(0.0, f64::max)
+    solution.leaves().iter().map(|&e| solution.radiosity()[e as usize].to_array().iter().map(|&b| (b as f64 / expected - 1.0).abs()).fold(0.0, f64::max)).fold(0.0, f64::max)
 }
 
 #[test]
@@ -50,7 +50,7 @@ fn near_lossless_furnace_converges_without_overshoot() {
             s.solve.tolerance = 1e-4;
             let (_, solution) = solve_scene(&scenes::furnace(reflectance, 1.0), &s);
             let worst = worst_deviation(&solution, expected);
-            let max = solution.leaves.iter().map(|&e| solution.radiosity[e as usize].max_element() as f64).fold(0.0, f64::max);
+            let max = solution.leaves().iter().map(|&e| solution.radiosity()[e as usize].max_element() as f64).fold(0.0, f64::max);
             println!("R = {reflectance}, {}: worst {worst:.2e}, {} iterations, converged {}", solver.label(), solution.stats.iterations, solution.stats.converged);
             assert!(solution.stats.converged);
             assert!(worst < 0.005, "R = {reflectance} {}: {worst}", solver.label());
@@ -64,11 +64,11 @@ fn near_lossless_furnace_converges_without_overshoot() {
 fn iterative_solvers_agree_with_the_direct_solve() {
     for method in Method::ALL {
         let direct = solve_scene(&scenes::cornell(), &coarse(method, Solver::Direct)).1;
-        let scale = direct.leaves.iter().map(|&e| direct.radiosity[e as usize].element_sum() as f64).sum::<f64>() / (3 * direct.leaves.len()) as f64;
+        let scale = direct.leaves().iter().map(|&e| direct.radiosity()[e as usize].element_sum() as f64).sum::<f64>() / (3 * direct.leaves().len()) as f64;
         for solver in [Solver::GaussSeidel, Solver::Progressive] {
             let it = solve_scene(&scenes::cornell(), &coarse(method, solver)).1;
-            assert_eq!(it.leaves, direct.leaves);
-            let worst = it.leaves.iter().map(|&e| (it.radiosity[e as usize] - direct.radiosity[e as usize]).abs().max_element() as f64).fold(0.0, f64::max) / scale;
+            assert_eq!(it.leaves(), direct.leaves());
+            let worst = it.leaves().iter().map(|&e| (it.radiosity()[e as usize] - direct.radiosity()[e as usize]).abs().max_element() as f64).fold(0.0, f64::max) / scale;
             println!("{} {} vs direct: worst difference {worst:.2e} of the mean, {} iterations", method.label(), solver.label(), it.stats.iterations);
             assert!(worst < 1e-3, "{} {}: {worst}", method.label(), solver.label());
         }
@@ -92,7 +92,7 @@ fn closed_room_keeps_energy_balance() {
 #[test]
 fn ambient_term_brings_an_early_stop_closer_to_the_answer() {
     let exact = solve_scene(&scenes::cornell(), &coarse(Method::Analytic, Solver::Direct)).1;
-    let mean = |s: &RadiositySolution| s.leaves.iter().map(|&e| s.mesh.elements[e as usize].area * s.radiosity[e as usize].y as f64).sum::<f64>();
+    let mean = |s: &RadiositySolution| s.leaves().iter().map(|&e| s.mesh().elements[e as usize].area * s.radiosity()[e as usize].y as f64).sum::<f64>();
     let target = mean(&exact);
     let mut errors = Vec::new();
     for ambient in [false, true] {

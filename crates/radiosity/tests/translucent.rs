@@ -34,7 +34,7 @@ fn lossless_translucent_panel_keeps_the_furnace_uniform() {
             // open edges keep `auto` from recognising the enclosure.
             s.renormalize = radray_radiosity::Renormalize::On;
             let (_, sol) = solve_scene(&b, &s);
-            let worst = sol.leaves.iter().map(|&e| (sol.radiosity[e as usize].x as f64 / (2.0 * std::f64::consts::PI) - 1.0).abs()).fold(0.0, f64::max);
+            let worst = sol.leaves().iter().map(|&e| (sol.radiosity()[e as usize].x as f64 / (2.0 * std::f64::consts::PI) - 1.0).abs()).fold(0.0, f64::max);
             println!("furnace with a translucent panel, {} {}: worst {worst:.2e}", method.label(), solver.label());
             assert!(worst < 0.005, "{} {}: {worst}", method.label(), solver.label());
         }

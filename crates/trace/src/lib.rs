@@ -19,7 +19,8 @@
 //!
 //! The result is a [`Frame`]: `combined`, `radiosity` (pass one alone, first hits), `specular`
 //! (combined minus radiosity), optionally `raytrace`, and AOVs (depth, normal, albedo, element
-//! id). The tracer sees radiosity only through [`radray_radiosity::RadiositySolution`].
+//! id). The tracer sees radiosity only through [`RadiositySolution::surface`] (and
+//! [`RadiositySolution::polygon_of`]): what a hit needs, never the mesh.
 
 mod lights;
 
@@ -28,7 +29,7 @@ use radray_accel::{Accel, Hit};
 use radray_image::Image;
 use radray_optics::sampling::cone_direction;
 use radray_optics::{scatter, Rng, Scatter};
-use radray_radiosity::{Progress, RadiositySolution};
+use radray_radiosity::{Progress, RadiositySolution, SurfacePoint};
 use radray_scene::{Camera, Face, Scene};
 use rayon::prelude::*;
 
@@ -210,8 +211,8 @@ impl<'a> Tracer<'a> {
     /// The diffuse part of the radiance leaving `s` back along the ray.
     fn diffuse(&self, s: &SurfaceHit, shading: Shading, rng: &mut Rng) -> Vec3 {
         match shading {
-            Shading::Radiosity => match self.solution.at(s.hit.triangle, s.point, s.face, self.settings.smooth) {
-                Some(p) => p.radiosity * texture_detail(self.scene, self.solution, &s.hit, p.element) / std::f32::consts::PI,
+            Shading::Radiosity => match self.solution.surface(s.hit.triangle, s.point, s.face, self.settings.smooth) {
+                Some(p) => p.radiosity * texture_detail(self.scene, &s.hit, &p) / std::f32::consts::PI,
                 None => Vec3::ZERO,
             },
             Shading::Direct => {
@@ -219,7 +220,7 @@ impl<'a> Tracer<'a> {
                 if s.material.kind.is_specular() || (s.face == Face::Back && !s.material.two_faced()) {
                     return emitted;
                 }
-                let albedo = self.solution.at(s.hit.triangle, s.point, s.face, false).map_or(Vec3::ZERO, |p| self.solution.mesh.elements[p.element as usize].reflectance);
+                let albedo = self.solution.surface(s.hit.triangle, s.point, s.face, false).map_or(Vec3::ZERO, |p| p.reflectance);
                 emitted + albedo / std::f32::consts::PI * self.emitters.irradiance(self.scene, self.accel, s.point + s.normal * self.eps, s.normal, s.hit.triangle, rng)
             }
         }
@@ -284,7 +285,7 @@ impl<'a> Tracer<'a> {
         if s.material.kind.is_specular() || s.material.base_color_texture.is_some() {
             return None;
         }
-        Some((self.solution.mesh.polygon_of(s.hit.triangle, s.face)?, s.face))
+        Some((self.solution.polygon_of(s.hit.triangle, s.face)?, s.face))
     }
 
     /// A corner of the pixel grid: its plain surface and the radiance there, if it sees one.
@@ -308,7 +309,7 @@ impl<'a> Tracer<'a> {
 
 /// Pass one used each element's mean reflectance; the image re-applies the texture's detail as
 /// the texel's reflectance over that mean (../shared/SCENES.md). One where there is no texture.
-fn texture_detail(scene: &Scene, solution: &RadiositySolution, hit: &Hit, element: u32) -> Vec3 {
+fn texture_detail(scene: &Scene, hit: &Hit, surface: &SurfacePoint) -> Vec3 {
     let tri = &scene.triangles[hit.triangle as usize];
     let material = scene.material_of(tri);
     let (Some(texture), Some(uvs)) = (material.base_color_texture.and_then(|i| scene.textures.get(i as usize)), tri.uvs) else {
@@ -316,10 +317,8 @@ fn texture_detail(scene: &Scene, solution: &RadiositySolution, hit: &Hit, elemen
     };
     let (b1, b2) = (hit.barycentric.x, hit.barycentric.y);
     let uv = uvs[0] * (1.0 - b1 - b2) + uvs[1] * b1 + uvs[2] * b2;
-    let el = &solution.mesh.elements[element as usize];
-    let poly = &solution.mesh.polygons[el.polygon as usize];
-    let texel = (poly.reflectance * texture.sample(uv)).min(Vec3::ONE);
-    let mean = el.reflectance;
+    let texel = (surface.base_reflectance * texture.sample(uv)).min(Vec3::ONE);
+    let mean = surface.reflectance;
     Vec3::select(mean.cmpgt(Vec3::ZERO), texel / mean.max(Vec3::splat(f32::MIN_POSITIVE)), Vec3::ONE)
 }
 
@@ -481,12 +480,9 @@ impl Aovs {
 fn centre_aovs(tracer: &Tracer, centre: Option<&SurfaceHit>) -> Aovs {
     match centre {
         Some(s) => {
-            let element = tracer.solution.at(s.hit.triangle, s.point, s.face, false).map(|p| p.element);
-            let albedo = if s.material.kind.is_specular() {
-                s.material.base_color
-            } else {
-                element.map(|e| tracer.solution.mesh.elements[e as usize].reflectance).unwrap_or(Vec3::ZERO)
-            };
+            let surface = tracer.solution.surface(s.hit.triangle, s.point, s.face, false);
+            let element = surface.map(|p| p.element);
+            let albedo = if s.material.kind.is_specular() { s.material.base_color } else { surface.map_or(Vec3::ZERO, |p| p.reflectance) };
             Aovs {
                 depth: s.hit.t,
                 normal: s.normal,

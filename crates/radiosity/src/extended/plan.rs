@@ -215,6 +215,36 @@ impl Plan {
         plan
     }
 
+    /// What pass one will simulate and how, one indented line each after a `plan:` heading: the
+    /// effects, then the method, solver and sizes; and what pass two will trace.
+    pub fn text(&self, scene: &Scene, settings: &crate::Settings) -> String {
+        use crate::formfactor::Method;
+        let mut lines: Vec<String> = self.lines.iter().map(|l| format!("  {l}")).collect();
+        if settings.formfactor.method == Method::Hemicube && self.has_windows() {
+            lines.push("  note: the hemicube sees panes as opaque; use --form-factors analytic or raycast for light through windows".into());
+        }
+        let f = &settings.formfactor;
+        lines.push(format!(
+            "  form factors {} ({}), solver {}, elements {} of the diagonal (patches {}), adaptive subdivision {}",
+            f.method.label(),
+            match f.method {
+                Method::Analytic => "contour integral, ray-sampled visibility where a shaft is occluded".to_string(),
+                Method::RayCast => format!("{0}x{0} receiver and {1}x{1} source points", f.receiver_samples, f.source_samples),
+                Method::Hemicube => format!("resolution {}, {} rotated hemicubes per element", f.hemicube_resolution, f.receiver_samples.pow(2)),
+            },
+            settings.solve.solver.label(),
+            settings.sizes.element,
+            settings.sizes.patch,
+            if settings.refine.threshold > 0.0 { format!("to {} at threshold {}", settings.refine.min_element_size, settings.refine.threshold) } else { "off".to_string() },
+        ));
+        lines.push(if scene.has_specular() {
+            "  pass two: Whitted ray tracing from the camera through the specular surfaces".to_string()
+        } else {
+            "  pass two: camera rays read the radiosity; nothing specular to trace".to_string()
+        });
+        format!("plan:\n{}", lines.join("\n"))
+    }
+
     /// Whether any extended form factor is to be computed.
     pub fn has_extended(&self) -> bool {
         !self.chains.is_empty() || !self.objects.is_empty()

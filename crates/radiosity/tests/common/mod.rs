@@ -132,9 +132,9 @@ pub fn rel(a: f64, b: f64) -> f64 {
 /// conserves energy.
 pub fn energy_ratio(sol: &radray_radiosity::RadiositySolution, r: f64) -> f64 {
     let (mut ab, mut ae) = (0.0, 0.0);
-    for &e in &sol.leaves {
-        let el = &sol.mesh.elements[e as usize];
-        ab += el.area * sol.radiosity[e as usize].x as f64;
+    for &e in sol.leaves() {
+        let el = &sol.mesh().elements[e as usize];
+        ab += el.area * sol.radiosity()[e as usize].x as f64;
         ae += el.area * el.emission.x as f64;
     }
     ab / (ae / (1.0 - r))

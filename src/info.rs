@@ -1,0 +1,40 @@
+//! `radray info`: what a scene holds and what would be simulated.
+
+use anyhow::Result;
+use radray_radiosity::{Prepared, Settings};
+use radray_scene::Scene;
+
+pub fn info(scene: &Scene) -> Result<()> {
+    out!("scene: {}", scene.source);
+    let (min, max) = scene.bounds();
+    out!("bounds: {:?} to {:?} (diagonal {:.4} m)", min.to_array(), max.to_array(), scene.diagonal());
+    out!("surfaces: {}, triangles: {}", scene.surfaces.len(), scene.triangles.len());
+    let mut counts = std::collections::BTreeMap::new();
+    for s in &scene.surfaces {
+        *counts.entry(scene.materials[s.material as usize].kind.label()).or_insert(0) += 1;
+    }
+    out!("surfaces by material kind: {}", counts.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "));
+    for m in &scene.materials {
+        out!(
+            "  material '{}': {}, base colour {:?}{}{}",
+            m.name,
+            m.kind.label(),
+            m.base_color.to_array(),
+            if m.is_emitter() { format!(", emits radiance {:?}", m.emission.to_array()) } else { String::new() },
+            if m.double_sided { ", double-sided" } else { "" }
+        );
+    }
+    let emitters: Vec<&str> = scene.surfaces.iter().filter(|s| scene.materials[s.material as usize].is_emitter()).map(|s| s.name.as_str()).collect();
+    out!("emitters: {}", if emitters.is_empty() { "none (the scene renders black)".to_string() } else { emitters.join(", ") });
+    match scene.cameras.first() {
+        Some(c) => out!("camera: '{}' at {:?} looking {:?}, yfov {:.2} deg", c.name, c.position.to_array(), c.forward.to_array(), c.yfov.to_degrees()),
+        None => out!("camera: none (the view frames the bounding box)"),
+    }
+    out!("closed enclosure: {}", if radray_radiosity::is_closed(scene) { "yes" } else { "no" });
+    let settings = Settings::default();
+    out!("{}", Prepared::new(scene, &settings)?.plan_text(scene, &settings));
+    for w in scene.warnings.iter().cloned().chain(radray_radiosity::unsupported_material_warnings(scene)) {
+        out!("warning: {w}");
+    }
+    Ok(())
+}

@@ -1,0 +1,128 @@
+//! What the commands share: loading a scene (or the embedded default), building its BVH, and
+//! solving pass one with progress, checkpoints and the form-factor cache, reporting as it goes.
+
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use radray_radiosity::{Prepared, Run, Settings};
+use radray_scene::Scene;
+
+use crate::args::CheckpointOptions;
+use crate::{checkpoint, progress, Log};
+
+/// The Cornell box with a mirror and a glass sphere, rendered when no scene is given.
+const DEFAULT_SCENE: &[u8] = include_bytes!("../scenes/cornell-mirror-glass.glb");
+
+pub fn load_scene(path: Option<&Path>, log: &Log, warn: bool) -> Result<Scene> {
+    let scene = match path {
+        Some(p) => radray_scene::load(p)?,
+        None => radray_scene::load_slice(DEFAULT_SCENE, "cornell-mirror-glass.glb (embedded default scene)", None)?,
+    };
+    if warn {
+        for w in &scene.warnings {
+            log.warn(w);
+        }
+        for w in radray_radiosity::unsupported_material_warnings(&scene) {
+            log.warn(w);
+        }
+    }
+    Ok(scene)
+}
+
+pub fn accel_for(scene: &Scene) -> radray_accel::Accel {
+    let tris: Vec<[glam::Vec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
+    radray_accel::Accel::new(&tris)
+}
+
+/// Marks a solve stopped by Ctrl-C (or the test hook) with its state saved: exit code 130.
+#[derive(Debug)]
+pub struct Interrupted(pub String);
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path>, checkpoint: &CheckpointOptions, log: &Log) -> Result<(radray_radiosity::RadiositySolution, radray_accel::Accel)> {
+    let t = Instant::now();
+    let accel = accel_for(scene);
+    log.info(format!("scene {}: {} triangles, {} surfaces; BVH built in {:.3} s", scene.source, scene.triangles.len(), scene.surfaces.len(), t.elapsed().as_secs_f64()));
+    let prepared = Prepared::new(scene, settings)?;
+    log.info(prepared.plan_text(scene, settings));
+    let bar = progress::Bar::new(log.quiet);
+    let control = checkpoint::FileControl::new(checkpoint.checkpoint.clone(), checkpoint.checkpoint_interval)?;
+    let resume = match &checkpoint.checkpoint {
+        Some(path) if path.exists() => {
+            let bytes = std::fs::read(path).with_context(|| format!("cannot read the checkpoint {}", path.display()))?;
+            let saved = radray_radiosity::persist::decode(&bytes).map_err(|e| anyhow::anyhow!("{}: cannot resume: {e}", path.display()))?;
+            log.info(format!("resuming from the checkpoint {}", path.display()));
+            Some(saved)
+        }
+        _ => None,
+    };
+    let cache_path = form_factor_cache;
+    let mut cache = match cache_path {
+        Some(path) if path.exists() => match std::fs::read(path).map_err(|e| e.to_string()).and_then(|b| radray_radiosity::persist::FormFactorCache::decode(&b).map_err(|e| e.to_string())) {
+            Ok(c) => Some(c),
+            Err(e) => {
+                log.warn(format!("{}: {e}; the form factors are computed afresh", path.display()));
+                Some(radray_radiosity::persist::FormFactorCache::default())
+            }
+        },
+        Some(_) => Some(radray_radiosity::persist::FormFactorCache::default()),
+        None => None,
+    };
+    let run = Run { progress: &bar, control: &control, resume, cache: cache.as_mut() };
+    let solution = match radray_radiosity::solve_prepared(prepared, scene, &accel, settings, run) {
+        Ok(s) => s,
+        Err(radray_radiosity::Error::Interrupted) => {
+            control.finish_error()?;
+            let msg = match &checkpoint.checkpoint {
+                Some(p) => format!("interrupted; the solver's state is in {} (run the same command to resume)", p.display()),
+                None => "interrupted".to_string(),
+            };
+            return Err(Interrupted(msg).into());
+        }
+        Err(radray_radiosity::Error::BadFile(m)) => bail!("{}: cannot resume: {m}", checkpoint.checkpoint.as_deref().unwrap_or(Path::new("checkpoint")).display()),
+        Err(e) => return Err(e.into()),
+    };
+    control.finish_error()?;
+    if let Some(path) = &checkpoint.checkpoint {
+        let _ = std::fs::remove_file(path);
+    }
+    if let (Some(path), Some(c)) = (cache_path, &cache) {
+        log.info(format!("form-factor cache {}: {} rows reused, {} computed", path.display(), c.hits, c.misses));
+        radray_image::atomic_write(path, |tmp| std::fs::write(tmp, c.encode())).with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    let s = &solution.stats;
+    log.info(format!(
+        "pass one: {} polygons ({} merged quads), {} patches, {} elements after {} refinement round(s); {} form factors, {} extended, {:.1} M visibility rays ({} of {} patch pairs unoccluded)",
+        s.polygons, s.merged_quads, s.patches, s.elements, s.refinement_rounds, s.form_factor_entries, s.extended_entries, s.rays as f64 / 1e6, s.unoccluded_pairs, s.patch_pairs
+    ));
+    log.info(format!(
+        "solver {}: {} iterations, estimated error {:.2e} ({}){}",
+        settings.solve.solver.label(),
+        s.iterations,
+        s.error_estimate,
+        if s.converged { "converged" } else { "NOT converged: raise --max-iterations" },
+        if s.renormalized { ", form-factor rows renormalised (closed scene)" } else { "" }
+    ));
+    if !s.converged {
+        log.warn(format!("the solver stopped at --max-iterations before reaching --tolerance {}", settings.solve.tolerance));
+    }
+    if !s.plan.is_empty() && (s.window_pairs + s.virtual_pairs + s.ray_cast_paths) > 0 {
+        log.info(format!(
+            "extended: {} window pairs (visibility through panes), {} virtual patches seen through mirrors ({:.1} M unfolded rays), {:.1} M ray-cast paths",
+            s.window_pairs,
+            s.virtual_pairs,
+            s.image_rays as f64 / 1e6,
+            s.ray_cast_paths as f64 / 1e6
+        ));
+    }
+    log.info(format!("times: mesh {:.3} s, form factors {:.3} s, extended {:.3} s, solve {:.3} s, display {:.3} s", s.time_mesh_s, s.time_form_factors_s, s.time_extended_s, s.time_solve_s, s.time_display_s));
+    Ok((solution, accel))
+}

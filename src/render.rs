@@ -1,0 +1,142 @@
+//! `radray render`: solve (or load a solution), trace the camera's view, write the EXR and its
+//! PNG previews.
+
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use radray_scene::Camera;
+
+use crate::args::{Interpolate, Layer, RenderArgs};
+use crate::output::check_output;
+use crate::pipeline::{accel_for, load_scene, solve};
+use crate::{progress, Log};
+
+pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
+    let settings = args.solve.settings()?;
+    if args.width == 0 || args.width > 16384 || args.height.is_some_and(|h| h == 0 || h > 16384) {
+        bail!("image size must be between 1 and 16384 pixels a side");
+    }
+    let preset = radray_trace::RenderSettings::preset(args.solve.quality());
+    let spp = args.spp.unwrap_or(preset.samples * preset.samples);
+    if spp == 0 || spp > 65536 {
+        bail!("--spp {spp} must be between 1 and 65536");
+    }
+    check_output(&args.output, "exr")?;
+    let scene = load_scene(args.scene.as_deref(), log, true)?;
+    let camera = match (&args.camera, scene.cameras.first()) {
+        (Some(name), _) => match scene.cameras.iter().find(|c| &c.name == name) {
+            Some(c) => c.clone(),
+            None => {
+                let names: Vec<&str> = scene.cameras.iter().map(|c| c.name.as_str()).collect();
+                bail!("{}: no camera named '{name}' (cameras: {})", scene.source, if names.is_empty() { "none".to_string() } else { names.join(", ") });
+            }
+        },
+        (None, Some(c)) => c.clone(),
+        (None, None) => {
+            let (min, max) = scene.bounds();
+            log.warn("the scene has no camera; the view frames its bounding box from +Z");
+            Camera::framing(min, max)
+        }
+    };
+    let height = match (args.height, camera.aspect_ratio) {
+        (None, Some(a)) => ((args.width as f32 / a).round() as usize).max(1),
+        (None, None) => args.width,
+        (Some(h), Some(a)) => {
+            let wanted = ((args.width as f32 / a).round() as usize).max(1);
+            if wanted != h {
+                log.warn(format!("the camera's aspect ratio {a} wins over {}x{h}: rendering {}x{wanted}", args.width, args.width));
+            }
+            wanted
+        }
+        (Some(h), None) => h,
+    };
+    let (solution, accel) = match &args.solution {
+        Some(path) => {
+            let bytes = std::fs::read(path).with_context(|| format!("cannot read the solution {}", path.display()))?;
+            let solution = radray_radiosity::RadiositySolution::from_bytes(&scene, &bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            log.info(format!("rendering the saved solution {} ({} elements), without solving", path.display(), solution.leaves().len()));
+            (solution, accel_for(&scene))
+        }
+        None => solve(&scene, &settings, args.solve.form_factor_cache.as_deref(), &args.checkpoint, log)?,
+    };
+    let t = Instant::now();
+    let view = radray_trace::View::new(&camera, args.width, height);
+    let samples = (spp as f64).sqrt().ceil() as u32;
+    // By default every layer, but no ray tracing where nothing is specular: the raytrace
+    // layer is then left out unless asked for by name.
+    let specular = scene.has_specular();
+    let layers: Vec<Layer> = args.layers.clone().unwrap_or_else(|| Layer::ALL.iter().copied().filter(|l| specular || *l != Layer::Raytrace).collect());
+    if args.layers.is_none() && !specular {
+        log.info("layers: raytrace left out (nothing specular to trace; --layers combined,raytrace,... asks for it)");
+    }
+    let render_settings = radray_trace::RenderSettings {
+        samples,
+        edge_samples: (samples * 4).max(16),
+        smooth: matches!(args.interpolate, Interpolate::Smooth),
+        max_depth: args.max_depth.unwrap_or(preset.max_depth),
+        frustum_rays: args.frustum_rays.unwrap_or(preset.frustum_rays),
+        raytrace: layers.contains(&Layer::Raytrace),
+        ..preset
+    };
+    if render_settings.frustum_rays == 0 || render_settings.frustum_rays > 256 {
+        bail!("--frustum-rays {} must be between 1 and 256", render_settings.frustum_rays);
+    }
+    if render_settings.max_depth > 64 {
+        bail!("--max-depth {} must be at most 64", render_settings.max_depth);
+    }
+    log.info(if specular {
+        format!("pass two: Whitted ray tracing of the specular surfaces, depth {}, {} frustum ray(s) at the first specular bounce", render_settings.max_depth, render_settings.frustum_rays)
+    } else {
+        "pass two: camera rays read the radiosity only (no specular surface to trace)".to_string()
+    });
+    let bar = progress::Bar::new(log.quiet);
+    let frame = radray_trace::render(&scene, &accel, &solution, &view, &render_settings, &bar);
+    let corners = if frame.corner_pixels() > 0 { format!(" ({:.0}% of pixels from shared corners: plain surface across the pixel)", 100.0 * frame.corner_pixels() as f64 / (args.width * height) as f64) } else { String::new() };
+    log.info(format!("render: {}x{} at {} spp in {:.3} s{corners}", args.width, height, samples * samples, t.elapsed().as_secs_f64()));
+    write_frame(&args.output, &frame, &layers, args.exposure)?;
+    let names: Vec<&str> = layers.iter().map(Layer::name).collect();
+    log.info(format!("wrote {} (layers {}) with PNG previews beside it", args.output.display(), names.join(", ")));
+    Ok(())
+}
+
+/// The EXR of the chosen layers, a PNG per colour layer (`NAME.png` for combined,
+/// `NAME.LAYER.png` for the others) and, where all three are there, the side-by-side sheet
+/// `NAME.sheet.png` of radiosity | raytrace | combined.
+fn write_frame(output: &Path, frame: &radray_trace::Frame, layers: &[Layer], exposure: f32) -> Result<()> {
+    use radray_image::exr_io::Channels;
+    let mut channels = Vec::new();
+    let mut colour: Vec<(Layer, &radray_image::Image)> = Vec::new();
+    for &layer in layers {
+        let image = match layer {
+            Layer::Combined => Some(&frame.combined),
+            Layer::Radiosity => Some(&frame.radiosity),
+            Layer::Specular => Some(&frame.specular),
+            Layer::Raytrace => frame.raytrace.as_ref(),
+            _ => None,
+        };
+        match (layer, image) {
+            (_, Some(image)) => {
+                channels.push(Channels::Rgb(layer.name(), image));
+                colour.push((layer, image));
+            }
+            (Layer::Depth, _) => channels.push(Channels::Single("depth.Z", &frame.depth)),
+            (Layer::Normal, _) => channels.push(Channels::Xyz("normal", &frame.normal)),
+            (Layer::Albedo, _) => channels.push(Channels::Rgb("albedo", &frame.albedo)),
+            (Layer::Element, _) => channels.push(Channels::Single("element.id", &frame.element)),
+            _ => {}
+        }
+    }
+    radray_image::exr_io::write(output, frame.width, frame.height, &channels)?;
+    for (layer, image) in &colour {
+        let png = if *layer == Layer::Combined { output.with_extension("png") } else { output.with_extension(format!("{}.png", layer.name())) };
+        radray_image::png::write(&png, image, exposure).with_context(|| format!("cannot write {}", png.display()))?;
+    }
+    let find = |l: Layer| colour.iter().find(|(k, _)| *k == l).map(|(_, i)| *i);
+    if let (Some(r), Some(t), Some(c)) = (find(Layer::Radiosity), find(Layer::Raytrace), find(Layer::Combined)) {
+        let sheet = output.with_extension("sheet.png");
+        let picture = radray_image::png::side_by_side(&[r, t, c]);
+        radray_image::png::write(&sheet, &picture, exposure).with_context(|| format!("cannot write {}", sheet.display()))?;
+    }
+    Ok(())
+}
