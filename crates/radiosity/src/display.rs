@@ -23,12 +23,11 @@ struct VertexKey {
 
 fn key(mesh: &Mesh, polygon: u32, p: DVec3) -> VertexKey {
     let poly = &mesh.polygons[polygon as usize];
-    let q = mesh.diagonal * 1e-7;
     VertexKey {
         surface: poly.surface,
         face: poly.face,
         normal: (poly.normal * 1000.0).round().as_ivec3().to_array(),
-        position: [(p.x / q).round() as i64, (p.y / q).round() as i64, (p.z / q).round() as i64],
+        position: radray_scene::VertexKeys::new(mesh.diagonal).key(p),
     }
 }
 

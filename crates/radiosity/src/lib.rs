@@ -178,9 +178,9 @@ pub fn is_closed(scene: &Scene) -> bool {
     if scene.triangles.is_empty() {
         return false;
     }
-    let q = (scene.diagonal() as f64).max(1e-30) * 1e-7;
-    let key = |p: Vec3| ((p.x as f64 / q).round() as i64, (p.y as f64 / q).round() as i64, (p.z as f64 / q).round() as i64);
-    let mut edges: HashMap<((i64, i64, i64), (i64, i64, i64)), i32> = HashMap::new();
+    let keys = scene.vertex_keys();
+    let key = |p: Vec3| keys.key(p.as_dvec3());
+    let mut edges: HashMap<([i64; 3], [i64; 3]), i32> = HashMap::new();
     for t in &scene.triangles {
         for k in 0..3 {
             let (a, b) = (key(t.positions[k]), key(t.positions[(k + 1) % 3]));

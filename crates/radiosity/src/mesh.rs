@@ -449,12 +449,11 @@ struct GeometricPolygon {
 /// form a convex quad (as exporters split quads); every other triangle stays a triangle.
 fn merge_triangles(scene: &Scene) -> Vec<GeometricPolygon> {
     let tris: Vec<[DVec3; 3]> = scene.triangles.iter().map(|t| t.positions.map(|p| p.as_dvec3())).collect();
-    let diagonal = (scene.diagonal() as f64).max(1e-30);
-    let quantum = diagonal * 1e-9;
-    let key = |p: DVec3| ((p.x / quantum).round() as i64, (p.y / quantum).round() as i64, (p.z / quantum).round() as i64);
+    let keys = scene.vertex_keys();
+    let key = |p: DVec3| keys.key(p);
     let longest_edge = |t: &[DVec3; 3]| (0..3).max_by(|&a, &b| (t[(a + 1) % 3] - t[a]).length_squared().total_cmp(&(t[(b + 1) % 3] - t[b]).length_squared())).unwrap();
     // Directed longest edge -> triangle.
-    let mut by_edge: HashMap<((i64, i64, i64), (i64, i64, i64)), u32> = HashMap::new();
+    let mut by_edge: HashMap<([i64; 3], [i64; 3]), u32> = HashMap::new();
     for (i, t) in tris.iter().enumerate() {
         let e = longest_edge(t);
         by_edge.insert((key(t[e]), key(t[(e + 1) % 3])), i as u32);

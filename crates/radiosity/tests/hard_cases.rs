@@ -232,3 +232,33 @@ fn regression_tall_narrow_shaft_conserves_energy_with_enough_receiver_points() {
         assert!((ratio - 1.0).abs() < 0.01, "{}: energy ratio {ratio}", method.label());
     }
 }
+
+/// Regression: "closed room" and "merge into quads" once used different coincidence rules
+/// (1e-7 and 1e-9 of the diagonal), so a box whose unindexed triangles meet to within a float's
+/// rounding (as exporters write them) was closed but left unmerged. Both now follow
+/// `radray_scene::VERTEX_TOLERANCE`.
+#[test]
+fn closure_and_quad_merging_agree_on_what_touches() {
+    let mut b = radray_scenegen::GltfBuilder::new();
+    let m = b.material(radray_scenegen::MaterialDef::diffuse("wall", [0.5; 3]));
+    let (mut positions, mut indices) = (Vec::new(), Vec::new());
+    // One ulp towards the centre: 0.19 of the tolerance's lattice step here, and 19 steps of
+    // the old merge rule's.
+    let nudge = |x: f32| if x > 0.0 { f32::from_bits(x.to_bits() - 1) } else { -f32::from_bits((-x).to_bits() - 1) };
+    for q in radray_scenegen::scenes::inward_cube_faces(0.9).iter() {
+        // Each quad as two triangles with their own vertices; the second triangle's copies of
+        // the shared edge are one ulp off the first's.
+        for (k, tri) in [[0, 1, 2], [0, 2, 3]].iter().enumerate() {
+            for &c in tri {
+                let p = if k == 1 && (c == 0 || c == 2) { q[c].map(nudge) } else { q[c] };
+                indices.push(positions.len() as u32);
+                positions.push(p);
+            }
+        }
+    }
+    b.mesh("box", positions, indices, Some(m));
+    let scene = radray_scene::load_slice(&b.to_glb(), "nudged-box.glb", None).unwrap();
+    assert!(radray_radiosity::is_closed(&scene), "the nudged box is closed");
+    let mesh = radray_radiosity::mesh::Mesh::build(&scene, radray_radiosity::MeshSizes { patch: 0.5, element: 0.25 });
+    assert_eq!(mesh.merged_quads, 6, "each face's two triangles merge into one quad");
+}

@@ -21,8 +21,11 @@ pub(crate) fn diagnose(scene: &Scene) -> Vec<String> {
         return out;
     }
     let diag = (scene.diagonal() as f64).max(1e-30);
-    let q = diag * 1e-7;
-    let key = |p: DVec3| -> Key { ((p.x / q).round() as i64, (p.y / q).round() as i64, (p.z / q).round() as i64) };
+    let keys = scene.vertex_keys();
+    let key = |p: DVec3| -> Key {
+        let [x, y, z] = keys.key(p);
+        (x, y, z)
+    };
     let tris: Vec<[DVec3; 3]> = scene.triangles.iter().map(|t| t.positions.map(|p| p.as_dvec3())).collect();
     let name = |t: usize| scene.surfaces[scene.triangles[t].surface as usize].name.as_str();
 

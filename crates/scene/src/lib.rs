@@ -99,6 +99,11 @@ impl Scene {
         (max - min).length()
     }
 
+    /// The one rule for when two positions are the same vertex (see [`VertexKeys`]).
+    pub fn vertex_keys(&self) -> VertexKeys {
+        VertexKeys::new(self.diagonal() as f64)
+    }
+
     /// The material of a triangle.
     pub fn material_of(&self, triangle: &Triangle) -> &Material {
         &self.materials[self.surfaces[triangle.surface as usize].material as usize]
@@ -113,5 +118,29 @@ impl Scene {
     /// Whether any surface emits light.
     pub fn has_emitters(&self) -> bool {
         self.triangles.iter().any(|t| self.material_of(t).is_emitter())
+    }
+}
+
+/// Positions within this share of the scene's bounding-box diagonal of each other are one
+/// vertex, wherever radray asks whether surfaces touch: closed rooms, merged quads, shared
+/// display vertices and the loader's diagnostics all use it, so they agree.
+pub const VERTEX_TOLERANCE: f64 = 1e-7;
+
+/// Keys that are equal for coincident vertices: positions rounded to a lattice of
+/// [`VERTEX_TOLERANCE`] times the scene's diagonal.
+#[derive(Clone, Copy, Debug)]
+pub struct VertexKeys {
+    quantum: f64,
+}
+
+impl VertexKeys {
+    /// Keys for a scene of bounding-box `diagonal`.
+    pub fn new(diagonal: f64) -> VertexKeys {
+        VertexKeys { quantum: diagonal.max(1e-30) * VERTEX_TOLERANCE }
+    }
+
+    /// The key of position `p`.
+    pub fn key(&self, p: glam::DVec3) -> [i64; 3] {
+        [(p.x / self.quantum).round() as i64, (p.y / self.quantum).round() as i64, (p.z / self.quantum).round() as i64]
     }
 }
