@@ -9,7 +9,7 @@ use clap::{Args, ValueEnum};
 use radray_radiosity::extended::MirrorMethod;
 use radray_radiosity::formfactor::Method;
 use radray_radiosity::solve::Solver;
-use radray_radiosity::{Quality, Renormalize, Settings};
+use radray_radiosity::{HierarchyMode, Quality, Renormalize, Settings};
 use radray_trace::RenderSettings;
 
 /// A knob that every quality preset sets: its option and its value in a preset, as text.
@@ -30,6 +30,8 @@ pub const KNOBS: &[Knob] = &[
     Knob { flag: "--hemicube-resolution", value: |q| Settings::preset(q).formfactor.hemicube_resolution.to_string() },
     Knob { flag: "--tolerance", value: |q| format!("{:e}", Settings::preset(q).solve.tolerance) },
     Knob { flag: "--extended-rays", value: |q| Settings::preset(q).extended.rays.to_string() },
+    Knob { flag: "--link-threshold", value: |q| format!("{:e}", Settings::preset(q).hierarchy.link_threshold) },
+    Knob { flag: "--link-rays", value: |q| Settings::preset(q).hierarchy.visibility_rays.to_string() },
     Knob { flag: "--spp", value: |q| RenderSettings::preset(q).samples.pow(2).to_string() },
     Knob { flag: "--frustum-rays", value: |q| RenderSettings::preset(q).frustum_rays.to_string() },
 ];
@@ -291,6 +293,22 @@ pub struct SolveOptions {
     /// changing only lights' emission or surfaces' diffuse colours skips computing them.
     #[arg(long, value_name = "FILE")]
     pub form_factor_cache: Option<PathBuf>,
+    /// Which strategy solves pass one: the hierarchy (hierarchical radiosity with clustering,
+    /// for large diffuse scenes), patch and element, or auto (the hierarchy from
+    /// 5000 triangles up, where the scene is diffuse) [auto].
+    #[arg(long, value_enum)]
+    pub hierarchy: Option<HierarchyArg>,
+    #[arg(long, help = preset_help("Hierarchy: refine a link while the power it may carry wrongly is above this share of the emitted power", "--link-threshold"))]
+    pub link_threshold: Option<f64>,
+    #[arg(long, help = preset_help("Hierarchy: visibility rays per link along each axis of the receiver", "--link-rays"))]
+    pub link_rays: Option<u32>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum HierarchyArg {
+    Auto,
+    On,
+    Off,
 }
 
 impl SolveOptions {
@@ -349,6 +367,15 @@ impl SolveOptions {
         }
         x.mirror_depth = self.mirror_depth.unwrap_or(x.mirror_depth);
         x.rays = self.extended_rays.unwrap_or(x.rays);
+        if let Some(h) = self.hierarchy {
+            s.hierarchy.mode = match h {
+                HierarchyArg::Auto => HierarchyMode::Auto,
+                HierarchyArg::On => HierarchyMode::On,
+                HierarchyArg::Off => HierarchyMode::Off,
+            };
+        }
+        s.hierarchy.link_threshold = self.link_threshold.unwrap_or(s.hierarchy.link_threshold);
+        s.hierarchy.visibility_rays = self.link_rays.unwrap_or(s.hierarchy.visibility_rays);
         s.validate()?;
         Ok(s)
     }

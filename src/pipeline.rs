@@ -99,6 +99,19 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
         radray_image::atomic_write(path, |tmp| std::fs::write(tmp, c.encode())).with_context(|| format!("cannot write {}", path.display()))?;
     }
     let s = &solution.stats;
+    if s.strategy == "hierarchy" {
+        log.info(format!(
+            "hierarchy: {} links of {} bytes ({:.1} MB), {} nodes ({} clusters), {} leaf elements; {} links refined after solves, {} refinement round(s)",
+            s.links,
+            s.link_bytes,
+            (s.links * s.link_bytes) as f64 / 1e6,
+            s.nodes,
+            s.clusters,
+            s.elements,
+            s.refined_links,
+            s.refinement_rounds
+        ));
+    }
     log.info(format!(
         "pass one: {} polygons ({} merged quads), {} patches, {} elements after {} refinement round(s); {} form factors, {} extended, {:.1} M visibility rays ({} of {} patch pairs unoccluded)",
         s.polygons, s.merged_quads, s.patches, s.elements, s.refinement_rounds, s.form_factor_entries, s.extended_entries, s.rays as f64 / 1e6, s.unoccluded_pairs, s.patch_pairs

@@ -24,6 +24,7 @@ pub(crate) mod adaptive;
 pub(crate) mod display;
 pub mod extended;
 pub mod formfactor;
+pub mod hierarchy;
 pub(crate) mod interactions;
 pub mod mesh;
 pub mod patch_element;
@@ -46,7 +47,7 @@ pub use adaptive::RefineSettings;
 pub use extended::Plan;
 pub use mesh::{Face, MeshSizes};
 pub use patch_element::{PatchElement, MAX_FORM_FACTOR_ENTRIES};
-pub use settings::{Quality, Renormalize, Settings};
+pub use settings::{HierarchyMode, HierarchySettings, Quality, Renormalize, Settings, AUTO_HIERARCHY_TRIANGLES};
 pub use solution::{RadiositySolution, SurfacePoint};
 pub use strategy::{Inputs, Strategy};
 
@@ -153,6 +154,15 @@ pub struct Stats {
     pub time_extended_s: f64,
     pub time_solve_s: f64,
     pub time_display_s: f64,
+    /// The strategy that solved: "patch-element" or "hierarchy".
+    pub strategy: String,
+    /// Hierarchy: links at the end, bytes each, nodes, clusters among them, links refined
+    /// after a solve.
+    pub links: usize,
+    pub link_bytes: usize,
+    pub nodes: usize,
+    pub clusters: usize,
+    pub refined_links: usize,
 }
 
 /// One warning for each material whose parameters radray reads only in part (a specular
@@ -196,6 +206,9 @@ pub fn is_closed(scene: &Scene) -> bool {
 pub struct Prepared {
     pub mesh: Mesh,
     pub plan: Plan,
+    /// Whether the hierarchy solves (else patch and element), and why.
+    pub hierarchical: bool,
+    pub strategy_line: String,
     started: Instant,
 }
 
@@ -205,19 +218,40 @@ impl Prepared {
     pub fn new(scene: &Scene, settings: &Settings) -> Result<Prepared, Error> {
         let started = Instant::now();
         settings.validate()?;
-        let mut mesh = Mesh::build(scene, settings.sizes);
+        let (hierarchical, strategy_line) = choose_strategy(scene, settings);
+        let mut mesh = Mesh::build(scene, if hierarchical { MeshSizes::COARSEST } else { settings.sizes });
         if !settings.extended.translucency {
             mesh.polygons.iter_mut().for_each(|p| p.transmittance = Vec3::ZERO);
         }
-        patch_element::check_size(&mesh)?;
+        if !hierarchical {
+            patch_element::check_size(&mesh)?;
+        }
         let plan = Plan::new(scene, &mesh, &settings.extended);
-        Ok(Prepared { mesh, plan, started })
+        Ok(Prepared { mesh, plan, hierarchical, strategy_line, started })
     }
 
     /// What pass one will simulate and how, one indented line each (the plan's effects, then
     /// the method, solver and sizes), and what pass two will trace.
     pub fn plan_text(&self, scene: &Scene, settings: &Settings) -> String {
-        self.plan.text(scene, settings)
+        format!("{}\n  {}", self.plan.text(scene, settings), self.strategy_line)
+    }
+}
+
+/// Whether the hierarchy solves `scene`, and the plan's line saying so and why.
+fn choose_strategy(scene: &Scene, settings: &Settings) -> (bool, String) {
+    let kinds = |f: fn(&radray_scene::MaterialKind) -> bool| scene.surfaces.iter().any(|s| f(&scene.materials[s.material as usize].kind));
+    let extended = kinds(|k| k.is_specular()) || (settings.extended.translucency && kinds(|k| matches!(k, radray_scene::MaterialKind::Translucent { .. })));
+    let n = scene.triangles.len();
+    let h = &settings.hierarchy;
+    match h.mode {
+        HierarchyMode::Off => (false, "strategy: patch and element (--hierarchy off)".into()),
+        HierarchyMode::On | HierarchyMode::Auto if extended => (
+            false,
+            format!("strategy: patch and element ({}the scene has specular or translucent surfaces, which the hierarchy does not carry yet)", if h.mode == HierarchyMode::On { "--hierarchy on refused: " } else { "" }),
+        ),
+        HierarchyMode::On => (true, format!("strategy: hierarchical radiosity with clustering (--hierarchy on; link threshold {} of the emitted power, {}x{} visibility rays per link)", h.link_threshold, h.visibility_rays, h.visibility_rays)),
+        HierarchyMode::Auto if n >= AUTO_HIERARCHY_TRIANGLES => (true, format!("strategy: hierarchical radiosity with clustering ({n} triangles, at least {AUTO_HIERARCHY_TRIANGLES}; link threshold {} of the emitted power)", h.link_threshold)),
+        HierarchyMode::Auto => (false, format!("strategy: patch and element ({n} triangles, under the {AUTO_HIERARCHY_TRIANGLES} where the hierarchy pays)")),
     }
 }
 
@@ -248,8 +282,14 @@ pub fn solve_with(scene: &Scene, accel: &Accel, settings: &Settings, progress: &
 /// Runs stages 2 to 5 of pass one on a prepared mesh and plan, with the patch-and-element
 /// strategy.
 pub fn solve_prepared(prepared: Prepared, scene: &Scene, accel: &Accel, settings: &Settings, run: Run) -> Result<RadiositySolution, Error> {
-    let Prepared { mesh, plan, started } = prepared;
+    let Prepared { mesh, plan, hierarchical, started, .. } = prepared;
     let inputs = Inputs { scene, accel, settings, plan: &plan, progress: run.progress };
+    if hierarchical {
+        let mut settings = *settings;
+        settings.sizes = MeshSizes::COARSEST;
+        let inputs = Inputs { settings: &settings, ..inputs };
+        return drive(hierarchy::Hierarchy::new(mesh, &inputs), &inputs, run.control, run.resume, started);
+    }
     let strategy = PatchElement::new(mesh, &inputs, run.cache);
     drive(strategy, &inputs, run.control, run.resume, started)
 }
@@ -257,7 +297,7 @@ pub fn solve_prepared(prepared: Prepared, scene: &Scene, accel: &Accel, settings
 /// The stages over any [`Strategy`]: resume, build the interactions, then gather and refine
 /// until refinement stops, checkpointing when asked; then display.
 fn drive<S: Strategy>(mut strategy: S, inputs: &Inputs, control: &dyn Control, resume: Option<persist::Saved>, started: Instant) -> Result<RadiositySolution, Error> {
-    let mut stats = Stats { plan: inputs.plan.lines.clone(), ..Stats::default() };
+    let mut stats = Stats { plan: inputs.plan.lines.clone(), strategy: "patch-element".into(), ..Stats::default() };
     let scene_fp = persist::scene_fingerprint(inputs.scene);
     let settings_fp = persist::settings_fingerprint(inputs.settings);
     // The state each round starts from: a checkpoint's, or emission (round 0), or the parents'

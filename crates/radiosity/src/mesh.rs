@@ -189,6 +189,12 @@ pub struct MeshSizes {
     pub element: f64,
 }
 
+impl MeshSizes {
+    /// One patch and one element per polygon: the hierarchy's starting mesh, which links
+    /// subdivide as they need.
+    pub const COARSEST: MeshSizes = MeshSizes { patch: 1.0, element: 1.0 };
+}
+
 impl Mesh {
     /// Builds polygons, patches and level-0 elements for `scene`.
     pub fn build(scene: &Scene, sizes: MeshSizes) -> Mesh {

@@ -20,6 +20,34 @@ pub struct Settings {
     pub renormalize: Renormalize,
     /// The extended effects (translucency, windows, mirrors, glass): see [`crate::extended`].
     pub extended: ExtendedSettings,
+    /// Hierarchical radiosity: whether, and how finely (see [`crate::hierarchy`]).
+    pub hierarchy: HierarchySettings,
+}
+
+/// Which strategy solves pass one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HierarchyMode {
+    /// The hierarchy above [`AUTO_HIERARCHY_TRIANGLES`] input triangles, where the scene is
+    /// diffuse; patch and element otherwise.
+    Auto,
+    On,
+    Off,
+}
+
+/// Scenes of at least this many triangles are solved hierarchically under `--hierarchy auto`
+/// (where they are diffuse): below it patch-and-element is as fast or faster (see the README's
+/// scaling table).
+pub const AUTO_HIERARCHY_TRIANGLES: usize = 5000;
+
+/// How the hierarchy refines.
+#[derive(Clone, Copy, Debug)]
+pub struct HierarchySettings {
+    pub mode: HierarchyMode,
+    /// A link is refined while the power it may carry wrongly exceeds this share of the power
+    /// the emitters give off.
+    pub link_threshold: f64,
+    /// Visibility rays per link along each axis of the receiver (their square in all).
+    pub visibility_rays: u32,
 }
 
 /// Whether rows of sampled form factors are scaled to sum to 1.
@@ -64,22 +92,24 @@ struct Preset {
     hemicube: u32,
     tolerance: f64,
     rays: u32,
+    link_threshold: f64,
+    link_rays: u32,
 }
 
 impl Settings {
     /// The draft preset: about a second for a room, to check layout, camera and lights.
     pub fn draft() -> Settings {
-        Settings::from_preset(Preset { patch: 0.2, element: 0.06, min_element: 0.012, threshold: 0.3, rounds: 1, receiver: 2, source: 1, hemicube: 32, tolerance: 1e-2, rays: 8 })
+        Settings::from_preset(Preset { patch: 0.2, element: 0.06, min_element: 0.012, threshold: 0.3, rounds: 1, receiver: 2, source: 1, hemicube: 32, tolerance: 1e-2, rays: 8, link_threshold: 1e-4, link_rays: 2 })
     }
 
     /// The medium preset (the default): lighting decisions, smooth and noise-free.
     pub fn medium() -> Settings {
-        Settings::from_preset(Preset { patch: 0.1, element: 0.025, min_element: 0.004, threshold: 0.15, rounds: 3, receiver: 2, source: 1, hemicube: 64, tolerance: 1e-3, rays: 16 })
+        Settings::from_preset(Preset { patch: 0.1, element: 0.025, min_element: 0.004, threshold: 0.15, rounds: 3, receiver: 2, source: 1, hemicube: 64, tolerance: 1e-3, rays: 16, link_threshold: 4e-5, link_rays: 2 })
     }
 
     /// The high preset: final stills.
     pub fn high() -> Settings {
-        Settings::from_preset(Preset { patch: 0.08, element: 0.02, min_element: 0.003, threshold: 0.1, rounds: 4, receiver: 3, source: 2, hemicube: 128, tolerance: 1e-4, rays: 32 })
+        Settings::from_preset(Preset { patch: 0.08, element: 0.02, min_element: 0.003, threshold: 0.1, rounds: 4, receiver: 3, source: 2, hemicube: 128, tolerance: 1e-4, rays: 32, link_threshold: 1e-5, link_rays: 3 })
     }
 
     /// The pass-one settings of a quality preset.
@@ -99,6 +129,7 @@ impl Settings {
             refine: RefineSettings { threshold: p.threshold, min_element_size: p.min_element, max_rounds: p.rounds },
             renormalize: Renormalize::Auto,
             extended: ExtendedSettings { rays: p.rays, ..ExtendedSettings::default() },
+            hierarchy: HierarchySettings { mode: HierarchyMode::Auto, link_threshold: p.link_threshold, visibility_rays: p.link_rays },
         }
     }
 
@@ -123,6 +154,13 @@ impl Settings {
         }
         if !(self.refine.threshold.is_finite() && self.refine.threshold >= 0.0) {
             return bad(format!("--refine-threshold {} must be zero or positive", self.refine.threshold));
+        }
+        let h = &self.hierarchy;
+        if !(h.link_threshold.is_finite() && h.link_threshold > 0.0 && h.link_threshold < 1.0) {
+            return bad(format!("--link-threshold {} must be in (0, 1)", h.link_threshold));
+        }
+        if h.visibility_rays == 0 || h.visibility_rays > 16 {
+            return bad(format!("--link-rays {} must be between 1 and 16", h.visibility_rays));
         }
         let f = &self.formfactor;
         for (name, v, max) in [("--receiver-samples", f.receiver_samples, 64), ("--source-samples", f.source_samples, 64), ("--hemicube-resolution", f.hemicube_resolution, 4096)] {

@@ -4,6 +4,7 @@
 //! [`GltfBuilder`] writes GLB files; the functions in [`scenes`] define each named scene.
 
 mod gltf_writer;
+pub mod office;
 pub mod scenes;
 
 pub use gltf_writer::{glb_from_json_bytes, glb_from_parts, CameraDef, GltfBuilder, MaterialDef, TextureDef};

@@ -14,6 +14,8 @@ pub fn all() -> Vec<(&'static str, GltfBuilder)> {
         ("window-room.glb", window_room()),
         ("specular-furnace.glb", specular_furnace()),
         ("glass-furnace.glb", glass_furnace()),
+        ("office.glb", crate::office::office()),
+        ("office-floor.glb", crate::office::office_floor()),
     ]
 }
 

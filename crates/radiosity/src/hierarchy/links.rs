@@ -1,0 +1,343 @@
+//! Links, their transfer and their refinement (Hanrahan, Salzman & Aupperle 1991): a link
+//! carries light from a source node (a cluster or an element) to a receiving element, as the
+//! form factor F (the receiver's mean irradiance per unit radiosity of the source) with the
+//! visibility folded in. A link is refined while the power it may carry wrongly, rho_p B_q A_p
+//! times how much F varies over the receiver (BF refinement that looks at the transfer's
+//! variation, not only its size), is above the threshold, or while it is partly occluded and
+//! above a quarter of it: shadow edges are resolved, smooth and dim transfers stay coarse. A
+//! receiver whose links together err too much is split too (`Hierarchy::refine_receivers`).
+//!
+//! Transfers respect orientation, so coarse links cannot carry light to a face from behind it:
+//! an element's form factor to an element is Lambert's contour integral at a few points of the
+//! receiver, each clipped to the receiver's hemisphere and zero where the receiver is behind
+//! the source; to a cluster it is the sum over the cluster's representative polygons of each
+//! one's disc form factor with both cosines clamped, scaled to the cluster's area. Visibility
+//! is a few rays from the receiver's points to points of the source (Haines & Wallace's
+//! shafts are future work), never through the receiver's or the source's own polygon.
+
+use glam::DVec3;
+use radray_accel::Accel;
+use radray_optics::Rng;
+use radray_scene::Scene;
+
+use super::tree::{Tree, NONE};
+use crate::formfactor::point_polygon_form_factor;
+use crate::mesh::Mesh;
+use crate::quadrature::element_seed;
+
+/// One link: light from `source` received at `receiver` (a surface node) as `factor` times the
+/// source's radiosity; `visibility` is the share of its rays that got through and `spread` how
+/// much the unoccluded factor varies over the receiver (both kept for later refinement
+/// rounds). 20 bytes.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Link {
+    pub receiver: u32,
+    pub source: u32,
+    pub factor: f32,
+    pub visibility: f32,
+    pub spread: f32,
+}
+
+/// Fixed inputs of refinement.
+pub(crate) struct Refiner<'a> {
+    pub scene: &'a Scene,
+    pub accel: &'a Accel,
+    /// Power a link may carry wrongly (W, luminance).
+    pub epsilon: f64,
+    /// Radiosity assumed for sources not yet solved: the room's ambient estimate.
+    pub ambient: f64,
+    /// Visibility rays per link (a square).
+    pub rays: u32,
+}
+
+pub(crate) fn luminance(v: DVec3) -> f64 {
+    0.2126 * v.x + 0.7152 * v.y + 0.0722 * v.z
+}
+
+/// What one transfer estimate found: the unoccluded factor and the visible one.
+struct Transfer {
+    open: f64,
+    seen: f64,
+    /// The largest minus the smallest factor at the receiver's quadrature points.
+    spread: f64,
+}
+
+impl Refiner<'_> {
+    /// Refines the interaction of receiver `p` with source `q` (either may be a cluster) into
+    /// links, appended to `out`; splits nodes (and the mesh's elements, recorded in `splits`)
+    /// as needed. `b` is the radiosity per node known so far (empty before the first solve).
+    #[allow(clippy::too_many_arguments)] // the tree and mesh it grows, and the two outputs
+    pub fn refine(&self, tree: &mut Tree, mesh: &mut Mesh, p: u32, q: u32, b: &[DVec3], splits: &mut Vec<u32>, out: &mut Vec<Link>) {
+        let mut stack = vec![(p, q)];
+        while let Some((p, q)) = stack.pop() {
+            let (pn, qn) = (&tree.nodes[p as usize], &tree.nodes[q as usize]);
+            // Receivers are elements: a cluster receiving is split into its children.
+            if pn.is_cluster() {
+                for &c in pn.children() {
+                    stack.push((c, q));
+                }
+                continue;
+            }
+            if p == q || (!qn.is_cluster() && mesh.elements[qn.element as usize].polygon == mesh.elements[pn.element as usize].polygon) {
+                continue;
+            }
+            // Wholly behind the receiver, or the receiver wholly behind a surface source.
+            if pn.normal.dot(qn.centre - pn.centre) < -qn.radius - 1e-12 * mesh.diagonal {
+                continue;
+            }
+            if !qn.is_cluster() && qn.normal.dot(pn.centre - qn.centre) < -pn.radius - 1e-12 * mesh.diagonal {
+                continue;
+            }
+            let contains = qn.is_cluster() && is_ancestor(tree, q, p);
+            let t = if contains { None } else { Some(self.transfer(tree, mesh, p, q)) };
+            let open = t.as_ref().map_or(f64::INFINITY, |t| t.open);
+            if open <= 0.0 && !qn.is_cluster() {
+                continue;
+            }
+            let source_b = b.get(q as usize).map_or(0.0, |v| luminance(*v)).max(luminance(qn.emission)).max(self.ambient);
+            // A cluster's factor is estimated from a few representatives, which can miss the
+            // part of a large polygon in front of the receiver: its error is bounded by the
+            // cluster's bounding sphere instead, so a cluster is linked only where it is small
+            // as seen from the receiver.
+            let spread = t.as_ref().map_or(f64::INFINITY, |t| t.spread);
+            let error = link_error(pn, qn, source_b, open, spread);
+            let partial = t.as_ref().is_some_and(|t| t.seen > 0.0 && t.seen < open * (1.0 - 1e-9));
+            let refine = contains || error > self.epsilon || (partial && error > 0.25 * self.epsilon);
+            if refine {
+                match choose_split(tree, mesh, p, q, contains) {
+                    Split::Source => {
+                        for c in split_source(tree, mesh, self.scene, q, splits) {
+                            stack.push((p, c));
+                        }
+                        continue;
+                    }
+                    Split::Receiver => {
+                        for c in tree.split(mesh, self.scene, p, splits) {
+                            stack.push((c, q));
+                        }
+                        continue;
+                    }
+                    Split::Neither => {}
+                }
+            }
+            let Some(t) = t else { continue };
+            if t.open <= 0.0 {
+                continue;
+            }
+            if t.seen > 0.0 {
+                out.push(Link { receiver: p, source: q, factor: t.seen as f32, visibility: (t.seen / t.open) as f32, spread: t.spread as f32 });
+            }
+        }
+    }
+
+    /// The power link `l` may carry wrongly, given the sources' radiosity `b` (empty: emission
+    /// and the ambient estimate).
+    pub fn link_error(&self, tree: &Tree, l: &Link, b: &[DVec3]) -> f64 {
+        let (pn, qn) = (&tree.nodes[l.receiver as usize], &tree.nodes[l.source as usize]);
+        let source_b = b.get(l.source as usize).map_or(self.ambient, |v| luminance(*v)).max(luminance(qn.emission));
+        let open = l.factor as f64 / (l.visibility as f64).max(1e-6);
+        link_error(pn, qn, source_b, open, l.spread as f64)
+    }
+
+    /// Whether link `l` should be refined now that the sources' radiosity `b` is known.
+    pub fn needs_refinement(&self, tree: &Tree, mesh: &Mesh, l: &Link, b: &[DVec3]) -> bool {
+        let (pn, qn) = (&tree.nodes[l.receiver as usize], &tree.nodes[l.source as usize]);
+        let source_b = luminance(b[l.source as usize]).max(luminance(qn.emission));
+        let open = l.factor as f64 / (l.visibility as f64).max(1e-6);
+        let error = link_error(pn, qn, source_b, open, l.spread as f64);
+        let partial = l.visibility < 1.0;
+        (error > self.epsilon || (partial && error > 0.25 * self.epsilon)) && (tree.splittable(mesh, l.receiver) || tree.splittable(mesh, l.source))
+    }
+
+    /// The form factor from surface node `p` to node `q`, unoccluded and seen. The unoccluded
+    /// factor is a fixed 3x3 (6x6 for near pairs) midpoint quadrature over the receiver (not jittered: refinement
+    /// decides on this estimate, and a random one would keep the links it underestimates); the
+    /// visible share is from `rays` x `rays` jittered rays.
+    fn transfer(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32) -> Transfer {
+        let pn = &tree.nodes[p as usize];
+        let qn = &tree.nodes[q as usize];
+        let pe = &mesh.elements[pn.element as usize];
+        let ppoly = &mesh.polygons[pe.polygon as usize];
+        let [u0, v0, u1, v1] = mesh.uv_rect(pe.polygon, pe.rect);
+        let at = |a: f64, c: f64| ppoly.point(u0 + a * (u1 - u0), v0 + c * (v1 - v0));
+        let q_poly = (!qn.is_cluster()).then(|| tree.polygon(mesh, q));
+        let members = &tree.samples[q as usize];
+        let member_area: f64 = members.iter().map(|&m| tree.nodes[m as usize].area).sum();
+        // The factor at receiver point x, with each representative's share (clusters).
+        let factor_at = |x: DVec3, shares: &mut [f64; 16]| -> f64 {
+            match &q_poly {
+                Some(poly) => {
+                    if qn.normal.dot(x - qn.centre) <= 0.0 {
+                        0.0
+                    } else {
+                        point_polygon_form_factor(x, pn.normal, poly)
+                    }
+                }
+                None => {
+                    let mut total = 0.0;
+                    for (k, &m) in members.iter().enumerate() {
+                        let mn = &tree.nodes[m as usize];
+                        let d = mn.centre - x;
+                        let r2 = d.length_squared();
+                        let (cx, cy) = (pn.normal.dot(d), -mn.normal.dot(d));
+                        let share = if cx > 0.0 && cy > 0.0 && r2 > 0.0 { mn.area * cx * cy / (r2 * (std::f64::consts::PI * r2 + mn.area)) } else { 0.0 };
+                        shares[k] = share;
+                        total += share;
+                    }
+                    total * qn.area / member_area.max(1e-300)
+                }
+            }
+        };
+        let mut shares = [0.0f64; 16];
+        let mut open = 0.0;
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        // Near pairs (closer than their sizes) vary most across the receiver: 6x6 points.
+        let near = (qn.centre - pn.centre).length() < 2.0 * (pn.radius + qn.radius);
+        let m = if near { 6 } else { 3 };
+        for j in 0..m {
+            for i in 0..m {
+                let f = factor_at(at((i as f64 + 0.5) / m as f64, (j as f64 + 0.5) / m as f64), &mut shares);
+                open += f / (m * m) as f64;
+                lo = lo.min(f);
+                hi = hi.max(f);
+            }
+        }
+        if open <= 0.0 {
+            return Transfer { open: 0.0, seen: 0.0, spread: 0.0 };
+        }
+        let spread = hi - lo;
+        // Visibility: rays from jittered receiver points to points of the source, weighted by
+        // the factor at their origin.
+        let n = self.rays.max(1);
+        let mut rng = Rng::new(element_seed(mesh, pn.element), qn.element as u64 ^ ((q as u64) << 32), 0x5EED_4812);
+        let eps = mesh.diagonal * 1e-6;
+        let own = ppoly.triangles;
+        let (mut weight, mut through) = (0.0, 0.0);
+        for j in 0..n {
+            for i in 0..n {
+                let x = at((i as f64 + rng.next_f64()) / n as f64, (j as f64 + rng.next_f64()) / n as f64);
+                let f = factor_at(x, &mut shares);
+                let (u, w) = (rng.next_f64(), rng.next_f64());
+                let target_element = match &q_poly {
+                    Some(_) => qn.element,
+                    None => {
+                        // A representative drawn in proportion to its share.
+                        let total: f64 = shares[..members.len()].iter().sum();
+                        if total <= 0.0 {
+                            continue;
+                        }
+                        let mut pick = rng.next_f64() * total;
+                        let mut chosen = members.len() - 1;
+                        for (k, s) in shares.iter().enumerate().take(members.len()) {
+                            if pick < *s {
+                                chosen = k;
+                                break;
+                            }
+                            pick -= s;
+                        }
+                        tree.nodes[members[chosen] as usize].element
+                    }
+                };
+                if f <= 0.0 {
+                    continue;
+                }
+                let te = &mesh.elements[target_element as usize];
+                let tpoly = &mesh.polygons[te.polygon as usize];
+                let [s0, t0, s1, t1] = mesh.uv_rect(te.polygon, te.rect);
+                let y = tpoly.point(s0 + u * (s1 - s0), t0 + w * (t1 - t0));
+                // Weighted by the point-to-point kernel: a target behind the receiver, or a
+                // receiver point behind the target, exchanges nothing and must not count as
+                // blocked.
+                let d = y - x;
+                let r2 = d.length_squared();
+                let (cx, cy) = (pn.normal.dot(d), -tpoly.normal.dot(d));
+                if !(cx > 0.0 && cy > 0.0 && r2 > 0.0) {
+                    continue;
+                }
+                let k = f * cx * cy / (r2 * r2);
+                let theirs = tpoly.triangles;
+                let from = x + pn.normal * eps;
+                let to = y + tpoly.normal * eps;
+                weight += k;
+                if !self.accel.occluded(from.as_vec3(), to.as_vec3(), |t| !own.contains(&t) && !theirs.contains(&t)) {
+                    through += k;
+                }
+            }
+        }
+        let visible = if weight > 0.0 { through / weight } else { 1.0 };
+        Transfer { open, seen: open * visible, spread }
+    }
+}
+
+/// An element source is split before the receiver only while it is this many times larger
+/// (by bounding radius): its radiosity varies over it, but its factor needs no help.
+const SOURCE_RATIO: f64 = 2.0;
+
+/// Which node of a link to refine.
+pub(crate) enum Split {
+    Receiver,
+    Source,
+    Neither,
+}
+
+/// The node to split of link `p` <- `q`: a cluster source larger than the receiver (or holding
+/// it) first, since its factor is the rougher estimate; else the receiver, whose quadrature is
+/// what limits a factor to an element (the contour integral to a source element is exact at
+/// each point, whatever its size); an element source only while it is [`SOURCE_RATIO`] times
+/// the receiver's size, or once the receiver is as fine as it may be (for the variation of its
+/// radiosity).
+pub(crate) fn choose_split(tree: &Tree, mesh: &Mesh, p: u32, q: u32, contains: bool) -> Split {
+    let (can_p, can_q) = (tree.splittable(mesh, p), tree.splittable(mesh, q));
+    let qn = &tree.nodes[q as usize];
+    let (rp, rq) = (tree.nodes[p as usize].radius, qn.radius);
+    let cluster_first = qn.is_cluster() && (contains || !can_p || rq > rp);
+    let large_element = can_q && !qn.is_cluster() && rq > SOURCE_RATIO * rp;
+    if cluster_first || large_element {
+        Split::Source
+    } else if can_p {
+        Split::Receiver
+    } else if can_q {
+        Split::Source
+    } else {
+        Split::Neither
+    }
+}
+
+/// The children of source `q`: a cluster's, or a split element's.
+pub(crate) fn split_source(tree: &mut Tree, mesh: &mut Mesh, scene: &Scene, q: u32, splits: &mut Vec<u32>) -> Vec<u32> {
+    let kids = if tree.nodes[q as usize].is_cluster() { tree.nodes[q as usize].children } else { tree.split(mesh, scene, q, splits) };
+    kids.into_iter().filter(|&c| c != NONE).collect()
+}
+
+/// The power link `p` <- `q` may carry wrongly: the receiver's reflectance times the source's
+/// radiosity times the receiver's area times how wrong the factor may be over it. For an
+/// element source, that is how much the factor varies over the receiver (pushing a mean down
+/// to the receiver's children is exact where it does not vary), with a tenth of the factor
+/// itself for what the quadrature cannot see; for a cluster, its bounding-sphere bound, since
+/// its representatives can miss what it holds.
+fn link_error(p: &super::tree::Node, q: &super::tree::Node, source_b: f64, open: f64, spread: f64) -> f64 {
+    let wrong = if q.is_cluster() { open.max(cluster_bound(p, q)) } else { spread.max(0.1 * open) };
+    luminance(p.reflectance).max(1e-3) * source_b * wrong * p.area
+}
+
+/// An upper bound of the form factor from receiver `p` to cluster `q`: the solid angle of
+/// `q`'s bounding sphere over pi, from the nearest point of `p`'s; 1 where they overlap.
+fn cluster_bound(p: &super::tree::Node, q: &super::tree::Node) -> f64 {
+    let d = (q.centre - p.centre).length() - p.radius;
+    if d <= q.radius {
+        1.0
+    } else {
+        (q.radius / d).powi(2).min(1.0)
+    }
+}
+
+/// Whether cluster `a` is `n` or one of its ancestors.
+fn is_ancestor(tree: &Tree, a: u32, mut n: u32) -> bool {
+    while n != NONE {
+        if n == a {
+            return true;
+        }
+        n = tree.nodes[n as usize].parent;
+    }
+    false
+}

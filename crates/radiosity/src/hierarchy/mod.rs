@@ -1,0 +1,371 @@
+//! Hierarchical radiosity with clustering, the second [`Strategy`]: interactions are links
+//! between nodes at any level (Hanrahan, Salzman & Aupperle 1991), starting from the root
+//! cluster's self-link, so no polygon pair is ever enumerated (Smits, Arvo & Greenberg 1994;
+//! Sillion 1995). Refinement ([`links`]) splits a link's larger node while the link may carry
+//! too much power wrongly; the solve gathers over links and pushes irradiance down and pulls
+//! radiosity up the hierarchy ([`Hierarchy::gather`]); after each solve, links that now carry
+//! too much are refined again ([`Hierarchy::refine`]), which is what adaptive subdivision is in
+//! the patch-and-element method.
+//!
+//! Elements are the mesh's (one per polygon at the root, split into quadtrees as links ask),
+//! so display, reports and saved solutions work unchanged. This strategy carries diffuse
+//! interreflection only; scenes with translucent or specular surfaces are solved by
+//! patch-and-element (the plan says so).
+
+mod links;
+mod tree;
+
+use std::time::Instant;
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::mesh::Mesh;
+use crate::solve::{Solution, Start, StepHook};
+use crate::strategy::{Finished, History, Inputs, Strategy};
+use crate::{Error, Stats};
+use links::{luminance, Link, Refiner};
+use tree::{Tree, NONE};
+
+/// A receiver is split while its links together may carry this many times the threshold
+/// wrongly.
+const RECEIVER_FACTOR: f64 = 16.0;
+
+/// The hierarchy's state over a solve.
+pub struct Hierarchy {
+    mesh: Mesh,
+    tree: Tree,
+    links: Vec<Link>,
+    /// Per node, the range of its links in `links` (sorted by receiver).
+    ranges: Vec<(u32, u32)>,
+    leaves: Vec<u32>,
+    history: History,
+    /// Radiosity per node of the last gather.
+    b: Vec<DVec3>,
+    /// Irradiance per node pushed down in the last gather (leaves' is their total).
+    h: Vec<DVec3>,
+    epsilon: f64,
+    ambient: f64,
+    link_time: f64,
+    refined_links: usize,
+}
+
+impl Hierarchy {
+    /// The strategy over `mesh` (one element per polygon: [`crate::mesh::MeshSizes::coarsest`]).
+    pub fn new(mesh: Mesh, inputs: &Inputs) -> Hierarchy {
+        let settings = inputs.settings;
+        let tree = Tree::build(&mesh, settings.refine.min_element_size * mesh.diagonal);
+        // The power scale the threshold is relative to (what the emitters give off), and the
+        // ambient radiosity a room of the scene's mean reflectance would reach, which sources
+        // not yet solved are assumed to have.
+        let (mut power, mut area, mut rho) = (0.0, 0.0, 0.0);
+        for n in tree.nodes.iter().filter(|n| !n.is_cluster() && n.parent != NONE && tree.nodes[n.parent as usize].is_cluster()) {
+            power += luminance(n.emission) * n.area;
+            area += n.area;
+            rho += luminance(n.reflectance) * n.area;
+        }
+        let mean_rho = if area > 0.0 { (rho / area).min(0.99) } else { 0.0 };
+        let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
+        let ambient = mean_b * mean_rho;
+        let leaves = mesh.leaves();
+        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0 }
+    }
+
+    fn refiner<'a>(&self, inputs: &Inputs<'a>) -> Refiner<'a> {
+        Refiner { scene: inputs.scene, accel: inputs.accel, epsilon: self.epsilon, ambient: self.ambient, rays: inputs.settings.hierarchy.visibility_rays }
+    }
+
+    /// Splits receivers whose links together may carry too much power wrongly, though each
+    /// alone is within the threshold (a corner's links err the same way), and refines their
+    /// links onto the children; repeated until none is left. Returns how many were split.
+    fn refine_receivers(&mut self, refiner: &Refiner, scene: &radray_scene::Scene, b: &mut Vec<DVec3>) -> usize {
+        let mut split_count = 0;
+        for _ in 0..=crate::mesh::MAX_LEVEL {
+            let mut total = vec![0.0f64; self.tree.nodes.len()];
+            for l in &self.links {
+                total[l.receiver as usize] += refiner.link_error(&self.tree, l, b);
+            }
+            let over: Vec<bool> = (0..self.tree.nodes.len() as u32).map(|n| total[n as usize] > RECEIVER_FACTOR * self.epsilon && self.tree.splittable(&self.mesh, n) && !self.tree.nodes[n as usize].is_cluster()).collect();
+            if !over.iter().any(|&o| o) {
+                break;
+            }
+            let (moved, kept): (Vec<Link>, Vec<Link>) = std::mem::take(&mut self.links).into_iter().partition(|l| over[l.receiver as usize]);
+            self.links = kept;
+            let mut splits = Vec::new();
+            let mut out = Vec::new();
+            for l in moved {
+                let before = self.tree.nodes.len();
+                let kids = self.tree.split(&mut self.mesh, scene, l.receiver, &mut splits);
+                for k in before..self.tree.nodes.len() {
+                    if !b.is_empty() {
+                        let parent = self.tree.nodes[k].parent;
+                        b.push(b[parent as usize]);
+                    }
+                }
+                if before < self.tree.nodes.len() {
+                    split_count += 1;
+                }
+                for c in kids {
+                    let before = self.tree.nodes.len();
+                    refiner.refine(&mut self.tree, &mut self.mesh, c, l.source, b, &mut splits, &mut out);
+                    for k in before..self.tree.nodes.len() {
+                        if !b.is_empty() {
+                            let parent = self.tree.nodes[k].parent;
+                            b.push(b[parent as usize]);
+                        }
+                    }
+                }
+            }
+            self.links.extend(out);
+            self.history.splits.extend(splits);
+        }
+        split_count
+    }
+
+    /// Sorts the links by receiver and indexes them.
+    fn index_links(&mut self) {
+        self.links.sort_by_key(|l| (l.receiver, l.source));
+        self.ranges = vec![(0, 0); self.tree.nodes.len()];
+        let mut k = 0;
+        while k < self.links.len() {
+            let r = self.links[k].receiver;
+            let start = k;
+            while k < self.links.len() && self.links[k].receiver == r {
+                k += 1;
+            }
+            self.ranges[r as usize] = (start as u32, k as u32);
+        }
+        self.leaves = self.mesh.leaves();
+    }
+
+    /// Pushes irradiance down from `n` (with `above` gathered by its ancestors) and pulls
+    /// radiosity up; returns the node's radiosity. Writes `b` and `h` per node.
+    fn push_pull(&self, n: u32, above: DVec3, gathered: &[DVec3], b: &mut [DVec3], h: &mut [DVec3]) -> DVec3 {
+        let node = &self.tree.nodes[n as usize];
+        let total = above + gathered[n as usize];
+        h[n as usize] = total;
+        let value = if node.child_count == 0 {
+            node.emission + node.reflectance * total
+        } else {
+            let down = if node.is_cluster() { DVec3::ZERO } else { total };
+            let (mut sum, mut area) = (DVec3::ZERO, 0.0);
+            for &c in node.children() {
+                let a = self.tree.nodes[c as usize].area;
+                sum += self.push_pull(c, down, gathered, b, h) * a;
+                area += a;
+            }
+            if area > 0.0 {
+                sum / area
+            } else {
+                DVec3::ZERO
+            }
+        };
+        b[n as usize] = value;
+        value
+    }
+
+    /// Radiosity per leaf (in `leaves` order) from radiosity per node.
+    fn leaf_values(&self, per_node: &[DVec3]) -> Vec<DVec3> {
+        self.leaves.iter().map(|&e| self.tree.node_of_element.get(e as usize).copied().filter(|&n| n != NONE).map_or(DVec3::ZERO, |n| per_node[n as usize])).collect()
+    }
+}
+
+impl Strategy for Hierarchy {
+    fn restore(&mut self, _inputs: &Inputs, _history: &History) -> Result<(), Error> {
+        Err(Error::BadFile("checkpoints of hierarchical solves cannot be resumed yet; run again without --checkpoint or with --hierarchy off".into()))
+    }
+
+    fn build_interactions(&mut self, inputs: &Inputs) -> Result<(), Error> {
+        let t = Instant::now();
+        if self.tree.root != NONE {
+            let refiner = self.refiner(inputs);
+            let mut links = Vec::new();
+            let mut splits = Vec::new();
+            inputs.progress.start("links", 1);
+            let root = self.tree.root;
+            refiner.refine(&mut self.tree, &mut self.mesh, root, root, &[], &mut splits, &mut links);
+            inputs.progress.finish();
+            self.history.splits.extend(splits);
+            self.links = links;
+            let mut none = Vec::new();
+            self.refine_receivers(&refiner, inputs.scene, &mut none);
+        }
+        self.index_links();
+        self.link_time += t.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    fn gather(&mut self, inputs: &Inputs, start: Start, hook: StepHook) -> Result<Solution, Error> {
+        let nodes = self.tree.nodes.len();
+        let mut b = vec![DVec3::ZERO; nodes];
+        let mut h = vec![DVec3::ZERO; nodes];
+        // Start: given leaf values pulled up, else emission.
+        if let Some(start_b) = start.radiosity {
+            for (&e, v) in self.leaves.iter().zip(start_b) {
+                if let Some(&n) = self.tree.node_of_element.get(e as usize).filter(|&&n| n != NONE) {
+                    b[n as usize] = *v;
+                }
+            }
+            // Pull only: the start values up the tree (a push would recompute the leaves).
+            fn pull(tree: &Tree, n: u32, b: &mut [DVec3]) -> DVec3 {
+                let node = &tree.nodes[n as usize];
+                if node.child_count == 0 {
+                    return b[n as usize];
+                }
+                let (mut sum, mut area) = (DVec3::ZERO, 0.0);
+                for &c in node.children() {
+                    let a = tree.nodes[c as usize].area;
+                    sum += pull(tree, c, b) * a;
+                    area += a;
+                }
+                b[n as usize] = if area > 0.0 { sum / area } else { DVec3::ZERO };
+                b[n as usize]
+            }
+            if self.tree.root != NONE {
+                pull(&self.tree, self.tree.root, &mut b);
+            }
+        } else {
+            for (k, n) in self.tree.nodes.iter().enumerate() {
+                b[k] = n.emission;
+            }
+        }
+        let settings = &inputs.settings.solve;
+        let area_total: f64 = self.leaves.iter().map(|&e| self.mesh.elements[e as usize].area).sum();
+        let mean_rho = {
+            let s: f64 = self.leaves.iter().map(|&e| luminance(self.mesh.elements[e as usize].reflectance.as_dvec3()) * self.mesh.elements[e as usize].area).sum();
+            if area_total > 0.0 { (s / area_total).min(0.999_999) } else { 0.0 }
+        };
+        let mut iterations = start.iterations;
+        let (mut converged, mut interrupted, mut error) = (false, false, f64::INFINITY);
+        while self.tree.root != NONE && iterations < settings.max_iterations {
+            // Gather over every node's links, in parallel; then push-pull.
+            let gathered: Vec<DVec3> = (0..nodes)
+                .into_par_iter()
+                .map(|n| {
+                    let (s, e) = self.ranges[n];
+                    self.links[s as usize..e as usize].iter().map(|l| b[l.source as usize] * l.factor as f64).sum()
+                })
+                .collect();
+            let mut next = vec![DVec3::ZERO; nodes];
+            self.push_pull(self.tree.root, DVec3::ZERO, &gathered, &mut next, &mut h);
+            iterations += 1;
+            // Estimated remaining relative error: the sweep's change over the power, over 1 - rho.
+            let (mut change, mut total) = (0.0, 0.0);
+            for &e in &self.leaves {
+                if let Some(&n) = self.tree.node_of_element.get(e as usize).filter(|&&n| n != NONE) {
+                    let a = self.mesh.elements[e as usize].area;
+                    change += luminance((next[n as usize] - b[n as usize]).abs()) * a;
+                    total += luminance(next[n as usize]) * a;
+                }
+            }
+            b = next;
+            if b.iter().any(|v| !v.is_finite()) {
+                return Err(Error::NonFinite("hierarchical radiosity produced a non-finite value".into()));
+            }
+            error = if total > 0.0 { change / total / (1.0 - mean_rho) } else { 0.0 };
+            if error < settings.tolerance {
+                converged = true;
+                break;
+            }
+            let leaf_b = self.leaf_values(&b);
+            if hook(&leaf_b, None, iterations) {
+                interrupted = true;
+                break;
+            }
+        }
+        if self.tree.root == NONE {
+            converged = true;
+            error = 0.0;
+        }
+        let radiosity = self.leaf_values(&b);
+        self.b = b;
+        self.h = h;
+        Ok(Solution { radiosity, iterations, error_estimate: error, converged, interrupted })
+    }
+
+    fn refine(&mut self, inputs: &Inputs, _solution: &Solution) -> Result<Option<Vec<DVec3>>, Error> {
+        if self.history.round >= inputs.settings.refine.max_rounds || self.tree.root == NONE {
+            return Ok(None);
+        }
+        let t = Instant::now();
+        let refiner = self.refiner(inputs);
+        let b = std::mem::take(&mut self.b);
+        let old = std::mem::take(&mut self.links);
+        let (mut keep, mut redo) = (Vec::with_capacity(old.len()), Vec::new());
+        for l in old {
+            if refiner.needs_refinement(&self.tree, &self.mesh, &l, &b) {
+                redo.push(l);
+            } else {
+                keep.push(l);
+            }
+        }
+        if redo.is_empty() {
+            self.links = keep;
+            self.b = b;
+            self.link_time += t.elapsed().as_secs_f64();
+            return Ok(None);
+        }
+        self.refined_links += redo.len();
+        let mut splits = Vec::new();
+        // Radiosity of nodes created now: their parent's.
+        let mut b = b;
+        for l in &redo {
+            let before = self.tree.nodes.len();
+            // Split one level: re-refine the pair from its current nodes with the known values.
+            let mut out = Vec::new();
+            let (p, q) = (l.receiver, l.source);
+            let pairs: Vec<(u32, u32)> = match links::choose_split(&self.tree, &self.mesh, p, q, false) {
+                links::Split::Source => links::split_source(&mut self.tree, &mut self.mesh, inputs.scene, q, &mut splits).into_iter().map(|c| (p, c)).collect(),
+                links::Split::Receiver => self.tree.split(&mut self.mesh, inputs.scene, p, &mut splits).iter().map(|&c| (c, q)).collect(),
+                links::Split::Neither => vec![(p, q)],
+            };
+            for k in before..self.tree.nodes.len() {
+                let parent = self.tree.nodes[k].parent;
+                b.push(b[parent as usize]);
+            }
+            for (p, q) in pairs {
+                let before = self.tree.nodes.len();
+                refiner.refine(&mut self.tree, &mut self.mesh, p, q, &b, &mut splits, &mut out);
+                for k in before..self.tree.nodes.len() {
+                    let parent = self.tree.nodes[k].parent;
+                    b.push(b[parent as usize]);
+                }
+            }
+            keep.extend(out);
+        }
+        self.links = keep;
+        self.history.splits.extend(splits);
+        self.refine_receivers(&refiner, inputs.scene, &mut b);
+        self.history.round += 1;
+        self.index_links();
+        self.link_time += t.elapsed().as_secs_f64();
+        Ok(Some(self.leaf_values(&b)))
+    }
+
+    fn leaves(&self) -> &[u32] {
+        &self.leaves
+    }
+
+    fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+
+    fn history(&self) -> History {
+        self.history.clone()
+    }
+
+    fn finish(self, _radiosity: &[DVec3], stats: &mut Stats) -> Finished {
+        let irradiance = if self.h.is_empty() { vec![DVec3::ZERO; self.leaves.len()] } else { self.leaf_values(&self.h) };
+        stats.refinement_rounds = self.history.round;
+        stats.refined_elements = self.history.splits.len();
+        stats.elements = self.leaves.len();
+        stats.links = self.links.len();
+        stats.link_bytes = std::mem::size_of::<Link>();
+        stats.nodes = self.tree.nodes.len();
+        stats.clusters = self.tree.nodes.iter().filter(|n| n.is_cluster()).count();
+        stats.refined_links = self.refined_links;
+        stats.time_form_factors_s = self.link_time;
+        stats.strategy = "hierarchy".into();
+        Finished { mesh: self.mesh, leaves: self.leaves, history: self.history, irradiance }
+    }
+}

@@ -1,0 +1,205 @@
+//! The hierarchy's nodes: a volume cluster tree over the input polygons (built top-down from
+//! their bounding spheres, by median splits along the longest axis, as a BVH is), above one
+//! quadtree per polygon whose nodes are the mesh's elements (Smits, Arvo & Greenberg 1994;
+//! Sillion 1995). Surface nodes are split lazily, as links ask for it.
+
+use glam::DVec3;
+
+use crate::mesh::{Mesh, MAX_LEVEL};
+
+/// "No node".
+pub(crate) const NONE: u32 = u32::MAX;
+
+/// One node: a cluster of polygons, or an element of one polygon.
+#[derive(Clone, Debug)]
+pub(crate) struct Node {
+    /// The element of a surface node; [`NONE`] for a cluster.
+    pub element: u32,
+    /// A cluster's two children, or a split surface node's four (consecutive) children.
+    pub children: [u32; 4],
+    pub child_count: u8,
+    pub parent: u32,
+    /// Receiving area: the element's, or the sum of a cluster's polygons'.
+    pub area: f64,
+    /// Bounding sphere.
+    pub centre: DVec3,
+    pub radius: f64,
+    /// Unit normal of a surface node; zero for a cluster.
+    pub normal: DVec3,
+    /// Area-weighted means over the node: diffuse reflectance and emitted radiosity.
+    pub reflectance: DVec3,
+    pub emission: DVec3,
+}
+
+impl Node {
+    pub fn is_cluster(&self) -> bool {
+        self.element == NONE
+    }
+
+    pub fn children(&self) -> &[u32] {
+        &self.children[..self.child_count as usize]
+    }
+}
+
+/// The nodes, with the cluster tree's root and, per cluster, the polygons' root nodes that
+/// stand for it in transfers (a few, spread over its area).
+pub(crate) struct Tree {
+    pub nodes: Vec<Node>,
+    pub root: u32,
+    /// Per node: for clusters, representative surface roots; empty for surfaces.
+    pub samples: Vec<Vec<u32>>,
+    /// Per element id: its node, or [`NONE`].
+    pub node_of_element: Vec<u32>,
+    /// The smallest edge a surface node may be split to (m).
+    pub min_edge: f64,
+}
+
+/// Representative members per cluster.
+const SAMPLES_PER_CLUSTER: usize = 16;
+
+/// The element's corners, area centroid and bounding radius.
+fn element_geometry(mesh: &Mesh, e: u32) -> ([DVec3; 4], DVec3, f64) {
+    let el = &mesh.elements[e as usize];
+    let c = mesh.rect_corners(el.polygon, el.rect);
+    let (a1, a2) = ((c[1] - c[0]).cross(c[2] - c[0]).length(), (c[2] - c[0]).cross(c[3] - c[0]).length());
+    let centre = if a1 + a2 > 0.0 { ((c[0] + c[1] + c[2]) * a1 + (c[0] + c[2] + c[3]) * a2) / (3.0 * (a1 + a2)) } else { (c[0] + c[1] + c[2] + c[3]) / 4.0 };
+    let radius = c.iter().map(|p| (*p - centre).length()).fold(0.0, f64::max);
+    (c, centre, radius)
+}
+
+impl Tree {
+    /// Surface roots for every level-0 element of a non-specular polygon, and the clusters
+    /// above them.
+    pub fn build(mesh: &Mesh, min_edge: f64) -> Tree {
+        let mut tree = Tree { nodes: Vec::new(), root: NONE, samples: Vec::new(), node_of_element: vec![NONE; mesh.elements.len()], min_edge };
+        let roots: Vec<u32> = (0..mesh.elements.len() as u32).filter(|&e| mesh.elements[e as usize].level == 0 && !mesh.polygons[mesh.elements[e as usize].polygon as usize].specular).map(|e| tree.add_surface(mesh, e, NONE)).collect();
+        tree.root = if roots.is_empty() { NONE } else { tree.cluster(roots) };
+        if tree.root != NONE && !tree.nodes[tree.root as usize].is_cluster() {
+            // A scene of one polygon: still a cluster on top, so linking starts from a cluster.
+            let only = tree.root;
+            tree.root = tree.add_cluster(&[only]);
+        }
+        tree
+    }
+
+    fn add_surface(&mut self, mesh: &Mesh, e: u32, parent: u32) -> u32 {
+        let el = &mesh.elements[e as usize];
+        let (_, centre, radius) = element_geometry(mesh, e);
+        let id = self.nodes.len() as u32;
+        self.nodes.push(Node {
+            element: e,
+            children: [NONE; 4],
+            child_count: 0,
+            parent,
+            area: el.area,
+            centre,
+            radius,
+            normal: mesh.polygons[el.polygon as usize].normal,
+            reflectance: el.reflectance.as_dvec3(),
+            emission: el.emission.as_dvec3(),
+        });
+        self.samples.push(Vec::new());
+        if self.node_of_element.len() <= e as usize {
+            self.node_of_element.resize(e as usize + 1, NONE);
+        }
+        self.node_of_element[e as usize] = id;
+        id
+    }
+
+    /// A cluster over `items` (node ids), split at the median of their centres along the
+    /// longest axis until one item is left.
+    fn cluster(&mut self, mut items: Vec<u32>) -> u32 {
+        if items.len() == 1 {
+            return items[0];
+        }
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for &i in &items {
+            lo = lo.min(self.nodes[i as usize].centre);
+            hi = hi.max(self.nodes[i as usize].centre);
+        }
+        let axis = (hi - lo).max_position();
+        items.sort_by(|&a, &b| self.nodes[a as usize].centre[axis].total_cmp(&self.nodes[b as usize].centre[axis]).then(a.cmp(&b)));
+        let right = items.split_off(items.len() / 2);
+        let (l, r) = (self.cluster(items), self.cluster(right));
+        self.add_cluster(&[l, r])
+    }
+
+    fn add_cluster(&mut self, children: &[u32]) -> u32 {
+        let id = self.nodes.len() as u32;
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        let (mut area, mut rho, mut emit) = (0.0, DVec3::ZERO, DVec3::ZERO);
+        for &c in children {
+            let n = &self.nodes[c as usize];
+            lo = lo.min(n.centre - n.radius);
+            hi = hi.max(n.centre + n.radius);
+            area += n.area;
+            rho += n.reflectance * n.area;
+            emit += n.emission * n.area;
+        }
+        let centre = (lo + hi) * 0.5;
+        let radius = children.iter().map(|&c| (self.nodes[c as usize].centre - centre).length() + self.nodes[c as usize].radius).fold(0.0, f64::max);
+        let mut kids = [NONE; 4];
+        kids[..children.len()].copy_from_slice(children);
+        let inv = if area > 0.0 { 1.0 / area } else { 0.0 };
+        self.nodes.push(Node { element: NONE, children: kids, child_count: children.len() as u8, parent: NONE, area, centre, radius, normal: DVec3::ZERO, reflectance: rho * inv, emission: emit * inv });
+        for &c in children {
+            self.nodes[c as usize].parent = id;
+        }
+        // Representatives: surface roots at even steps of the cluster's area.
+        let mut members = Vec::new();
+        for &c in children {
+            if self.nodes[c as usize].is_cluster() {
+                members.extend(self.samples[c as usize].iter().copied());
+            } else {
+                members.push(c);
+            }
+        }
+        if members.len() > SAMPLES_PER_CLUSTER {
+            let step = members.len() as f64 / SAMPLES_PER_CLUSTER as f64;
+            members = (0..SAMPLES_PER_CLUSTER).map(|k| members[((k as f64 + 0.5) * step) as usize]).collect();
+        }
+        self.samples.push(members);
+        id
+    }
+
+    /// Whether surface node `n` may be split further.
+    pub fn splittable(&self, mesh: &Mesh, n: u32) -> bool {
+        let node = &self.nodes[n as usize];
+        if node.is_cluster() {
+            return true;
+        }
+        if node.child_count > 0 {
+            return true;
+        }
+        let el = &mesh.elements[node.element as usize];
+        if el.level >= MAX_LEVEL {
+            return false;
+        }
+        let c = mesh.rect_corners(el.polygon, el.rect);
+        let edge = (0..4).map(|k| (c[(k + 1) % 4] - c[k]).length()).fold(0.0, f64::max);
+        edge >= 2.0 * self.min_edge
+    }
+
+    /// The children of surface node `n`, splitting its element first if it has none.
+    pub fn split(&mut self, mesh: &mut Mesh, scene: &radray_scene::Scene, n: u32, splits: &mut Vec<u32>) -> [u32; 4] {
+        if self.nodes[n as usize].child_count == 0 {
+            let e = self.nodes[n as usize].element;
+            let first = mesh.subdivide(scene, e);
+            splits.push(e);
+            let mut kids = [NONE; 4];
+            for (k, c) in (first..first + 4).enumerate() {
+                kids[k] = self.add_surface(mesh, c, n);
+            }
+            let node = &mut self.nodes[n as usize];
+            node.children = kids;
+            node.child_count = 4;
+        }
+        self.nodes[n as usize].children
+    }
+
+    /// The corners of surface node `n`'s element as a polygon.
+    pub fn polygon(&self, mesh: &Mesh, n: u32) -> Vec<DVec3> {
+        let el = &mesh.elements[self.nodes[n as usize].element as usize];
+        crate::quadrature::patch_polygon(&mesh.rect_corners(el.polygon, el.rect))
+    }
+}
