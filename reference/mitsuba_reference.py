@@ -269,11 +269,20 @@ def main():
         start = time.time()
         per_pass = args.spp // args.passes
         accum = None
+        halves = [None, None]
         for p in range(args.passes):
             img = np.array(mi.render(scene, spp=per_pass, seed=args.seed * 1000 + p), dtype=np.float64)
             accum = img if accum is None else accum + img
+            halves[p % 2] = img if halves[p % 2] is None else halves[p % 2] + img
+            print(f"pass {p + 1}/{args.passes}: {time.time() - start:.0f} s", flush=True)
         elapsed = time.time() - start
     image = (accum / args.passes).astype(np.float32)
+    # The noise of the average on 4x4 blocks: half the relative difference of its two independent
+    # halves (even and odd passes), with directly seen emitters left out as the tests do.
+    noise = None
+    if args.passes >= 2 and args.passes % 2 == 0:
+        a, b = halves[0] / (args.passes // 2), halves[1] / (args.passes // 2)
+        noise = relative_rmse(a, b) / 2.0
     tmp = args.output + ".tmp.exr"
     mi.Bitmap(image, pixel_format=mi.Bitmap.PixelFormat.RGB).write(tmp)
     os.replace(tmp, args.output)
@@ -289,6 +298,7 @@ def main():
         "seconds": round(elapsed, 2),
         "cpu_count": os.cpu_count(),
         "mean_rgb": [float(c) for c in image.reshape(-1, 3).mean(axis=0)],
+        "noise_4x4_relative_rmse": None if noise is None else round(float(noise), 5),
     }
     with open(os.path.splitext(args.output)[0] + ".json", "w") as f:
         json.dump(meta, f, indent=2)

@@ -24,9 +24,11 @@ impl Rng {
     }
 }
 
+/// The committed scenes small enough to load and solve a thousand times each (the offices,
+/// tens of thousands of triangles, are left out: every mutant is solved).
 fn scene_files() -> Vec<(String, Vec<u8>)> {
     let dir = common::repo_path("scenes");
-    let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir).unwrap().filter_map(|e| e.ok()).map(|e| (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap())).collect();
+    let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir).unwrap().filter_map(|e| e.ok()).map(|e| (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap())).filter(|(_, bytes)| bytes.len() < 200_000).collect();
     out.sort();
     out
 }

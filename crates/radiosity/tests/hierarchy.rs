@@ -18,24 +18,7 @@ fn hierarchical() -> Settings {
 
 /// The six faces of the box `lo`..`hi`, facing in (a room) or out (a solid).
 fn box_faces(lo: [f32; 3], hi: [f32; 3], inward: bool) -> Vec<[[f32; 3]; 4]> {
-    let c = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, (lo[2] + hi[2]) / 2.0];
-    let [x0, y0, z0] = lo;
-    let [x1, y1, z1] = hi;
-    let faces = [
-        [[x0, y0, z0], [x0, y1, z0], [x0, y1, z1], [x0, y0, z1]],
-        [[x1, y0, z0], [x1, y1, z0], [x1, y1, z1], [x1, y0, z1]],
-        [[x0, y0, z0], [x1, y0, z0], [x1, y0, z1], [x0, y0, z1]],
-        [[x0, y1, z0], [x1, y1, z0], [x1, y1, z1], [x0, y1, z1]],
-        [[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0]],
-        [[x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]],
-    ];
-    faces
-        .iter()
-        .map(|&f| {
-            let toward = if inward { c } else { let n = facing(f, c); return [n[0], n[3], n[2], n[1]]; };
-            facing(f, toward)
-        })
-        .collect()
+    radray_scenegen::office::box_faces(lo, hi).iter().map(|&[a, b, c, d]| if inward { [a, d, c, b] } else { [a, b, c, d] }).collect()
 }
 
 /// Area-weighted mean luminance of the leaves on surfaces whose names start with `prefix`.

@@ -58,17 +58,8 @@ impl Parts {
     /// The six faces of the box `lo`..`hi`, facing out; furniture standing on the floor is
     /// lifted off it by a millimetre, so that no two faces coincide.
     fn solid(&mut self, lo: [f32; 3], hi: [f32; 3]) {
-        let [x0, y0, z0] = lo;
-        let y0 = if y0 == 0.0 { FLOOR_GAP } else { y0 };
-        let [x1, y1, z1] = hi;
-        self.quads.extend_from_slice(&[
-            [[x0, y0, z0], [x0, y0, z1], [x0, y1, z1], [x0, y1, z0]],
-            [[x1, y0, z0], [x1, y1, z0], [x1, y1, z1], [x1, y0, z1]],
-            [[x0, y0, z0], [x1, y0, z0], [x1, y0, z1], [x0, y0, z1]],
-            [[x0, y1, z0], [x0, y1, z1], [x1, y1, z1], [x1, y1, z0]],
-            [[x0, y0, z0], [x0, y1, z0], [x1, y1, z0], [x1, y0, z0]],
-            [[x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]],
-        ]);
+        let lo = if lo[1] == 0.0 { [lo[0], FLOOR_GAP, lo[2]] } else { lo };
+        self.quads.extend_from_slice(&box_faces(lo, hi));
     }
 
     /// A closed cylinder of `n` sides about the vertical axis at (`cx`, `cz`), facing out.
@@ -109,6 +100,20 @@ impl Parts {
             b.mesh(&format!("{name}_round"), self.tris.0, self.tris.1, Some(material));
         }
     }
+}
+
+/// The six faces of the box `lo`..`hi`, each counter-clockwise seen from outside.
+pub fn box_faces(lo: [f32; 3], hi: [f32; 3]) -> [[[f32; 3]; 4]; 6] {
+    let [x0, y0, z0] = lo;
+    let [x1, y1, z1] = hi;
+    [
+        [[x0, y0, z0], [x0, y0, z1], [x0, y1, z1], [x0, y1, z0]],
+        [[x1, y0, z0], [x1, y1, z0], [x1, y1, z1], [x1, y0, z1]],
+        [[x0, y0, z0], [x1, y0, z0], [x1, y0, z1], [x0, y0, z1]],
+        [[x0, y1, z0], [x0, y1, z1], [x1, y1, z1], [x1, y1, z0]],
+        [[x0, y0, z0], [x0, y1, z0], [x1, y1, z0], [x1, y0, z0]],
+        [[x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]],
+    ]
 }
 
 /// An office of `spec`: see the module docs.

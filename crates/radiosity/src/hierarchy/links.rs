@@ -101,7 +101,10 @@ impl Refiner<'_> {
             // as seen from the receiver.
             let spread = t.as_ref().map_or(f64::INFINITY, |t| t.spread);
             let error = link_error(pn, qn, source_b, open, spread);
-            let partial = t.as_ref().is_some_and(|t| t.seen > 0.0 && t.seen < open * (1.0 - 1e-9));
+            // Partly occluded, or seemingly wholly: a few rays that all hit an occluder do not
+            // prove the source hidden, and dropping such links would darken what is seen
+            // through gaps, so both are refined while they matter.
+            let partial = t.as_ref().is_some_and(|t| t.seen < open * (1.0 - 1e-9));
             let refine = contains || error > self.epsilon || (partial && error > 0.25 * self.epsilon);
             if refine {
                 match choose_split(tree, mesh, p, q, contains) {
@@ -254,7 +257,10 @@ impl Refiner<'_> {
                 if !(cx > 0.0 && cy > 0.0 && r2 > 0.0) {
                     continue;
                 }
-                let k = f * cx * cy / (r2 * r2);
+                // The ratio estimator of the visible share: a ray to a uniform point of an
+                // element counts by its kernel; a ray to a representative drawn in proportion
+                // to its share stands for the point's whole factor.
+                let k = if q_poly.is_some() { cx * cy / (r2 * r2) } else { f };
                 let theirs = tpoly.triangles;
                 let from = x + pn.normal * eps;
                 let to = y + tpoly.normal * eps;
