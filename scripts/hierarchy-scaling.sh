@@ -16,7 +16,7 @@ while [ $# -gt 0 ]; do
     esac
     shift
 done
-cargo build --release --quiet --bin radray -p radray-scenegen
+cargo build --release --quiet --bin radray && cargo build --release --quiet -p radray-scenegen
 dir=target/hierarchy-scaling
 mkdir -p "$dir"
 echo "| triangles | strategy | links | leaves | seconds | peak memory |"
