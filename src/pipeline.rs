@@ -112,10 +112,13 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
             s.refinement_rounds
         ));
     }
-    log.info(format!(
-        "pass one: {} polygons ({} merged quads), {} patches, {} elements after {} refinement round(s); {} form factors, {} extended, {:.1} M visibility rays ({} of {} patch pairs unoccluded)",
-        s.polygons, s.merged_quads, s.patches, s.elements, s.refinement_rounds, s.form_factor_entries, s.extended_entries, s.rays as f64 / 1e6, s.unoccluded_pairs, s.patch_pairs
-    ));
+    let hierarchical = s.strategy == "hierarchy";
+    if !hierarchical {
+        log.info(format!(
+            "pass one: {} polygons ({} merged quads), {} patches, {} elements after {} refinement round(s); {} form factors, {} extended, {:.1} M visibility rays ({} of {} patch pairs unoccluded)",
+            s.polygons, s.merged_quads, s.patches, s.elements, s.refinement_rounds, s.form_factor_entries, s.extended_entries, s.rays as f64 / 1e6, s.unoccluded_pairs, s.patch_pairs
+        ));
+    }
     log.info(format!(
         "solver {}: {} iterations, estimated error {:.2e} ({}){}",
         settings.solve.solver.label(),
@@ -136,6 +139,7 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
             s.ray_cast_paths as f64 / 1e6
         ));
     }
-    log.info(format!("times: mesh {:.3} s, form factors {:.3} s, extended {:.3} s, solve {:.3} s, display {:.3} s", s.time_mesh_s, s.time_form_factors_s, s.time_extended_s, s.time_solve_s, s.time_display_s));
+    let interactions = if hierarchical { "links" } else { "form factors" };
+    log.info(format!("times: mesh {:.3} s, {interactions} {:.3} s, extended {:.3} s, solve {:.3} s, display {:.3} s", s.time_mesh_s, s.time_form_factors_s, s.time_extended_s, s.time_solve_s, s.time_display_s));
     Ok((solution, accel))
 }

@@ -216,3 +216,25 @@ fn camera_is_picked_by_name() {
     assert_eq!(code, 1);
     assert!(err.contains("no camera named 'nosuch'") && err.contains("cameras: camera"), "{err}");
 }
+
+#[test]
+fn the_plan_says_which_strategy_solves_and_why() {
+    let dir = common::scratch("cli_strategy");
+    let cornell = common::repo_path("scenes/cornell.glb");
+    let out = dir.join("h.exr");
+    let (code, _, err) = run(radray().args(["render"]).arg(&cornell).args(["--hierarchy", "on", "--width", "32", "-o"]).arg(&out));
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("strategy: hierarchical radiosity with clustering (--hierarchy on"), "{err}");
+    assert!(err.contains("hierarchy: ") && err.contains("links of 20 bytes"), "{err}");
+    assert!(out.exists());
+    // A scene with specular surfaces is solved by patch and element, and the plan says why.
+    let (code, _, err) = run(radray().args(["info", "--hierarchy"]).arg("on"));
+    assert_ne!(code, 0, "info takes no solve options: {err}");
+    let (code, _, err) = run(radray().args(["solve", "--hierarchy", "on", "--quality", "draft", "--report"]).arg(dir.join("r.json")));
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("--hierarchy on refused: the scene has specular or translucent surfaces"), "{err}");
+    // Small diffuse scenes stay with patch and element under auto.
+    let (code, out, _) = run(radray().arg("info").arg(&cornell));
+    assert_eq!(code, 0);
+    assert!(out.contains("strategy: patch and element (46 triangles, under the 5000"), "{out}");
+}
