@@ -46,15 +46,18 @@ pub(crate) fn check_size(mesh: &Mesh) -> Result<(), Error> {
     Ok(())
 }
 
-/// Replays saved splits on a freshly built mesh, checking each is a valid leaf to split.
-pub(crate) fn replay_splits(scene: &radray_scene::Scene, mesh: &mut Mesh, splits: &[u32]) -> Result<(), Error> {
+/// Replays saved splits on a freshly built mesh, checking each is a valid leaf to split (and,
+/// with `dense`, that the patch-by-element matrix would still fit).
+pub(crate) fn replay_splits(scene: &radray_scene::Scene, mesh: &mut Mesh, splits: &[u32], dense: bool) -> Result<(), Error> {
     for &e in splits {
         let ok = mesh.elements.get(e as usize).is_some_and(|el| el.children.is_none() && el.level < mesh::MAX_LEVEL);
         if !ok {
             return Err(Error::BadFile(format!("element {e} cannot be split: the file does not match this scene's mesh")));
         }
         mesh.subdivide(scene, e);
-        check_size(mesh)?;
+        if dense {
+            check_size(mesh)?;
+        }
     }
     Ok(())
 }
@@ -100,7 +103,7 @@ impl<'c> PatchElement<'c> {
 
 impl Strategy for PatchElement<'_> {
     fn restore(&mut self, inputs: &Inputs, history: &History) -> Result<(), Error> {
-        replay_splits(inputs.scene, &mut self.mesh, &history.splits)?;
+        replay_splits(inputs.scene, &mut self.mesh, &history.splits, true)?;
         self.history = history.clone();
         self.leaves = self.mesh.leaves();
         Ok(())

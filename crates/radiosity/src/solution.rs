@@ -6,8 +6,12 @@ use glam::{DVec2, DVec3, Vec3};
 use radray_scene::{Face, Scene};
 
 use crate::mesh::{Mesh, MeshSizes};
-use crate::patch_element::{check_size, replay_splits};
+use crate::patch_element::replay_splits;
 use crate::{display, persist, Error, Stats};
+
+/// The most elements a loaded solution may have (a damaged or hostile file must not exhaust
+/// memory; a real one of a million-triangle scene has a few million).
+const MAX_LOADED_ELEMENTS: usize = 100_000_000;
 
 /// The view-independent result of pass one: what pass two and the reports read.
 #[derive(Clone, Debug)]
@@ -128,9 +132,14 @@ impl RadiositySolution {
             return Err(Error::BadFile("the solution was made for a different scene (or the scene changed since)".into()));
         }
         let sizes = MeshSizes { patch: saved.patch_size, element: saved.element_size };
+        // Loading computes no form factors, so the dense matrix's bound does not apply (a
+        // hierarchical solution of a large scene exceeds it); the split count is still bounded
+        // by the file, and each split is checked.
         let mut mesh = Mesh::build(scene, sizes);
-        check_size(&mesh)?;
-        replay_splits(scene, &mut mesh, &saved.splits)?;
+        if mesh.elements.len() + 4 * saved.splits.len() > MAX_LOADED_ELEMENTS {
+            return Err(Error::TooLarge(format!("the solution's mesh would have over {MAX_LOADED_ELEMENTS} elements")));
+        }
+        replay_splits(scene, &mut mesh, &saved.splits, false)?;
         let leaves = mesh.leaves();
         if saved.radiosity.len() != leaves.len() {
             return Err(Error::BadFile(format!("the solution holds {} elements but the rebuilt mesh has {}", saved.radiosity.len(), leaves.len())));

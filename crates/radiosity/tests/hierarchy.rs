@@ -123,3 +123,16 @@ fn the_hierarchy_agrees_with_patch_and_element_on_the_cornell_box() {
         assert!((a / b - 1.0).abs() < 0.04, "{surface}: {a} against {b}");
     }
 }
+
+#[test]
+fn a_hierarchical_solution_saves_and_loads_unchanged() {
+    let scene = load(&radray_scenegen::scenes::cornell());
+    let accel = accel(&scene);
+    let solved = radray_radiosity::solve(&scene, &accel, &hierarchical(), &NoProgress).unwrap();
+    let loaded = RadiositySolution::from_bytes(&scene, &solved.to_bytes(&scene)).unwrap();
+    assert_eq!(solved.leaves(), loaded.leaves());
+    for &e in solved.leaves() {
+        assert_eq!(solved.radiosity()[e as usize], loaded.radiosity()[e as usize]);
+        assert_eq!(solved.corners()[e as usize], loaded.corners()[e as usize]);
+    }
+}
