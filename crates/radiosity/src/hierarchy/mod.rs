@@ -96,24 +96,13 @@ impl Hierarchy {
             for l in moved {
                 let before = self.tree.nodes.len();
                 let kids = self.tree.split(&mut self.mesh, scene, l.receiver, &mut splits);
-                for k in before..self.tree.nodes.len() {
-                    if !b.is_empty() {
-                        let parent = self.tree.nodes[k].parent;
-                        b.push(b[parent as usize]);
-                    }
-                }
+                self.tree.inherit(b);
                 if before < self.tree.nodes.len() {
                     split_count += 1;
                 }
                 for c in kids {
-                    let before = self.tree.nodes.len();
                     refiner.refine(&mut self.tree, &mut self.mesh, c, l.source, b, &mut splits, &mut out);
-                    for k in before..self.tree.nodes.len() {
-                        if !b.is_empty() {
-                            let parent = self.tree.nodes[k].parent;
-                            b.push(b[parent as usize]);
-                        }
-                    }
+                    self.tree.inherit(b);
                 }
             }
             self.links.extend(out);
@@ -310,7 +299,6 @@ impl Strategy for Hierarchy {
         // Radiosity of nodes created now: their parent's.
         let mut b = b;
         for l in &redo {
-            let before = self.tree.nodes.len();
             // Split one level: re-refine the pair from its current nodes with the known values.
             let mut out = Vec::new();
             let (p, q) = (l.receiver, l.source);
@@ -319,17 +307,10 @@ impl Strategy for Hierarchy {
                 links::Split::Receiver => self.tree.split(&mut self.mesh, inputs.scene, p, &mut splits).iter().map(|&c| (c, q)).collect(),
                 links::Split::Neither => vec![(p, q)],
             };
-            for k in before..self.tree.nodes.len() {
-                let parent = self.tree.nodes[k].parent;
-                b.push(b[parent as usize]);
-            }
+            self.tree.inherit(&mut b);
             for (p, q) in pairs {
-                let before = self.tree.nodes.len();
                 refiner.refine(&mut self.tree, &mut self.mesh, p, q, &b, &mut splits, &mut out);
-                for k in before..self.tree.nodes.len() {
-                    let parent = self.tree.nodes[k].parent;
-                    b.push(b[parent as usize]);
-                }
+                self.tree.inherit(&mut b);
             }
             keep.extend(out);
         }

@@ -162,6 +162,17 @@ impl Tree {
         id
     }
 
+    /// Extends `b` (a value per node, or empty before the first solve) to the nodes split off
+    /// since: each new node starts from its parent's value.
+    pub fn inherit(&self, b: &mut Vec<DVec3>) {
+        if b.is_empty() {
+            return;
+        }
+        for k in b.len()..self.nodes.len() {
+            b.push(b[self.nodes[k].parent as usize]);
+        }
+    }
+
     /// Whether surface node `n` may be split further.
     pub fn splittable(&self, mesh: &Mesh, n: u32) -> bool {
         let node = &self.nodes[n as usize];
