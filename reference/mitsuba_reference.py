@@ -186,7 +186,7 @@ def rgb(v):
     return {"type": "rgb", "value": list(v)}
 
 
-def build_scene_dict(doc, binary, workdir, width, height):
+def build_scene_dict(doc, binary, workdir, width, height, max_depth=-1):
     import mitsuba as mi
     scene = {"type": "scene"}
     placed = []
@@ -235,7 +235,7 @@ def build_scene_dict(doc, binary, workdir, width, height):
         "film": {"type": "hdrfilm", "width": width, "height": height, "rfilter": {"type": "box"}, "pixel_format": "rgb"},
         "sampler": {"type": "independent"},
     }
-    scene["integrator"] = {"type": "path", "max_depth": -1}
+    scene["integrator"] = {"type": "path", "max_depth": max_depth}
     return scene
 
 
@@ -249,6 +249,7 @@ def main():
     ap.add_argument("--passes", type=int, default=1, help="render in this many passes of spp/passes samples (bounds memory)")
     ap.add_argument("--variant", default="llvm_ad_rgb")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--max-depth", type=int, default=-1, help="path length cap (-1 unbounded; 2 gives emitters and direct light only, to study the two separately)")
     ap.add_argument("--curve", help="instead: write CSV of error against time at --curve-spp sample counts, measured against OUTPUT (an existing reference)")
     ap.add_argument("--curve-spp", default="1,4,16,64,256,1024")
     args = ap.parse_args()
@@ -265,7 +266,7 @@ def main():
     if args.curve:
         return error_curve(args, doc, binary)
     with tempfile.TemporaryDirectory() as workdir:
-        scene = mi.load_dict(build_scene_dict(doc, binary, workdir, args.width, args.height))
+        scene = mi.load_dict(build_scene_dict(doc, binary, workdir, args.width, args.height, args.max_depth))
         start = time.time()
         per_pass = args.spp // args.passes
         accum = None
@@ -290,7 +291,7 @@ def main():
         "scene": os.path.basename(args.scene),
         "renderer": "Mitsuba " + mi.__version__,
         "variant": args.variant,
-        "integrator": "path, max_depth -1 (Russian roulette from depth 5)",
+        "integrator": f"path, max_depth {args.max_depth} (Russian roulette from depth 5)",
         "pixel_filter": "box",
         "width": args.width,
         "height": args.height,

@@ -34,6 +34,7 @@ pub const KNOBS: &[Knob] = &[
     Knob { flag: "--link-rays", value: |q| Settings::preset(q).hierarchy.visibility_rays.to_string() },
     Knob { flag: "--spp", value: |q| RenderSettings::preset(q).samples.pow(2).to_string() },
     Knob { flag: "--frustum-rays", value: |q| RenderSettings::preset(q).frustum_rays.to_string() },
+    Knob { flag: "--direct-rays", value: |q| RenderSettings::preset(q).direct_rays.to_string() },
 ];
 
 /// `text` followed by the presets' values of `flag`, `[draft / medium / high]`.
@@ -67,8 +68,9 @@ pub struct RenderArgs {
     /// The camera to render, by its glTF node name (default: the first camera found).
     #[arg(long)]
     pub camera: Option<String>,
-    /// Layers and AOVs to write, comma-separated, from: combined, radiosity, specular, raytrace,
-    /// depth, normal, albedo, element [all; raytrace only where something is specular].
+    /// Layers and AOVs to write, comma-separated, from: combined, radiosity, direct, specular,
+    /// raytrace, depth, normal, albedo, element [all; direct only with the final gather, raytrace
+    /// only where something is specular].
     /// Leaving out raytrace skips its separate render.
     #[arg(long, value_delimiter = ',', value_enum)]
     pub layers: Option<Vec<Layer>>,
@@ -77,6 +79,13 @@ pub struct RenderArgs {
     pub max_depth: Option<u32>,
     #[arg(long, help = preset_help("Rays of the frustum gathered where a camera path first leaves a specular surface (anti-aliased, smooth reflections)", "--frustum-rays"))]
     pub frustum_rays: Option<u32>,
+    /// Final gather of direct light per pixel: shadow rays to the emitters at every diffuse hit,
+    /// added to pass one's indirect light, for shadows finer than the elements; off shows pass
+    /// one's radiosity alone.
+    #[arg(long, value_enum, default_value_t = FinalGather::On)]
+    pub final_gather: FinalGather,
+    #[arg(long, help = preset_help("Shadow rays per diffuse hit in the final gather", "--direct-rays"))]
+    pub direct_rays: Option<u32>,
     /// Render a solution saved by `radray solve -o FILE` instead of solving (a new view of a
     /// solved scene; the scene file must be the one it was solved from).
     #[arg(long)]
@@ -161,6 +170,7 @@ pub struct StudyArgs {
 pub enum Layer {
     Combined,
     Radiosity,
+    Direct,
     Specular,
     Raytrace,
     Depth,
@@ -170,12 +180,13 @@ pub enum Layer {
 }
 
 impl Layer {
-    pub const ALL: [Layer; 8] = [Layer::Combined, Layer::Radiosity, Layer::Specular, Layer::Raytrace, Layer::Depth, Layer::Normal, Layer::Albedo, Layer::Element];
+    pub const ALL: [Layer; 9] = [Layer::Combined, Layer::Radiosity, Layer::Direct, Layer::Specular, Layer::Raytrace, Layer::Depth, Layer::Normal, Layer::Albedo, Layer::Element];
 
     pub fn name(&self) -> &'static str {
         match self {
             Layer::Combined => "combined",
             Layer::Radiosity => "radiosity",
+            Layer::Direct => "direct",
             Layer::Specular => "specular",
             Layer::Raytrace => "raytrace",
             Layer::Depth => "depth",
@@ -184,6 +195,12 @@ impl Layer {
             Layer::Element => "element",
         }
     }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FinalGather {
+    On,
+    Off,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -302,6 +319,41 @@ pub struct SolveOptions {
     pub link_threshold: Option<f64>,
     #[arg(long, help = preset_help("Hierarchy: visibility rays per link along each axis of the receiver", "--link-rays"))]
     pub link_rays: Option<u32>,
+    /// Hierarchy: memory its refinement may use, e.g. 4GiB, 512MiB or bytes; refinement stops
+    /// there and the solve finishes, saying what it cost [half the memory available at start].
+    #[arg(long, value_parser = parse_bytes, value_name = "SIZE")]
+    pub memory_budget: Option<u64>,
+}
+
+/// A size in bytes: a number with an optional unit (K, M, G, T; KiB, MiB, GiB, TiB; KB, MB,
+/// GB, TB: all powers of 1024).
+pub fn parse_bytes(text: &str) -> Result<u64, String> {
+    let t = text.trim();
+    let split = t.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(t.len());
+    let (number, unit) = t.split_at(split);
+    let value: f64 = number.parse().map_err(|_| format!("'{text}' is not a size (say 4GiB, 512MiB or a number of bytes)"))?;
+    let scale = match unit.trim().to_ascii_lowercase().as_str() {
+        "" | "b" => 1u64,
+        "k" | "kb" | "kib" => 1 << 10,
+        "m" | "mb" | "mib" => 1 << 20,
+        "g" | "gb" | "gib" => 1 << 30,
+        "t" | "tb" | "tib" => 1 << 40,
+        other => return Err(format!("unknown unit '{other}' in '{text}' (K, M, G or T, with or without iB)")),
+    };
+    let bytes = value * scale as f64;
+    if !(bytes.is_finite() && bytes >= 1.0 && bytes < 1e18) {
+        return Err(format!("'{text}' is out of range"));
+    }
+    Ok(bytes as u64)
+}
+
+/// Half the memory this machine has available now (`MemAvailable` in /proc/meminfo), or none
+/// where that cannot be read.
+pub fn default_memory_budget() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024 / 2)
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -376,6 +428,7 @@ impl SolveOptions {
         }
         s.hierarchy.link_threshold = self.link_threshold.unwrap_or(s.hierarchy.link_threshold);
         s.hierarchy.visibility_rays = self.link_rays.unwrap_or(s.hierarchy.visibility_rays);
+        s.hierarchy.memory_budget = self.memory_budget.or_else(default_memory_budget);
         s.validate()?;
         Ok(s)
     }

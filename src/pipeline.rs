@@ -111,6 +111,15 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
             s.refined_links,
             s.refinement_rounds
         ));
+        let budget = settings.hierarchy.memory_budget.map_or("no memory budget".to_string(), |b| format!("of a memory budget of {} MiB", b >> 20));
+        log.info(format!("hierarchy memory: about {} MiB {budget}", s.footprint_bytes >> 20));
+        if s.budget_stopped_links > 0 {
+            log.warn(format!(
+                "refinement stopped at the memory budget: {} links stayed coarser than --link-threshold asks; they carry {:.1}% of the emitted power, each within its own coarse estimate's error (a larger --memory-budget refines them)",
+                s.budget_stopped_links,
+                100.0 * s.budget_stopped_error
+            ));
+        }
     }
     let hierarchical = s.strategy == "hierarchy";
     if !hierarchical {

@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use radray_scene::Camera;
 
-use crate::args::{Interpolate, Layer, RenderArgs};
+use crate::args::{FinalGather, Interpolate, Layer, RenderArgs};
 use crate::output::check_output;
 use crate::pipeline::{accel_for, load_scene, solve};
 use crate::{progress, Log};
@@ -66,7 +66,11 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
     // By default every layer, but no ray tracing where nothing is specular: the raytrace
     // layer is then left out unless asked for by name.
     let specular = scene.has_specular();
-    let layers: Vec<Layer> = args.layers.clone().unwrap_or_else(|| Layer::ALL.iter().copied().filter(|l| specular || *l != Layer::Raytrace).collect());
+    let final_gather = args.final_gather == FinalGather::On;
+    let layers: Vec<Layer> = args.layers.clone().unwrap_or_else(|| Layer::ALL.iter().copied().filter(|l| (specular || *l != Layer::Raytrace) && (final_gather || *l != Layer::Direct)).collect());
+    if layers.contains(&Layer::Direct) && !final_gather {
+        bail!("the direct layer needs the final gather (--final-gather on)");
+    }
     if args.layers.is_none() && !specular {
         log.info("layers: raytrace left out (nothing specular to trace; --layers combined,raytrace,... asks for it)");
     }
@@ -77,8 +81,13 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
         max_depth: args.max_depth.unwrap_or(preset.max_depth),
         frustum_rays: args.frustum_rays.unwrap_or(preset.frustum_rays),
         raytrace: layers.contains(&Layer::Raytrace),
+        final_gather,
+        direct_rays: args.direct_rays.unwrap_or(preset.direct_rays),
         ..preset
     };
+    if final_gather && !(1..=4096).contains(&render_settings.direct_rays) {
+        bail!("--direct-rays {} must be between 1 and 4096", render_settings.direct_rays);
+    }
     if render_settings.frustum_rays == 0 || render_settings.frustum_rays > 256 {
         bail!("--frustum-rays {} must be between 1 and 256", render_settings.frustum_rays);
     }
@@ -88,7 +97,12 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
     log.info(if specular {
         format!("pass two: Whitted ray tracing of the specular surfaces, depth {}, {} frustum ray(s) at the first specular bounce", render_settings.max_depth, render_settings.frustum_rays)
     } else {
-        "pass two: camera rays read the radiosity only (no specular surface to trace)".to_string()
+        "pass two: no specular surface to trace".to_string()
+    });
+    log.info(if final_gather {
+        format!("pass two: final gather of direct light, {} shadow rays a diffuse hit, over pass one's indirect light (--final-gather off shows pass one's radiosity alone)", render_settings.direct_rays)
+    } else {
+        "pass two: pass one's radiosity at diffuse hits (no final gather)".to_string()
     });
     let bar = progress::Bar::new(log.quiet);
     let frame = radray_trace::render(&scene, &accel, &solution, &view, &render_settings, &bar);
@@ -111,6 +125,7 @@ fn write_frame(output: &Path, frame: &radray_trace::Frame, layers: &[Layer], exp
         let image = match layer {
             Layer::Combined => Some(&frame.combined),
             Layer::Radiosity => Some(&frame.radiosity),
+            Layer::Direct => frame.direct.as_ref(),
             Layer::Specular => Some(&frame.specular),
             Layer::Raytrace => frame.raytrace.as_ref(),
             _ => None,

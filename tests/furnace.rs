@@ -38,7 +38,9 @@ fn the_furnace_stays_two_with_lossless_translucent_pane_and_mirror() {
     s.solve.ambient = false;
     s.sizes.element = 0.05;
     s.refine.threshold = 0.0;
-    let (frame, solution) = common::render(&scene, &s, 64, 64, &RenderSettings { samples: 2, edge_samples: 2, smooth: true, raytrace: false, ..RenderSettings::default() });
+    // Pass one's radiosity alone first (the final gather is judged below).
+    let plain = RenderSettings { samples: 2, edge_samples: 2, smooth: true, raytrace: false, final_gather: false, ..RenderSettings::default() };
+    let (frame, solution) = common::render(&scene, &s, 64, 64, &plain);
     assert!(solution.stats.plan.iter().any(|l| l.starts_with("mirror images: on")), "{:?}", solution.stats.plan);
     assert!(solution.stats.plan.iter().any(|l| l.starts_with("window form factors: on")));
     assert!(solution.stats.plan.iter().any(|l| l.starts_with("diffuse transmission: on")));
@@ -52,9 +54,20 @@ fn the_furnace_stays_two_with_lossless_translucent_pane_and_mirror() {
     // this setting) leaves per-pixel noise of about 2%; the mean is within 0.3%.
     assert!(worst < 0.025, "a pixel is off by {worst}");
     assert!((mean / 2.0 - 1.0).abs() < 0.003, "mean {mean}");
+    // The final gather replaces pass one's direct share by shadow rays (the pane passing T',
+    // the mirror and the panel blocking, as pass one's form factors do; what comes by the mirror
+    // and the panel stays pass one's): the furnace still holds, with the shadow rays' noise
+    // where the mirror and the panel hide part of the walls.
+    let view = radray_trace::View::new(&scene.cameras[0], 64, 64);
+    let accel = common::accel_for(&scene);
+    let gathered = radray_trace::render(&scene, &accel, &solution, &view, &RenderSettings { final_gather: true, ..plain }, &radray_radiosity::NoProgress);
+    let worst_fg = gathered.combined.pixels.iter().map(dev).fold(0.0f32, f32::max);
+    let mean_fg = gathered.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / gathered.combined.pixels.len() as f64;
+    println!("with the final gather: worst pixel deviation {worst_fg:.2e}, mean {mean_fg:.5}");
+    assert!(worst_fg < 0.06 && (mean_fg / 2.0 - 1.0).abs() < 0.005, "final gather: worst {worst_fg}, mean {mean_fg}");
     // Without the mirror images the elements that see the mirror lose light: the test can fail.
     s.extended.mirror_images = false;
-    let (frame, _) = common::render(&scene, &s, 64, 64, &RenderSettings { samples: 2, edge_samples: 2, smooth: true, raytrace: false, ..RenderSettings::default() });
+    let (frame, _) = common::render(&scene, &s, 64, 64, &plain);
     let worst_off = frame.combined.pixels.iter().map(dev).fold(0.0f32, f32::max);
     println!("without mirror images: worst deviation {worst_off:.2e}");
     assert!(worst_off > 0.05);

@@ -2,9 +2,10 @@
 //! Mitsuba 3 reference (reference/office.exr, 8192 spp, 4x4-block noise 0.37%).
 //!
 //! Held to what the hierarchy reaches today, as a guard against regressions: the target
-//! (within 5% on blocks, means within 2%) is not met yet. The image is about 11% too dark
-//! overall; estimating visibility with more rays per link closes part of that (see the
-//! closing notes), so the cause is being worked on in the hierarchy's transfer estimates.
+//! (within 5% on blocks, means within 2%) is not met yet. With the final gather (what `radray
+//! render` does after a hierarchical solve) the direct light is exact (its layer matches a
+//! direct-only Mitsuba render within 0.03% in the mean) and the image is about 8% too dark, all
+//! of it in the hierarchy's indirect light; without it, about 10%.
 
 mod common;
 
@@ -17,12 +18,18 @@ fn office_matches_mitsuba_reference_within_todays_hierarchy() {
     let scene = radray_scene::load(&common::repo_path("scenes/office.glb")).expect("scenes/office.glb");
     let reference = radray_image::exr_io::read_layer(&common::repo_path("reference/office.exr"), "").expect("reference/office.exr");
     let settings = radray_radiosity::Settings::default();
-    let (frame, solution) = common::render(&scene, &settings, 256, 256, &RenderSettings::default());
+    let (solution, accel) = common::solve(&scene, &settings);
     assert_eq!(solution.stats.strategy, "hierarchy", "auto solves a 15k-triangle diffuse office hierarchically");
+    let view = radray_trace::View::new(&scene.cameras[0], 256, 256);
+    let render = |final_gather: bool| radray_trace::render(&scene, &accel, &solution, &view, &RenderSettings { final_gather, ..RenderSettings::default() }, &radray_radiosity::NoProgress);
+    let (frame, without) = (render(true), render(false));
     let mask = dim_mask(&reference, 2.0);
     let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
-    println!("office: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links);
-    let ok = blocks.relative_rmse_all <= 0.2 && (blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.15;
+    let plain = compare(&without.combined, &reference, 4, Some(&mask)).unwrap();
+    println!("office with the final gather: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links);
+    println!("office without it: relative RMSE {:.4}, mean ratio {:?}", plain.relative_rmse_all, plain.mean_ratio);
+    assert!(blocks.relative_rmse_all < plain.relative_rmse_all, "the final gather must make the office better, not worse");
+    let ok = blocks.relative_rmse_all <= 0.13 && (blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.11;
     if !ok {
         let dir = common::scratch("office_reference_failure");
         radray_image::png::write(&dir.join("radray.png"), &frame.combined, 1.0).unwrap();

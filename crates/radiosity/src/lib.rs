@@ -163,6 +163,12 @@ pub struct Stats {
     pub nodes: usize,
     pub clusters: usize,
     pub refined_links: usize,
+    /// Hierarchy: links the memory budget left coarser than the threshold asked, the power
+    /// they carry together as a share of the emitted power, and the estimated bytes the
+    /// hierarchy took (what the budget is held to).
+    pub budget_stopped_links: usize,
+    pub budget_stopped_error: f64,
+    pub footprint_bytes: u64,
 }
 
 /// One warning for each material whose parameters radray reads only in part (a specular
@@ -288,7 +294,7 @@ pub fn solve_prepared(prepared: Prepared, scene: &Scene, accel: &Accel, settings
         let mut settings = *settings;
         settings.sizes = MeshSizes::COARSEST;
         let inputs = Inputs { settings: &settings, ..inputs };
-        return drive(hierarchy::Hierarchy::new(mesh, &inputs), &inputs, run.control, run.resume, started);
+        return drive(hierarchy::Hierarchy::new(mesh, &inputs)?, &inputs, run.control, run.resume, started);
     }
     let strategy = PatchElement::new(mesh, &inputs, run.cache);
     drive(strategy, &inputs, run.control, run.resume, started)
@@ -341,7 +347,8 @@ fn drive<S: Strategy>(mut strategy: S, inputs: &Inputs, control: &dyn Control, r
     stats.time_solve_s = solve_time.as_secs_f64();
     let finished = strategy.finish(&solution.radiosity, &mut stats);
     let t = Instant::now();
-    let mut result = solution::assemble(finished.mesh, finished.leaves, &solution.radiosity, &finished.irradiance, finished.history.splits, inputs.settings.sizes, stats);
+    let values = solution::Values { radiosity: &solution.radiosity, irradiance: &finished.irradiance, direct: &finished.direct };
+    let mut result = solution::assemble(finished.mesh, finished.leaves, values, finished.history.splits, inputs.settings.sizes, stats);
     result.stats.time_display_s = t.elapsed().as_secs_f64();
     Ok(result)
 }

@@ -162,7 +162,8 @@ impl Strategy for PatchElement<'_> {
 
     fn finish(self, radiosity: &[DVec3], stats: &mut Stats) -> Finished {
         let rows = &self.rows;
-        let irradiance = rows.system(&self.mesh, &self.leaves).irradiance(radiosity);
+        let system = rows.system(&self.mesh, &self.leaves);
+        let (irradiance, direct) = (system.irradiance(radiosity), system.direct_irradiance());
         stats.refinement_rounds = self.history.round;
         stats.refined_elements = self.refined_elements;
         stats.renormalized = self.renormalize;
@@ -179,6 +180,6 @@ impl Strategy for PatchElement<'_> {
         stats.unoccluded_pairs = rows.counters.unoccluded_pairs.load(Relaxed);
         stats.form_factor_entries = self.leaves.iter().map(|&e| rows.form_factors[e as usize].len()).sum();
         stats.time_form_factors_s = rows.form_factor_time.as_secs_f64();
-        Finished { mesh: self.mesh, leaves: self.leaves, history: self.history, irradiance }
+        Finished { mesh: self.mesh, leaves: self.leaves, history: self.history, irradiance, direct }
     }
 }

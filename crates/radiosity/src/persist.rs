@@ -10,8 +10,8 @@
 //!
 //! Layout (little-endian): magic `RADRAY\0S`, version u32, kind u8 (0 solution, 1 checkpoint),
 //! scene fingerprint u64, settings fingerprint u64, patch size f64, element size f64, split
-//! count u32 and splits u32..., leaf count u32 and per leaf radiosity then irradiance as 6 f64;
-//! a checkpoint adds round u32, sweeps done u64, and an unshot flag u8 with, if set, 3 f64 per
+//! count u32 and splits u32..., the strategy u8 (0 patch and element, 1 the hierarchy), leaf
+//! count u32 and per leaf radiosity, irradiance and direct irradiance as 9 f64; a checkpoint adds round u32, sweeps done u64, and an unshot flag u8 with, if set, 3 f64 per
 //! patch count u32 entries.
 
 use glam::DVec3;
@@ -22,7 +22,7 @@ use crate::{Error, Settings};
 
 const MAGIC: &[u8; 8] = b"RADRAY\0S";
 /// The format version; files of another version are refused.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// What a file holds.
 #[derive(Clone, Debug, PartialEq)]
@@ -34,10 +34,16 @@ pub struct Saved {
     pub element_size: f64,
     /// Elements split by adaptive subdivision, in order.
     pub splits: Vec<u32>,
-    /// Per leaf (in leaf order): radiosity and irradiance.
+    /// The strategy that solved ("patch-element" or "hierarchy").
+    pub strategy: String,
+    /// Per leaf (in leaf order): radiosity, irradiance and its share straight from the emitters.
     pub radiosity: Vec<DVec3>,
     pub irradiance: Vec<DVec3>,
+    pub direct: Vec<DVec3>,
 }
+
+/// The strategies' codes in the file.
+const STRATEGIES: [&str; 2] = ["patch-element", "hierarchy"];
 
 /// Where an interrupted solve stood.
 #[derive(Clone, Debug, PartialEq)]
@@ -70,8 +76,10 @@ impl Saved {
             patch_size: sizes.patch,
             element_size: sizes.element,
             splits: history.splits.clone(),
+            strategy: String::new(),
             radiosity: b.to_vec(),
             irradiance: vec![DVec3::ZERO; b.len()],
+            direct: vec![DVec3::ZERO; b.len()],
         }
     }
 
@@ -166,9 +174,10 @@ pub fn encode(saved: &Saved) -> Vec<u8> {
     out.extend_from_slice(&saved.element_size.to_le_bytes());
     out.extend_from_slice(&(saved.splits.len() as u32).to_le_bytes());
     saved.splits.iter().for_each(|s| out.extend_from_slice(&s.to_le_bytes()));
+    out.push(STRATEGIES.iter().position(|&s| s == saved.strategy).unwrap_or(0) as u8);
     out.extend_from_slice(&(saved.radiosity.len() as u32).to_le_bytes());
-    for (b, h) in saved.radiosity.iter().zip(&saved.irradiance) {
-        b.to_array().iter().chain(h.to_array().iter()).for_each(|c| out.extend_from_slice(&c.to_le_bytes()));
+    for ((b, h), d) in saved.radiosity.iter().zip(&saved.irradiance).zip(&saved.direct) {
+        [b, h, d].iter().flat_map(|v| v.to_array()).for_each(|c| out.extend_from_slice(&c.to_le_bytes()));
     }
     if let Some(state) = &saved.checkpoint {
         out.extend_from_slice(&state.round.to_le_bytes());
@@ -207,12 +216,16 @@ pub fn decode(bytes: &[u8]) -> Result<Saved, Error> {
         return Err(Error::BadFile("mesh sizes out of range".into()));
     }
     let splits = (0..r.count(4)?).map(|_| r.u32()).collect::<Result<Vec<_>, _>>()?;
-    let leaves = r.count(48)?;
+    let code = r.u8()?;
+    let strategy = STRATEGIES.get(code as usize).ok_or_else(|| Error::BadFile(format!("unknown strategy code {code}")))?.to_string();
+    let leaves = r.count(72)?;
     let mut radiosity = Vec::with_capacity(leaves);
     let mut irradiance = Vec::with_capacity(leaves);
+    let mut direct = Vec::with_capacity(leaves);
     for _ in 0..leaves {
         radiosity.push(r.dvec3()?);
         irradiance.push(r.dvec3()?);
+        direct.push(r.dvec3()?);
     }
     let checkpoint = if kind == 1 {
         let round = r.u32()?;
@@ -229,7 +242,7 @@ pub fn decode(bytes: &[u8]) -> Result<Saved, Error> {
     if r.at != bytes.len() {
         return Err(Error::BadFile(format!("{} unexpected bytes at the end", bytes.len() - r.at)));
     }
-    Ok(Saved { checkpoint, scene_fingerprint, settings_fingerprint, patch_size, element_size, splits, radiosity, irradiance })
+    Ok(Saved { checkpoint, scene_fingerprint, settings_fingerprint, patch_size, element_size, splits, strategy, radiosity, irradiance, direct })
 }
 
 struct Reader<'a> {

@@ -48,6 +48,9 @@ pub struct HierarchySettings {
     pub link_threshold: f64,
     /// Visibility rays per link along each axis of the receiver (their square in all).
     pub visibility_rays: u32,
+    /// Bytes the hierarchy's links, nodes and elements may take: refinement stops there and
+    /// the solve finishes on the links it has (`None`: no bound).
+    pub memory_budget: Option<u64>,
 }
 
 /// Whether rows of sampled form factors are scaled to sum to 1.
@@ -129,7 +132,7 @@ impl Settings {
             refine: RefineSettings { threshold: p.threshold, min_element_size: p.min_element, max_rounds: p.rounds },
             renormalize: Renormalize::Auto,
             extended: ExtendedSettings { rays: p.rays, ..ExtendedSettings::default() },
-            hierarchy: HierarchySettings { mode: HierarchyMode::Auto, link_threshold: p.link_threshold, visibility_rays: p.link_rays },
+            hierarchy: HierarchySettings { mode: HierarchyMode::Auto, link_threshold: p.link_threshold, visibility_rays: p.link_rays, memory_budget: None },
         }
     }
 

@@ -25,6 +25,12 @@ pub struct RadiositySolution {
     pub(crate) irradiance: Vec<Vec3>,
     /// Display values at each leaf's corners `[c00, c10, c11, c01]`, per element id.
     pub(crate) corners: Vec<[Vec3; 4]>,
+    /// The share of the irradiance straight from the emitters (through form factors or links
+    /// alone), per element id; meaningful for leaves.
+    pub(crate) direct: Vec<Vec3>,
+    /// Display values of the rest, the indirect irradiance `irradiance - direct`, at each leaf's
+    /// corners, per element id: what a final gather adds its per-pixel direct light to.
+    pub(crate) indirect_corners: Vec<[Vec3; 4]>,
     /// The elements adaptive subdivision split, in order (with the sizes, they rebuild the mesh).
     pub(crate) splits: Vec<u32>,
     pub(crate) sizes: MeshSizes,
@@ -45,6 +51,13 @@ pub struct SurfacePoint {
     pub reflectance: Vec3,
     /// The polygon's diffuse reflectance before textures (the material's base colour factor).
     pub base_reflectance: Vec3,
+    /// The element's emitted radiosity (W/m^2).
+    pub emission: Vec3,
+    /// The irradiance (W/m^2) that did not come straight from an emitter (interpolated like
+    /// `radiosity`), so that `emission + reflectance * (direct + indirect)` is the radiosity for
+    /// a direct irradiance computed per pixel; `None` on translucent faces, whose radiosity also
+    /// holds light transmitted from the other side.
+    pub indirect: Option<Vec3>,
 }
 
 impl RadiositySolution {
@@ -65,15 +78,18 @@ impl RadiositySolution {
     pub fn at_uv(&self, poly: u32, uv: DVec2, smooth: bool) -> SurfacePoint {
         let e = self.mesh.leaf_at(poly, uv);
         let el = &self.mesh.elements[e as usize];
-        let base = SurfacePoint { element: e, polygon: poly, radiosity: self.radiosity[e as usize], reflectance: el.reflectance, base_reflectance: self.mesh.polygons[poly as usize].reflectance };
+        let polygon = &self.mesh.polygons[poly as usize];
+        let translucent = polygon.transmittance.max_element() > 0.0;
+        let indirect = (!translucent).then(|| (self.irradiance[e as usize] - self.direct[e as usize]).max(Vec3::ZERO));
+        let base = SurfacePoint { element: e, polygon: poly, radiosity: self.radiosity[e as usize], reflectance: el.reflectance, base_reflectance: polygon.reflectance, emission: el.emission, indirect };
         if !smooth {
             return base;
         }
         let [u0, v0, u1, v1] = self.mesh.uv_rect(poly, el.rect);
         let s = (((uv.x - u0) / (u1 - u0)) as f32).clamp(0.0, 1.0);
         let t = (((uv.y - v0) / (v1 - v0)) as f32).clamp(0.0, 1.0);
-        let [c00, c10, c11, c01] = self.corners[e as usize];
-        SurfacePoint { radiosity: (c00 * (1.0 - s) + c10 * s) * (1.0 - t) + (c01 * (1.0 - s) + c11 * s) * t, ..base }
+        let bilinear = |[c00, c10, c11, c01]: [Vec3; 4]| (c00 * (1.0 - s) + c10 * s) * (1.0 - t) + (c01 * (1.0 - s) + c11 * s) * t;
+        SurfacePoint { radiosity: bilinear(self.corners[e as usize]), indirect: indirect.map(|_| bilinear(self.indirect_corners[e as usize])), ..base }
     }
 
     /// The mesh the solution lives on (for reports, tests and benchmarks; pass two reads the
@@ -102,6 +118,11 @@ impl RadiositySolution {
         &self.corners
     }
 
+    /// Irradiance straight from the emitters per element id (meaningful for leaves).
+    pub fn direct_irradiance(&self) -> &[Vec3] {
+        &self.direct
+    }
+
     /// The mesh sizes the solution was made with.
     pub fn sizes(&self) -> MeshSizes {
         self.sizes
@@ -118,6 +139,8 @@ impl RadiositySolution {
             splits: self.splits.clone(),
             radiosity: self.leaves.iter().map(|&e| self.radiosity[e as usize].as_dvec3()).collect(),
             irradiance: self.leaves.iter().map(|&e| self.irradiance[e as usize].as_dvec3()).collect(),
+            direct: self.leaves.iter().map(|&e| self.direct[e as usize].as_dvec3()).collect(),
+            strategy: self.stats.strategy.clone(),
         })
     }
 
@@ -145,28 +168,41 @@ impl RadiositySolution {
             return Err(Error::BadFile(format!("the solution holds {} elements but the rebuilt mesh has {}", saved.radiosity.len(), leaves.len())));
         }
         // Finite f64 values beyond f32's range would become infinities in the solution.
-        if saved.radiosity.iter().chain(&saved.irradiance).any(|v| v.min_element() < 0.0 || v.max_element() > f32::MAX as f64) {
+        if saved.radiosity.iter().chain(&saved.irradiance).chain(&saved.direct).any(|v| v.min_element() < 0.0 || v.max_element() > f32::MAX as f64) {
             return Err(Error::BadFile("radiosity in the file is negative or out of range".into()));
         }
-        let stats = Stats { polygons: mesh.polygons.len(), patches: mesh.patches.len(), elements: leaves.len(), merged_quads: mesh.merged_quads, converged: true, ..Stats::default() };
-        Ok(assemble(mesh, leaves, &saved.radiosity, &saved.irradiance, saved.splits, sizes, stats))
+        let stats = Stats { polygons: mesh.polygons.len(), patches: mesh.patches.len(), elements: leaves.len(), merged_quads: mesh.merged_quads, converged: true, strategy: saved.strategy, ..Stats::default() };
+        Ok(assemble(mesh, leaves, Values { radiosity: &saved.radiosity, irradiance: &saved.irradiance, direct: &saved.direct }, saved.splits, sizes, stats))
     }
 }
 
+/// Per-leaf values, in leaf order.
+pub(crate) struct Values<'a> {
+    pub radiosity: &'a [DVec3],
+    pub irradiance: &'a [DVec3],
+    pub direct: &'a [DVec3],
+}
+
 /// A solution from per-leaf values: display corners computed, values placed by element id.
-pub(crate) fn assemble(mesh: Mesh, leaves: Vec<u32>, radiosity: &[DVec3], irradiance: &[DVec3], splits: Vec<u32>, sizes: MeshSizes, stats: Stats) -> RadiositySolution {
+pub(crate) fn assemble(mesh: Mesh, leaves: Vec<u32>, values: Values, splits: Vec<u32>, sizes: MeshSizes, stats: Stats) -> RadiositySolution {
     // Display values come from the f32 values the solution keeps, so a solution saved and loaded
     // again displays bit-identically.
-    let kept: Vec<DVec3> = radiosity.iter().map(|v| v.as_vec3().as_dvec3()).collect();
-    let corners_leaf = display::corner_values(&mesh, &leaves, &kept);
+    let kept = |v: &[DVec3]| -> Vec<DVec3> { v.iter().map(|v| v.as_vec3().as_dvec3()).collect() };
+    let corners_leaf = display::corner_values(&mesh, &leaves, &kept(values.radiosity));
+    let indirect: Vec<DVec3> = values.irradiance.iter().zip(values.direct).map(|(h, d)| (h.as_vec3() - d.as_vec3()).max(Vec3::ZERO).as_dvec3()).collect();
+    let indirect_leaf = display::corner_values(&mesh, &leaves, &indirect);
     let n = mesh.elements.len();
     let mut b = vec![Vec3::ZERO; n];
     let mut h = vec![Vec3::ZERO; n];
+    let mut direct = vec![Vec3::ZERO; n];
     let mut corners = vec![[Vec3::ZERO; 4]; n];
+    let mut indirect_corners = vec![[Vec3::ZERO; 4]; n];
     for (k, &e) in leaves.iter().enumerate() {
-        b[e as usize] = radiosity[k].as_vec3();
-        h[e as usize] = irradiance[k].as_vec3();
+        b[e as usize] = values.radiosity[k].as_vec3();
+        h[e as usize] = values.irradiance[k].as_vec3();
+        direct[e as usize] = values.direct[k].as_vec3();
         corners[e as usize] = corners_leaf[k];
+        indirect_corners[e as usize] = indirect_leaf[k];
     }
-    RadiositySolution { mesh, leaves, radiosity: b, irradiance: h, corners, splits, sizes, stats }
+    RadiositySolution { mesh, leaves, radiosity: b, irradiance: h, corners, direct, indirect_corners, splits, sizes, stats }
 }

@@ -47,6 +47,9 @@ pub struct Finished {
     pub history: History,
     /// Irradiance per leaf (in `leaves` order) of the final radiosity.
     pub irradiance: Vec<DVec3>,
+    /// The share of `irradiance` straight from the emitters, through the form factors or links
+    /// alone (no specular path): what pass two's final gather computes per pixel instead.
+    pub direct: Vec<DVec3>,
 }
 
 /// One way of solving pass one (see the module docs).

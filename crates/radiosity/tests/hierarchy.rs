@@ -134,5 +134,43 @@ fn a_hierarchical_solution_saves_and_loads_unchanged() {
     for &e in solved.leaves() {
         assert_eq!(solved.radiosity()[e as usize], loaded.radiosity()[e as usize]);
         assert_eq!(solved.corners()[e as usize], loaded.corners()[e as usize]);
+        assert_eq!(solved.direct_irradiance()[e as usize], loaded.direct_irradiance()[e as usize]);
     }
+    assert_eq!(loaded.stats.strategy, "hierarchy", "the strategy is saved (the final gather's auto setting reads it)");
+    // The direct share is what the emitters give: the light's own leaves, facing away from it,
+    // get none of it, and the floor most of its irradiance.
+    let share: f64 = solved.leaves().iter().map(|&e| solved.direct_irradiance()[e as usize].y as f64).sum::<f64>() / solved.leaves().iter().map(|&e| solved.irradiance()[e as usize].y as f64).sum::<f64>();
+    assert!(share > 0.3 && share < 0.95, "direct share of the irradiance {share}");
+}
+
+/// A furnished office room (a desk with legs, a chair, a shelf of 60 books, ceiling lights in
+/// their fittings) where every surface emits and reflects alike: every point of the closed room
+/// sees only such surfaces, so B = E / (1 - R) wherever light is shared, whatever the furniture
+/// hides. Visibility that blocks too much (or lets too much through) breaks it. The exceptions
+/// are geometric: a light's fitting sees the light's black back, and legs standing on the floor
+/// hide a patch of it, so the identity is held on the area-weighted mean.
+#[test]
+fn the_hierarchy_meets_the_furnace_identity_among_furniture() {
+    let spec = radray_scenegen::office::OfficeSpec { rooms_x: 1, rooms_z: 1, shelves_per_room: 1, books_per_shelf: 60, desks_per_room: 1, round_tables: false, plants_per_room: 0 };
+    let mut scene = load(&radray_scenegen::office::office_with(spec));
+    let reflectance = 0.5;
+    for m in &mut scene.materials {
+        m.base_color = glam::Vec3::splat(reflectance);
+        m.emission = glam::Vec3::ONE;
+        m.double_sided = false;
+    }
+    let expected = std::f64::consts::PI / (1.0 - reflectance as f64);
+    let accel = accel(&scene);
+    let sol = radray_radiosity::solve(&scene, &accel, &hierarchical(), &NoProgress).unwrap();
+    assert_eq!(sol.stats.strategy, "hierarchy");
+    let (mut sum, mut area) = (0.0, 0.0);
+    for &e in sol.leaves() {
+        let a = sol.mesh().elements[e as usize].area;
+        sum += sol.radiosity()[e as usize].x as f64 * a;
+        area += a;
+    }
+    let mean = sum / area / expected - 1.0;
+    println!("furnished furnace: {} triangles, mean off by {mean:+.5}, {} links, {} leaves", scene.triangles.len(), sol.stats.links, sol.leaves().len());
+    // Patch and element: -0.48% on this room, the fittings' and legs' share of it.
+    assert!(mean.abs() < 0.01, "mean off by {mean}");
 }

@@ -3,17 +3,17 @@
 use std::path::PathBuf;
 
 fn main() {
-    // `radray-scenegen office ROOMS_X ROOMS_Z SHELVES BOOKS_PER_SHELF PLANTS OUT.glb`: an office of
-    // any size (scripts/hierarchy-scaling.sh measures the hierarchy on a series of them).
+    // `radray-scenegen office ROOMS_X ROOMS_Z SHELVES BOOKS_PER_SHELF PLANTS OUT.glb [DESKS]`: an
+    // office of any size (2 desks a room unless DESKS says otherwise) (scripts/hierarchy-scaling.sh measures the hierarchy on a series of them).
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).map(String::as_str) == Some("office") {
         let n = |k: usize| args.get(k).and_then(|v| v.parse::<u32>().ok()).unwrap_or_else(|| {
-            eprintln!("usage: radray-scenegen office ROOMS_X ROOMS_Z SHELVES BOOKS_PER_SHELF PLANTS OUT.glb");
+            eprintln!("usage: radray-scenegen office ROOMS_X ROOMS_Z SHELVES BOOKS_PER_SHELF PLANTS OUT.glb [DESKS]");
             std::process::exit(1)
         });
-        let spec = radray_scenegen::office::OfficeSpec { rooms_x: n(2), rooms_z: n(3), shelves_per_room: n(4), books_per_shelf: n(5), desks_per_room: 2, round_tables: true, plants_per_room: n(6) };
+        let spec = radray_scenegen::office::OfficeSpec { rooms_x: n(2), rooms_z: n(3), shelves_per_room: n(4), books_per_shelf: n(5), desks_per_room: args.get(8).and_then(|v| v.parse().ok()).unwrap_or(2), round_tables: true, plants_per_room: n(6) };
         let Some(out) = args.get(7) else {
-            eprintln!("usage: radray-scenegen office ROOMS_X ROOMS_Z SHELVES BOOKS_PER_SHELF PLANTS OUT.glb");
+            eprintln!("usage: radray-scenegen office ROOMS_X ROOMS_Z SHELVES BOOKS_PER_SHELF PLANTS OUT.glb [DESKS]");
             std::process::exit(1)
         };
         if let Err(e) = std::fs::write(out, radray_scenegen::office::office_with(spec).to_glb()) {

@@ -91,18 +91,24 @@ pub struct RenderSettings {
     pub frustum_rays: u32,
     /// Also render the classic Whitted `raytrace` layer.
     pub raytrace: bool,
+    /// Final gather: at diffuse hits, direct light from the emitters by shadow rays per pixel
+    /// (sharp shadows finer than any element) plus pass one's indirect irradiance, in place of
+    /// pass one's radiosity (Lischinski, Tampieri & Greenberg 1993).
+    pub final_gather: bool,
+    /// Shadow rays per diffuse hit in the final gather.
+    pub direct_rays: u32,
 }
 
 impl RenderSettings {
-    /// The camera-pass share of a quality preset: 2x2, 3x3 or 4x4 samples per pixel and 2, 4
-    /// or 8 frustum rays.
+    /// The camera-pass share of a quality preset: 2x2, 3x3 or 4x4 samples per pixel, 2, 4 or 8
+    /// frustum rays, the final gather with 8, 16 or 32 shadow rays a diffuse hit.
     pub fn preset(quality: radray_radiosity::Quality) -> RenderSettings {
-        let (samples, frustum_rays) = match quality {
-            radray_radiosity::Quality::Draft => (2, 2),
-            radray_radiosity::Quality::Medium => (3, 4),
-            radray_radiosity::Quality::High => (4, 8),
+        let (samples, frustum_rays, direct_rays) = match quality {
+            radray_radiosity::Quality::Draft => (2, 2, 8),
+            radray_radiosity::Quality::Medium => (3, 4, 16),
+            radray_radiosity::Quality::High => (4, 8, 32),
         };
-        RenderSettings { samples, edge_samples: (samples * 4).max(16), smooth: true, max_depth: 8, cutoff: 1e-3, frustum_rays, raytrace: true }
+        RenderSettings { samples, edge_samples: (samples * 4).max(16), smooth: true, max_depth: 8, cutoff: 1e-3, frustum_rays, raytrace: true, final_gather: true, direct_rays }
     }
 }
 
@@ -127,6 +133,9 @@ pub struct Frame {
     pub specular: Image,
     /// Classic Whitted ray tracing with direct light only, if asked for.
     pub raytrace: Option<Image>,
+    /// With the final gather, the direct light it computed at the first diffuse hits (the rest of
+    /// `radiosity` is pass one's indirect light and the emitters' own radiance).
+    pub direct: Option<Image>,
     /// Distance along the centre ray to the first hit (infinity for none).
     pub depth: Vec<f32>,
     /// World-space geometric normal of the face seen, at the pixel centre.
@@ -160,11 +169,21 @@ enum Shading {
 }
 
 /// How far a path has gone: specular bounces (which spend `max_depth`) and all events
-/// (total internal reflections included, capped at 8 x `max_depth`).
-#[derive(Clone, Copy, Default)]
+/// (total internal reflections included, capped at 8 x `max_depth`); and its share of the
+/// pixel (the branch weights and frustum shares along it), which scales the final gather's
+/// shadow rays where it ends.
+#[derive(Clone, Copy)]
 struct Depth {
     bounces: u32,
     events: u32,
+    share: f32,
+}
+
+impl Default for Depth {
+    /// A camera ray.
+    fn default() -> Self {
+        Depth { bounces: 0, events: 0, share: 1.0 }
+    }
 }
 
 /// What one camera sample found.
@@ -172,8 +191,16 @@ struct Depth {
 struct Sample {
     combined: Vec3,
     radiosity: Vec3,
+    direct: Vec3,
     raytrace: Vec3,
     emitter: bool,
+}
+
+/// The diffuse radiance leaving a hit, and the final gather's direct share of it.
+#[derive(Clone, Copy, Default)]
+struct Shade {
+    radiance: Vec3,
+    direct: Vec3,
 }
 
 struct Tracer<'a> {
@@ -210,18 +237,39 @@ impl<'a> Tracer<'a> {
 
     /// The diffuse part of the radiance leaving `s` back along the ray.
     fn diffuse(&self, s: &SurfaceHit, shading: Shading, rng: &mut Rng) -> Vec3 {
+        self.shade(s, shading, 1.0, rng).radiance
+    }
+
+    /// The diffuse part of the radiance leaving `s` back along the ray, with its direct share;
+    /// `share` is the path's share of its pixel (the final gather spends that share of its
+    /// rays, at least one).
+    fn shade(&self, s: &SurfaceHit, shading: Shading, share: f32, rng: &mut Rng) -> Shade {
+        use std::f32::consts::PI;
         match shading {
             Shading::Radiosity => match self.solution.surface(s.hit.triangle, s.point, s.face, self.settings.smooth) {
-                Some(p) => p.radiosity * texture_detail(self.scene, &s.hit, &p) / std::f32::consts::PI,
-                None => Vec3::ZERO,
+                Some(p) => {
+                    let detail = texture_detail(self.scene, &s.hit, &p);
+                    match p.indirect.filter(|_| self.settings.final_gather && p.reflectance.max_element() > 0.0) {
+                        // E + rho (H_direct + H_indirect): the direct irradiance by shadow rays here.
+                        Some(indirect) => {
+                            let rays = ((self.settings.direct_rays as f32 * share).ceil() as u32).clamp(1, self.settings.direct_rays.max(1));
+                            let h = self.emitters.irradiance(self.scene, self.accel, s.point + s.normal * self.eps, s.normal, s.hit.triangle, rays, rng);
+                            let direct = p.reflectance * detail * h / PI;
+                            Shade { radiance: (p.emission * detail + p.reflectance * detail * indirect) / PI + direct, direct }
+                        }
+                        None => Shade { radiance: p.radiosity * detail / PI, direct: Vec3::ZERO },
+                    }
+                }
+                None => Shade::default(),
             },
             Shading::Direct => {
                 let emitted = if s.face == Face::Front { s.material.emission } else { Vec3::ZERO };
                 if s.material.kind.is_specular() || (s.face == Face::Back && !s.material.two_faced()) {
-                    return emitted;
+                    return Shade { radiance: emitted, direct: Vec3::ZERO };
                 }
                 let albedo = self.solution.surface(s.hit.triangle, s.point, s.face, false).map_or(Vec3::ZERO, |p| p.reflectance);
-                emitted + albedo / std::f32::consts::PI * self.emitters.irradiance(self.scene, self.accel, s.point + s.normal * self.eps, s.normal, s.hit.triangle, rng)
+                let radiance = emitted + albedo / PI * self.emitters.irradiance(self.scene, self.accel, s.point + s.normal * self.eps, s.normal, s.hit.triangle, 1, rng);
+                Shade { radiance, direct: Vec3::ZERO }
             }
         }
     }
@@ -229,7 +277,7 @@ impl<'a> Tracer<'a> {
     /// Radiance arriving at `origin` from `dir`, after `depth` specular bounces.
     fn radiance(&self, origin: Vec3, dir: Vec3, skip: u32, depth: Depth, weight: f32, shading: Shading, rng: &mut Rng) -> Vec3 {
         let Some(s) = self.first_hit(origin, dir, skip) else { return Vec3::ZERO };
-        self.diffuse(&s, shading, rng) + self.scatter(&s, dir, depth, weight, shading, false, rng)
+        self.shade(&s, shading, depth.share, rng).radiance + self.scatter(&s, dir, depth, weight, shading, false, rng)
     }
 
     /// The specular part of the radiance leaving `s` back along `dir`: reflection and
@@ -240,14 +288,15 @@ impl<'a> Tracer<'a> {
         if !s.material.kind.is_specular() || depth.bounces >= self.settings.max_depth || depth.events >= 8 * self.settings.max_depth.max(1) {
             return Vec3::ZERO;
         }
-        let next = Depth { bounces: depth.bounces + 1, events: depth.events + 1 };
         let n = s.normal;
         let tri = s.hit.triangle;
         let off = |d: Vec3| s.point + n * if d.dot(n) > 0.0 { self.eps } else { -self.eps };
-        let branch = |d: Vec3, w: f32, rng: &mut Rng| -> Vec3 {
+        // A branch of weight `w` that counts `part` of this event's result.
+        let branch = |d: Vec3, w: f32, part: f32, rng: &mut Rng| -> Vec3 {
             if w * weight < self.settings.cutoff {
                 return Vec3::ZERO;
             }
+            let next = Depth { bounces: depth.bounces + 1, events: depth.events + 1, share: depth.share * w * part };
             self.radiance(off(d), d, tri, next, w * weight, shading, rng) * w
         };
         let event = scatter(s.material, s.face, dir, n);
@@ -266,14 +315,14 @@ impl<'a> Tracer<'a> {
                         _ => event.sample_lobe(u),
                     };
                     if let Some((d, g)) = sample {
-                        sum += branch(d, w * g, rng) / w.max(1e-12) * colour;
+                        sum += branch(d, w * g, 1.0 / rays as f32, rng) / w.max(1e-12) * colour;
                     }
                 }
                 sum / rays as f32
             }
-            Scatter::Split { reflected, transmitted, reflectance, transmittance } => branch(reflected, reflectance, rng) + branch(transmitted, transmittance, rng),
+            Scatter::Split { reflected, transmitted, reflectance, transmittance } => branch(reflected, reflectance, 1.0, rng) + branch(transmitted, transmittance, 1.0, rng),
             // Lossless and unbranched: the depth is not spent, the event cap still counts.
-            Scatter::TotalInternal { dir: d } => self.radiance(off(d), d, tri, Depth { bounces: depth.bounces, events: depth.events + 1 }, weight, shading, rng),
+            Scatter::TotalInternal { dir: d } => self.radiance(off(d), d, tri, Depth { events: depth.events + 1, ..depth }, weight, shading, rng),
             Scatter::Absorbed => Vec3::ZERO,
         }
     }
@@ -288,22 +337,24 @@ impl<'a> Tracer<'a> {
         Some((self.solution.polygon_of(s.hit.triangle, s.face)?, s.face))
     }
 
-    /// A corner of the pixel grid: its plain surface and the radiance there, if it sees one.
-    fn corner(&self, origin: Vec3, dir: Vec3) -> Option<Corner> {
+    /// Corner `index` of the pixel grid: its plain surface and the radiance there, if it sees
+    /// one.
+    fn corner(&self, origin: Vec3, dir: Vec3, index: u64) -> Option<Corner> {
         let s = self.first_hit(origin, dir, u32::MAX)?;
         let surface = self.plain(&s)?;
-        let radiance = self.diffuse(&s, Shading::Radiosity, &mut Rng::new(0, 0, 0));
-        Some(Corner { surface, radiance })
+        let shade = self.shade(&s, Shading::Radiosity, 1.0, &mut Rng::new(index, 0, 0xC0_4E25));
+        Some(Corner { surface, radiance: shade.radiance, direct: shade.direct })
     }
 
     /// One camera ray: its combined, radiosity and (if asked) raytrace radiance.
-    fn camera_sample(&self, origin: Vec3, dir: Vec3, rng: &mut Rng) -> Sample {
+    /// `share` is the sample's share of the final gather's rays (see [`SAMPLED_PIXEL_SHARE`]).
+    fn camera_sample(&self, origin: Vec3, dir: Vec3, share: f32, rng: &mut Rng) -> Sample {
         let Some(s) = self.first_hit(origin, dir, u32::MAX) else { return Sample::default() };
-        let radiosity = self.diffuse(&s, Shading::Radiosity, rng);
-        let combined = radiosity + self.scatter(&s, dir, Depth::default(), 1.0, Shading::Radiosity, true, rng);
+        let shade = self.shade(&s, Shading::Radiosity, share, rng);
+        let combined = shade.radiance + self.scatter(&s, dir, Depth { share, ..Depth::default() }, 1.0, Shading::Radiosity, true, rng);
         let raytrace = if self.settings.raytrace { self.diffuse(&s, Shading::Direct, rng) + self.scatter(&s, dir, Depth::default(), 1.0, Shading::Direct, true, rng) } else { Vec3::ZERO };
         let emitter = s.face == Face::Front && s.material.is_emitter();
-        Sample { combined, radiosity, raytrace, emitter }
+        Sample { combined, radiosity: shade.radiance, direct: shade.direct, raytrace, emitter }
     }
 }
 
@@ -322,17 +373,24 @@ fn texture_detail(scene: &Scene, hit: &Hit, surface: &SurfacePoint) -> Vec3 {
     Vec3::select(mean.cmpgt(Vec3::ZERO), texel / mean.max(Vec3::splat(f32::MIN_POSITIVE)), Vec3::ONE)
 }
 
+/// A sampled pixel spends this many times the final gather's rays of one point, shared among
+/// its samples (a pixel shaded from its corners has four points' worth, each shared with its
+/// neighbours).
+const SAMPLED_PIXEL_SHARE: f32 = 1.0;
+
 /// A pixel-grid corner that sees a plain surface ([`Tracer::plain`]).
 #[derive(Clone, Copy)]
 struct Corner {
     surface: (u32, Face),
     radiance: Vec3,
+    direct: Vec3,
 }
 
 /// One pixel's result.
 struct Pixel {
     combined: Vec3,
     radiosity: Vec3,
+    direct: Vec3,
     raytrace: Vec3,
     depth: f32,
     normal: Vec3,
@@ -366,7 +424,7 @@ pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: 
             .into_par_iter()
             .flat_map_iter(|y| {
                 let tracer = &tracer;
-                (0..=w).map(move |x| tracer.corner(view.position, view.direction(x as f32, y as f32)))
+                (0..=w).map(move |x| tracer.corner(view.position, view.direction(x as f32, y as f32), (y * (w + 1) + x) as u64))
             })
             .collect()
     });
@@ -387,6 +445,7 @@ pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: 
         radiosity: Image::new(w, h),
         specular: Image::new(w, h),
         raytrace: settings.raytrace.then(|| Image::new(w, h)),
+        direct: settings.final_gather.then(|| Image::new(w, h)),
         depth: vec![0.0; w * h],
         normal: Image::new(w, h),
         albedo: Image::new(w, h),
@@ -403,6 +462,9 @@ pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: 
             frame.specular.pixels[i] = p.combined - p.radiosity;
             if let Some(r) = &mut frame.raytrace {
                 r.pixels[i] = p.raytrace;
+            }
+            if let Some(d) = &mut frame.direct {
+                d.pixels[i] = p.direct;
             }
             frame.depth[i] = p.depth;
             frame.normal.pixels[i] = p.normal;
@@ -424,7 +486,8 @@ fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Opt
         let at = |cx: usize, cy: usize| corners[cy * (view.width + 1) + cx].filter(|c| c.surface == surface);
         if let (Some(a), Some(b), Some(c), Some(d)) = (at(x, y), at(x + 1, y), at(x, y + 1), at(x + 1, y + 1)) {
             let radiance = (a.radiance + b.radiance + c.radiance + d.radiance) * 0.25;
-            return Pixel { combined: radiance, radiosity: radiance, from_corners: true, ..aovs.pixel() };
+            let direct = (a.direct + b.direct + c.direct + d.direct) * 0.25;
+            return Pixel { combined: radiance, radiosity: radiance, direct, from_corners: true, ..aovs.pixel() };
         }
     }
     let pixel = (y * view.width + x) as u64;
@@ -438,9 +501,10 @@ fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Opt
                 let u = rng.next_2d();
                 let sx = x as f32 + (i as f32 + u.x) / n as f32;
                 let sy = y as f32 + (j as f32 + u.y) / n as f32;
-                let s = tracer.camera_sample(view.position, view.direction(sx, sy), &mut rng);
+                let s = tracer.camera_sample(view.position, view.direction(sx, sy), SAMPLED_PIXEL_SHARE / (n * n) as f32, &mut rng);
                 sum.combined += s.combined;
                 sum.radiosity += s.radiosity;
+                sum.direct += s.direct;
                 sum.raytrace += s.raytrace;
                 emitters += s.emitter as usize;
             }
@@ -453,11 +517,12 @@ fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Opt
         let (s2, _, c2) = strat(settings.edge_samples, 1 << 20);
         sum.combined += s2.combined;
         sum.radiosity += s2.radiosity;
+        sum.direct += s2.direct;
         sum.raytrace += s2.raytrace;
         count += c2;
     }
     let inv = 1.0 / count as f32;
-    Pixel { combined: sum.combined * inv, radiosity: sum.radiosity * inv, raytrace: sum.raytrace * inv, emitter: emitters > 0 || aovs.centre_emitter, ..aovs.pixel() }
+    Pixel { combined: sum.combined * inv, radiosity: sum.radiosity * inv, direct: sum.direct * inv, raytrace: sum.raytrace * inv, emitter: emitters > 0 || aovs.centre_emitter, ..aovs.pixel() }
 }
 
 /// What a pixel's centre ray sees: the AOVs.
@@ -473,7 +538,7 @@ struct Aovs {
 impl Aovs {
     /// A pixel with these AOVs and no radiance yet.
     fn pixel(&self) -> Pixel {
-        Pixel { combined: Vec3::ZERO, radiosity: Vec3::ZERO, raytrace: Vec3::ZERO, depth: self.depth, normal: self.normal, albedo: self.albedo, element: self.element, emitter: self.centre_emitter, specular_hit: self.specular_hit, from_corners: false }
+        Pixel { combined: Vec3::ZERO, radiosity: Vec3::ZERO, direct: Vec3::ZERO, raytrace: Vec3::ZERO, depth: self.depth, normal: self.normal, albedo: self.albedo, element: self.element, emitter: self.centre_emitter, specular_hit: self.specular_hit, from_corners: false }
     }
 }
 

@@ -238,9 +238,9 @@ impl Plan {
             if settings.refine.threshold > 0.0 { format!("to {} at threshold {}", settings.refine.min_element_size, settings.refine.threshold) } else { "off".to_string() },
         ));
         lines.push(if scene.has_specular() {
-            "  pass two: Whitted ray tracing from the camera through the specular surfaces".to_string()
+            "  pass two: Whitted ray tracing from the camera through the specular surfaces; diffuse hits shaded from the radiosity (with the final gather of direct light unless --final-gather off)".to_string()
         } else {
-            "  pass two: camera rays read the radiosity; nothing specular to trace".to_string()
+            "  pass two: nothing specular to trace; diffuse hits shaded from the radiosity (with the final gather of direct light unless --final-gather off)".to_string()
         });
         format!("plan:\n{}", lines.join("\n"))
     }

@@ -48,6 +48,13 @@ pub(crate) struct Refiner<'a> {
     pub ambient: f64,
     /// Visibility rays per link (a square).
     pub rays: u32,
+    /// The memory budget (bytes), with the links kept outside the refinement under way.
+    pub budget: Option<u64>,
+    pub links_elsewhere: std::cell::Cell<usize>,
+    /// Links the budget left coarser than the threshold asked, and the power they carry
+    /// together (reflected by their receivers; W, luminance).
+    pub stopped: std::cell::Cell<usize>,
+    pub stopped_error: std::cell::Cell<f64>,
 }
 
 pub(crate) fn luminance(v: DVec3) -> f64 {
@@ -105,7 +112,11 @@ impl Refiner<'_> {
             // prove the source hidden, and dropping such links would darken what is seen
             // through gaps, so both are refined while they matter.
             let partial = t.as_ref().is_some_and(|t| t.seen < open * (1.0 - 1e-9));
-            let refine = contains || error > self.epsilon || (partial && error > 0.25 * self.epsilon);
+            let mut refine = contains || error > self.epsilon || (partial && error > 0.25 * self.epsilon);
+            if refine && !contains && self.over_budget(tree, mesh, out.len()) {
+                self.stop(t.as_ref().map_or(0.0, |t| luminance(pn.reflectance) * source_b * t.seen * pn.area));
+                refine = false;
+            }
             if refine {
                 match choose_split(tree, mesh, p, q, contains) {
                     Split::Source => {
@@ -131,6 +142,26 @@ impl Refiner<'_> {
                 out.push(Link { receiver: p, source: q, factor: t.seen as f32, visibility: (t.seen / t.open) as f32, spread: t.spread as f32 });
             }
         }
+    }
+
+    /// Whether the hierarchy with `pending` links more than those kept elsewhere has reached
+    /// the memory budget.
+    pub fn over_budget(&self, tree: &Tree, mesh: &Mesh, pending: usize) -> bool {
+        self.budget.is_some_and(|b| super::footprint(self.links_elsewhere.get() + pending, tree.nodes.len(), mesh.elements.len()) > b)
+    }
+
+    /// Records a link left coarse by the budget, which carries `power`.
+    pub fn stop(&self, power: f64) {
+        self.stopped.set(self.stopped.get() + 1);
+        self.stopped_error.set(self.stopped_error.get() + power);
+    }
+
+    /// The power link `l` carries (reflected by its receiver), given the sources' radiosity
+    /// `b` (empty: emission and the ambient estimate).
+    pub fn carried(&self, tree: &Tree, l: &Link, b: &[DVec3]) -> f64 {
+        let (pn, qn) = (&tree.nodes[l.receiver as usize], &tree.nodes[l.source as usize]);
+        let source_b = b.get(l.source as usize).map_or(self.ambient, |v| luminance(*v)).max(luminance(qn.emission));
+        luminance(pn.reflectance) * source_b * l.factor as f64 * pn.area
     }
 
     /// The power link `l` may carry wrongly, given the sources' radiosity `b` (empty: emission

@@ -27,6 +27,23 @@ use crate::{Error, Stats};
 use links::{luminance, Link, Refiner};
 use tree::{Tree, NONE};
 
+/// Bytes a link takes: itself, and its copy while links are re-sorted and refined.
+const LINK_BYTES: u64 = 2 * std::mem::size_of::<Link>() as u64;
+/// Bytes a node takes beyond itself: its representatives' list, its entry in the element map,
+/// its link range, and the gather's per-node radiosity, irradiance and sums (five 3-vectors).
+const NODE_EXTRA_BYTES: u64 = 24 + 4 + 8 + 5 * 24;
+/// Bytes an element takes beyond itself in the finished solution: radiosity, irradiance and
+/// direct share (f32 3-vectors), two sets of display corners, and display bookkeeping.
+const ELEMENT_EXTRA_BYTES: u64 = 3 * 12 + 2 * 48 + 64;
+
+/// What the hierarchy with `links` links, `nodes` nodes and `elements` mesh elements takes
+/// (bytes): the measure the memory budget is held to.
+pub(crate) fn footprint(links: usize, nodes: usize, elements: usize) -> u64 {
+    let node = std::mem::size_of::<tree::Node>() as u64 + NODE_EXTRA_BYTES;
+    let element = std::mem::size_of::<crate::mesh::Element>() as u64 + ELEMENT_EXTRA_BYTES;
+    links as u64 * LINK_BYTES + nodes as u64 * node + elements as u64 * element
+}
+
 /// A receiver is split while its links together may carry this many times the threshold
 /// wrongly.
 const RECEIVER_FACTOR: f64 = 16.0;
@@ -48,13 +65,28 @@ pub struct Hierarchy {
     ambient: f64,
     link_time: f64,
     refined_links: usize,
+    /// The emitted power (W, luminance) the threshold is relative to.
+    power: f64,
+    /// Links the memory budget left coarse, and the power they carry.
+    stopped: usize,
+    stopped_error: f64,
 }
 
 impl Hierarchy {
-    /// The strategy over `mesh` (one element per polygon: [`crate::mesh::MeshSizes::coarsest`]).
-    pub fn new(mesh: Mesh, inputs: &Inputs) -> Hierarchy {
+    /// The strategy over `mesh` (one element per polygon: [`crate::mesh::MeshSizes::coarsest`]);
+    /// an error if that coarsest level does not fit in the memory budget.
+    pub fn new(mesh: Mesh, inputs: &Inputs) -> Result<Hierarchy, Error> {
         let settings = inputs.settings;
-        let tree = Tree::build(&mesh, settings.refine.min_element_size * mesh.diagonal);
+        if let Some(budget) = settings.hierarchy.memory_budget {
+            // The coarsest level: a node per polygon, as many clusters, a link per polygon.
+            let polygons = mesh.polygons.len();
+            let need = footprint(polygons, 2 * polygons, mesh.elements.len());
+            if need > budget {
+                return Err(Error::TooLarge(format!("the hierarchy's coarsest level ({polygons} polygons) needs {} MiB, over the memory budget of {} MiB (--memory-budget)", need >> 20, budget >> 20)));
+            }
+        }
+        let mut tree = Tree::build(&mesh, settings.refine.min_element_size * mesh.diagonal);
+        tree.measure_exposure(&mesh, inputs.accel, 4);
         // The power scale the threshold is relative to (what the emitters give off), and the
         // ambient radiosity a room of the scene's mean reflectance would reach, which sources
         // not yet solved are assumed to have.
@@ -68,11 +100,27 @@ impl Hierarchy {
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
         let leaves = mesh.leaves();
-        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0 }
+        Ok(Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_error: 0.0 })
     }
 
     fn refiner<'a>(&self, inputs: &Inputs<'a>) -> Refiner<'a> {
-        Refiner { scene: inputs.scene, accel: inputs.accel, epsilon: self.epsilon, ambient: self.ambient, rays: inputs.settings.hierarchy.visibility_rays }
+        Refiner {
+            scene: inputs.scene,
+            accel: inputs.accel,
+            epsilon: self.epsilon,
+            ambient: self.ambient,
+            rays: inputs.settings.hierarchy.visibility_rays,
+            budget: inputs.settings.hierarchy.memory_budget,
+            links_elsewhere: std::cell::Cell::new(self.links.len()),
+            stopped: std::cell::Cell::new(0),
+            stopped_error: std::cell::Cell::new(0.0),
+        }
+    }
+
+    /// Takes the refiner's count of links the budget left coarse.
+    fn tally(&mut self, refiner: &Refiner) {
+        self.stopped += refiner.stopped.get();
+        self.stopped_error += refiner.stopped_error.get();
     }
 
     /// Splits receivers whose links together may carry too much power wrongly, though each
@@ -87,6 +135,13 @@ impl Hierarchy {
             }
             let over: Vec<bool> = (0..self.tree.nodes.len() as u32).map(|n| total[n as usize] > RECEIVER_FACTOR * self.epsilon && self.tree.splittable(&self.mesh, n) && !self.tree.nodes[n as usize].is_cluster()).collect();
             if !over.iter().any(|&o| o) {
+                break;
+            }
+            refiner.links_elsewhere.set(self.links.len());
+            if refiner.over_budget(&self.tree, &self.mesh, 0) {
+                for l in self.links.iter().filter(|l| over[l.receiver as usize]) {
+                    refiner.stop(refiner.carried(&self.tree, l, b));
+                }
                 break;
             }
             let (moved, kept): (Vec<Link>, Vec<Link>) = std::mem::take(&mut self.links).into_iter().partition(|l| over[l.receiver as usize]);
@@ -139,7 +194,7 @@ impl Hierarchy {
             let down = if node.is_cluster() { DVec3::ZERO } else { total };
             let (mut sum, mut area) = (DVec3::ZERO, 0.0);
             for &c in node.children() {
-                let a = self.tree.nodes[c as usize].area;
+                let a = self.tree.weight(c);
                 sum += self.push_pull(c, down, gathered, b, h) * a;
                 area += a;
             }
@@ -151,6 +206,54 @@ impl Hierarchy {
         };
         b[n as usize] = value;
         value
+    }
+
+    /// Pulls leaf values up the tree below `n` (area-weighted means); returns `n`'s.
+    fn pull(&self, n: u32, b: &mut [DVec3]) -> DVec3 {
+        let node = &self.tree.nodes[n as usize];
+        if node.child_count == 0 {
+            return b[n as usize];
+        }
+        let (mut sum, mut area) = (DVec3::ZERO, 0.0);
+        for &c in node.children() {
+            let a = self.tree.weight(c);
+            sum += self.pull(c, b) * a;
+            area += a;
+        }
+        b[n as usize] = if area > 0.0 { sum / area } else { DVec3::ZERO };
+        b[n as usize]
+    }
+
+    /// What every node gathers over its links from per-node radiosity `b`.
+    fn gather_links(&self, b: &[DVec3]) -> Vec<DVec3> {
+        (0..self.tree.nodes.len())
+            .into_par_iter()
+            .map(|n| {
+                let (s, e) = self.ranges[n];
+                self.links[s as usize..e as usize].iter().map(|l| b[l.source as usize] * l.factor as f64).sum()
+            })
+            .collect()
+    }
+
+    /// Irradiance per leaf straight from the emitters over the final links: emission pulled up
+    /// the tree, gathered once and pushed down (surface nodes pass theirs to their children).
+    fn direct_irradiance(&self) -> Vec<DVec3> {
+        let mut e: Vec<DVec3> = self.tree.nodes.iter().map(|n| if n.child_count == 0 { n.emission } else { DVec3::ZERO }).collect();
+        if self.tree.root == NONE {
+            return vec![DVec3::ZERO; self.leaves.len()];
+        }
+        self.pull(self.tree.root, &mut e);
+        let gathered = self.gather_links(&e);
+        let mut h = vec![DVec3::ZERO; self.tree.nodes.len()];
+        let mut stack = vec![(self.tree.root, DVec3::ZERO)];
+        while let Some((n, above)) = stack.pop() {
+            let node = &self.tree.nodes[n as usize];
+            let total = above + gathered[n as usize];
+            h[n as usize] = total;
+            let down = if node.is_cluster() { DVec3::ZERO } else { total };
+            stack.extend(node.children().iter().map(|&c| (c, down)));
+        }
+        self.leaf_values(&h)
     }
 
     /// Radiosity per leaf (in `leaves` order) from radiosity per node.
@@ -178,6 +281,7 @@ impl Strategy for Hierarchy {
             self.links = links;
             let mut none = Vec::new();
             self.refine_receivers(&refiner, inputs.scene, &mut none);
+            self.tally(&refiner);
         }
         self.index_links();
         self.link_time += t.elapsed().as_secs_f64();
@@ -196,22 +300,8 @@ impl Strategy for Hierarchy {
                 }
             }
             // Pull only: the start values up the tree (a push would recompute the leaves).
-            fn pull(tree: &Tree, n: u32, b: &mut [DVec3]) -> DVec3 {
-                let node = &tree.nodes[n as usize];
-                if node.child_count == 0 {
-                    return b[n as usize];
-                }
-                let (mut sum, mut area) = (DVec3::ZERO, 0.0);
-                for &c in node.children() {
-                    let a = tree.nodes[c as usize].area;
-                    sum += pull(tree, c, b) * a;
-                    area += a;
-                }
-                b[n as usize] = if area > 0.0 { sum / area } else { DVec3::ZERO };
-                b[n as usize]
-            }
             if self.tree.root != NONE {
-                pull(&self.tree, self.tree.root, &mut b);
+                self.pull(self.tree.root, &mut b);
             }
         } else {
             for (k, n) in self.tree.nodes.iter().enumerate() {
@@ -228,13 +318,7 @@ impl Strategy for Hierarchy {
         let (mut converged, mut interrupted, mut error) = (false, false, f64::INFINITY);
         while self.tree.root != NONE && iterations < settings.max_iterations {
             // Gather over every node's links, in parallel; then push-pull.
-            let gathered: Vec<DVec3> = (0..nodes)
-                .into_par_iter()
-                .map(|n| {
-                    let (s, e) = self.ranges[n];
-                    self.links[s as usize..e as usize].iter().map(|l| b[l.source as usize] * l.factor as f64).sum()
-                })
-                .collect();
+            let gathered = self.gather_links(&b);
             let mut next = vec![DVec3::ZERO; nodes];
             self.push_pull(self.tree.root, DVec3::ZERO, &gathered, &mut next, &mut h);
             iterations += 1;
@@ -288,9 +372,18 @@ impl Strategy for Hierarchy {
                 keep.push(l);
             }
         }
+        // Refined only within the memory budget: links past it stay as they are.
+        refiner.links_elsewhere.set(keep.len() + redo.len());
+        if !redo.is_empty() && refiner.over_budget(&self.tree, &self.mesh, 0) {
+            for l in &redo {
+                refiner.stop(refiner.carried(&self.tree, l, &b));
+            }
+            keep.append(&mut redo);
+        }
         if redo.is_empty() {
             self.links = keep;
             self.b = b;
+            self.tally(&refiner);
             self.link_time += t.elapsed().as_secs_f64();
             return Ok(None);
         }
@@ -298,7 +391,14 @@ impl Strategy for Hierarchy {
         let mut splits = Vec::new();
         // Radiosity of nodes created now: their parent's.
         let mut b = b;
-        for l in &redo {
+        let count = redo.len();
+        for (k, l) in redo.iter().enumerate() {
+            refiner.links_elsewhere.set(keep.len() + count - k);
+            if refiner.over_budget(&self.tree, &self.mesh, 0) {
+                refiner.stop(refiner.carried(&self.tree, l, &b));
+                keep.push(*l);
+                continue;
+            }
             // Split one level: re-refine the pair from its current nodes with the known values.
             let mut out = Vec::new();
             let (p, q) = (l.receiver, l.source);
@@ -317,6 +417,7 @@ impl Strategy for Hierarchy {
         self.links = keep;
         self.history.splits.extend(splits);
         self.refine_receivers(&refiner, inputs.scene, &mut b);
+        self.tally(&refiner);
         self.history.round += 1;
         self.index_links();
         self.link_time += t.elapsed().as_secs_f64();
@@ -337,6 +438,7 @@ impl Strategy for Hierarchy {
 
     fn finish(self, _radiosity: &[DVec3], stats: &mut Stats) -> Finished {
         let irradiance = if self.h.is_empty() { vec![DVec3::ZERO; self.leaves.len()] } else { self.leaf_values(&self.h) };
+        let direct = self.direct_irradiance();
         stats.refinement_rounds = self.history.round;
         stats.refined_elements = self.history.splits.len();
         stats.elements = self.leaves.len();
@@ -345,8 +447,11 @@ impl Strategy for Hierarchy {
         stats.nodes = self.tree.nodes.len();
         stats.clusters = self.tree.nodes.iter().filter(|n| n.is_cluster()).count();
         stats.refined_links = self.refined_links;
+        stats.budget_stopped_links = self.stopped;
+        stats.budget_stopped_error = if self.power > 0.0 { self.stopped_error / self.power } else { 0.0 };
+        stats.footprint_bytes = footprint(self.links.len(), self.tree.nodes.len(), self.mesh.elements.len());
         stats.time_form_factors_s = self.link_time;
         stats.strategy = "hierarchy".into();
-        Finished { mesh: self.mesh, leaves: self.leaves, history: self.history, irradiance }
+        Finished { mesh: self.mesh, leaves: self.leaves, history: self.history, irradiance, direct }
     }
 }

@@ -29,6 +29,12 @@ pub(crate) struct Node {
     /// Area-weighted means over the node: diffuse reflectance and emitted radiosity.
     pub reflectance: DVec3,
     pub emission: DVec3,
+    /// The area through which the node's light leaves its parent cluster: a surface's area
+    /// times the share of its hemisphere open beyond the cluster's radius; a cluster's, the sum
+    /// of its children's. A cluster's radiosity is the mean of its children's by this weight,
+    /// not by area, so the faces a cluster hides (books pressed together, a desk's underside),
+    /// which are dark, do not darken what it shows.
+    pub exposed: f64,
 }
 
 impl Node {
@@ -97,6 +103,7 @@ impl Tree {
             normal: mesh.polygons[el.polygon as usize].normal,
             reflectance: el.reflectance.as_dvec3(),
             emission: el.emission.as_dvec3(),
+            exposed: el.area,
         });
         self.samples.push(Vec::new());
         if self.node_of_element.len() <= e as usize {
@@ -127,7 +134,7 @@ impl Tree {
     fn add_cluster(&mut self, children: &[u32]) -> u32 {
         let id = self.nodes.len() as u32;
         let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-        let (mut area, mut rho, mut emit) = (0.0, DVec3::ZERO, DVec3::ZERO);
+        let (mut area, mut rho, mut emit, mut exposed) = (0.0, DVec3::ZERO, DVec3::ZERO, 0.0);
         for &c in children {
             let n = &self.nodes[c as usize];
             lo = lo.min(n.centre - n.radius);
@@ -135,13 +142,14 @@ impl Tree {
             area += n.area;
             rho += n.reflectance * n.area;
             emit += n.emission * n.area;
+            exposed += n.exposed;
         }
         let centre = (lo + hi) * 0.5;
         let radius = children.iter().map(|&c| (self.nodes[c as usize].centre - centre).length() + self.nodes[c as usize].radius).fold(0.0, f64::max);
         let mut kids = [NONE; 4];
         kids[..children.len()].copy_from_slice(children);
         let inv = if area > 0.0 { 1.0 / area } else { 0.0 };
-        self.nodes.push(Node { element: NONE, children: kids, child_count: children.len() as u8, parent: NONE, area, centre, radius, normal: DVec3::ZERO, reflectance: rho * inv, emission: emit * inv });
+        self.nodes.push(Node { element: NONE, children: kids, child_count: children.len() as u8, parent: NONE, area, centre, radius, normal: DVec3::ZERO, reflectance: rho * inv, emission: emit * inv, exposed });
         for &c in children {
             self.nodes[c as usize].parent = id;
         }
@@ -162,6 +170,51 @@ impl Tree {
         id
     }
 
+    /// Measures each polygon's exposure ([`Node::exposed`]): `rays` x `rays` cosine-distributed
+    /// rays from stratified points of the polygon, of the length of its cluster's radius; the
+    /// clusters' sums follow.
+    pub fn measure_exposure(&mut self, mesh: &Mesh, accel: &radray_accel::Accel, rays: u32) {
+        use rayon::prelude::*;
+        let roots: Vec<u32> = (0..self.nodes.len() as u32).filter(|&n| !self.nodes[n as usize].is_cluster() && self.nodes[n as usize].parent != NONE && self.nodes[self.nodes[n as usize].parent as usize].is_cluster()).collect();
+        let eps = mesh.diagonal * 1e-6;
+        let open: Vec<f64> = roots
+            .par_iter()
+            .map(|&n| {
+                let node = &self.nodes[n as usize];
+                let el = &mesh.elements[node.element as usize];
+                let poly = &mesh.polygons[el.polygon as usize];
+                let [u0, v0, u1, v1] = mesh.uv_rect(el.polygon, el.rect);
+                let reach = self.nodes[node.parent as usize].radius;
+                let mut rng = radray_optics::Rng::new(crate::quadrature::element_seed(mesh, node.element), 0, 0xE7_905E);
+                let own = poly.triangles;
+                let mut free = 0u32;
+                for j in 0..rays {
+                    for i in 0..rays {
+                        let x = poly.point(u0 + (i as f64 + rng.next_f64()) / rays as f64 * (u1 - u0), v0 + (j as f64 + rng.next_f64()) / rays as f64 * (v1 - v0));
+                        let d = radray_optics::sampling::cosine_hemisphere(node.normal, rng.next_f64(), rng.next_f64());
+                        let from = x + node.normal * eps;
+                        if !accel.occluded(from.as_vec3(), (from + d * reach).as_vec3(), |t| !own.contains(&t)) {
+                            free += 1;
+                        }
+                    }
+                }
+                free as f64 / (rays * rays).max(1) as f64
+            })
+            .collect();
+        for (&n, w) in roots.iter().zip(open) {
+            let node = &mut self.nodes[n as usize];
+            node.exposed = node.area * w;
+        }
+        // Clusters were built after their children: their ids are larger, so one pass in id
+        // order sums bottom-up.
+        for k in 0..self.nodes.len() {
+            if self.nodes[k].is_cluster() {
+                let sum = self.nodes[k].children().iter().map(|&c| self.nodes[c as usize].exposed).sum();
+                self.nodes[k].exposed = sum;
+            }
+        }
+    }
+
     /// Extends `b` (a value per node, or empty before the first solve) to the nodes split off
     /// since: each new node starts from its parent's value.
     pub fn inherit(&self, b: &mut Vec<DVec3>) {
@@ -170,6 +223,17 @@ impl Tree {
         }
         for k in b.len()..self.nodes.len() {
             b.push(b[self.nodes[k].parent as usize]);
+        }
+    }
+
+    /// The weight of node `n` in its parent's radiosity: its area under a surface, its exposed
+    /// area under a cluster (with a floor, so a cluster of wholly hidden faces still has one).
+    pub fn weight(&self, n: u32) -> f64 {
+        let node = &self.nodes[n as usize];
+        match node.parent {
+            NONE => node.area,
+            p if self.nodes[p as usize].is_cluster() => node.exposed.max(1e-3 * node.area),
+            _ => node.area,
         }
     }
 

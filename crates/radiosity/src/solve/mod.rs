@@ -175,6 +175,13 @@ impl<'a> System<'a> {
         out
     }
 
+    /// Irradiance of each leaf straight from the emitters through the form-factor rows alone
+    /// (panes' T'(theta) included, mirror images and ray-cast paths not): sum_j F_ej E_j.
+    pub fn direct_irradiance(&self) -> Vec<DVec3> {
+        let pe = self.patch_radiosity(&self.emission);
+        (0..self.leaves.len()).map(|k| self.row(k).iter().map(|&(j, f)| pe[j as usize] * f as f64).sum()).collect()
+    }
+
     /// Irradiance of each leaf from patch radiosities: H_e = sum_j F_ej B_j.
     pub fn irradiance(&self, b: &[DVec3]) -> Vec<DVec3> {
         let pb = self.patch_radiosity(b);
