@@ -485,4 +485,13 @@ mod tests {
             assert!(entry.contains(&shown), "{}: {entry}", knob.flag);
         }
     }
+
+    #[test]
+    fn sizes_parse_in_powers_of_1024() {
+        assert_eq!(parse_bytes("4GiB"), Ok(4 << 30));
+        assert_eq!(parse_bytes("512MB"), Ok(512 << 20));
+        assert_eq!(parse_bytes("1.5k"), Ok(1536));
+        assert_eq!(parse_bytes("1000"), Ok(1000));
+        assert!(parse_bytes("lots").is_err() && parse_bytes("4XB").is_err() && parse_bytes("0").is_err() && parse_bytes("-3G").is_err());
+    }
 }

@@ -113,6 +113,13 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
         ));
         let budget = settings.hierarchy.memory_budget.map_or("no memory budget".to_string(), |b| format!("of a memory budget of {} MiB", b >> 20));
         log.info(format!("hierarchy memory: about {} MiB {budget}", s.footprint_bytes >> 20));
+        if s.threshold_raised > 1.0 {
+            log.warn(format!(
+                "the links fit the memory budget only at {} times --link-threshold ({:e}): refined evenly to that threshold, each link may carry that much more power wrongly (a larger --memory-budget refines further)",
+                s.threshold_raised,
+                s.threshold_raised * settings.hierarchy.link_threshold
+            ));
+        }
         if s.budget_stopped_links > 0 {
             log.warn(format!(
                 "refinement stopped at the memory budget: {} links stayed coarser than --link-threshold asks; they carry {:.1}% of the emitted power, each within its own coarse estimate's error (a larger --memory-budget refines them)",

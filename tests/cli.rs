@@ -129,6 +129,14 @@ fn user_errors_exit_1_with_a_located_message() {
     let (code, out, _) = run(radray().arg("--help"));
     assert_eq!(code, 0);
     assert!(out.contains("render") && out.contains("solve") && out.contains("info"));
+    // A memory budget the hierarchy's coarsest level does not fit in, and one that is no size.
+    let cornell = common::repo_path("scenes/cornell.glb");
+    let (code, _, err) = run(radray().arg("solve").arg(&cornell).args(["--hierarchy", "on", "--memory-budget", "1KiB"]));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("coarsest level") && err.contains("--memory-budget"), "{err}");
+    let (code, _, err) = run(radray().arg("solve").arg(&cornell).args(["--memory-budget", "lots"]));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("not a size"), "{err}");
 }
 
 #[test]

@@ -169,6 +169,8 @@ pub struct Stats {
     pub budget_stopped_links: usize,
     pub budget_stopped_error: f64,
     pub footprint_bytes: u64,
+    /// Hierarchy: the factor the memory budget raised the link threshold by (1: not at all).
+    pub threshold_raised: f64,
 }
 
 /// One warning for each material whose parameters radray reads only in part (a specular

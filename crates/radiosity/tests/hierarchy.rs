@@ -174,3 +174,36 @@ fn the_hierarchy_meets_the_furnace_identity_among_furniture() {
     // Patch and element: -0.48% on this room, the fittings' and legs' share of it.
     assert!(mean.abs() < 0.01, "mean off by {mean}");
 }
+
+#[test]
+fn refinement_stops_at_the_memory_budget_and_still_solves() {
+    let scene = load(&furnace(0.5, 1.0));
+    let accel = accel(&scene);
+    let free = radray_radiosity::solve(&scene, &accel, &hierarchical(), &NoProgress).unwrap();
+    assert_eq!(free.stats.threshold_raised, 1.0);
+    let mut settings = hierarchical();
+    let budget = free.stats.footprint_bytes / 3;
+    settings.hierarchy.memory_budget = Some(budget);
+    let tight = radray_radiosity::solve(&scene, &accel, &settings, &NoProgress).unwrap();
+    println!(
+        "free: {} links, {} bytes; budget {budget}: {} links, {} bytes, threshold x{}, {} links stopped later",
+        free.stats.links, free.stats.footprint_bytes, tight.stats.links, tight.stats.footprint_bytes, tight.stats.threshold_raised, tight.stats.budget_stopped_links
+    );
+    assert!(tight.stats.threshold_raised > 1.0 && tight.stats.footprint_bytes <= budget && tight.stats.links < free.stats.links);
+    // Coarser, but the light is all there: the furnace's mean still holds.
+    let expected = std::f64::consts::PI / (1.0 - 0.5);
+    let (mut sum, mut area) = (0.0, 0.0);
+    for &e in tight.leaves() {
+        let a = tight.mesh().elements[e as usize].area;
+        sum += tight.radiosity()[e as usize].x as f64 * a;
+        area += a;
+    }
+    let mean = sum / area / expected - 1.0;
+    assert!(mean.abs() < 5e-3, "mean off by {mean}");
+    // A budget the coarsest level does not fit in is an error before any link is made.
+    settings.hierarchy.memory_budget = Some(1000);
+    match radray_radiosity::solve(&scene, &accel, &settings, &NoProgress) {
+        Err(radray_radiosity::Error::TooLarge(m)) => assert!(m.contains("memory budget"), "{m}"),
+        other => panic!("expected a too-large error, got {:?}", other.map(|s| s.stats.links)),
+    }
+}

@@ -55,6 +55,8 @@ pub(crate) struct Refiner<'a> {
     /// together (reflected by their receivers; W, luminance).
     pub stopped: std::cell::Cell<usize>,
     pub stopped_error: std::cell::Cell<f64>,
+    /// Give up refining at the first link the budget stops (the caller starts again coarser).
+    pub abandon_at_budget: bool,
 }
 
 pub(crate) fn luminance(v: DVec3) -> f64 {
@@ -75,13 +77,15 @@ impl Refiner<'_> {
     /// as needed. `b` is the radiosity per node known so far (empty before the first solve).
     #[allow(clippy::too_many_arguments)] // the tree and mesh it grows, and the two outputs
     pub fn refine(&self, tree: &mut Tree, mesh: &mut Mesh, p: u32, q: u32, b: &[DVec3], splits: &mut Vec<u32>, out: &mut Vec<Link>) {
-        let mut stack = vec![(p, q)];
-        while let Some((p, q)) = stack.pop() {
+        // Breadth first, so that where the memory budget stops refinement every part of the
+        // scene has been refined about as far.
+        let mut stack = std::collections::VecDeque::from([(p, q)]);
+        while let Some((p, q)) = stack.pop_front() {
             let (pn, qn) = (&tree.nodes[p as usize], &tree.nodes[q as usize]);
             // Receivers are elements: a cluster receiving is split into its children.
             if pn.is_cluster() {
                 for &c in pn.children() {
-                    stack.push((c, q));
+                    stack.push_back((c, q));
                 }
                 continue;
             }
@@ -115,19 +119,22 @@ impl Refiner<'_> {
             let mut refine = contains || error > self.epsilon || (partial && error > 0.25 * self.epsilon);
             if refine && !contains && self.over_budget(tree, mesh, out.len()) {
                 self.stop(t.as_ref().map_or(0.0, |t| luminance(pn.reflectance) * source_b * t.seen * pn.area));
+                if self.abandon_at_budget {
+                    return;
+                }
                 refine = false;
             }
             if refine {
                 match choose_split(tree, mesh, p, q, contains) {
                     Split::Source => {
                         for c in split_source(tree, mesh, self.scene, q, splits) {
-                            stack.push((p, c));
+                            stack.push_back((p, c));
                         }
                         continue;
                     }
                     Split::Receiver => {
                         for c in tree.split(mesh, self.scene, p, splits) {
-                            stack.push((c, q));
+                            stack.push_back((c, q));
                         }
                         continue;
                     }
@@ -144,10 +151,10 @@ impl Refiner<'_> {
         }
     }
 
-    /// Whether the hierarchy with `pending` links more than those kept elsewhere has reached
-    /// the memory budget.
+    /// Whether the hierarchy with `pending` links more than those kept elsewhere would pass
+    /// the memory budget with one split more (four nodes, elements and links).
     pub fn over_budget(&self, tree: &Tree, mesh: &Mesh, pending: usize) -> bool {
-        self.budget.is_some_and(|b| super::footprint(self.links_elsewhere.get() + pending, tree.nodes.len(), mesh.elements.len()) > b)
+        self.budget.is_some_and(|b| super::footprint(self.links_elsewhere.get() + pending + 4, tree.nodes.len() + 4, mesh.elements.len() + 4) > b)
     }
 
     /// Records a link left coarse by the budget, which carries `power`.

@@ -70,7 +70,14 @@ pub struct Hierarchy {
     /// Links the memory budget left coarse, and the power they carry.
     stopped: usize,
     stopped_error: f64,
+    /// The coarsest mesh, kept where a memory budget may make the links start again coarser.
+    coarse: Option<Mesh>,
+    /// How many times the threshold was raised to fit the links in the memory budget.
+    coarsened: f64,
 }
+
+/// The link threshold is raised at most this many times (doubling) to fit the budget.
+const MAX_COARSENINGS: u32 = 12;
 
 impl Hierarchy {
     /// The strategy over `mesh` (one element per polygon: [`crate::mesh::MeshSizes::coarsest`]);
@@ -85,6 +92,8 @@ impl Hierarchy {
                 return Err(Error::TooLarge(format!("the hierarchy's coarsest level ({polygons} polygons) needs {} MiB, over the memory budget of {} MiB (--memory-budget)", need >> 20, budget >> 20)));
             }
         }
+        // Kept to start again from under a memory budget (one element per polygon: small).
+        let coarse = settings.hierarchy.memory_budget.map(|_| mesh.clone());
         let mut tree = Tree::build(&mesh, settings.refine.min_element_size * mesh.diagonal);
         tree.measure_exposure(&mesh, inputs.accel, 4);
         // The power scale the threshold is relative to (what the emitters give off), and the
@@ -100,7 +109,7 @@ impl Hierarchy {
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
         let leaves = mesh.leaves();
-        Ok(Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_error: 0.0 })
+        Ok(Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_error: 0.0, coarse, coarsened: 1.0 })
     }
 
     fn refiner<'a>(&self, inputs: &Inputs<'a>) -> Refiner<'a> {
@@ -114,6 +123,7 @@ impl Hierarchy {
             links_elsewhere: std::cell::Cell::new(self.links.len()),
             stopped: std::cell::Cell::new(0),
             stopped_error: std::cell::Cell::new(0.0),
+            abandon_at_budget: false,
         }
     }
 
@@ -269,19 +279,35 @@ impl Strategy for Hierarchy {
 
     fn build_interactions(&mut self, inputs: &Inputs) -> Result<(), Error> {
         let t = Instant::now();
-        if self.tree.root != NONE {
-            let refiner = self.refiner(inputs);
+        let mut attempt = 0;
+        while self.tree.root != NONE {
+            let mut refiner = self.refiner(inputs);
+            // Under a budget, an attempt that reaches it is abandoned and the links start again
+            // at twice the threshold: a hierarchy refined evenly to a coarser threshold, not one
+            // refined finely in parts and left at the root's level elsewhere.
+            refiner.abandon_at_budget = attempt < MAX_COARSENINGS;
             let mut links = Vec::new();
             let mut splits = Vec::new();
             inputs.progress.start("links", 1);
             let root = self.tree.root;
             refiner.refine(&mut self.tree, &mut self.mesh, root, root, &[], &mut splits, &mut links);
-            inputs.progress.finish();
-            self.history.splits.extend(splits);
             self.links = links;
             let mut none = Vec::new();
-            self.refine_receivers(&refiner, inputs.scene, &mut none);
+            if refiner.stopped.get() == 0 || !refiner.abandon_at_budget {
+                self.refine_receivers(&refiner, inputs.scene, &mut none);
+            }
+            inputs.progress.finish();
+            if refiner.stopped.get() > 0 && refiner.abandon_at_budget {
+                let coarse = self.coarse.clone().expect("a budget keeps the coarsest mesh");
+                let (epsilon, coarsened, link_time) = (self.epsilon * 2.0, self.coarsened * 2.0, self.link_time + t.elapsed().as_secs_f64());
+                *self = Hierarchy::new(coarse, inputs)?;
+                (self.epsilon, self.coarsened, self.link_time) = (epsilon, coarsened, link_time);
+                attempt += 1;
+                continue;
+            }
+            self.history.splits.extend(splits);
             self.tally(&refiner);
+            break;
         }
         self.index_links();
         self.link_time += t.elapsed().as_secs_f64();
@@ -448,6 +474,7 @@ impl Strategy for Hierarchy {
         stats.clusters = self.tree.nodes.iter().filter(|n| n.is_cluster()).count();
         stats.refined_links = self.refined_links;
         stats.budget_stopped_links = self.stopped;
+        stats.threshold_raised = self.coarsened;
         stats.budget_stopped_error = if self.power > 0.0 { self.stopped_error / self.power } else { 0.0 };
         stats.footprint_bytes = footprint(self.links.len(), self.tree.nodes.len(), self.mesh.elements.len());
         stats.time_form_factors_s = self.link_time;
