@@ -126,7 +126,10 @@ fn the_hierarchy_agrees_with_patch_and_element_on_the_cornell_box() {
 
 #[test]
 fn a_hierarchical_solution_saves_and_loads_unchanged() {
-    let scene = load(&radray_scenegen::scenes::cornell());
+    // A furnished room: receivers are split while links are first made, and after solves, so
+    // the saved splits must keep the order they were made in.
+    let spec = radray_scenegen::office::OfficeSpec { rooms_x: 1, rooms_z: 1, shelves_per_room: 1, books_per_shelf: 60, desks_per_room: 1, round_tables: false, plants_per_room: 0 };
+    let scene = load(&radray_scenegen::office::office_with(spec));
     let accel = accel(&scene);
     let solved = radray_radiosity::solve(&scene, &accel, &hierarchical(), &NoProgress).unwrap();
     let loaded = RadiositySolution::from_bytes(&scene, &solved.to_bytes(&scene)).unwrap();

@@ -11,15 +11,26 @@ use radray_scene::{MaterialKind, Scene};
 
 use radray_optics::Rng;
 
-/// Scenes with at most this many emitting triangles get each one's exact unoccluded share at
-/// every shading point, and a shadow ray to each.
-const MAX_WEIGHED: usize = 32;
+/// Scenes with at most this many groups of emitting triangles, and this many triangles, get
+/// each triangle's exact unoccluded share at every shading point and a shadow ray to each group.
+const MAX_GROUPS: usize = 32;
+const MAX_EXACT: usize = 1024;
+/// Emitting triangles of one surface within this share of the scene's diagonal of a group's
+/// first are one group: their visibility is estimated together.
+const GROUP_REACH: f32 = 0.05;
 
 /// The emitting triangles and their cumulative power (area x emitted radiosity, summed over
 /// channels).
 pub struct Emitters {
+    /// In groups: triangles of one emitter close together (a lamp's shade, a ceiling light's
+    /// two halves) are consecutive.
     triangles: Vec<u32>,
     cumulative: Vec<f64>,
+    /// Each triangle's group (consecutive), and how many groups.
+    group: Vec<u32>,
+    groups: usize,
+    /// Each triangle's shape, for its unoccluded share.
+    geometry: Vec<Shape>,
     /// The squared distance below which the kernel's 1 / r^2 is held (near contact with an
     /// emitter).
     min_r2: f32,
@@ -27,50 +38,86 @@ pub struct Emitters {
 
 impl Emitters {
     pub fn new(scene: &Scene) -> Emitters {
-        let mut triangles = Vec::new();
-        let mut cumulative = Vec::new();
-        let mut total = 0.0f64;
-        for (i, t) in scene.triangles.iter().enumerate() {
-            let material = scene.material_of(t);
-            let power = 0.5 * t.cross().length() as f64 * material.emission.element_sum() as f64;
-            if material.is_emitter() && power > 0.0 {
-                total += power;
-                triangles.push(i as u32);
-                cumulative.push(total);
+        let power = |i: u32| {
+            let t = &scene.triangles[i as usize];
+            0.5 * t.cross().length() as f64 * scene.material_of(t).emission.element_sum() as f64
+        };
+        let emitting: Vec<u32> = (0..scene.triangles.len() as u32).filter(|&i| scene.material_of(&scene.triangles[i as usize]).is_emitter() && power(i) > 0.0).collect();
+        // Groups: greedily, triangles of one surface whose centroids lie within GROUP_REACH of
+        // the diagonal of the group's first.
+        let centroid = |i: u32| scene.triangles[i as usize].positions.iter().fold(Vec3::ZERO, |s, p| s + *p) / 3.0;
+        let reach = GROUP_REACH * scene.diagonal();
+        let mut placed = vec![false; emitting.len()];
+        let (mut triangles, mut group) = (Vec::with_capacity(emitting.len()), Vec::with_capacity(emitting.len()));
+        let mut groups = 0;
+        for k in 0..emitting.len() {
+            if placed[k] {
+                continue;
             }
+            let (seed, surface) = (centroid(emitting[k]), scene.triangles[emitting[k] as usize].surface);
+            for j in k..emitting.len() {
+                if !placed[j] && scene.triangles[emitting[j] as usize].surface == surface && centroid(emitting[j]).distance(seed) <= reach {
+                    placed[j] = true;
+                    triangles.push(emitting[j]);
+                    group.push(groups as u32);
+                }
+            }
+            groups += 1;
         }
+        let mut total = 0.0f64;
+        let cumulative = triangles.iter().map(|&i| {
+            total += power(i);
+            total
+        }).collect();
+        let geometry = triangles
+            .iter()
+            .map(|&i| {
+                let t = &scene.triangles[i as usize];
+                let corners = t.positions.map(|p| p.as_dvec3());
+                let cross = (corners[1] - corners[0]).cross(corners[2] - corners[0]);
+                let size2 = (0..3).map(|k| corners[k].distance_squared(corners[(k + 1) % 3])).fold(0.0, f64::max);
+                Shape { corners, centroid: (corners[0] + corners[1] + corners[2]) / 3.0, normal: cross.normalize_or_zero(), area: 0.5 * cross.length(), size2, emission: scene.material_of(t).emission.as_dvec3() }
+            })
+            .collect();
         let guard = 1e-4 * scene.diagonal();
-        Emitters { triangles, cumulative, min_r2: guard * guard }
+        Emitters { triangles, cumulative, group, groups, geometry, min_r2: guard * guard }
     }
 
     /// An estimate from `rays` shadow rays of the irradiance at `point` (normal `normal`)
     /// straight from the emitters' front faces; `skip` is the triangle the point is on.
     ///
-    /// Where there are few emitting triangles, each one's unoccluded irradiance is exact (the
+    /// Where there are few emitters, each triangle's unoccluded irradiance is exact (the
     /// contour integral, so a point beside an emitter is no harder than one far from it) and
-    /// only its visibility is estimated, by rays shared out in proportion to those exact shares:
-    /// the ratio of the kernel-weighted rays that get through. Else the triangles are sampled
-    /// by power.
+    /// only each group's visibility is estimated, by rays shared out in proportion to those
+    /// exact shares: the ratio of the kernel-weighted rays that get through. Else the triangles
+    /// are sampled by power.
     #[allow(clippy::too_many_arguments)]
     pub fn irradiance(&self, scene: &Scene, accel: &Accel, point: Vec3, normal: Vec3, skip: u32, rays: u32, rng: &mut Rng) -> Vec3 {
         if self.triangles.is_empty() || rays == 0 {
             return Vec3::ZERO;
         }
-        if self.triangles.len() > MAX_WEIGHED {
+        if self.groups > MAX_GROUPS || self.triangles.len() > MAX_EXACT {
             let cumulative = &self.cumulative;
             return self.sampled(scene, accel, point, normal, skip, rays, cumulative, rng, |_, ray, share| ray.radiance * (ray.kernel * ray.through / share as f32));
         }
-        // Exact unoccluded irradiance per triangle, luminance-weighted for the shares.
+        // Unoccluded irradiance per triangle: exact near it, by its centroid beyond
+        // FAR_FIELD times its size (where that is within a quarter percent).
         let (x, n) = (point.as_dvec3(), normal.as_dvec3());
         let mut open = Vec::with_capacity(self.triangles.len());
         let mut cdf = Vec::with_capacity(self.triangles.len());
         let mut total = 0.0;
-        for &id in &self.triangles {
-            let tri = &scene.triangles[id as usize];
-            let [a, b, c] = tri.positions.map(|p| p.as_dvec3());
-            let front = tri.cross().as_dvec3().dot(x - a) > 0.0;
-            let f = if front && id != skip { point_polygon_form_factor(x, n, &[a, b, c]) } else { 0.0 };
-            let e = scene.material_of(tri).emission.as_dvec3() * std::f64::consts::PI * f;
+        for (k, &id) in self.triangles.iter().enumerate() {
+            let g = &self.geometry[k];
+            let d = g.centroid - x;
+            let r2 = d.length_squared();
+            let f = if id == skip || g.normal.dot(d) >= 0.0 {
+                0.0
+            } else if r2 > FAR_FIELD * FAR_FIELD * g.size2 {
+                (n.dot(d).max(0.0) * -g.normal.dot(d)) * g.area / (std::f64::consts::PI * r2 * r2)
+            } else {
+                point_polygon_form_factor(x, n, &g.corners)
+            };
+            let e = g.emission * std::f64::consts::PI * f;
             total += e.element_sum();
             open.push(e);
             cdf.push(total);
@@ -78,31 +125,41 @@ impl Emitters {
         if total <= 0.0 {
             return Vec3::ZERO;
         }
-        // Per triangle: its kernel weights sent and got through. Every triangle that gives the
-        // point anything gets one ray (a light in the next room, behind a wall, must be seen to
-        // be hidden), the rest are shared out by the exact shares.
-        let mut weight = vec![(0.0f64, 0.0f64); self.triangles.len()];
+        // Per group: its exact unoccluded irradiance, and the kernel weights of its rays sent
+        // and got through. Every group that gives the point anything gets one ray, to its
+        // brightest triangle here (a light in the next room, behind a wall, must be seen to be
+        // hidden); the rest are shared out by the exact shares.
+        let mut exact = vec![glam::DVec3::ZERO; self.groups];
+        let mut brightest = vec![(0.0f64, usize::MAX); self.groups];
+        for (i, e) in open.iter().enumerate() {
+            let g = self.group[i] as usize;
+            exact[g] += *e;
+            if e.element_sum() > brightest[g].0 {
+                brightest[g] = (e.element_sum(), i);
+            }
+        }
+        let mut weight = vec![(0.0f64, 0.0f64); self.groups];
         let shift = rng.next_2d();
         let mut lit = 0;
-        for (i, e) in open.iter().enumerate() {
-            if e.element_sum() > 0.0 {
-                let ray = self.sample(scene, accel, point, normal, skip, self.triangles[i], shift);
-                weight[i].0 += ray.kernel as f64;
-                weight[i].1 += (ray.kernel * ray.through) as f64;
-                lit += 1;
-            }
+        for &(_, i) in brightest.iter().filter(|(e, _)| *e > 0.0) {
+            let ray = self.sample(scene, accel, point, normal, skip, self.triangles[i], shift);
+            let g = self.group[i] as usize;
+            weight[g].0 += ray.kernel as f64;
+            weight[g].1 += (ray.kernel * ray.through) as f64;
+            lit += 1;
         }
         if rays > lit {
             self.sampled(scene, accel, point, normal, skip, rays - lit, &cdf, rng, |i, ray, _| {
-                weight[i].0 += ray.kernel as f64;
-                weight[i].1 += (ray.kernel * ray.through) as f64;
+                let g = self.group[i] as usize;
+                weight[g].0 += ray.kernel as f64;
+                weight[g].1 += (ray.kernel * ray.through) as f64;
                 Vec3::ZERO
             });
         }
         let mut sum = glam::DVec3::ZERO;
-        for (e, &(sent, through)) in open.iter().zip(&weight) {
-            // All of a triangle's rays may miss its visible part (it straddles the horizon):
-            // it is then taken as seen.
+        for (e, &(sent, through)) in exact.iter().zip(&weight) {
+            // All of a group's rays may miss its visible part (it straddles the horizon): it is
+            // then taken as seen.
             sum += *e * if sent > 0.0 { through / sent } else { 1.0 };
         }
         sum.as_vec3()
@@ -176,6 +233,20 @@ impl Emitters {
         Ray { kernel, through, radiance: scene.material_of(tri).emission }
     }
 }
+
+/// An emitting triangle's shape and emitted radiance.
+struct Shape {
+    corners: [glam::DVec3; 3],
+    centroid: glam::DVec3,
+    normal: glam::DVec3,
+    area: f64,
+    /// Its longest edge, squared.
+    size2: f64,
+    emission: glam::DVec3,
+}
+
+/// Beyond this many times its longest edge a triangle's form factor is taken at its centroid.
+const FAR_FIELD: f64 = 8.0;
 
 /// One shadow ray: the point-to-area kernel (cosines over the squared distance, times the
 /// triangle's area), the share of it that got through, and the triangle's emitted radiance.

@@ -292,6 +292,8 @@ impl Strategy for Hierarchy {
             let root = self.tree.root;
             refiner.refine(&mut self.tree, &mut self.mesh, root, root, &[], &mut splits, &mut links);
             self.links = links;
+            // The splits in the order they were made (a saved solution replays them).
+            self.history.splits.extend(splits);
             let mut none = Vec::new();
             if refiner.stopped.get() == 0 || !refiner.abandon_at_budget {
                 self.refine_receivers(&refiner, inputs.scene, &mut none);
@@ -305,7 +307,6 @@ impl Strategy for Hierarchy {
                 attempt += 1;
                 continue;
             }
-            self.history.splits.extend(splits);
             self.tally(&refiner);
             break;
         }
