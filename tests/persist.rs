@@ -71,6 +71,22 @@ fn an_interrupted_solve_resumes_to_the_same_result() {
         assert_eq!(code, 1);
         assert!(err.contains("different settings"), "{err}");
     }
+    // The hierarchy: stopped in its first solve and in a later round (after links were
+    // refined), resumed from the saved splits and links, bit-identical to an uninterrupted run.
+    let hierarchy = ["--hierarchy", "on"];
+    let whole = dir.join("whole-hierarchy.json");
+    let (code, err) = run(radray().arg("solve").arg(&scene).args(hierarchy).arg("--report").arg(&whole));
+    assert_eq!(code, 0, "{err}");
+    for stop_after in ["3", "11"] {
+        let cp = dir.join(format!("hierarchy-{stop_after}.ckpt"));
+        let resumed = dir.join(format!("resumed-hierarchy-{stop_after}.json"));
+        let (code, err) = run(radray().arg("solve").arg(&scene).args(hierarchy).arg("--checkpoint").arg(&cp).arg("--report").arg(&resumed).env("RADRAY_TEST_STOP_AFTER", stop_after));
+        assert_eq!(code, 130, "an interruption exits 130: {err}");
+        let (code, err) = run(radray().arg("solve").arg(&scene).args(hierarchy).arg("--checkpoint").arg(&cp).arg("--report").arg(&resumed));
+        assert_eq!(code, 0, "{err}");
+        assert!(err.contains("resuming from the checkpoint"), "{err}");
+        assert_eq!(report_values(&whole), report_values(&resumed), "the hierarchy stopped after {stop_after} sweeps and resumed differs from an uninterrupted run");
+    }
 }
 
 #[test]

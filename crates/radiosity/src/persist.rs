@@ -11,8 +11,10 @@
 //! Layout (little-endian): magic `RADRAY\0S`, version u32, kind u8 (0 solution, 1 checkpoint),
 //! scene fingerprint u64, settings fingerprint u64, patch size f64, element size f64, split
 //! count u32 and splits u32..., the strategy u8 (0 patch and element, 1 the hierarchy), leaf
-//! count u32 and per leaf radiosity, irradiance and direct irradiance as 9 f64; a checkpoint adds round u32, sweeps done u64, and an unshot flag u8 with, if set, 3 f64 per
-//! patch count u32 entries.
+//! count u32 and per leaf radiosity, irradiance and direct irradiance as 9 f64; a checkpoint
+//! adds round u32, sweeps done u64, an unshot flag u8 with, if set, 3 f64 per patch count u32
+//! entries, then the hierarchy's links (count u32, each receiver u32, source u32, factor,
+//! visibility and spread f32; none for patch and element) and its threshold scale f64.
 
 use glam::DVec3;
 use radray_scene::Scene;
@@ -54,6 +56,9 @@ pub struct SolverState {
     pub iterations: u64,
     /// Progressive refinement's unshot radiosity per patch.
     pub unshot: Option<Vec<DVec3>>,
+    /// The hierarchy's links of the round under way, and its threshold's scale.
+    pub links: Vec<crate::hierarchy::Link>,
+    pub threshold_scale: f64,
 }
 
 /// Where a resumed solve starts: a checkpoint's radiosity per leaf, progressive refinement's
@@ -70,7 +75,7 @@ impl Saved {
     /// radiosity `b`, tied to the scene and settings by their fingerprints.
     pub fn checkpoint(history: &History, iterations: usize, unshot: Option<&[DVec3]>, b: &[DVec3], scene_fingerprint: u64, settings_fingerprint: u64, sizes: crate::mesh::MeshSizes) -> Saved {
         Saved {
-            checkpoint: Some(SolverState { round: history.round, iterations: iterations as u64, unshot: unshot.map(<[DVec3]>::to_vec) }),
+            checkpoint: Some(SolverState { round: history.round, iterations: iterations as u64, unshot: unshot.map(<[DVec3]>::to_vec), links: history.links.clone(), threshold_scale: history.threshold_scale }),
             scene_fingerprint,
             settings_fingerprint,
             patch_size: sizes.patch,
@@ -95,7 +100,7 @@ impl Saved {
         if self.settings_fingerprint != settings_fingerprint {
             return Err(Error::BadFile("the checkpoint was made with different settings; resume with the same options".into()));
         }
-        Ok(History { splits: self.splits.clone(), round: state.round })
+        Ok(History { splits: self.splits.clone(), round: state.round, links: state.links.clone(), threshold_scale: state.threshold_scale })
     }
 
     /// The solver's start, once the history is replayed onto `leaves` leaves over `patches`
@@ -156,6 +161,10 @@ pub fn scene_fingerprint(scene: &Scene) -> u64 {
 
 /// A fingerprint of the settings a resumed solve must share with the interrupted one.
 pub fn settings_fingerprint(s: &Settings) -> u64 {
+    // The memory budget is left out: its default follows the memory free at the start, and a
+    // resume saves the links it allowed.
+    let mut s = *s;
+    s.hierarchy.memory_budget = None;
     let mut h = Fnv::new();
     h.bytes(format!("{:?}", s).as_bytes());
     h.f64(0.0);
@@ -190,6 +199,13 @@ pub fn encode(saved: &Saved) -> Vec<u8> {
             }
             None => out.push(0),
         }
+        out.extend_from_slice(&(state.links.len() as u32).to_le_bytes());
+        for l in &state.links {
+            for w in [l.receiver, l.source, l.factor.to_bits(), l.visibility.to_bits(), l.spread.to_bits()] {
+                out.extend_from_slice(&w.to_le_bytes());
+            }
+        }
+        out.extend_from_slice(&state.threshold_scale.to_le_bytes());
     }
     out
 }
@@ -235,7 +251,13 @@ pub fn decode(bytes: &[u8]) -> Result<Saved, Error> {
             1 => Some((0..r.count(24)?).map(|_| r.dvec3()).collect::<Result<Vec<_>, _>>()?),
             x => return Err(Error::BadFile(format!("bad unshot flag {x}"))),
         };
-        Some(SolverState { round, iterations, unshot })
+        let links = (0..r.count(20)?)
+            .map(|_| -> Result<crate::hierarchy::Link, Error> {
+                Ok(crate::hierarchy::Link { receiver: r.u32()?, source: r.u32()?, factor: f32::from_bits(r.u32()?), visibility: f32::from_bits(r.u32()?), spread: f32::from_bits(r.u32()?) })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let threshold_scale = r.f64()?;
+        Some(SolverState { round, iterations, unshot, links, threshold_scale })
     } else {
         None
     };

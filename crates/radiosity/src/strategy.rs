@@ -32,12 +32,23 @@ pub struct Inputs<'a> {
 }
 
 /// Where refinement stands, as a checkpoint saves it.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct History {
     /// Elements split, in order (with the mesh sizes, they rebuild the discretisation).
     pub splits: Vec<u32>,
     /// Refinement rounds done.
     pub round: u32,
+    /// The hierarchy's links of the round under way (empty for patch and element, whose
+    /// interactions are recomputed), and the factor its threshold was raised by to fit the
+    /// memory budget.
+    pub links: Vec<crate::hierarchy::Link>,
+    pub threshold_scale: f64,
+}
+
+impl Default for History {
+    fn default() -> Self {
+        History { splits: Vec::new(), round: 0, links: Vec::new(), threshold_scale: 1.0 }
+    }
 }
 
 /// The leaves a strategy ends with, for display, reports and saved solutions.

@@ -29,8 +29,8 @@ use crate::quadrature::element_seed;
 /// source's radiosity; `visibility` is the share of its rays that got through and `spread` how
 /// much the unoccluded factor varies over the receiver (both kept for later refinement
 /// rounds). 20 bytes.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Link {
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Link {
     pub receiver: u32,
     pub source: u32,
     pub factor: f32,

@@ -24,7 +24,8 @@ use crate::mesh::Mesh;
 use crate::solve::{Solution, Start, StepHook};
 use crate::strategy::{Finished, History, Inputs, Strategy};
 use crate::{Error, Stats};
-use links::{luminance, Link, Refiner};
+pub use links::Link;
+use links::{luminance, Refiner};
 use tree::{Tree, NONE};
 
 /// Bytes a link takes: itself, and its copy while links are re-sorted and refined.
@@ -74,6 +75,8 @@ pub struct Hierarchy {
     coarse: Option<Mesh>,
     /// How many times the threshold was raised to fit the links in the memory budget.
     coarsened: f64,
+    /// Restored from a checkpoint: the links are there already.
+    restored: bool,
 }
 
 /// The link threshold is raised at most this many times (doubling) to fit the budget.
@@ -109,7 +112,7 @@ impl Hierarchy {
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
         let leaves = mesh.leaves();
-        Ok(Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_error: 0.0, coarse, coarsened: 1.0 })
+        Ok(Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_error: 0.0, coarse, coarsened: 1.0, restored: false })
     }
 
     fn refiner<'a>(&self, inputs: &Inputs<'a>) -> Refiner<'a> {
@@ -273,11 +276,41 @@ impl Hierarchy {
 }
 
 impl Strategy for Hierarchy {
-    fn restore(&mut self, _inputs: &Inputs, _history: &History) -> Result<(), Error> {
-        Err(Error::BadFile("checkpoints of hierarchical solves cannot be resumed yet; run again without --checkpoint or with --hierarchy off".into()))
+    /// Replays the saved splits (in their order they give every node and element the id it
+    /// had) and takes the saved links of the round the checkpoint was made in, so the solve
+    /// goes on exactly where it stopped.
+    fn restore(&mut self, inputs: &Inputs, history: &History) -> Result<(), Error> {
+        let bad = |m: String| Err(Error::BadFile(m));
+        let mut splits = Vec::new();
+        for &e in &history.splits {
+            let Some(&n) = self.tree.node_of_element.get(e as usize).filter(|&&n| n != NONE) else {
+                return bad(format!("the checkpoint splits element {e}, which this scene's hierarchy does not have"));
+            };
+            if self.tree.nodes[n as usize].child_count > 0 || !self.tree.splittable(&self.mesh, n) {
+                return bad(format!("the checkpoint splits element {e}, which cannot be split here"));
+            }
+            self.tree.split(&mut self.mesh, inputs.scene, n, &mut splits);
+        }
+        let nodes = self.tree.nodes.len() as u32;
+        if let Some(l) = history.links.iter().find(|l| l.receiver >= nodes || l.source >= nodes || self.tree.nodes[l.receiver as usize].is_cluster() || !(l.factor.is_finite() && l.factor >= 0.0)) {
+            return bad(format!("the checkpoint holds a link ({} from {}) that does not fit this hierarchy", l.receiver, l.source));
+        }
+        if !(history.threshold_scale >= 1.0 && history.threshold_scale.is_finite()) {
+            return bad("the checkpoint's link threshold is out of range".into());
+        }
+        self.links = history.links.clone();
+        self.history = History { links: Vec::new(), ..history.clone() };
+        self.epsilon *= history.threshold_scale;
+        self.coarsened = history.threshold_scale;
+        self.restored = true;
+        self.index_links();
+        Ok(())
     }
 
     fn build_interactions(&mut self, inputs: &Inputs) -> Result<(), Error> {
+        if self.restored {
+            return Ok(());
+        }
         let t = Instant::now();
         let mut attempt = 0;
         while self.tree.root != NONE {
@@ -460,7 +493,7 @@ impl Strategy for Hierarchy {
     }
 
     fn history(&self) -> History {
-        self.history.clone()
+        History { links: self.links.clone(), threshold_scale: self.coarsened, ..self.history.clone() }
     }
 
     fn finish(self, _radiosity: &[DVec3], stats: &mut Stats) -> Finished {
