@@ -1,0 +1,28 @@
+//! The 106,600-triangle office floor (scenes/office-floor.glb: six rooms, round tables under
+//! lamps, chairs, shelves of books, plants as tessellated spheres, twelve ceiling lights),
+//! solved hierarchically by default and rendered with the final gather, against its Mitsuba 3
+//! reference (reference/office-floor.exr, two runs combined, 4x4-block noise in its JSON).
+//!
+//! Held to what the hierarchy reaches today, as a guard against regressions: the target
+//! (within 6% on blocks) is not met yet; as in the office, the direct light is right (the final
+//! gather) and the hierarchy's indirect light too dark.
+
+mod common;
+
+use glam::Vec3;
+use radray_image::metrics::{compare, dim_mask};
+use radray_trace::RenderSettings;
+
+#[test]
+fn office_floor_matches_mitsuba_reference_within_todays_hierarchy() {
+    let scene = radray_scene::load(&common::repo_path("scenes/office-floor.glb")).expect("scenes/office-floor.glb");
+    let reference = radray_image::exr_io::read_layer(&common::repo_path("reference/office-floor.exr"), "").expect("reference/office-floor.exr");
+    let (frame, solution) = common::render(&scene, &radray_radiosity::Settings::default(), 256, 256, &RenderSettings::default());
+    assert_eq!(solution.stats.strategy, "hierarchy");
+    let mask = dim_mask(&reference, 2.0);
+    let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
+    println!("office floor: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links, {} leaves", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links, solution.leaves().len());
+    // Measured: 17.5% with means 12 to 16% low (blocks that see the lamps themselves left out).
+    assert!(blocks.relative_rmse_all <= 0.20, "relative RMSE {}", blocks.relative_rmse_all);
+    assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.18, "mean ratio {:?}", blocks.mean_ratio);
+}
