@@ -30,11 +30,11 @@ for spec in "1 1 0 0 1" "1 1 1 400 1" "3 2 2 480 2" "6 4 2 480 2" "12 8 2 480 4"
     tris=$(target/release/radray info "$scene" | sed -n 's/.*triangles: \([0-9]*\).*/\1/p')
     for mode in on off; do
         [ "$mode" = off ] && [ "$with_pe" = 0 ] && continue
-        log="$dir/solve-$rx-$rz-$mode.log"
+        log="$dir/solve-$rx-$rz-$shelves-$books-$plants-$mode.log"
         if /usr/bin/time -f "TIME %e %M" timeout 900 target/release/radray solve "$scene" --hierarchy "$mode" --report "$dir/report.json" >"$log" 2>&1; then
             read -r secs kb < <(sed -n 's/^TIME \([0-9.]*\) \([0-9]*\)/\1 \2/p' "$log")
             links=$(sed -n 's/^hierarchy: \([0-9]*\) links.*/\1/p' "$log")
-            leaves=$(sed -n 's/^pass one: .* \([0-9]*\) elements after.*/\1/p' "$log")
+            leaves=$(sed -n -e 's/^pass one: .* \([0-9]*\) elements after.*/\1/p' -e 's/^hierarchy: .* \([0-9]*\) leaf elements.*/\1/p' "$log")
             echo "| $tris | $mode | ${links:--} | $leaves | $secs | $((kb / 1024)) MiB |"
         else
             echo "| $tris | $mode | - | - | did not finish (see $log) | |"
