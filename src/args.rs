@@ -341,7 +341,7 @@ pub fn parse_bytes(text: &str) -> Result<u64, String> {
         other => return Err(format!("unknown unit '{other}' in '{text}' (K, M, G or T, with or without iB)")),
     };
     let bytes = value * scale as f64;
-    if !(bytes.is_finite() && bytes >= 1.0 && bytes < 1e18) {
+    if !(1.0..1e18).contains(&bytes) {
         return Err(format!("'{text}' is out of range"));
     }
     Ok(bytes as u64)
