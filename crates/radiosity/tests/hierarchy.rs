@@ -36,6 +36,17 @@ fn mean_on(scene: &radray_scene::Scene, sol: &RadiositySolution, prefix: &str) -
     sum / area
 }
 
+/// Area-weighted mean radiosity (red) over every leaf.
+fn mean_red(sol: &RadiositySolution) -> f64 {
+    let (mut sum, mut area) = (0.0, 0.0);
+    for &e in sol.leaves() {
+        let a = sol.mesh().elements[e as usize].area;
+        sum += sol.radiosity()[e as usize].x as f64 * a;
+        area += a;
+    }
+    sum / area
+}
+
 #[test]
 fn the_hierarchy_meets_the_furnace_identity() {
     for (reflectance, tolerance) in [(0.5f32, 2e-3), (0.9, 5e-3)] {
@@ -45,14 +56,8 @@ fn the_hierarchy_meets_the_furnace_identity() {
         assert_eq!(sol.stats.strategy, "hierarchy");
         let expected = std::f64::consts::PI / (1.0 - reflectance as f64);
         let worst = sol.leaves().iter().map(|&e| (sol.radiosity()[e as usize].x as f64 / expected - 1.0).abs()).fold(0.0, f64::max);
-        // Area-weighted mean over every leaf (the walls all emit, so none is left out).
-        let (mut sum, mut area) = (0.0, 0.0);
-        for &e in sol.leaves() {
-            let a = sol.mesh().elements[e as usize].area;
-            sum += sol.radiosity()[e as usize].x as f64 * a;
-            area += a;
-        }
-        let mean = sum / area / expected - 1.0;
+        // The mean over every leaf (the walls all emit, so none is left out).
+        let mean = mean_red(&sol) / expected - 1.0;
         println!("R {reflectance}: mean off by {mean:.5}, worst leaf {worst:.4}, {} links, {} leaves", sol.stats.links, sol.leaves().len());
         assert!(mean.abs() < tolerance, "R {reflectance}: mean off by {mean}");
         // Pushing a link's mean irradiance down to a receiver's children is the hierarchy's
@@ -166,13 +171,7 @@ fn the_hierarchy_meets_the_furnace_identity_among_furniture() {
     let accel = accel(&scene);
     let sol = radray_radiosity::solve(&scene, &accel, &hierarchical(), &NoProgress).unwrap();
     assert_eq!(sol.stats.strategy, "hierarchy");
-    let (mut sum, mut area) = (0.0, 0.0);
-    for &e in sol.leaves() {
-        let a = sol.mesh().elements[e as usize].area;
-        sum += sol.radiosity()[e as usize].x as f64 * a;
-        area += a;
-    }
-    let mean = sum / area / expected - 1.0;
+    let mean = mean_red(&sol) / expected - 1.0;
     println!("furnished furnace: {} triangles, mean off by {mean:+.5}, {} links, {} leaves", scene.triangles.len(), sol.stats.links, sol.leaves().len());
     // Patch and element: -0.48% on this room, the fittings' and legs' share of it.
     assert!(mean.abs() < 0.01, "mean off by {mean}");
@@ -195,13 +194,7 @@ fn refinement_stops_at_the_memory_budget_and_still_solves() {
     assert!(tight.stats.threshold_raised > 1.0 && tight.stats.footprint_bytes <= budget && tight.stats.links < free.stats.links);
     // Coarser, but the light is all there: the furnace's mean still holds.
     let expected = std::f64::consts::PI / (1.0 - 0.5);
-    let (mut sum, mut area) = (0.0, 0.0);
-    for &e in tight.leaves() {
-        let a = tight.mesh().elements[e as usize].area;
-        sum += tight.radiosity()[e as usize].x as f64 * a;
-        area += a;
-    }
-    let mean = sum / area / expected - 1.0;
+    let mean = mean_red(&tight) / expected - 1.0;
     assert!(mean.abs() < 5e-3, "mean off by {mean}");
     // A budget the coarsest level does not fit in is an error before any link is made.
     settings.hierarchy.memory_budget = Some(1000);

@@ -267,14 +267,19 @@ fn chair(greys: &mut Parts, woods: &mut Parts, x: f32, z: f32, round: bool) {
     woods.solid([x, 0.491, z + 0.4], [x + 0.44, 0.9, z + 0.44]);
 }
 
+/// The rectangles (along-wall from, to, height from, to) of a wall from `a0` to `a1` along
+/// it, with a doorway centred at `door` if given: either side of it, and the lintel above.
+fn wall_spans(a0: f32, a1: f32, door: Option<f32>) -> Vec<(f32, f32, f32, f32)> {
+    match door {
+        None => vec![(a0, a1, 0.0, HEIGHT)],
+        Some(c) => vec![(a0, c - DOOR_W / 2.0, 0.0, HEIGHT), (c + DOOR_W / 2.0, a1, 0.0, HEIGHT), (c - DOOR_W / 2.0, c + DOOR_W / 2.0, DOOR_H, HEIGHT)],
+    }
+}
+
 /// The wall at x = `x` from `z0` to `z1`, facing +x if `facing_plus` (else -x), with a doorway
 /// centred at z = `door` if given.
 fn wall_x(walls: &mut Parts, x: f32, z0: f32, z1: f32, facing_plus: bool, door: Option<f32>) {
-    let spans: Vec<(f32, f32, f32, f32)> = match door {
-        None => vec![(z0, z1, 0.0, HEIGHT)],
-        Some(c) => vec![(z0, c - DOOR_W / 2.0, 0.0, HEIGHT), (c + DOOR_W / 2.0, z1, 0.0, HEIGHT), (c - DOOR_W / 2.0, c + DOOR_W / 2.0, DOOR_H, HEIGHT)],
-    };
-    for (a, c, y0, y1) in spans {
+    for (a, c, y0, y1) in wall_spans(z0, z1, door) {
         walls.quads.push(if facing_plus { [[x, y0, a], [x, y1, a], [x, y1, c], [x, y0, c]] } else { [[x, y0, a], [x, y0, c], [x, y1, c], [x, y1, a]] });
     }
 }
@@ -282,11 +287,7 @@ fn wall_x(walls: &mut Parts, x: f32, z0: f32, z1: f32, facing_plus: bool, door: 
 /// The wall at z = `z` from `x0` to `x1`, facing +z if `facing_plus` (else -z), with a doorway
 /// centred at x = `door` if given.
 fn wall_z(walls: &mut Parts, z: f32, x0: f32, x1: f32, facing_plus: bool, door: Option<f32>) {
-    let spans: Vec<(f32, f32, f32, f32)> = match door {
-        None => vec![(x0, x1, 0.0, HEIGHT)],
-        Some(c) => vec![(x0, c - DOOR_W / 2.0, 0.0, HEIGHT), (c + DOOR_W / 2.0, x1, 0.0, HEIGHT), (c - DOOR_W / 2.0, c + DOOR_W / 2.0, DOOR_H, HEIGHT)],
-    };
-    for (a, c, y0, y1) in spans {
+    for (a, c, y0, y1) in wall_spans(x0, x1, door) {
         walls.quads.push(if facing_plus { [[a, y0, z], [c, y0, z], [c, y1, z], [a, y1, z]] } else { [[a, y0, z], [a, y1, z], [c, y1, z], [c, y0, z]] });
     }
 }
