@@ -54,6 +54,10 @@ impl radray_radiosity::Control for FileControl {
         self.path.is_some() && self.last.lock().unwrap().elapsed() >= self.interval
     }
 
+    fn keeps_checkpoints(&self) -> bool {
+        self.path.is_some()
+    }
+
     fn checkpoint(&self, bytes: Vec<u8>) {
         let Some(path) = &self.path else { return };
         if let Err(e) = radray_image::atomic_write(path, |tmp| std::fs::write(tmp, &bytes)) {

@@ -124,7 +124,7 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
             log.warn(format!(
                 "refinement stopped at the memory budget: {} links stayed coarser than --link-threshold asks; they carry {:.1}% of the emitted power, each within its own coarse estimate's error (a larger --memory-budget refines them)",
                 s.budget_stopped_links,
-                100.0 * s.budget_stopped_error
+                100.0 * s.budget_stopped_power
             ));
         }
     }

@@ -112,6 +112,11 @@ pub trait Control: Sync {
     }
     /// Receives an encoded checkpoint ([`persist`]) to store.
     fn checkpoint(&self, _bytes: Vec<u8>) {}
+    /// Whether checkpoints are stored at all (else the solve does not make them: a
+    /// hierarchy's holds every link).
+    fn keeps_checkpoints(&self) -> bool {
+        false
+    }
 }
 
 /// Never stops, never checkpoints.
@@ -167,7 +172,7 @@ pub struct Stats {
     /// they carry together as a share of the emitted power, and the estimated bytes the
     /// hierarchy took (what the budget is held to).
     pub budget_stopped_links: usize,
-    pub budget_stopped_error: f64,
+    pub budget_stopped_power: f64,
     pub footprint_bytes: u64,
     /// Hierarchy: the factor the memory budget raised the link threshold by (1: not at all).
     pub threshold_raised: f64,
@@ -324,10 +329,10 @@ fn drive<S: Strategy>(mut strategy: S, inputs: &Inputs, control: &dyn Control, r
     let mut solve_time = std::time::Duration::ZERO;
     let solution = loop {
         let t = Instant::now();
-        let history = strategy.history();
+        let history = if control.keeps_checkpoints() { strategy.history() } else { strategy::History::default() };
         let mut hook = |b: &[DVec3], unshot: Option<&[DVec3]>, iterations: usize| -> bool {
             let stop = control.stop_requested();
-            if stop || control.checkpoint_due() {
+            if control.keeps_checkpoints() && (stop || control.checkpoint_due()) {
                 control.checkpoint(persist::encode(&persist::Saved::checkpoint(&history, iterations, unshot, b, scene_fp, settings_fp, inputs.settings.sizes)));
             }
             stop

@@ -54,7 +54,7 @@ pub(crate) struct Refiner<'a> {
     /// Links the budget left coarser than the threshold asked, and the power they carry
     /// together (reflected by their receivers; W, luminance).
     pub stopped: std::cell::Cell<usize>,
-    pub stopped_error: std::cell::Cell<f64>,
+    pub stopped_power: std::cell::Cell<f64>,
     /// Give up refining at the first link the budget stops (the caller starts again coarser).
     pub abandon_at_budget: bool,
 }
@@ -160,7 +160,7 @@ impl Refiner<'_> {
     /// Records a link left coarse by the budget, which carries `power`.
     pub fn stop(&self, power: f64) {
         self.stopped.set(self.stopped.get() + 1);
-        self.stopped_error.set(self.stopped_error.get() + power);
+        self.stopped_power.set(self.stopped_power.get() + power);
     }
 
     /// The power link `l` carries (reflected by its receiver), given the sources' radiosity

@@ -70,9 +70,10 @@ pub struct Hierarchy {
     power: f64,
     /// Links the memory budget left coarse, and the power they carry.
     stopped: usize,
-    stopped_error: f64,
-    /// The coarsest mesh, kept where a memory budget may make the links start again coarser.
-    coarse: Option<Mesh>,
+    stopped_power: f64,
+    /// The coarsest mesh and its tree (exposure measured), kept where a memory budget may make
+    /// the links start again coarser.
+    coarse: Option<(Mesh, Tree)>,
     /// How many times the threshold was raised to fit the links in the memory budget.
     coarsened: f64,
     /// Restored from a checkpoint: the links are there already.
@@ -95,10 +96,16 @@ impl Hierarchy {
                 return Err(Error::TooLarge(format!("the hierarchy's coarsest level ({polygons} polygons) needs {} MiB, over the memory budget of {} MiB (--memory-budget)", need >> 20, budget >> 20)));
             }
         }
-        // Kept to start again from under a memory budget (one element per polygon: small).
-        let coarse = settings.hierarchy.memory_budget.map(|_| mesh.clone());
         let mut tree = Tree::build(&mesh, settings.refine.min_element_size * mesh.diagonal);
         tree.measure_exposure(&mesh, inputs.accel, 4);
+        Ok(Hierarchy::from_parts(mesh, tree, inputs))
+    }
+
+    /// The strategy over the coarsest `mesh` and its `tree`, before any link.
+    fn from_parts(mesh: Mesh, tree: Tree, inputs: &Inputs) -> Hierarchy {
+        let settings = inputs.settings;
+        // Kept to start again from under a memory budget (one element per polygon: small).
+        let coarse = settings.hierarchy.memory_budget.map(|_| (mesh.clone(), tree.clone()));
         // The power scale the threshold is relative to (what the emitters give off), and the
         // ambient radiosity a room of the scene's mean reflectance would reach, which sources
         // not yet solved are assumed to have.
@@ -112,7 +119,7 @@ impl Hierarchy {
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
         let leaves = mesh.leaves();
-        Ok(Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_error: 0.0, coarse, coarsened: 1.0, restored: false })
+        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false }
     }
 
     fn refiner<'a>(&self, inputs: &Inputs<'a>) -> Refiner<'a> {
@@ -125,7 +132,7 @@ impl Hierarchy {
             budget: inputs.settings.hierarchy.memory_budget,
             links_elsewhere: std::cell::Cell::new(self.links.len()),
             stopped: std::cell::Cell::new(0),
-            stopped_error: std::cell::Cell::new(0.0),
+            stopped_power: std::cell::Cell::new(0.0),
             abandon_at_budget: false,
         }
     }
@@ -133,7 +140,7 @@ impl Hierarchy {
     /// Takes the refiner's count of links the budget left coarse.
     fn tally(&mut self, refiner: &Refiner) {
         self.stopped += refiner.stopped.get();
-        self.stopped_error += refiner.stopped_error.get();
+        self.stopped_power += refiner.stopped_power.get();
     }
 
     /// Splits receivers whose links together may carry too much power wrongly, though each
@@ -221,7 +228,8 @@ impl Hierarchy {
         value
     }
 
-    /// Pulls leaf values up the tree below `n` (area-weighted means); returns `n`'s.
+    /// Pulls leaf values up the tree below `n` (means weighted by [`Tree::weight`]); returns
+    /// `n`'s.
     fn pull(&self, n: u32, b: &mut [DVec3]) -> DVec3 {
         let node = &self.tree.nodes[n as usize];
         if node.child_count == 0 {
@@ -249,7 +257,7 @@ impl Hierarchy {
     }
 
     /// Irradiance per leaf straight from the emitters over the final links: emission pulled up
-    /// the tree, gathered once and pushed down (surface nodes pass theirs to their children).
+    /// the tree, gathered once and pushed down.
     fn direct_irradiance(&self) -> Vec<DVec3> {
         let mut e: Vec<DVec3> = self.tree.nodes.iter().map(|n| if n.child_count == 0 { n.emission } else { DVec3::ZERO }).collect();
         if self.tree.root == NONE {
@@ -257,15 +265,8 @@ impl Hierarchy {
         }
         self.pull(self.tree.root, &mut e);
         let gathered = self.gather_links(&e);
-        let mut h = vec![DVec3::ZERO; self.tree.nodes.len()];
-        let mut stack = vec![(self.tree.root, DVec3::ZERO)];
-        while let Some((n, above)) = stack.pop() {
-            let node = &self.tree.nodes[n as usize];
-            let total = above + gathered[n as usize];
-            h[n as usize] = total;
-            let down = if node.is_cluster() { DVec3::ZERO } else { total };
-            stack.extend(node.children().iter().map(|&c| (c, down)));
-        }
+        let (mut b, mut h) = (vec![DVec3::ZERO; self.tree.nodes.len()], vec![DVec3::ZERO; self.tree.nodes.len()]);
+        self.push_pull(self.tree.root, DVec3::ZERO, &gathered, &mut b, &mut h);
         self.leaf_values(&h)
     }
 
@@ -299,7 +300,7 @@ impl Strategy for Hierarchy {
             return bad("the checkpoint's link threshold is out of range".into());
         }
         self.links = history.links.clone();
-        self.history = History { links: Vec::new(), ..history.clone() };
+        self.history = History { splits: history.splits.clone(), round: history.round, links: Vec::new(), threshold_scale: history.threshold_scale };
         self.epsilon *= history.threshold_scale;
         self.coarsened = history.threshold_scale;
         self.restored = true;
@@ -333,9 +334,9 @@ impl Strategy for Hierarchy {
             }
             inputs.progress.finish();
             if refiner.stopped.get() > 0 && refiner.abandon_at_budget {
-                let coarse = self.coarse.clone().expect("a budget keeps the coarsest mesh");
+                let (mesh, tree) = self.coarse.clone().expect("a budget keeps the coarsest mesh");
                 let (epsilon, coarsened, link_time) = (self.epsilon * 2.0, self.coarsened * 2.0, self.link_time + t.elapsed().as_secs_f64());
-                *self = Hierarchy::new(coarse, inputs)?;
+                *self = Hierarchy::from_parts(mesh, tree, inputs);
                 (self.epsilon, self.coarsened, self.link_time) = (epsilon, coarsened, link_time);
                 attempt += 1;
                 continue;
@@ -509,7 +510,7 @@ impl Strategy for Hierarchy {
         stats.refined_links = self.refined_links;
         stats.budget_stopped_links = self.stopped;
         stats.threshold_raised = self.coarsened;
-        stats.budget_stopped_error = if self.power > 0.0 { self.stopped_error / self.power } else { 0.0 };
+        stats.budget_stopped_power = if self.power > 0.0 { self.stopped_power / self.power } else { 0.0 };
         stats.footprint_bytes = footprint(self.links.len(), self.tree.nodes.len(), self.mesh.elements.len());
         stats.time_form_factors_s = self.link_time;
         stats.strategy = "hierarchy".into();

@@ -47,6 +47,7 @@ impl Node {
     }
 }
 
+#[derive(Clone)]
 /// The nodes, with the cluster tree's root and, per cluster, the polygons' root nodes that
 /// stand for it in transfers (a few, spread over its area).
 pub(crate) struct Tree {
