@@ -12,14 +12,16 @@
 //! pass one's extended form factors use too.
 //!
 //! Light is counted once: pass one carries every path from the lights to the diffuse surfaces,
-//! through specular surfaces included (Heckbert: L (D|S)* D); pass two adds only the eye's
-//! specular chain, E S* D, reading the radiosity where it first meets a diffuse surface. The
-//! `raytrace` layer is a separate, classic Whitted render for comparison: direct light by shadow
-//! rays to the emitters at diffuse hits, the same specular recursion, no radiosity.
+//! through specular surfaces included (Heckbert: L (D|S)* D); pass two adds the eye's specular
+//! chain, E S* D, reading the radiosity where it first meets a diffuse surface. With the final
+//! gather (the default) pass two computes that surface's direct light L D by shadow rays
+//! (`lights.rs`) and takes only the rest, pass one's indirect irradiance, from the solution.
+//! The `raytrace` layer is a separate, classic Whitted render for comparison: direct light by
+//! one shadow ray at diffuse hits, the same specular recursion, no radiosity.
 //!
-//! The result is a [`Frame`]: `combined`, `radiosity` (pass one alone, first hits), `specular`
-//! (combined minus radiosity), optionally `raytrace`, and AOVs (depth, normal, albedo, element
-//! id). The tracer sees radiosity only through [`RadiositySolution::surface`] (and
+//! The result is a [`Frame`]: `combined`, `radiosity` (the diffuse first hits as shaded),
+//! `direct` (the final gather's share of it), `specular` (combined minus radiosity), optionally
+//! `raytrace`, and AOVs (depth, normal, albedo, element id). The tracer sees radiosity only through [`RadiositySolution::surface`] (and
 //! [`RadiositySolution::polygon_of`]): what a hit needs, never the mesh.
 
 mod lights;
@@ -194,6 +196,16 @@ struct Sample {
     direct: Vec3,
     raytrace: Vec3,
     emitter: bool,
+}
+
+impl std::ops::AddAssign for Sample {
+    /// Sums the radiances (a pixel's samples; `emitter` is counted by the caller).
+    fn add_assign(&mut self, s: Sample) {
+        self.combined += s.combined;
+        self.radiosity += s.radiosity;
+        self.direct += s.direct;
+        self.raytrace += s.raytrace;
+    }
 }
 
 /// The diffuse radiance leaving a hit, and the final gather's direct share of it.
@@ -502,11 +514,8 @@ fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Opt
                 let sx = x as f32 + (i as f32 + u.x) / n as f32;
                 let sy = y as f32 + (j as f32 + u.y) / n as f32;
                 let s = tracer.camera_sample(view.position, view.direction(sx, sy), SAMPLED_PIXEL_SHARE / (n * n) as f32, &mut rng);
-                sum.combined += s.combined;
-                sum.radiosity += s.radiosity;
-                sum.direct += s.direct;
-                sum.raytrace += s.raytrace;
                 emitters += s.emitter as usize;
+                sum += s;
             }
         }
         (sum, emitters, (n * n) as usize)
@@ -515,10 +524,7 @@ fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Opt
     let (mut sum, emitters, mut count) = strat(settings.samples, 0);
     if emitters > 0 && emitters < count && settings.edge_samples > settings.samples {
         let (s2, _, c2) = strat(settings.edge_samples, 1 << 20);
-        sum.combined += s2.combined;
-        sum.radiosity += s2.radiosity;
-        sum.direct += s2.direct;
-        sum.raytrace += s2.raytrace;
+        sum += s2;
         count += c2;
     }
     let inv = 1.0 / count as f32;

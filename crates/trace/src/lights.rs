@@ -1,7 +1,8 @@
-//! Direct light from the emitters: the emitting triangles sampled by power (stratified over
-//! their cumulative power), with shadow rays that thin panes attenuate by T'(theta) and every
-//! other surface blocks. The `raytrace` layer takes one ray per hit; the final gather takes
-//! `RenderSettings::direct_rays`.
+//! Direct light from the emitters, with shadow rays that thin panes attenuate by T'(theta) and
+//! every other surface blocks. Where there are few emitters (at most `MAX_GROUPS` groups of
+//! `MAX_EXACT` triangles) each triangle's unoccluded irradiance is exact and only each group's
+//! visibility is estimated; else the triangles are sampled by power. The `raytrace` layer takes
+//! one ray per hit; the final gather takes `RenderSettings::direct_rays`.
 
 use glam::Vec3;
 use radray_accel::Accel;
@@ -44,41 +45,56 @@ impl Emitters {
         };
         let emitting: Vec<u32> = (0..scene.triangles.len() as u32).filter(|&i| scene.material_of(&scene.triangles[i as usize]).is_emitter() && power(i) > 0.0).collect();
         // Groups: greedily, triangles of one surface whose centroids lie within GROUP_REACH of
-        // the diagonal of the group's first.
-        let centroid = |i: u32| scene.triangles[i as usize].positions.iter().fold(Vec3::ZERO, |s, p| s + *p) / 3.0;
-        let reach = GROUP_REACH * scene.diagonal();
-        let mut placed = vec![false; emitting.len()];
+        // the diagonal of the group's first. Past MAX_EXACT triangles they are sampled by power
+        // alone, need no groups or shapes, and the quadratic grouping is skipped.
+        let exact = emitting.len() <= MAX_EXACT;
         let (mut triangles, mut group) = (Vec::with_capacity(emitting.len()), Vec::with_capacity(emitting.len()));
         let mut groups = 0;
-        for k in 0..emitting.len() {
-            if placed[k] {
-                continue;
-            }
-            let (seed, surface) = (centroid(emitting[k]), scene.triangles[emitting[k] as usize].surface);
-            for j in k..emitting.len() {
-                if !placed[j] && scene.triangles[emitting[j] as usize].surface == surface && centroid(emitting[j]).distance(seed) <= reach {
-                    placed[j] = true;
-                    triangles.push(emitting[j]);
-                    group.push(groups as u32);
+        if exact {
+            let centroid = |i: u32| scene.triangles[i as usize].positions.iter().fold(Vec3::ZERO, |s, p| s + *p) / 3.0;
+            let reach = GROUP_REACH * scene.diagonal();
+            let mut placed = vec![false; emitting.len()];
+            for k in 0..emitting.len() {
+                if placed[k] {
+                    continue;
                 }
+                let (seed, surface) = (centroid(emitting[k]), scene.triangles[emitting[k] as usize].surface);
+                for j in k..emitting.len() {
+                    if !placed[j] && scene.triangles[emitting[j] as usize].surface == surface && centroid(emitting[j]).distance(seed) <= reach {
+                        placed[j] = true;
+                        triangles.push(emitting[j]);
+                        group.push(groups as u32);
+                    }
+                }
+                groups += 1;
             }
-            groups += 1;
+        } else {
+            groups = emitting.len();
+            group = (0..groups as u32).collect();
+            triangles = emitting;
         }
         let mut total = 0.0f64;
-        let cumulative = triangles.iter().map(|&i| {
-            total += power(i);
-            total
-        }).collect();
-        let geometry = triangles
+        let cumulative = triangles
             .iter()
             .map(|&i| {
-                let t = &scene.triangles[i as usize];
-                let corners = t.positions.map(|p| p.as_dvec3());
-                let cross = (corners[1] - corners[0]).cross(corners[2] - corners[0]);
-                let size2 = (0..3).map(|k| corners[k].distance_squared(corners[(k + 1) % 3])).fold(0.0, f64::max);
-                Shape { corners, centroid: (corners[0] + corners[1] + corners[2]) / 3.0, normal: cross.normalize_or_zero(), area: 0.5 * cross.length(), size2, emission: scene.material_of(t).emission.as_dvec3() }
+                total += power(i);
+                total
             })
             .collect();
+        let geometry = if !exact {
+            Vec::new()
+        } else {
+            triangles
+                .iter()
+                .map(|&i| {
+                    let t = &scene.triangles[i as usize];
+                    let corners = t.positions.map(|p| p.as_dvec3());
+                    let cross = (corners[1] - corners[0]).cross(corners[2] - corners[0]);
+                    let size2 = (0..3).map(|k| corners[k].distance_squared(corners[(k + 1) % 3])).fold(0.0, f64::max);
+                    Shape { corners, centroid: (corners[0] + corners[1] + corners[2]) / 3.0, normal: cross.normalize_or_zero(), area: 0.5 * cross.length(), size2, emission: scene.material_of(t).emission.as_dvec3() }
+                })
+                .collect()
+        };
         let guard = 1e-4 * scene.diagonal();
         Emitters { triangles, cumulative, group, groups, geometry, min_r2: guard * guard }
     }
@@ -139,20 +155,20 @@ impl Emitters {
             }
         }
         let mut weight = vec![(0.0f64, 0.0f64); self.groups];
-        let shift = rng.next_2d();
-        let mut lit = 0;
-        for &(_, i) in brightest.iter().filter(|(e, _)| *e > 0.0) {
-            let ray = self.sample(scene, accel, point, normal, skip, self.triangles[i], shift);
+        let mut tally = |i: usize, ray: Ray| {
             let g = self.group[i] as usize;
             weight[g].0 += ray.kernel as f64;
             weight[g].1 += (ray.kernel * ray.through) as f64;
+        };
+        let shift = rng.next_2d();
+        let mut lit = 0;
+        for &(_, i) in brightest.iter().filter(|(e, _)| *e > 0.0) {
+            tally(i, self.sample(scene, accel, point, normal, skip, self.triangles[i], shift));
             lit += 1;
         }
         if rays > lit {
             self.sampled(scene, accel, point, normal, skip, rays - lit, &cdf, rng, |i, ray, _| {
-                let g = self.group[i] as usize;
-                weight[g].0 += ray.kernel as f64;
-                weight[g].1 += (ray.kernel * ray.through) as f64;
+                tally(i, ray);
                 Vec3::ZERO
             });
         }
