@@ -102,17 +102,17 @@ struct Preset {
 impl Settings {
     /// The draft preset: about a second for a room, to check layout, camera and lights.
     pub fn draft() -> Settings {
-        Settings::from_preset(Preset { patch: 0.2, element: 0.06, min_element: 0.012, threshold: 0.3, rounds: 1, receiver: 2, source: 1, hemicube: 32, tolerance: 1e-2, rays: 8, link_threshold: 1e-4, link_rays: 2 })
+        Settings::from_preset(Preset { patch: 0.2, element: 0.06, min_element: 0.012, threshold: 0.3, rounds: 1, receiver: 2, source: 1, hemicube: 32, tolerance: 1e-2, rays: 8, link_threshold: 2e-4, link_rays: 2 })
     }
 
     /// The medium preset (the default): lighting decisions, smooth and noise-free.
     pub fn medium() -> Settings {
-        Settings::from_preset(Preset { patch: 0.1, element: 0.025, min_element: 0.004, threshold: 0.15, rounds: 3, receiver: 2, source: 1, hemicube: 64, tolerance: 1e-3, rays: 16, link_threshold: 4e-5, link_rays: 2 })
+        Settings::from_preset(Preset { patch: 0.1, element: 0.025, min_element: 0.004, threshold: 0.15, rounds: 3, receiver: 2, source: 1, hemicube: 64, tolerance: 1e-3, rays: 16, link_threshold: 8e-5, link_rays: 2 })
     }
 
     /// The high preset: final stills.
     pub fn high() -> Settings {
-        Settings::from_preset(Preset { patch: 0.08, element: 0.02, min_element: 0.003, threshold: 0.1, rounds: 4, receiver: 3, source: 2, hemicube: 128, tolerance: 1e-4, rays: 32, link_threshold: 1e-5, link_rays: 3 })
+        Settings::from_preset(Preset { patch: 0.08, element: 0.02, min_element: 0.003, threshold: 0.1, rounds: 4, receiver: 3, source: 2, hemicube: 128, tolerance: 1e-4, rays: 32, link_threshold: 2e-5, link_rays: 3 })
     }
 
     /// The pass-one settings of a quality preset.

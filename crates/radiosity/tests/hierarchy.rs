@@ -13,6 +13,8 @@ fn hierarchical() -> Settings {
     let mut s = Settings::default();
     s.hierarchy.mode = HierarchyMode::On;
     s.solve.tolerance = 1e-5;
+    // Pinned rather than the preset's, so the tolerances below stay calibrated when presets move.
+    s.hierarchy.link_threshold = 4e-5;
     s
 }
 

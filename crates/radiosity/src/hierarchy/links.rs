@@ -4,7 +4,7 @@
 //! visibility folded in. A link is refined while the power it may carry wrongly, rho_p B_q A_p
 //! times how much F varies over the receiver (BF refinement that looks at the transfer's
 //! variation, not only its size), is above the threshold, or while it is partly occluded and
-//! above a quarter of it: shadow edges are resolved, smooth and dim transfers stay coarse. A
+//! above a sixteenth of it ([`PARTIAL_SHARE`]): shadow edges are resolved, smooth and dim transfers stay coarse. A
 //! receiver whose links together err too much is split too (`Hierarchy::refine_receivers`).
 //!
 //! Transfers respect orientation, so coarse links cannot carry light to a face from behind it:
@@ -13,7 +13,9 @@
 //! the source; to a cluster it is the sum over the cluster's representative polygons of each
 //! one's disc form factor with both cosines clamped, scaled to the cluster's area. Visibility
 //! is a few rays from the receiver's points to points of the source (Haines & Wallace's
-//! shafts are future work), never through the receiver's or the source's own polygon.
+//! shafts are future work), never through the receiver's or the source's own polygon; a link
+//! keeps the share seen by a second, independent draw of them, since the first decided whether
+//! to refine it.
 
 use glam::DVec3;
 use radray_accel::Accel;
@@ -100,7 +102,7 @@ impl Refiner<'_> {
                 continue;
             }
             let contains = qn.is_cluster() && is_ancestor(tree, q, p);
-            let t = if contains { None } else { Some(self.transfer(tree, mesh, p, q)) };
+            let t = if contains { None } else { Some(self.transfer(tree, mesh, p, q, 0, None)) };
             let open = t.as_ref().map_or(f64::INFINITY, |t| t.open);
             if open <= 0.0 && !qn.is_cluster() {
                 continue;
@@ -116,7 +118,7 @@ impl Refiner<'_> {
             // prove the source hidden, and dropping such links would darken what is seen
             // through gaps, so both are refined while they matter.
             let partial = t.as_ref().is_some_and(|t| t.seen < open * (1.0 - 1e-9));
-            let mut refine = contains || error > self.epsilon || (partial && error > 0.25 * self.epsilon);
+            let mut refine = contains || error > self.epsilon || (partial && error > PARTIAL_SHARE * self.epsilon);
             if refine && !contains && self.over_budget(tree, mesh, out.len()) {
                 self.stop(t.as_ref().map_or(0.0, |t| luminance(pn.reflectance) * source_b * t.seen * pn.area));
                 if self.abandon_at_budget {
@@ -145,8 +147,13 @@ impl Refiner<'_> {
             if t.open <= 0.0 {
                 continue;
             }
-            if t.seen > 0.0 {
-                out.push(Link { receiver: p, source: q, factor: t.seen as f32, visibility: (t.seen / t.open) as f32, spread: t.spread as f32 });
+            // What the link keeps is measured by rays of their own, not the ones that decided
+            // it was fine enough: those were read to stop refining where they saw no occluder,
+            // and refining further where they saw one, so the links they leave err high where
+            // they stopped and would not average out (+1.7% on the furnished furnace).
+            let seen = self.transfer(tree, mesh, p, q, 1, Some(&t)).seen;
+            if seen > 0.0 {
+                out.push(Link { receiver: p, source: q, factor: seen as f32, visibility: (seen / t.open) as f32, spread: t.spread as f32 });
             }
         }
     }
@@ -187,14 +194,14 @@ impl Refiner<'_> {
         let open = l.factor as f64 / (l.visibility as f64).max(1e-6);
         let error = link_error(pn, qn, source_b, open, l.spread as f64);
         let partial = l.visibility < 1.0;
-        (error > self.epsilon || (partial && error > 0.25 * self.epsilon)) && (tree.splittable(mesh, l.receiver) || tree.splittable(mesh, l.source))
+        (error > self.epsilon || (partial && error > PARTIAL_SHARE * self.epsilon)) && (tree.splittable(mesh, l.receiver) || tree.splittable(mesh, l.source))
     }
 
     /// The form factor from surface node `p` to node `q`, unoccluded and seen. The unoccluded
     /// factor is a fixed 3x3 (6x6 for near pairs) midpoint quadrature over the receiver (not jittered: refinement
     /// decides on this estimate, and a random one would keep the links it underestimates); the
     /// visible share is from `rays` x `rays` jittered rays.
-    fn transfer(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32) -> Transfer {
+    fn transfer(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, draw: u64, known: Option<&Transfer>) -> Transfer {
         let pn = &tree.nodes[p as usize];
         let qn = &tree.nodes[q as usize];
         let pe = &mesh.elements[pn.element as usize];
@@ -230,27 +237,34 @@ impl Refiner<'_> {
             }
         };
         let mut shares = [0.0f64; 16];
-        let mut open = 0.0;
-        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
-        // Near pairs (closer than their sizes) vary most across the receiver: 6x6 points.
-        let near = (qn.centre - pn.centre).length() < 2.0 * (pn.radius + qn.radius);
-        let m = if near { 6 } else { 3 };
-        for j in 0..m {
-            for i in 0..m {
-                let f = factor_at(at((i as f64 + 0.5) / m as f64, (j as f64 + 0.5) / m as f64), &mut shares);
-                open += f / (m * m) as f64;
-                lo = lo.min(f);
-                hi = hi.max(f);
+        // The unoccluded factor: from `known` (a second draw of the visible share), else the
+        // fixed quadrature.
+        let (open, spread) = match known {
+            Some(t) => (t.open, t.spread),
+            None => {
+                let mut open = 0.0;
+                let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+                // Near pairs (closer than their sizes) vary most across the receiver: 6x6 points.
+                let near = (qn.centre - pn.centre).length() < 2.0 * (pn.radius + qn.radius);
+                let m = if near { 6 } else { 3 };
+                for j in 0..m {
+                    for i in 0..m {
+                        let f = factor_at(at((i as f64 + 0.5) / m as f64, (j as f64 + 0.5) / m as f64), &mut shares);
+                        open += f / (m * m) as f64;
+                        lo = lo.min(f);
+                        hi = hi.max(f);
+                    }
+                }
+                if open <= 0.0 {
+                    return Transfer { open: 0.0, seen: 0.0, spread: 0.0 };
+                }
+                (open, hi - lo)
             }
-        }
-        if open <= 0.0 {
-            return Transfer { open: 0.0, seen: 0.0, spread: 0.0 };
-        }
-        let spread = hi - lo;
+        };
         // Visibility: rays from jittered receiver points to points of the source, weighted by
         // the factor at their origin.
         let n = self.rays.max(1);
-        let mut rng = Rng::new(element_seed(mesh, pn.element), qn.element as u64 ^ ((q as u64) << 32), 0x5EED_4812);
+        let mut rng = Rng::new(element_seed(mesh, pn.element), qn.element as u64 ^ ((q as u64) << 32), 0x5EED_4812 ^ (draw << 40));
         let eps = mesh.diagonal * 1e-6;
         let own = ppoly.triangles;
         let (mut weight, mut through) = (0.0, 0.0);
@@ -312,6 +326,16 @@ impl Refiner<'_> {
         Transfer { open, seen: open * visible, spread }
     }
 }
+
+/// A partly occluded link is refined until the power it may carry wrongly is below this share
+/// of the threshold (a wholly visible one, to the threshold itself). Coarse partly occluded
+/// links err low on average, not only noisily: gathering from rays against pass one's own
+/// solution, the office's walls received 3% less over their links than the rays found (per
+/// bounce, which the walls' reflectance multiplies several times), most of it over partly
+/// occluded links and ones whose rays all hit an occluder. The parts of a source hidden from a
+/// receiver (a wall's foot behind a desk, the inside of a shelf) are likely hidden from the
+/// lights too, darker than the source's mean that the link applies to what it sees.
+const PARTIAL_SHARE: f64 = 1.0 / 16.0;
 
 /// An element source is split before the receiver only while it is this many times larger
 /// (by bounding radius): its radiosity varies over it, but its factor needs no help.

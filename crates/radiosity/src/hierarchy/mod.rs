@@ -169,6 +169,13 @@ impl Hierarchy {
             let mut splits = Vec::new();
             let mut out = Vec::new();
             for l in moved {
+                // Each split is held to the budget, not only the round's first.
+                refiner.links_elsewhere.set(self.links.len() + out.len());
+                if refiner.over_budget(&self.tree, &self.mesh, 0) {
+                    refiner.stop(refiner.carried(&self.tree, &l, b));
+                    self.links.push(l);
+                    continue;
+                }
                 let before = self.tree.nodes.len();
                 let kids = self.tree.split(&mut self.mesh, scene, l.receiver, &mut splits);
                 self.tree.inherit(b);
