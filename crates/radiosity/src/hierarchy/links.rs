@@ -119,7 +119,7 @@ impl Refiner<'_> {
             // through gaps, so both are refined while they matter.
             let partial = t.as_ref().is_some_and(|t| t.seen < open * (1.0 - 1e-9));
             let mut refine = contains || error > self.epsilon || (partial && error > PARTIAL_SHARE * self.epsilon);
-            if refine && !contains && self.over_budget(tree, mesh, out.len()) {
+            if refine && !contains && self.over_budget(tree, mesh, out.len() + stack.len()) {
                 self.stop(t.as_ref().map_or(0.0, |t| luminance(pn.reflectance) * source_b * t.seen * pn.area));
                 if self.abandon_at_budget {
                     return;

@@ -168,9 +168,11 @@ impl Hierarchy {
             self.links = kept;
             let mut splits = Vec::new();
             let mut out = Vec::new();
-            for l in moved {
-                // Each split is held to the budget, not only the round's first.
-                refiner.links_elsewhere.set(self.links.len() + out.len());
+            let count = moved.len();
+            for (k, l) in moved.into_iter().enumerate() {
+                // Each split is held to the budget, not only the round's first, counting the
+                // links still to be moved.
+                refiner.links_elsewhere.set(self.links.len() + out.len() + count - k);
                 if refiner.over_budget(&self.tree, &self.mesh, 0) {
                     refiner.stop(refiner.carried(&self.tree, &l, b));
                     self.links.push(l);
