@@ -122,7 +122,7 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
         }
         if s.budget_stopped_links > 0 {
             log.warn(format!(
-                "refinement stopped at the memory budget: {} links stayed coarser than --link-threshold asks; they carry {:.1}% of the emitted power, each within its own coarse estimate's error (a larger --memory-budget refines them)",
+                "refinement stopped at the memory budget: {} links stayed coarser than --link-threshold asks; they carry at most {:.1}% of the emitted power, each within its own coarse estimate's error (a larger --memory-budget refines them)",
                 s.budget_stopped_links,
                 100.0 * s.budget_stopped_power
             ));

@@ -169,7 +169,8 @@ pub struct Stats {
     pub clusters: usize,
     pub refined_links: usize,
     /// Hierarchy: links the memory budget left coarser than the threshold asked, the power
-    /// they carry together as a share of the emitted power, and the estimated bytes the
+    /// they carry together as a share of the emitted power (at most: links stopped before their
+    /// visibility was measured count unoccluded), and the estimated bytes the
     /// hierarchy took (what the budget is held to).
     pub budget_stopped_links: usize,
     pub budget_stopped_power: f64,

@@ -102,7 +102,8 @@ impl Refiner<'_> {
                 continue;
             }
             let contains = qn.is_cluster() && is_ancestor(tree, q, p);
-            let t = if contains { None } else { Some(self.transfer(tree, mesh, p, q, 0, None)) };
+            // The unoccluded factor first: rays are drawn only where they decide something.
+            let t = if contains { None } else { Some(self.transfer(tree, mesh, p, q, 0, None, false)) };
             let open = t.as_ref().map_or(f64::INFINITY, |t| t.open);
             if open <= 0.0 && !qn.is_cluster() {
                 continue;
@@ -117,10 +118,16 @@ impl Refiner<'_> {
             // Partly occluded, or seemingly wholly: a few rays that all hit an occluder do not
             // prove the source hidden, and dropping such links would darken what is seen
             // through gaps, so both are refined while they matter.
-            let partial = t.as_ref().is_some_and(|t| t.seen < open * (1.0 - 1e-9));
+            // Above the threshold the link is refined and below its partial share it is kept,
+            // whatever is occluded: the first draw of rays is needed only in between.
+            let partial = match &t {
+                Some(t) if error > PARTIAL_SHARE * self.epsilon && error <= self.epsilon => self.transfer(tree, mesh, p, q, 0, Some(t), true).seen < open * (1.0 - 1e-9),
+                _ => false,
+            };
             let mut refine = contains || error > self.epsilon || (partial && error > PARTIAL_SHARE * self.epsilon);
             if refine && !contains && self.over_budget(tree, mesh, out.len() + stack.len()) {
-                self.stop(t.as_ref().map_or(0.0, |t| luminance(pn.reflectance) * source_b * t.seen * pn.area));
+                // (An upper bound: the factor unoccluded.)
+                self.stop(t.as_ref().map_or(0.0, |t| luminance(pn.reflectance) * source_b * t.open * pn.area));
                 if self.abandon_at_budget {
                     return;
                 }
@@ -151,7 +158,7 @@ impl Refiner<'_> {
             // it was fine enough: those were read to stop refining where they saw no occluder,
             // and refining further where they saw one, so the links they leave err high where
             // they stopped and would not average out (+1.7% on the furnished furnace).
-            let seen = self.transfer(tree, mesh, p, q, 1, Some(&t)).seen;
+            let seen = self.transfer(tree, mesh, p, q, 1, Some(&t), true).seen;
             if seen > 0.0 {
                 out.push(Link { receiver: p, source: q, factor: seen as f32, visibility: (seen / t.open) as f32, spread: t.spread as f32 });
             }
@@ -198,10 +205,11 @@ impl Refiner<'_> {
     }
 
     /// The form factor from surface node `p` to node `q`, unoccluded and seen. The unoccluded
-    /// factor is a fixed 3x3 (6x6 for near pairs) midpoint quadrature over the receiver (not jittered: refinement
-    /// decides on this estimate, and a random one would keep the links it underestimates); the
-    /// visible share is from `rays` x `rays` jittered rays.
-    fn transfer(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, draw: u64, known: Option<&Transfer>) -> Transfer {
+    /// factor is a fixed 3x3 (6x6 for near pairs) midpoint quadrature over the receiver (not
+    /// jittered: refinement decides on this estimate, and a random one would keep the links it
+    /// underestimates), or `known`'s; the visible share is from `rays` x `rays` jittered rays of
+    /// draw `draw` (with `rays` false, none: `seen` is the unoccluded factor).
+    fn transfer(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, draw: u64, known: Option<&Transfer>, rays: bool) -> Transfer {
         let pn = &tree.nodes[p as usize];
         let qn = &tree.nodes[q as usize];
         let pe = &mesh.elements[pn.element as usize];
@@ -261,6 +269,9 @@ impl Refiner<'_> {
                 (open, hi - lo)
             }
         };
+        if !rays {
+            return Transfer { open, seen: open, spread };
+        }
         // Visibility: rays from jittered receiver points to points of the source, weighted by
         // the factor at their origin.
         let n = self.rays.max(1);
