@@ -103,7 +103,7 @@ impl Refiner<'_> {
             }
             let contains = qn.is_cluster() && is_ancestor(tree, q, p);
             // The unoccluded factor first: rays are drawn only where they decide something.
-            let t = if contains { None } else { Some(self.transfer(tree, mesh, p, q, 0, None, false)) };
+            let t = if contains { None } else { Some(self.transfer(tree, mesh, p, q, None, None)) };
             let open = t.as_ref().map_or(f64::INFINITY, |t| t.open);
             if open <= 0.0 && !qn.is_cluster() {
                 continue;
@@ -121,7 +121,7 @@ impl Refiner<'_> {
             // Above the threshold the link is refined and below its partial share it is kept,
             // whatever is occluded: the first draw of rays is needed only in between.
             let partial = match &t {
-                Some(t) if error > PARTIAL_SHARE * self.epsilon && error <= self.epsilon => self.transfer(tree, mesh, p, q, 0, Some(t), true).seen < open * (1.0 - 1e-9),
+                Some(t) if error > PARTIAL_SHARE * self.epsilon && error <= self.epsilon => self.transfer(tree, mesh, p, q, Some(0), Some(t)).seen < open * (1.0 - 1e-9),
                 _ => false,
             };
             let mut refine = contains || error > self.epsilon || (partial && error > PARTIAL_SHARE * self.epsilon);
@@ -158,7 +158,7 @@ impl Refiner<'_> {
             // it was fine enough: those were read to stop refining where they saw no occluder,
             // and refining further where they saw one, so the links they leave err high where
             // they stopped and would not average out (+1.7% on the furnished furnace).
-            let seen = self.transfer(tree, mesh, p, q, 1, Some(&t), true).seen;
+            let seen = self.transfer(tree, mesh, p, q, Some(1), Some(&t)).seen;
             if seen > 0.0 {
                 out.push(Link { receiver: p, source: q, factor: seen as f32, visibility: (seen / t.open) as f32, spread: t.spread as f32 });
             }
@@ -208,8 +208,8 @@ impl Refiner<'_> {
     /// factor is a fixed 3x3 (6x6 for near pairs) midpoint quadrature over the receiver (not
     /// jittered: refinement decides on this estimate, and a random one would keep the links it
     /// underestimates), or `known`'s; the visible share is from `rays` x `rays` jittered rays of
-    /// draw `draw` (with `rays` false, none: `seen` is the unoccluded factor).
-    fn transfer(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, draw: u64, known: Option<&Transfer>, rays: bool) -> Transfer {
+    /// draw `draw` (with none, no rays: `seen` is the unoccluded factor).
+    fn transfer(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, draw: Option<u64>, known: Option<&Transfer>) -> Transfer {
         let pn = &tree.nodes[p as usize];
         let qn = &tree.nodes[q as usize];
         let pe = &mesh.elements[pn.element as usize];
@@ -269,9 +269,9 @@ impl Refiner<'_> {
                 (open, hi - lo)
             }
         };
-        if !rays {
+        let Some(draw) = draw else {
             return Transfer { open, seen: open, spread };
-        }
+        };
         // Visibility: rays from jittered receiver points to points of the source, weighted by
         // the factor at their origin.
         let n = self.rays.max(1);
