@@ -21,8 +21,9 @@
 //!
 //! The result is a [`Frame`]: `combined`, `radiosity` (the diffuse first hits as shaded),
 //! `direct` (the final gather's share of it), `specular` (combined minus radiosity), optionally
-//! `raytrace`, and AOVs (depth, normal, albedo, element id). The tracer sees radiosity only through [`RadiositySolution::surface`] (and
-//! [`RadiositySolution::polygon_of`]): what a hit needs, never the mesh.
+//! `raytrace`, and AOVs (depth, normal, albedo, element id). The tracer sees radiosity only
+//! through [`RadiositySolution::surface`] (and [`RadiositySolution::polygon_of`]): what a hit
+//! needs, never the mesh.
 
 mod lights;
 

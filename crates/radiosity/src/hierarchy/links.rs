@@ -4,8 +4,9 @@
 //! visibility folded in. A link is refined while the power it may carry wrongly, rho_p B_q A_p
 //! times how much F varies over the receiver (BF refinement that looks at the transfer's
 //! variation, not only its size), is above the threshold, or while it is partly occluded and
-//! above a sixteenth of it ([`PARTIAL_SHARE`]): shadow edges are resolved, smooth and dim transfers stay coarse. A
-//! receiver whose links together err too much is split too (`Hierarchy::refine_receivers`).
+//! above a sixteenth of it ([`PARTIAL_SHARE`]): shadow edges are resolved, smooth and dim
+//! transfers stay coarse. A receiver whose links together err too much is split too
+//! (`Hierarchy::refine_receivers`).
 //!
 //! Transfers respect orientation, so coarse links cannot carry light to a face from behind it:
 //! an element's form factor to an element is Lambert's contour integral at a few points of the
@@ -245,8 +246,8 @@ impl Refiner<'_> {
             }
         };
         let mut shares = [0.0f64; 16];
-        // The unoccluded factor: from `known` (a second draw of the visible share), else the
-        // fixed quadrature.
+        // The unoccluded factor: `known`'s (when only rays are to be drawn), else the fixed
+        // quadrature.
         let (open, spread) = match known {
             Some(t) => (t.open, t.spread),
             None => {

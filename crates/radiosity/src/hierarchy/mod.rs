@@ -170,10 +170,10 @@ impl Hierarchy {
             let mut out = Vec::new();
             let count = moved.len();
             for (k, l) in moved.into_iter().enumerate() {
-                // Each split is held to the budget, not only the round's first, counting the
-                // links still to be moved.
-                refiner.links_elsewhere.set(self.links.len() + out.len() + count - k);
-                if refiner.over_budget(&self.tree, &self.mesh, 0) {
+                // Each split is held to the budget, not only the round's first: the links kept,
+                // those still to be moved, and (pending, as `refine` counts them) those made.
+                refiner.links_elsewhere.set(self.links.len() + count - k);
+                if refiner.over_budget(&self.tree, &self.mesh, out.len()) {
                     refiner.stop(refiner.carried(&self.tree, &l, b));
                     self.links.push(l);
                     continue;
