@@ -12,11 +12,13 @@
 //! an element's form factor to an element is Lambert's contour integral at a few points of the
 //! receiver, each clipped to the receiver's hemisphere and zero where the receiver is behind
 //! the source; to a cluster it is the sum over the cluster's representative polygons of each
-//! one's disc form factor with both cosines clamped, scaled to the cluster's area. Visibility
+//! one's disc form factor per unit area with both cosines clamped, times the area it stands for
+//! (representatives are drawn by area, [`super::tree`]). Visibility
 //! is a few rays from the receiver's points to points of the source (Haines & Wallace's
 //! shafts are future work), never through the receiver's or the source's own polygon; a link
 //! keeps the share seen by a second, independent draw of them, since the first decided whether
-//! to refine it.
+//! to refine it. Those rays also record which of the source's grandchildren they reached, and
+//! the gather weighs the source's radiosity by them ([`Link::children`]).
 
 use glam::DVec3;
 use radray_accel::Accel;
@@ -31,7 +33,7 @@ use crate::quadrature::element_seed;
 /// One link: light from `source` received at `receiver` (a surface node) as `factor` times the
 /// source's radiosity; `visibility` is the share of its rays that got through and `spread` how
 /// much the unoccluded factor varies over the receiver (both kept for later refinement
-/// rounds). 20 bytes.
+/// rounds), and `children` where the visible part of the source lies. 28 bytes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Link {
     pub receiver: u32,
@@ -39,6 +41,20 @@ pub struct Link {
     pub factor: f32,
     pub visibility: f32,
     pub spread: f32,
+    /// Where the visible part of the source lies: the kernel-weighted rays that got through,
+    /// binned by the source's grandchild they reached (child x 4 + grandchild: a surface's
+    /// quadrants of quadrants, a cluster's two children's children), 4 bits a bin scaled so the
+    /// largest is 15; all zero where no ray got through. The gather weighs the grandchildren's
+    /// radiosity by them, since the part of a source a receiver sees is not its mean: the
+    /// floor under a desk is hidden from the wall and from the lights alike.
+    pub children: [u8; 8],
+}
+
+impl Link {
+    /// The visible share (0 to 15) that fell in bin `k` of the source (see `children`).
+    pub fn share(&self, k: usize) -> u8 {
+        (self.children[k / 2] >> (4 * (k % 2))) & 15
+    }
 }
 
 /// Fixed inputs of refinement.
@@ -70,6 +86,8 @@ pub(crate) fn luminance(v: DVec3) -> f64 {
 struct Transfer {
     open: f64,
     seen: f64,
+    /// The visible kernel weight per bin of the source (see [`Link::children`]).
+    children: [f64; 16],
     /// The largest minus the smallest factor at the receiver's quadrature points.
     spread: f64,
 }
@@ -159,9 +177,10 @@ impl Refiner<'_> {
             // it was fine enough: those were read to stop refining where they saw no occluder,
             // and refining further where they saw one, so the links they leave err high where
             // they stopped and would not average out (+1.7% on the furnished furnace).
-            let seen = self.transfer(tree, mesh, p, q, Some(1), Some(&t)).seen;
+            let kept = self.transfer(tree, mesh, p, q, Some(1), Some(&t));
+            let seen = kept.seen;
             if seen > 0.0 {
-                out.push(Link { receiver: p, source: q, factor: seen as f32, visibility: (seen / t.open) as f32, spread: t.spread as f32 });
+                out.push(Link { receiver: p, source: q, factor: seen as f32, visibility: (seen / t.open) as f32, spread: t.spread as f32, children: quantize(kept.children) });
             }
         }
     }
@@ -219,7 +238,6 @@ impl Refiner<'_> {
         let at = |a: f64, c: f64| ppoly.point(u0 + a * (u1 - u0), v0 + c * (v1 - v0));
         let q_poly = (!qn.is_cluster()).then(|| tree.polygon(mesh, q));
         let members = &tree.samples[q as usize];
-        let member_area: f64 = members.iter().map(|&m| tree.nodes[m as usize].area).sum();
         // The factor at receiver point x, with each representative's share (clusters).
         let factor_at = |x: DVec3, shares: &mut [f64; 16]| -> f64 {
             match &q_poly {
@@ -232,16 +250,16 @@ impl Refiner<'_> {
                 }
                 None => {
                     let mut total = 0.0;
-                    for (k, &m) in members.iter().enumerate() {
+                    for (k, &(m, stands_for)) in members.iter().enumerate() {
                         let mn = &tree.nodes[m as usize];
                         let d = mn.centre - x;
                         let r2 = d.length_squared();
                         let (cx, cy) = (pn.normal.dot(d), -mn.normal.dot(d));
-                        let share = if cx > 0.0 && cy > 0.0 && r2 > 0.0 { mn.area * cx * cy / (r2 * (std::f64::consts::PI * r2 + mn.area)) } else { 0.0 };
+                        let share = if cx > 0.0 && cy > 0.0 && r2 > 0.0 { stands_for * cx * cy / (r2 * (std::f64::consts::PI * r2 + mn.area)) } else { 0.0 };
                         shares[k] = share;
                         total += share;
                     }
-                    total * qn.area / member_area.max(1e-300)
+                    total
                 }
             }
         };
@@ -265,13 +283,13 @@ impl Refiner<'_> {
                     }
                 }
                 if open <= 0.0 {
-                    return Transfer { open: 0.0, seen: 0.0, spread: 0.0 };
+                    return Transfer { open: 0.0, seen: 0.0, spread: 0.0, children: [0.0; 16] };
                 }
                 (open, hi - lo)
             }
         };
         let Some(draw) = draw else {
-            return Transfer { open, seen: open, spread };
+            return Transfer { open, seen: open, spread, children: [0.0; 16] };
         };
         // Visibility: rays from jittered receiver points to points of the source, weighted by
         // the factor at their origin.
@@ -280,11 +298,13 @@ impl Refiner<'_> {
         let eps = mesh.diagonal * 1e-6;
         let own = ppoly.triangles;
         let (mut weight, mut through) = (0.0, 0.0);
+        let mut children = [0.0f64; 16];
         for j in 0..n {
             for i in 0..n {
                 let x = at((i as f64 + rng.next_f64()) / n as f64, (j as f64 + rng.next_f64()) / n as f64);
                 let f = factor_at(x, &mut shares);
                 let (u, w) = (rng.next_f64(), rng.next_f64());
+                let mut chosen_rep = NONE;
                 let target_element = match &q_poly {
                     Some(_) => qn.element,
                     None => {
@@ -302,7 +322,8 @@ impl Refiner<'_> {
                             }
                             pick -= s;
                         }
-                        tree.nodes[members[chosen] as usize].element
+                        chosen_rep = members[chosen].0;
+                        tree.nodes[members[chosen].0 as usize].element
                     }
                 };
                 if f <= 0.0 {
@@ -331,12 +352,26 @@ impl Refiner<'_> {
                 weight += k;
                 if !self.accel.occluded(from.as_vec3(), to.as_vec3(), |t| !own.contains(&t) && !theirs.contains(&t)) {
                     through += k;
+                    children[tree.grandchild_bin(q, chosen_rep, u, w)] += k;
                 }
             }
         }
         let visible = if weight > 0.0 { through / weight } else { 1.0 };
-        Transfer { open, seen: open * visible, spread }
+        Transfer { open, seen: open * visible, spread, children }
     }
+}
+
+/// The bins' weights in 4 bits each, scaled so the largest is 15 (see [`Link::children`]).
+fn quantize(c: [f64; 16]) -> [u8; 8] {
+    let top = c.iter().copied().fold(0.0, f64::max);
+    let mut out = [0u8; 8];
+    if top <= 0.0 {
+        return out;
+    }
+    for (k, v) in c.iter().enumerate() {
+        out[k / 2] |= ((v / top * 15.0).round() as u8) << (4 * (k % 2));
+    }
+    out
 }
 
 /// A partly occluded link is refined until the power it may carry wrongly is below this share

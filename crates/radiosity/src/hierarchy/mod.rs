@@ -260,9 +260,35 @@ impl Hierarchy {
             .into_par_iter()
             .map(|n| {
                 let (s, e) = self.ranges[n];
-                self.links[s as usize..e as usize].iter().map(|l| b[l.source as usize] * l.factor as f64).sum()
+                self.links[s as usize..e as usize].iter().map(|l| self.seen_radiosity(l, b) * l.factor as f64).sum()
             })
             .collect()
+    }
+
+    /// The radiosity link `l` carries: its source's children's, weighted by how its visible
+    /// rays fell over them, where the source has children; else the source's own.
+    fn seen_radiosity(&self, l: &Link, b: &[DVec3]) -> DVec3 {
+        let q = &self.tree.nodes[l.source as usize];
+        let (mut sum, mut w) = (DVec3::ZERO, 0.0);
+        for (k1, &c1) in q.children().iter().enumerate() {
+            let shares: [u8; 4] = std::array::from_fn(|k2| l.share(4 * k1 + k2));
+            let n1 = &self.tree.nodes[c1 as usize];
+            if n1.child_count > 0 {
+                for (k2, &c2) in n1.children().iter().enumerate() {
+                    sum += b[c2 as usize] * shares[k2] as f64;
+                    w += shares[k2] as f64;
+                }
+            } else {
+                let share: f64 = shares.iter().map(|&v| v as f64).sum();
+                sum += b[c1 as usize] * share;
+                w += share;
+            }
+        }
+        if w > 0.0 {
+            sum / w
+        } else {
+            b[l.source as usize]
+        }
     }
 
     /// Irradiance per leaf straight from the emitters over the final links: emission pulled up

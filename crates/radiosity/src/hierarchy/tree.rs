@@ -53,8 +53,9 @@ impl Node {
 pub(crate) struct Tree {
     pub nodes: Vec<Node>,
     pub root: u32,
-    /// Per node: for clusters, representative surface roots; empty for surfaces.
-    pub samples: Vec<Vec<u32>>,
+    /// Per node: for clusters, representative surface roots, each with the area (m^2) it stands
+    /// for; empty for surfaces.
+    pub samples: Vec<Vec<(u32, f64)>>,
     /// Per element id: its node, or [`NONE`].
     pub node_of_element: Vec<u32>,
     /// The smallest edge a surface node may be split to (m).
@@ -154,21 +155,44 @@ impl Tree {
         for &c in children {
             self.nodes[c as usize].parent = id;
         }
-        // Representatives: surface roots at even steps of the cluster's area.
-        let mut members = Vec::new();
-        for &c in children {
-            if self.nodes[c as usize].is_cluster() {
-                members.extend(self.samples[c as usize].iter().copied());
+        self.samples.push(Vec::new());
+        self.choose_representatives(id);
+        id
+    }
+
+    /// Chooses cluster `c`'s representatives from its children's (a surface child stands for
+    /// itself) by systematic sampling over the area each stands for, so each stands for an
+    /// equal share of the cluster's area (a large polygon drawn twice, for two). Drawn by count
+    /// instead, a cluster of a thousand books and a wall is seen through books alone, scaled to
+    /// the wall's area too: a book's spine across the room got 0.37 of its form factor from
+    /// the far shelf.
+    fn choose_representatives(&mut self, c: u32) {
+        let mut members: Vec<(u32, f64)> = Vec::new();
+        for &k in self.nodes[c as usize].children() {
+            if self.nodes[k as usize].is_cluster() {
+                members.extend(self.samples[k as usize].iter().copied());
             } else {
-                members.push(c);
+                members.push((k, self.nodes[k as usize].area));
             }
         }
         if members.len() > SAMPLES_PER_CLUSTER {
-            let step = members.len() as f64 / SAMPLES_PER_CLUSTER as f64;
-            members = (0..SAMPLES_PER_CLUSTER).map(|k| members[((k as f64 + 0.5) * step) as usize]).collect();
+            let total: f64 = members.iter().map(|m| m.1).sum();
+            let share = total / SAMPLES_PER_CLUSTER as f64;
+            let mut chosen: Vec<(u32, f64)> = Vec::with_capacity(SAMPLES_PER_CLUSTER);
+            let (mut below, mut next) = (0.0, 0);
+            for (m, w) in members {
+                below += w;
+                while next < SAMPLES_PER_CLUSTER && (next as f64 + 0.5) * share < below {
+                    match chosen.last_mut() {
+                        Some(last) if last.0 == m => last.1 += share,
+                        _ => chosen.push((m, share)),
+                    }
+                    next += 1;
+                }
+            }
+            members = chosen;
         }
-        self.samples.push(members);
-        id
+        self.samples[c as usize] = members;
     }
 
     /// Measures each polygon's exposure ([`Node::exposed`]): `rays` x `rays` cosine-distributed
@@ -236,6 +260,33 @@ impl Tree {
             p if self.nodes[p as usize].is_cluster() => node.exposed.max(1e-3 * node.area),
             _ => node.area,
         }
+    }
+
+    /// Which child of cluster `c` holds node `n` (one of its descendants).
+    pub fn child_toward(&self, c: u32, mut n: u32) -> usize {
+        while n != NONE {
+            let p = self.nodes[n as usize].parent;
+            if p == c {
+                return self.nodes[c as usize].children().iter().position(|&k| k == n).unwrap_or(0);
+            }
+            n = p;
+        }
+        0
+    }
+
+    /// The bin (child x 4 + grandchild) of source `q` that a visibility ray's target falls in:
+    /// the point at `(u, w)` of a surface source's element, or of representative `rep` of a
+    /// cluster.
+    pub fn grandchild_bin(&self, q: u32, rep: u32, u: f64, w: f64) -> usize {
+        let quadrant = |u: f64, w: f64| (u >= 0.5) as usize + 2 * (w >= 0.5) as usize;
+        if !self.nodes[q as usize].is_cluster() {
+            let (u2, w2) = ((2.0 * u).fract(), (2.0 * w).fract());
+            return 4 * quadrant(u, w) + quadrant(u2, w2);
+        }
+        let k1 = self.child_toward(q, rep);
+        let c1 = self.nodes[q as usize].children[k1];
+        let k2 = if c1 == rep { quadrant(u, w) } else if self.nodes[c1 as usize].is_cluster() { self.child_toward(c1, rep) } else { 0 };
+        4 * k1 + k2
     }
 
     /// Whether surface node `n` may be split further.
