@@ -4,8 +4,8 @@
 //! visibility folded in. A link is refined while the power it may carry wrongly, rho_p B_q A_p
 //! times how much F varies over the receiver (BF refinement that looks at the transfer's
 //! variation, not only its size), is above the threshold, or while it is partly occluded and
-//! above a sixteenth of it ([`PARTIAL_SHARE`]): shadow edges are resolved, smooth and dim
-//! transfers stay coarse. A receiver whose links together err too much is split too
+//! above a sixteenth of it ([`PARTIAL_SHARE`]), or while its source is a cluster whose bounding
+//! sphere holds the receiver: shadow edges are resolved, smooth and dim transfers stay coarse. A receiver whose links together err too much is split too
 //! (`Hierarchy::refine_receivers`).
 //!
 //! Transfers respect orientation, so coarse links cannot carry light to a face from behind it:
@@ -143,7 +143,13 @@ impl Refiner<'_> {
                 Some(t) if error > PARTIAL_SHARE * self.epsilon && error <= self.epsilon => self.transfer(tree, mesh, p, q, Some(0), Some(t)).seen < open * (1.0 - 1e-9),
                 _ => false,
             };
-            let mut refine = contains || error > self.epsilon || (partial && error > PARTIAL_SHARE * self.epsilon);
+            // A cluster is no source for a receiver within its bounding sphere, however little
+            // the link carries: a few representatives' disc factors cannot stand for polygons
+            // on every side of the receiver and at every distance from it. Small receivers
+            // (books, a chair's parts) carry little each and stayed linked to whole rooms,
+            // their light 30 to 50% low.
+            let inside = qn.is_cluster() && (qn.centre - pn.centre).length() - pn.radius < qn.radius;
+            let mut refine = contains || inside || error > self.epsilon || (partial && error > PARTIAL_SHARE * self.epsilon);
             if refine && !contains && self.over_budget(tree, mesh, out.len() + stack.len()) {
                 // (An upper bound: the factor unoccluded.)
                 self.stop(t.as_ref().map_or(0.0, |t| luminance(pn.reflectance) * source_b * t.open * pn.area));
