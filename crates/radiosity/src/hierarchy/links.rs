@@ -23,6 +23,7 @@
 use glam::DVec3;
 use radray_accel::Accel;
 use radray_optics::Rng;
+use rayon::prelude::*;
 use radray_scene::Scene;
 
 use super::tree::{Tree, NONE};
@@ -96,99 +97,71 @@ impl Refiner<'_> {
     /// Refines the interaction of receiver `p` with source `q` (either may be a cluster) into
     /// links, appended to `out`; splits nodes (and the mesh's elements, recorded in `splits`)
     /// as needed. `b` is the radiosity per node known so far (empty before the first solve).
+    ///
+    /// Breadth first, so that where the memory budget stops refinement every part of the scene
+    /// has been refined about as far; a whole level (a wave) of pairs is decided in parallel
+    /// against the tree as it stands ([`Probe::decide`] reads nothing a split changes), then
+    /// applied in order, so the links and splits are those of one pair at a time, at any
+    /// thread count.
     #[allow(clippy::too_many_arguments)] // the tree and mesh it grows, and the two outputs
     pub fn refine(&self, tree: &mut Tree, mesh: &mut Mesh, p: u32, q: u32, b: &[DVec3], splits: &mut Vec<u32>, out: &mut Vec<Link>) {
-        // Breadth first, so that where the memory budget stops refinement every part of the
-        // scene has been refined about as far.
-        let mut stack = std::collections::VecDeque::from([(p, q)]);
-        while let Some((p, q)) = stack.pop_front() {
-            let (pn, qn) = (&tree.nodes[p as usize], &tree.nodes[q as usize]);
-            // Receivers are elements: a cluster receiving is split into its children.
-            if pn.is_cluster() {
-                for &c in pn.children() {
-                    stack.push_back((c, q));
-                }
-                continue;
-            }
-            if p == q || (!qn.is_cluster() && mesh.elements[qn.element as usize].polygon == mesh.elements[pn.element as usize].polygon) {
-                continue;
-            }
-            // Wholly behind the receiver, or the receiver wholly behind a surface source.
-            if pn.normal.dot(qn.centre - pn.centre) < -qn.radius - 1e-12 * mesh.diagonal {
-                continue;
-            }
-            if !qn.is_cluster() && qn.normal.dot(pn.centre - qn.centre) < -pn.radius - 1e-12 * mesh.diagonal {
-                continue;
-            }
-            let contains = qn.is_cluster() && is_ancestor(tree, q, p);
-            // The unoccluded factor first: rays are drawn only where they decide something.
-            let t = if contains { None } else { Some(self.transfer(tree, mesh, p, q, None, None)) };
-            let open = t.as_ref().map_or(f64::INFINITY, |t| t.open);
-            if open <= 0.0 && !qn.is_cluster() {
-                continue;
-            }
-            let source_b = b.get(q as usize).map_or(0.0, |v| luminance(*v)).max(luminance(qn.emission)).max(self.ambient);
-            // A cluster's factor is estimated from a few representatives, which can miss the
-            // part of a large polygon in front of the receiver: its error is bounded by the
-            // cluster's bounding sphere instead, so a cluster is linked only where it is small
-            // as seen from the receiver.
-            let spread = t.as_ref().map_or(f64::INFINITY, |t| t.spread);
-            let error = link_error(pn, qn, source_b, open, spread);
-            // Partly occluded, or seemingly wholly: a few rays that all hit an occluder do not
-            // prove the source hidden, and dropping such links would darken what is seen
-            // through gaps, so both are refined while they matter.
-            // Above the threshold the link is refined and below its partial share it is kept,
-            // whatever is occluded: the first draw of rays is needed only in between.
-            let partial = match &t {
-                Some(t) if error > PARTIAL_SHARE * self.epsilon && error <= self.epsilon => self.transfer(tree, mesh, p, q, Some(0), Some(t)).seen < open * (1.0 - 1e-9),
-                _ => false,
-            };
-            // A cluster is no source for a receiver within its bounding sphere, however little
-            // the link carries: a few representatives' disc factors cannot stand for polygons
-            // on every side of the receiver and at every distance from it. Small receivers
-            // (books, a chair's parts) carry little each and stayed linked to whole rooms,
-            // their light 30 to 50% low.
-            let inside = qn.is_cluster() && (qn.centre - pn.centre).length() - pn.radius < qn.radius;
-            let mut refine = contains || inside || error > self.epsilon || (partial && error > PARTIAL_SHARE * self.epsilon);
-            if refine && !contains && self.over_budget(tree, mesh, out.len() + stack.len()) {
-                // (An upper bound: the factor unoccluded.)
-                self.stop(t.as_ref().map_or(0.0, |t| luminance(pn.reflectance) * source_b * t.open * pn.area));
-                if self.abandon_at_budget {
-                    return;
-                }
-                refine = false;
-            }
-            if refine {
-                match choose_split(tree, mesh, p, q, contains) {
-                    Split::Source => {
-                        for c in split_source(tree, mesh, self.scene, q, splits) {
-                            stack.push_back((p, c));
+        let probe = self.probe();
+        let mut wave = vec![(p, q)];
+        while !wave.is_empty() {
+            let mut next = Vec::new();
+            // Decided a chunk at a time, so the decisions held stay small whatever the wave.
+            for start in (0..wave.len()).step_by(WAVE_CHUNK) {
+                let chunk = &wave[start..wave.len().min(start + WAVE_CHUNK)];
+                let steps: Vec<Step> = {
+                    let (tree, mesh) = (&*tree, &*mesh);
+                    chunk.par_iter().map(|&(p, q)| probe.decide(tree, mesh, p, q, b)).collect()
+                };
+                for (k, (&(p, q), step)) in chunk.iter().zip(steps).enumerate() {
+                    let i = start + k;
+                    let Step::Link { transfer, mut refine, contains, split, bound, kept } = step else {
+                        if let Step::ReceiverCluster = step {
+                            next.extend(tree.nodes[p as usize].children().iter().map(|&c| (c, q)));
                         }
                         continue;
-                    }
-                    Split::Receiver => {
-                        for c in tree.split(mesh, self.scene, p, splits) {
-                            stack.push_back((c, q));
+                    };
+                    // The pairs still to be decided count against the budget as links.
+                    if refine && !contains && self.over_budget(tree, mesh, out.len() + wave.len() - i - 1 + next.len()) {
+                        self.stop(bound);
+                        if self.abandon_at_budget {
+                            return;
                         }
+                        refine = false;
+                    }
+                    if refine {
+                        match split {
+                            Split::Source => {
+                                next.extend(split_source(tree, mesh, self.scene, q, splits).into_iter().map(|c| (p, c)));
+                                continue;
+                            }
+                            Split::Receiver => {
+                                next.extend(tree.split(mesh, self.scene, p, splits).into_iter().map(|c| (c, q)));
+                                continue;
+                            }
+                            Split::Neither => {}
+                        }
+                    }
+                    let Some(t) = transfer else { continue };
+                    if t.open <= 0.0 {
                         continue;
                     }
-                    Split::Neither => {}
+                    let kept = kept.unwrap_or_else(|| probe.transfer(tree, mesh, p, q, Some(1), Some(&t)));
+                    if kept.seen > 0.0 {
+                        out.push(Link { receiver: p, source: q, factor: kept.seen as f32, visibility: (kept.seen / t.open) as f32, spread: t.spread as f32, children: quantize(kept.children) });
+                    }
                 }
             }
-            let Some(t) = t else { continue };
-            if t.open <= 0.0 {
-                continue;
-            }
-            // What the link keeps is measured by rays of their own, not the ones that decided
-            // it was fine enough: those were read to stop refining where they saw no occluder,
-            // and refining further where they saw one, so the links they leave err high where
-            // they stopped and would not average out (+1.7% on the furnished furnace).
-            let kept = self.transfer(tree, mesh, p, q, Some(1), Some(&t));
-            let seen = kept.seen;
-            if seen > 0.0 {
-                out.push(Link { receiver: p, source: q, factor: seen as f32, visibility: (seen / t.open) as f32, spread: t.spread as f32, children: quantize(kept.children) });
-            }
+            wave = next;
         }
+    }
+
+    /// What deciding a pair reads.
+    fn probe(&self) -> Probe<'_> {
+        Probe { accel: self.accel, epsilon: self.epsilon, ambient: self.ambient, rays: self.rays }
     }
 
     /// Whether the hierarchy with `pending` links more than those kept elsewhere would pass
@@ -228,6 +201,95 @@ impl Refiner<'_> {
         let error = link_error(pn, qn, source_b, open, l.spread as f64);
         let partial = l.visibility < 1.0;
         (error > self.epsilon || (partial && error > PARTIAL_SHARE * self.epsilon)) && (tree.splittable(mesh, l.receiver) || tree.splittable(mesh, l.source))
+    }
+
+}
+
+/// Pairs of a wave decided together (see [`Refiner::refine`]).
+const WAVE_CHUNK: usize = 4096;
+
+/// What refinement reads to decide a pair: shared by the threads deciding a wave.
+#[derive(Clone, Copy)]
+struct Probe<'a> {
+    accel: &'a Accel,
+    epsilon: f64,
+    ambient: f64,
+    rays: u32,
+}
+
+/// What refinement decided for one pair, against the tree as it stood.
+#[allow(clippy::large_enum_variant)] // held a chunk at a time; boxing would allocate per pair
+enum Step {
+    /// Nothing to link.
+    Skip,
+    /// A cluster receiving: its children receive instead.
+    ReceiverCluster,
+    /// Refined by `split` if `refine` (unless the memory budget stops it, when the link carries
+    /// at most `bound`), else linked by `kept`'s rays (drawn already where the pair was not
+    /// to be refined).
+    Link { transfer: Option<Transfer>, refine: bool, contains: bool, split: Split, bound: f64, kept: Option<Transfer> },
+}
+
+impl Probe<'_> {
+    /// Decides pair `p` <- `q`, reading the tree and mesh only.
+    fn decide(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, b: &[DVec3]) -> Step {
+        let (pn, qn) = (&tree.nodes[p as usize], &tree.nodes[q as usize]);
+        // Receivers are elements: a cluster receiving is split into its children.
+        if pn.is_cluster() {
+            return Step::ReceiverCluster;
+        }
+        if p == q || (!qn.is_cluster() && mesh.elements[qn.element as usize].polygon == mesh.elements[pn.element as usize].polygon) {
+            return Step::Skip;
+        }
+        // Wholly behind the receiver, or the receiver wholly behind a surface source.
+        if pn.normal.dot(qn.centre - pn.centre) < -qn.radius - 1e-12 * mesh.diagonal {
+            return Step::Skip;
+        }
+        if !qn.is_cluster() && qn.normal.dot(pn.centre - qn.centre) < -pn.radius - 1e-12 * mesh.diagonal {
+            return Step::Skip;
+        }
+        let contains = qn.is_cluster() && is_ancestor(tree, q, p);
+        // The unoccluded factor first: rays are drawn only where they decide something.
+        let t = if contains { None } else { Some(self.transfer(tree, mesh, p, q, None, None)) };
+        let open = t.as_ref().map_or(f64::INFINITY, |t| t.open);
+        if open <= 0.0 && !qn.is_cluster() {
+            return Step::Skip;
+        }
+        let source_b = b.get(q as usize).map_or(0.0, |v| luminance(*v)).max(luminance(qn.emission)).max(self.ambient);
+        // A cluster's factor is estimated from a few representatives, which can miss the
+        // part of a large polygon in front of the receiver: its error is bounded by the
+        // cluster's bounding sphere instead, so a cluster is linked only where it is small
+        // as seen from the receiver.
+        let spread = t.as_ref().map_or(f64::INFINITY, |t| t.spread);
+        let error = link_error(pn, qn, source_b, open, spread);
+        // Partly occluded, or seemingly wholly: a few rays that all hit an occluder do not
+        // prove the source hidden, and dropping such links would darken what is seen
+        // through gaps, so both are refined while they matter.
+        // Above the threshold the link is refined and below its partial share it is kept,
+        // whatever is occluded: the first draw of rays is needed only in between.
+        let partial = match &t {
+            Some(t) if error > PARTIAL_SHARE * self.epsilon && error <= self.epsilon => self.transfer(tree, mesh, p, q, Some(0), Some(t)).seen < open * (1.0 - 1e-9),
+            _ => false,
+        };
+        // A cluster is no source for a receiver within its bounding sphere, however little
+        // the link carries: a few representatives' disc factors cannot stand for polygons
+        // on every side of the receiver and at every distance from it. Small receivers
+        // (books, a chair's parts) carry little each and stayed linked to whole rooms,
+        // their light 30 to 50% low.
+        let inside = qn.is_cluster() && (qn.centre - pn.centre).length() - pn.radius < qn.radius;
+        let refine = contains || inside || error > self.epsilon || (partial && error > PARTIAL_SHARE * self.epsilon);
+        let split = if refine { choose_split(tree, mesh, p, q, contains) } else { Split::Neither };
+        // (An upper bound: the factor unoccluded.)
+        let bound = t.as_ref().map_or(0.0, |t| luminance(pn.reflectance) * source_b * t.open * pn.area);
+        // What the link keeps is measured by rays of their own, not the ones that decided
+        // it was fine enough: those were read to stop refining where they saw no occluder,
+        // and refining further where they saw one, so the links they leave err high where
+        // they stopped and would not average out (+1.7% on the furnished furnace).
+        let kept = match &t {
+            Some(t) if t.open > 0.0 && matches!(split, Split::Neither) => Some(self.transfer(tree, mesh, p, q, Some(1), Some(t))),
+            _ => None,
+        };
+        Step::Link { transfer: t, refine, contains, split, bound, kept }
     }
 
     /// The form factor from surface node `p` to node `q`, unoccluded and seen. The unoccluded
@@ -395,6 +457,7 @@ const PARTIAL_SHARE: f64 = 1.0 / 16.0;
 const SOURCE_RATIO: f64 = 2.0;
 
 /// Which node of a link to refine.
+#[derive(Clone, Copy)]
 pub(crate) enum Split {
     Receiver,
     Source,
