@@ -1,22 +1,60 @@
-//! A progress bar on standard error for long phases (hidden when it is not a terminal).
+//! Progress of long phases on standard error: a bar on a terminal; where stderr is not a
+//! terminal (a log file, a batch scheduler's output), a line every few seconds with the phase,
+//! the share done, the time elapsed and an estimate of what is left.
 
 use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
 use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// Lines in a log are this far apart at least (`RADRAY_LOG_INTERVAL`, seconds, sets it).
+fn log_interval() -> Duration {
+    std::env::var("RADRAY_LOG_INTERVAL").ok().and_then(|v| v.parse::<f64>().ok()).filter(|s| s.is_finite() && *s >= 0.0).map_or(Duration::from_secs(5), Duration::from_secs_f64)
+}
 
 pub struct Bar {
     bar: Mutex<Option<ProgressBar>>,
+    log: Mutex<Option<LogLine>>,
     quiet: bool,
+    terminal: bool,
+}
+
+/// The phase under way, as the log reports it.
+struct LogLine {
+    phase: String,
+    total: u64,
+    done: u64,
+    started: Instant,
+    last: Instant,
+    interval: Duration,
+}
+
+impl LogLine {
+    /// Whether a line is due, and marks it written.
+    fn due(&mut self) -> bool {
+        let now = Instant::now();
+        let due = now - self.last >= self.interval;
+        if due {
+            self.last = now;
+        }
+        due
+    }
 }
 
 impl Bar {
     pub fn new(quiet: bool) -> Bar {
-        Bar { bar: Mutex::new(None), quiet }
+        Bar { bar: Mutex::new(None), log: Mutex::new(None), quiet, terminal: std::io::stderr().is_terminal() }
     }
 }
 
 impl radray_radiosity::Progress for Bar {
     fn start(&self, phase: &str, total: u64) {
         if self.quiet {
+            return;
+        }
+        if !self.terminal {
+            let now = Instant::now();
+            *self.log.lock().unwrap() = Some(LogLine { phase: phase.to_string(), total, done: 0, started: now, last: now, interval: log_interval() });
             return;
         }
         let bar = ProgressBar::new(total);
@@ -29,11 +67,37 @@ impl radray_radiosity::Progress for Bar {
         if let Some(b) = self.bar.lock().unwrap().as_ref() {
             b.inc(n);
         }
+        if let Some(l) = self.log.lock().unwrap().as_mut() {
+            l.done += n;
+            if l.due() && l.total > 0 {
+                let elapsed = l.started.elapsed().as_secs_f64();
+                let share = (l.done as f64 / l.total as f64).min(1.0);
+                let left = if share > 0.0 { elapsed * (1.0 - share) / share } else { f64::NAN };
+                eprintln!("progress: {} {}/{} ({:.0}%), {:.0} s elapsed, about {:.0} s left", l.phase, l.done, l.total, 100.0 * share, elapsed, left);
+            }
+        }
+    }
+
+    fn status(&self, what: &str) {
+        if let Some(b) = self.bar.lock().unwrap().as_ref() {
+            b.set_message(what.to_string());
+        }
+        if let Some(l) = self.log.lock().unwrap().as_mut() {
+            if l.due() {
+                eprintln!("progress: {}: {what}, {:.0} s elapsed", l.phase, l.started.elapsed().as_secs_f64());
+            }
+        }
     }
 
     fn finish(&self) {
         if let Some(b) = self.bar.lock().unwrap().take() {
             b.finish_and_clear();
+        }
+        if let Some(l) = self.log.lock().unwrap().take() {
+            let elapsed = l.started.elapsed();
+            if elapsed >= l.interval {
+                eprintln!("progress: {} done in {:.0} s", l.phase, elapsed.as_secs_f64());
+            }
         }
     }
 }

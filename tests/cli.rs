@@ -246,3 +246,20 @@ fn the_plan_says_which_strategy_solves_and_why() {
     assert_eq!(code, 0);
     assert!(out.contains("strategy: patch and element (46 triangles, under the 5000"), "{out}");
 }
+
+/// Where stderr is not a terminal (a log, a scheduler's output file), long phases print lines
+/// of progress; the hierarchy's links, whose end cannot be foreseen, say how far they have got.
+/// (`RADRAY_LOG_INTERVAL=0` prints at every step, so the test needs no long phase.)
+#[test]
+fn progress_reaches_a_log() {
+    let dir = common::scratch("cli_progress_log");
+    let cornell = common::repo_path("scenes/cornell.glb");
+    let (code, _, err) = run(radray().env("RADRAY_LOG_INTERVAL", "0").args(["render"]).arg(&cornell).args(["--hierarchy", "on", "--width", "32", "-o"]).arg(dir.join("h.exr")));
+    assert_eq!(code, 0, "{err}");
+    assert!(err.lines().any(|l| l.starts_with("progress: links: ") && l.contains(" links, ") && l.contains("pairs to decide")), "{err}");
+    assert!(err.contains("progress: links done in"), "{err}");
+    // Without it, a phase shorter than the interval prints no progress at all.
+    let (code, _, err) = run(radray().args(["render"]).arg(&cornell).args(["--hierarchy", "on", "--width", "32", "-o"]).arg(dir.join("i.exr")));
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("progress:"), "{err}");
+}

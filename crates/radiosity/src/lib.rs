@@ -91,6 +91,8 @@ impl std::error::Error for Error {}
 pub trait Progress: Sync {
     fn start(&self, _phase: &str, _total: u64) {}
     fn advance(&self, _n: u64) {}
+    /// What a phase whose end cannot be foreseen (the hierarchy's links) has done so far.
+    fn status(&self, _what: &str) {}
     fn finish(&self) {}
 }
 

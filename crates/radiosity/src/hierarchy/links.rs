@@ -77,6 +77,8 @@ pub(crate) struct Refiner<'a> {
     pub stopped_power: std::cell::Cell<f64>,
     /// Give up refining at the first link the budget stops (the caller starts again coarser).
     pub abandon_at_budget: bool,
+    /// Told how far refinement has got, a chunk of pairs at a time.
+    pub progress: &'a dyn crate::Progress,
 }
 
 pub(crate) fn luminance(v: DVec3) -> f64 {
@@ -154,6 +156,8 @@ impl Refiner<'_> {
                         out.push(Link { receiver: p, source: q, factor: kept.seen as f32, visibility: (kept.seen / t.open) as f32, spread: t.spread as f32, children: quantize(kept.children) });
                     }
                 }
+                let pending = wave.len() - start - chunk.len() + next.len();
+                self.progress.status(&format!("{} links, {} nodes, {pending} pairs to decide", self.links_elsewhere.get() + out.len(), tree.nodes.len()));
             }
             wave = next;
         }

@@ -134,6 +134,7 @@ impl Hierarchy {
             stopped: std::cell::Cell::new(0),
             stopped_power: std::cell::Cell::new(0.0),
             abandon_at_budget: false,
+            progress: inputs.progress,
         }
     }
 
