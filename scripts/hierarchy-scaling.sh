@@ -22,7 +22,7 @@ mkdir -p "$dir"
 echo "| triangles | strategy | links | leaves | seconds | peak memory |"
 echo "|---|---|---|---|---|---|"
 # rooms_x rooms_z shelves books_per_shelf plants
-for spec in "1 1 0 0 1" "1 1 1 400 1" "3 2 2 480 2" "6 4 2 480 2" "12 8 2 480 4"; do
+for spec in "1 1 0 0 1" "1 1 1 400 1" "3 2 2 480 2" "6 4 2 480 2" "8 6 2 480 3" "12 8 2 480 4"; do
     read -r rx rz shelves books plants <<<"$spec"
     [ $((rx * rz)) -le "$max_rooms" ] || [ "$rx" = 1 ] || [ "$rx" = 3 ] || continue
     scene="$dir/office-$rx-$rz-$shelves-$books-$plants.glb"
