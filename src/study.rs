@@ -20,7 +20,7 @@ pub struct Config {
     pub render: RenderSettings,
 }
 
-/// The presets, then single knobs changed from the medium preset.
+/// The presets, then single knobs changed from the medium preset (the hierarchy among them).
 pub fn configurations() -> Vec<Config> {
     let mut out = Vec::new();
     for q in Quality::ALL {
@@ -49,6 +49,17 @@ pub fn configurations() -> Vec<Config> {
     }
     for n in [1u32, 2, 4] {
         add(format!("spp {}", n * n), &|_, r| r.samples = n);
+    }
+    // Pass one by the hierarchy instead (on a scene it can solve: diffuse only), at its default
+    // link threshold and finer.
+    for t in [None, Some(2e-5), Some(5e-6)] {
+        let name = t.map_or("hierarchy".to_string(), |t| format!("hierarchy link-threshold {t:e}"));
+        add(name, &|s, _| {
+            s.hierarchy.mode = radray_radiosity::HierarchyMode::On;
+            if let Some(t) = t {
+                s.hierarchy.link_threshold = t;
+            }
+        });
     }
     out
 }
@@ -101,8 +112,11 @@ pub fn measure(scene: &Scene, reference: &radray_image::Image, config: &Config) 
     let sum = |img: &radray_image::Image| -> Vec3 { img.pixels.iter().zip(&frame.emitter).filter(|(_, e)| **e).map(|(p, _)| *p).sum() };
     let emitter_error = if frame.emitter.iter().any(|e| *e) { (sum(image) / sum(reference) - Vec3::ONE).abs().max_element() } else { 0.0 };
     let s = &solution.stats;
+    // A configuration asking for the hierarchy on a scene it cannot solve (specular or
+    // translucent surfaces) was solved by patch and element, and says so.
+    let name = if config.settings.hierarchy.mode == radray_radiosity::HierarchyMode::On && s.strategy != "hierarchy" { format!("{} (solved by {})", config.name, s.strategy) } else { config.name.clone() };
     Ok(Measurement {
-        name: config.name.clone(),
+        name,
         seconds_total,
         seconds_bvh,
         seconds_mesh: s.time_mesh_s,
