@@ -5,7 +5,7 @@
 //!
 //! Held to what the hierarchy reaches today, as a guard against regressions: the target
 //! (within 6% on blocks) is not met yet; as in the office, the direct light is right (the final
-//! gather) and the hierarchy's indirect light too dark: 7.8% on blocks, means 4 to 6% low.
+//! gather) and the hierarchy's indirect light too dark: 7.7% on blocks, means 4 to 6% low.
 
 mod common;
 
@@ -23,6 +23,6 @@ fn office_floor_matches_mitsuba_reference_within_todays_hierarchy() {
     let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
     println!("office floor: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links, {} leaves", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links, solution.leaves().len());
     // Measured: 17.5% with means 12 to 16% low (blocks that see the lamps themselves left out).
-    assert!(blocks.relative_rmse_all <= 0.095, "relative RMSE {}", blocks.relative_rmse_all);
-    assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.08, "mean ratio {:?}", blocks.mean_ratio);
+    assert!(blocks.relative_rmse_all <= 0.09, "relative RMSE {}", blocks.relative_rmse_all);
+    assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.075, "mean ratio {:?}", blocks.mean_ratio);
 }

@@ -5,8 +5,8 @@
 //! (within 5% on blocks, means within 2%) is not met yet. With the final gather (what `radray
 //! render` does after a hierarchical solve) the direct light is exact (its layer matches a
 //! direct-only Mitsuba render within 0.03% in the mean), and what is left is in the hierarchy's
-//! indirect light: 5.6% on blocks with the channel means 0.9 to 2.2% low (8.5% without the
-//! final gather).
+//! indirect light: 5.3% on blocks with the channel means within 0.7% (7.3% without the final
+//! gather).
 
 mod common;
 
@@ -30,7 +30,7 @@ fn office_matches_mitsuba_reference_within_todays_hierarchy() {
     println!("office with the final gather: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links);
     println!("office without it: relative RMSE {:.4}, mean ratio {:?}", plain.relative_rmse_all, plain.mean_ratio);
     assert!(blocks.relative_rmse_all < plain.relative_rmse_all, "the final gather must make the office better, not worse");
-    let ok = blocks.relative_rmse_all <= 0.065 && (blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.035;
+    let ok = blocks.relative_rmse_all <= 0.06 && (blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.02;
     if !ok {
         let dir = common::scratch("office_reference_failure");
         radray_image::png::write(&dir.join("radray.png"), &frame.combined, 1.0).unwrap();

@@ -457,8 +457,13 @@ fn quantize(c: [f64; 16]) -> [u8; 8] {
 const PARTIAL_SHARE: f64 = 1.0 / 16.0;
 
 /// An element source is split before the receiver only while it is this many times larger
-/// (by bounding radius): its radiosity varies over it, but its factor needs no help.
-const SOURCE_RATIO: f64 = 2.0;
+/// (by bounding radius): its radiosity varies over it, but its factor needs no help, and a
+/// link's bins ([`Link::children`]) carry the variation over its grandchildren. Measured at 1,
+/// 2, 3, 4, 6 and 8 on the office, the office floor and the Cornell box, 4 was best or near it
+/// on blocks in each, and faster than 2. The office's channel means rise with it (0.96 at 1,
+/// 0.98 at 2, 1.00 at 4, 1.01 at 6), so whatever makes finer source splits darker is not
+/// understood yet.
+const SOURCE_RATIO: f64 = 4.0;
 
 /// Which node of a link to refine.
 #[derive(Clone, Copy)]
