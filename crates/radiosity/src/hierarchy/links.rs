@@ -461,8 +461,10 @@ const PARTIAL_SHARE: f64 = 1.0 / 16.0;
 /// link's bins ([`Link::children`]) carry the variation over its grandchildren. Measured at 1,
 /// 2, 3, 4, 6 and 8 on the office, the office floor and the Cornell box, 4 was best or near it
 /// on blocks in each, and faster than 2. The office's channel means rise with it (0.96 at 1,
-/// 0.98 at 2, 1.00 at 4, 1.01 at 6), so whatever makes finer source splits darker is not
-/// understood yet.
+/// 0.98 at 2, 1.00 at 4, 1.01 at 6), and gathering one bounce by rays from the solution itself
+/// says the links at 4 carry 1.6% (walls) to 2.5% (floor) more than the rays find, where at 1
+/// they are within 1%: so 4 matches the references partly by making up for a deficit that lies
+/// outside the links (at 1 the gather is right and the image still 4% dark), not yet found.
 const SOURCE_RATIO: f64 = 4.0;
 
 /// Which node of a link to refine.
