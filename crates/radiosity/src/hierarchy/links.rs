@@ -5,8 +5,8 @@
 //! times how much F varies over the receiver (BF refinement that looks at the transfer's
 //! variation, not only its size), is above the threshold, or while it is partly occluded and
 //! above a sixteenth of it ([`PARTIAL_SHARE`]), or while its source is a cluster whose bounding
-//! sphere holds the receiver: shadow edges are resolved, smooth and dim transfers stay coarse. A receiver whose links together err too much is split too
-//! (`Hierarchy::refine_receivers`).
+//! sphere holds the receiver: shadow edges are resolved, smooth and dim transfers stay coarse.
+//! A receiver whose links together err too much is split too (`Hierarchy::refine_receivers`).
 //!
 //! Transfers respect orientation, so coarse links cannot carry light to a face from behind it:
 //! an element's form factor to an element is Lambert's contour integral at a few points of the
@@ -61,13 +61,8 @@ impl Link {
 /// Fixed inputs of refinement.
 pub(crate) struct Refiner<'a> {
     pub scene: &'a Scene,
-    pub accel: &'a Accel,
-    /// Power a link may carry wrongly (W, luminance).
-    pub epsilon: f64,
-    /// Radiosity assumed for sources not yet solved: the room's ambient estimate.
-    pub ambient: f64,
-    /// Visibility rays per link (a square).
-    pub rays: u32,
+    /// What deciding a pair reads (the threshold among it).
+    pub probe: Probe<'a>,
     /// The memory budget (bytes), with the links kept outside the refinement under way.
     pub budget: Option<u64>,
     pub links_elsewhere: std::cell::Cell<usize>,
@@ -107,7 +102,7 @@ impl Refiner<'_> {
     /// thread count.
     #[allow(clippy::too_many_arguments)] // the tree and mesh it grows, and the two outputs
     pub fn refine(&self, tree: &mut Tree, mesh: &mut Mesh, p: u32, q: u32, b: &[DVec3], splits: &mut Vec<u32>, out: &mut Vec<Link>) {
-        let probe = self.probe();
+        let probe = self.probe;
         let mut wave = vec![(p, q)];
         while !wave.is_empty() {
             let mut next = Vec::new();
@@ -163,11 +158,6 @@ impl Refiner<'_> {
         }
     }
 
-    /// What deciding a pair reads.
-    fn probe(&self) -> Probe<'_> {
-        Probe { accel: self.accel, epsilon: self.epsilon, ambient: self.ambient, rays: self.rays }
-    }
-
     /// Whether the hierarchy with `pending` links more than those kept elsewhere would pass
     /// the memory budget with one split more (four nodes, elements and links).
     pub fn over_budget(&self, tree: &Tree, mesh: &Mesh, pending: usize) -> bool {
@@ -184,7 +174,7 @@ impl Refiner<'_> {
     /// `b` (empty: emission and the ambient estimate).
     pub fn carried(&self, tree: &Tree, l: &Link, b: &[DVec3]) -> f64 {
         let (pn, qn) = (&tree.nodes[l.receiver as usize], &tree.nodes[l.source as usize]);
-        let source_b = b.get(l.source as usize).map_or(self.ambient, |v| luminance(*v)).max(luminance(qn.emission));
+        let source_b = b.get(l.source as usize).map_or(self.probe.ambient, |v| luminance(*v)).max(luminance(qn.emission));
         luminance(pn.reflectance) * source_b * l.factor as f64 * pn.area
     }
 
@@ -192,7 +182,7 @@ impl Refiner<'_> {
     /// and the ambient estimate).
     pub fn link_error(&self, tree: &Tree, l: &Link, b: &[DVec3]) -> f64 {
         let (pn, qn) = (&tree.nodes[l.receiver as usize], &tree.nodes[l.source as usize]);
-        let source_b = b.get(l.source as usize).map_or(self.ambient, |v| luminance(*v)).max(luminance(qn.emission));
+        let source_b = b.get(l.source as usize).map_or(self.probe.ambient, |v| luminance(*v)).max(luminance(qn.emission));
         let open = l.factor as f64 / (l.visibility as f64).max(1e-6);
         link_error(pn, qn, source_b, open, l.spread as f64)
     }
@@ -204,7 +194,8 @@ impl Refiner<'_> {
         let open = l.factor as f64 / (l.visibility as f64).max(1e-6);
         let error = link_error(pn, qn, source_b, open, l.spread as f64);
         let partial = l.visibility < 1.0;
-        (error > self.epsilon || (partial && error > PARTIAL_SHARE * self.epsilon)) && (tree.splittable(mesh, l.receiver) || tree.splittable(mesh, l.source))
+        let epsilon = self.probe.epsilon;
+        (error > epsilon || (partial && error > PARTIAL_SHARE * epsilon)) && (tree.splittable(mesh, l.receiver) || tree.splittable(mesh, l.source))
     }
 
 }
@@ -214,11 +205,14 @@ const WAVE_CHUNK: usize = 4096;
 
 /// What refinement reads to decide a pair: shared by the threads deciding a wave.
 #[derive(Clone, Copy)]
-struct Probe<'a> {
-    accel: &'a Accel,
-    epsilon: f64,
-    ambient: f64,
-    rays: u32,
+pub(crate) struct Probe<'a> {
+    pub accel: &'a Accel,
+    /// Power a link may carry wrongly (W, luminance).
+    pub epsilon: f64,
+    /// Radiosity assumed for sources not yet solved: the room's ambient estimate.
+    pub ambient: f64,
+    /// Visibility rays per link (a square).
+    pub rays: u32,
 }
 
 /// What refinement decided for one pair, against the tree as it stood.

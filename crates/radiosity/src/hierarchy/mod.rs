@@ -125,10 +125,7 @@ impl Hierarchy {
     fn refiner<'a>(&self, inputs: &Inputs<'a>) -> Refiner<'a> {
         Refiner {
             scene: inputs.scene,
-            accel: inputs.accel,
-            epsilon: self.epsilon,
-            ambient: self.ambient,
-            rays: inputs.settings.hierarchy.visibility_rays,
+            probe: links::Probe { accel: inputs.accel, epsilon: self.epsilon, ambient: self.ambient, rays: inputs.settings.hierarchy.visibility_rays },
             budget: inputs.settings.hierarchy.memory_budget,
             links_elsewhere: std::cell::Cell::new(self.links.len()),
             stopped: std::cell::Cell::new(0),

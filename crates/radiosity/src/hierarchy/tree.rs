@@ -262,31 +262,24 @@ impl Tree {
         }
     }
 
-    /// Which child of cluster `c` holds node `n` (one of its descendants).
-    pub fn child_toward(&self, c: u32, mut n: u32) -> usize {
-        while n != NONE {
-            let p = self.nodes[n as usize].parent;
-            if p == c {
-                return self.nodes[c as usize].children().iter().position(|&k| k == n).unwrap_or(0);
-            }
-            n = p;
-        }
-        0
-    }
-
     /// The bin (child x 4 + grandchild) of source `q` that a visibility ray's target falls in:
-    /// the point at `(u, w)` of a surface source's element, or of representative `rep` of a
-    /// cluster.
+    /// the point at `(u, w)` of a surface source's element, or of representative `rep` (a
+    /// descendant) of a cluster, found in one walk up from it.
     pub fn grandchild_bin(&self, q: u32, rep: u32, u: f64, w: f64) -> usize {
         let quadrant = |u: f64, w: f64| (u >= 0.5) as usize + 2 * (w >= 0.5) as usize;
         if !self.nodes[q as usize].is_cluster() {
             let (u2, w2) = ((2.0 * u).fract(), (2.0 * w).fract());
             return 4 * quadrant(u, w) + quadrant(u2, w2);
         }
-        let k1 = self.child_toward(q, rep);
-        let c1 = self.nodes[q as usize].children[k1];
-        let k2 = if c1 == rep { quadrant(u, w) } else if self.nodes[c1 as usize].is_cluster() { self.child_toward(c1, rep) } else { 0 };
-        4 * k1 + k2
+        // The nodes just below `q` and below that on the way up from `rep`.
+        let (mut child, mut grandchild) = (rep, NONE);
+        while self.nodes[child as usize].parent != q {
+            grandchild = child;
+            child = self.nodes[child as usize].parent;
+        }
+        let position = |parent: u32, n: u32| self.nodes[parent as usize].children().iter().position(|&k| k == n).unwrap_or(0);
+        let k2 = if child == rep { quadrant(u, w) } else { position(child, grandchild) };
+        4 * position(q, child) + k2
     }
 
     /// Whether surface node `n` may be split further.
