@@ -124,6 +124,16 @@ fn run(cli: Cli) -> Result<()> {
 /// `radray solve`: the per-surface report and, if asked, the saved solution.
 fn solve_command(args: SolveArgs, log: &Log) -> Result<()> {
     let settings = args.solve.settings()?;
+    if let Some(path) = &args.report {
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        if !matches!(ext.as_deref(), Some("json" | "csv")) {
+            anyhow::bail!("--report {} must end in .json or .csv (the format follows the name)", path.display());
+        }
+        output::check_output(path, ext.as_deref().unwrap_or("json"))?;
+    }
+    if let Some(path) = &args.output {
+        output::check_folder(path)?;
+    }
     let scene = load_scene(args.scene.as_deref(), log, true)?;
     let (solution, _accel) = solve(&scene, &settings, args.solve.form_factor_cache.as_deref(), &args.checkpoint, log)?;
     let report = radray_radiosity::report::Report::new(&scene, &solution);

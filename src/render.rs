@@ -12,10 +12,16 @@ use crate::output::check_output;
 use crate::pipeline::{accel_for, load_scene, solve};
 use crate::{progress, Log};
 
+/// The largest image side, in pixels (a 16384 x 16384 frame of every layer takes about 20 GiB).
+const MAX_SIDE: usize = 16384;
+
 pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
     let settings = args.solve.settings()?;
-    if args.width == 0 || args.width > 16384 || args.height.is_some_and(|h| h == 0 || h > 16384) {
-        bail!("image size must be between 1 and 16384 pixels a side");
+    if args.width == 0 || args.width > MAX_SIDE || args.height.is_some_and(|h| h == 0 || h > MAX_SIDE) {
+        bail!("image size must be between 1 and {MAX_SIDE} pixels a side");
+    }
+    if !(args.exposure.is_finite() && args.exposure > 0.0) {
+        bail!("--exposure {} must be a finite number above 0", args.exposure);
     }
     let preset = radray_trace::RenderSettings::preset(args.solve.quality());
     let spp = args.spp.unwrap_or(preset.samples * preset.samples);
@@ -51,6 +57,9 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
         }
         (Some(h), None) => h,
     };
+    if height > MAX_SIDE {
+        bail!("camera '{}': its aspect ratio makes the image {}x{height}, over {MAX_SIDE} pixels a side; give a larger --width or a camera with a wider aspect ratio", camera.name, args.width);
+    }
     let (solution, accel) = match &args.solution {
         Some(path) => {
             let bytes = std::fs::read(path).with_context(|| format!("cannot read the solution {}", path.display()))?;

@@ -263,3 +263,38 @@ fn progress_reaches_a_log() {
     assert_eq!(code, 0, "{err}");
     assert!(!err.contains("progress:"), "{err}");
 }
+
+#[test]
+fn options_cameras_and_outputs_are_checked_before_the_solve() {
+    let dir = common::scratch("cli_checks");
+    let cornell = common::repo_path("scenes/cornell.glb");
+    // Each must fail at once (before any solve: the scene is never loaded, or only loaded).
+    let (code, _, err) = run(radray().arg("render").arg(&cornell).args(["--exposure", "nan", "-o"]).arg(dir.join("a.exr")));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("--exposure NaN must be a finite number above 0"), "{err}");
+    let (code, _, err) = run(radray().arg("solve").arg(&cornell).arg("--report").arg(dir.join("report.txt")));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("must end in .json or .csv"), "{err}");
+    let folder = dir.join("folder.exr");
+    std::fs::create_dir_all(&folder).unwrap();
+    let (code, _, err) = run(radray().arg("render").arg(&cornell).arg("-o").arg(&folder));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("is a folder"), "{err}");
+    let (code, _, err) = run(radray().arg("solve").arg(&cornell).arg("-o").arg(dir.join("no/such/solution.bin")));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("does not exist"), "{err}");
+    // A camera whose aspect ratio is zero (it once grew a 24 GB image) is named by the loader.
+    use radray_scenegen::{CameraDef, MaterialDef};
+    let mut b = radray_scenegen::GltfBuilder::new();
+    let lamp = b.material(MaterialDef::emitter("lamp", [0.0; 3], [1.0; 3]));
+    b.quads("lamp", &[[[-0.5, 1.0, -0.5], [0.5, 1.0, -0.5], [0.5, 1.0, 0.5], [-0.5, 1.0, 0.5]]], Some(lamp));
+    b.camera(CameraDef { name: "flat".into(), position: [0.0, 3.0, 0.0], forward: [0.0, -1.0, 0.0], up: [0.0, 0.0, -1.0], yfov: 1.2, aspect_ratio: 0.0 });
+    let flat = dir.join("flat.glb");
+    std::fs::write(&flat, b.to_glb()).unwrap();
+    let (code, _, err) = run(radray().arg("render").arg(&flat).arg("-o").arg(dir.join("flat.exr")));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("flat.glb") && err.contains("cameras[0]") && err.contains("aspectRatio 0"), "{err}");
+    // No output of any of them was left behind.
+    let left: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).filter(|n| n != "folder.exr" && n != "flat.glb").collect();
+    assert!(left.is_empty(), "{left:?}");
+}

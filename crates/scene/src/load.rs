@@ -106,6 +106,9 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
                     if !(yfov.is_finite() && yfov > 0.0 && yfov < std::f32::consts::PI) {
                         return Err(err(ErrorKind::Invalid, &format!("cameras[{}]", cam.index()), format!("yfov {yfov} is not in (0, pi)")));
                     }
+                    if let Some(a) = p.aspect_ratio().filter(|a| !(a.is_finite() && *a >= 1e-3 && *a <= 1e3)) {
+                        return Err(err(ErrorKind::Invalid, &format!("cameras[{}]", cam.index()), format!("aspectRatio {a} must be a finite width over height between 0.001 and 1000")));
+                    }
                     scene.cameras.push(camera_from(name, world, yfov, p.aspect_ratio()));
                 }
                 gltf::camera::Projection::Orthographic(_) => {
