@@ -186,7 +186,7 @@ def rgb(v):
     return {"type": "rgb", "value": list(v)}
 
 
-def build_scene_dict(doc, binary, workdir, width, height, max_depth=-1):
+def build_scene_dict(doc, binary, workdir, width, height, max_depth=-1, camera_name=None):
     import mitsuba as mi
     scene = {"type": "scene"}
     placed = []
@@ -195,7 +195,7 @@ def build_scene_dict(doc, binary, workdir, width, height, max_depth=-1):
     camera = None
     for node_index, world in placed:
         node = doc["nodes"][node_index]
-        if "camera" in node and camera is None:
+        if "camera" in node and camera is None and camera_name in (None, node.get("name")):
             camera = (doc["cameras"][node["camera"]], world)
         if "mesh" not in node:
             continue
@@ -220,7 +220,7 @@ def build_scene_dict(doc, binary, workdir, width, height, max_depth=-1):
                 shape["emitter"] = {"type": "area", "radiance": {"type": "rgb", "value": mat["emission"]}}
             scene[name] = shape
     if camera is None:
-        sys.exit("reference: the scene has no camera")
+        sys.exit(f"reference: the scene has no camera named '{camera_name}'" if camera_name else "reference: the scene has no camera")
     cam, world = camera
     origin = world[:3, 3]
     forward = -world[:3, 2]
@@ -249,6 +249,7 @@ def main():
     ap.add_argument("--passes", type=int, default=1, help="render in this many passes of spp/passes samples (bounds memory)")
     ap.add_argument("--variant", default="llvm_ad_rgb")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--camera", help="the camera node to render, by name (default: the first camera found, as radray does)")
     ap.add_argument("--max-depth", type=int, default=-1, help="path length cap (-1 unbounded; 2 gives emitters and direct light only, to study the two separately)")
     ap.add_argument("--curve", help="instead: write CSV of error against time at --curve-spp sample counts, measured against OUTPUT (an existing reference)")
     ap.add_argument("--curve-spp", default="1,4,16,64,256,1024")
@@ -266,7 +267,7 @@ def main():
     if args.curve:
         return error_curve(args, doc, binary)
     with tempfile.TemporaryDirectory() as workdir:
-        scene = mi.load_dict(build_scene_dict(doc, binary, workdir, args.width, args.height, args.max_depth))
+        scene = mi.load_dict(build_scene_dict(doc, binary, workdir, args.width, args.height, args.max_depth, args.camera))
         start = time.time()
         per_pass = args.spp // args.passes
         accum = None
@@ -289,6 +290,7 @@ def main():
     os.replace(tmp, args.output)
     meta = {
         "scene": os.path.basename(args.scene),
+        "camera": args.camera,
         "renderer": "Mitsuba " + mi.__version__,
         "variant": args.variant,
         "integrator": f"path, max_depth {args.max_depth} (Russian roulette from depth 5)",
@@ -331,7 +333,7 @@ def error_curve(args, doc, binary):
     reference = np.array(mi.Bitmap(args.output), dtype=np.float64)[:, :, :3]
     rows = []
     with tempfile.TemporaryDirectory() as workdir:
-        scene = mi.load_dict(build_scene_dict(doc, binary, workdir, reference.shape[1], reference.shape[0]))
+        scene = mi.load_dict(build_scene_dict(doc, binary, workdir, reference.shape[1], reference.shape[0], camera_name=args.camera))
         np.array(mi.render(scene, spp=1, seed=999))  # JIT warm-up, not timed
         for spp in [int(s) for s in args.curve_spp.split(",")]:
             start = time.time()
