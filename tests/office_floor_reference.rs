@@ -4,8 +4,9 @@
 //! reference (reference/office-floor.exr, two runs combined, 4x4-block noise in its JSON).
 //!
 //! Held to what the hierarchy reaches today, as a guard against regressions: the target
-//! (within 6% on blocks) is not met yet; as in the office, the direct light is right (the final
-//! gather) and the hierarchy's indirect light too dark: 7.7% on blocks, means 4 to 6% low.
+//! (within 6% on blocks) is not met yet. The direct light is right (the final gather's layer is
+//! within 1% of a direct-only Mitsuba render in the mean) and the hierarchy's indirect light too
+//! dark: 6.9% on blocks, means 3 to 5% low.
 
 mod common;
 
@@ -22,7 +23,8 @@ fn office_floor_matches_mitsuba_reference_within_todays_hierarchy() {
     let mask = dim_mask(&reference, 2.0);
     let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
     println!("office floor: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links, {} leaves", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links, solution.leaves().len());
-    // Measured: 17.5% with means 12 to 16% low (blocks that see the lamps themselves left out).
-    assert!(blocks.relative_rmse_all <= 0.09, "relative RMSE {}", blocks.relative_rmse_all);
-    assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.075, "mean ratio {:?}", blocks.mean_ratio);
+    // Measured: 6.9% with means 0.950, 0.958 and 0.969 (blocks that see the lamps themselves left
+    // out).
+    assert!(blocks.relative_rmse_all <= 0.075, "relative RMSE {}", blocks.relative_rmse_all);
+    assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.06, "mean ratio {:?}", blocks.mean_ratio);
 }

@@ -1,12 +1,15 @@
 //! The ~15k-triangle office (scenes/office.glb, solved hierarchically by default) against its
-//! Mitsuba 3 reference (reference/office.exr, 8192 spp, 4x4-block noise 0.37%).
+//! Mitsuba 3 references, one per camera: `corner` (reference/office.exr, 8192 spp, 4x4-block
+//! noise 0.37%), `along` and `last_room` (reference/office-along.exr and
+//! reference/office-last_room.exr, 8192 spp each). One solve serves the three views, as a
+//! walk-through does.
 //!
-//! Held to what the hierarchy reaches today, as a guard against regressions: the target
-//! (within 5% on blocks, means within 2%) is not met yet. With the final gather (what `radray
-//! render` does after a hierarchical solve) the direct light is exact (its layer matches a
-//! direct-only Mitsuba render within 0.03% in the mean), and what is left is in the hierarchy's
-//! indirect light: 5.3% on blocks with the channel means within 0.7% (7.3% without the final
-//! gather).
+//! The target is within 5% on blocks with the channel means within 2%; measured 4.9%,
+//! 4.2% and 2.8% on the three views, means within 1.3%. Each view is held a little above its
+//! figure, as a guard against regressions. With the final gather (what `radray render` does
+//! after a hierarchical solve) the direct light is exact (its layer matches a direct-only
+//! Mitsuba render within 0.03% in the mean), and what is left is in the hierarchy's indirect
+//! light.
 
 mod common;
 
@@ -14,28 +17,36 @@ use glam::Vec3;
 use radray_image::metrics::{compare, difference_image, dim_mask};
 use radray_trace::RenderSettings;
 
+/// Each view: its camera, its reference, and the guards on blocks (today's figure with a
+/// margin) and on channel means (the 2%).
+const VIEWS: [(&str, &str, f32, f32); 3] = [("corner", "reference/office.exr", 0.053, 0.02), ("along", "reference/office-along.exr", 0.046, 0.02), ("last_room", "reference/office-last_room.exr", 0.032, 0.02)];
+
 #[test]
-fn office_matches_mitsuba_reference_within_todays_hierarchy() {
+fn office_matches_mitsuba_references_within_todays_hierarchy() {
     let scene = radray_scene::load(&common::repo_path("scenes/office.glb")).expect("scenes/office.glb");
-    let reference = radray_image::exr_io::read_layer(&common::repo_path("reference/office.exr"), "").expect("reference/office.exr");
     let settings = radray_radiosity::Settings::default();
     let (solution, accel) = common::solve(&scene, &settings);
     assert_eq!(solution.stats.strategy, "hierarchy", "auto solves a 15k-triangle diffuse office hierarchically");
-    let view = radray_trace::View::new(&scene.cameras[0], 256, 256);
-    let render = |final_gather: bool| radray_trace::render(&scene, &accel, &solution, &view, &RenderSettings { final_gather, ..RenderSettings::default() }, &radray_radiosity::NoProgress);
-    let (frame, without) = (render(true), render(false));
-    let mask = dim_mask(&reference, 2.0);
-    let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
-    let plain = compare(&without.combined, &reference, 4, Some(&mask)).unwrap();
-    println!("office with the final gather: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links);
-    println!("office without it: relative RMSE {:.4}, mean ratio {:?}", plain.relative_rmse_all, plain.mean_ratio);
-    assert!(blocks.relative_rmse_all < plain.relative_rmse_all, "the final gather must make the office better, not worse");
-    let ok = blocks.relative_rmse_all <= 0.06 && (blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.02;
-    if !ok {
-        let dir = common::scratch("office_reference_failure");
-        radray_image::png::write(&dir.join("radray.png"), &frame.combined, 1.0).unwrap();
-        radray_image::png::write(&dir.join("reference.png"), &reference, 1.0).unwrap();
-        radray_image::png::write(&dir.join("difference.png"), &difference_image(&frame.combined, &reference, 0.05), 1.0).unwrap();
-        panic!("the office differs from the reference beyond tolerance; images in {}", dir.display());
+    let mut failed = Vec::new();
+    for (name, file, max_blocks, max_mean) in VIEWS {
+        let camera = scene.cameras.iter().find(|c| c.name == name).unwrap_or_else(|| panic!("scenes/office.glb has no camera '{name}'"));
+        let reference = radray_image::exr_io::read_layer(&common::repo_path(file), "").unwrap_or_else(|e| panic!("{file}: {e}"));
+        let view = radray_trace::View::new(camera, 256, 256);
+        let render = |final_gather: bool| radray_trace::render(&scene, &accel, &solution, &view, &RenderSettings { final_gather, ..RenderSettings::default() }, &radray_radiosity::NoProgress);
+        let (frame, without) = (render(true), render(false));
+        let mask = dim_mask(&reference, 2.0);
+        let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
+        let plain = compare(&without.combined, &reference, 4, Some(&mask)).unwrap();
+        println!("office '{name}' with the final gather: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links);
+        println!("office '{name}' without it: relative RMSE {:.4}, mean ratio {:?}", plain.relative_rmse_all, plain.mean_ratio);
+        assert!(blocks.relative_rmse_all < plain.relative_rmse_all, "the final gather must make the office's '{name}' view better, not worse");
+        if blocks.relative_rmse_all > max_blocks || (blocks.mean_ratio - Vec3::ONE).abs().max_element() > max_mean {
+            let dir = common::scratch(&format!("office_reference_failure_{name}"));
+            radray_image::png::write(&dir.join("radray.png"), &frame.combined, 1.0).unwrap();
+            radray_image::png::write(&dir.join("reference.png"), &reference, 1.0).unwrap();
+            radray_image::png::write(&dir.join("difference.png"), &difference_image(&frame.combined, &reference, 0.05), 1.0).unwrap();
+            failed.push(format!("'{name}': {:.4} on blocks (at most {max_blocks}), means {:?} (within {max_mean}); images in {}", blocks.relative_rmse_all, blocks.mean_ratio, dir.display()));
+        }
     }
+    assert!(failed.is_empty(), "the office differs from its references beyond tolerance: {}", failed.join("; "));
 }

@@ -452,14 +452,12 @@ const PARTIAL_SHARE: f64 = 1.0 / 16.0;
 
 /// An element source is split before the receiver only while it is this many times larger
 /// (by bounding radius): its radiosity varies over it, but its factor needs no help, and a
-/// link's bins ([`Link::children`]) carry the variation over its grandchildren. Measured at 1,
-/// 2, 3, 4, 6 and 8 on the office, the office floor and the Cornell box, 4 was best or near it
-/// on blocks in each, and faster than 2. The office's channel means rise with it (0.96 at 1,
-/// 0.98 at 2, 1.00 at 4, 1.01 at 6), and gathering one bounce by rays from the solution itself
-/// says the links at 4 carry 1.6% (walls) to 2.5% (floor) more than the rays find, where at 1
-/// they are within 1%: so 4 matches the references partly by making up for a deficit that lies
-/// outside the links (at 1 the gather is right and the image still 4% dark), not yet found.
-const SOURCE_RATIO: f64 = 4.0;
+/// link's bins ([`Link::children`]) carry the variation over its grandchildren. Measured at 2, 3
+/// and 4 on the office's three views and the office floor once split elements were weighted by
+/// their exposure ([`super::tree::Tree::measure_split_exposure`]): 3 was best on the office
+/// (4.9%, 4.2% and 2.8% on blocks, means within 1.3%; 4 was 1 to 2% bright, 2 up to 1.8%
+/// dark) and within 0.1% of the best on the floor.
+const SOURCE_RATIO: f64 = 3.0;
 
 /// Which node of a link to refine.
 #[derive(Clone, Copy)]

@@ -80,6 +80,9 @@ pub struct Hierarchy {
     restored: bool,
 }
 
+/// Exposure rays per node along each axis ([`tree::Node::exposed`]).
+const EXPOSURE_RAYS: u32 = 4;
+
 /// The link threshold is raised at most this many times (doubling) to fit the budget.
 const MAX_COARSENINGS: u32 = 12;
 
@@ -97,7 +100,7 @@ impl Hierarchy {
             }
         }
         let mut tree = Tree::build(&mesh, settings.refine.min_element_size * mesh.diagonal);
-        tree.measure_exposure(&mesh, inputs.accel, 4);
+        tree.measure_exposure(&mesh, inputs.accel, EXPOSURE_RAYS);
         Ok(Hierarchy::from_parts(mesh, tree, inputs))
     }
 
@@ -383,6 +386,7 @@ impl Strategy for Hierarchy {
     }
 
     fn gather(&mut self, inputs: &Inputs, start: Start, hook: StepHook) -> Result<Solution, Error> {
+        self.tree.measure_split_exposure(&self.mesh, inputs.accel, EXPOSURE_RAYS);
         let nodes = self.tree.nodes.len();
         let mut b = vec![DVec3::ZERO; nodes];
         let mut h = vec![DVec3::ZERO; nodes];

@@ -29,11 +29,13 @@ pub(crate) struct Node {
     /// Area-weighted means over the node: diffuse reflectance and emitted radiosity.
     pub reflectance: DVec3,
     pub emission: DVec3,
-    /// The area through which the node's light leaves its parent cluster: a surface's area
-    /// times the share of its hemisphere open beyond the cluster's radius; a cluster's, the sum
-    /// of its children's. A cluster's radiosity is the mean of its children's by this weight,
-    /// not by area, so the faces a cluster hides (books pressed together, a desk's underside),
-    /// which are dark, do not darken what it shows.
+    /// The area through which the node's light leaves its parent: a polygon's area times the
+    /// share of its hemisphere open beyond its cluster's radius; a cluster's, the sum of its
+    /// children's; a split element's child's, its area times the share open within its radius
+    /// (NaN until measured, [`Tree::measure_split_exposure`]). A node's radiosity is the mean of
+    /// its children's by this weight, not by area, so the parts a node hides (books pressed
+    /// together, a desk's underside, the ceiling under a light's housing), which are dark, do
+    /// not darken what it shows.
     pub exposed: f64,
 }
 
@@ -64,6 +66,14 @@ pub(crate) struct Tree {
 
 /// Representative members per cluster.
 const SAMPLES_PER_CLUSTER: usize = 16;
+
+/// How far (in radii) a split element's exposure rays reach. Far enough to find what covers it
+/// (a housing 1 mm off the ceiling, a shelf 2 cm off the wall, a board 3 cm over the floor),
+/// short of what is merely near (the next wall at a room's corner). Measured at 0.5, 1 and 2:
+/// the office floor 7.1%, 6.9% and 6.8% on blocks; the furnace at reflectance 0.9 off by
+/// -0.14%, -0.34% and -0.66% in the mean (a corner's leaves count for less the further the
+/// rays reach, though nothing hides them).
+const SPLIT_REACH: f64 = 1.0;
 
 /// The element's corners, area centroid and bounding radius.
 fn element_geometry(mesh: &Mesh, e: u32) -> ([DVec3; 4], DVec3, f64) {
@@ -105,7 +115,7 @@ impl Tree {
             normal: mesh.polygons[el.polygon as usize].normal,
             reflectance: el.reflectance.as_dvec3(),
             emission: el.emission.as_dvec3(),
-            exposed: el.area,
+            exposed: if parent == NONE { el.area } else { f64::NAN },
         });
         self.samples.push(Vec::new());
         if self.node_of_element.len() <= e as usize {
@@ -201,31 +211,7 @@ impl Tree {
     pub fn measure_exposure(&mut self, mesh: &Mesh, accel: &radray_accel::Accel, rays: u32) {
         use rayon::prelude::*;
         let roots: Vec<u32> = (0..self.nodes.len() as u32).filter(|&n| !self.nodes[n as usize].is_cluster() && self.nodes[n as usize].parent != NONE && self.nodes[self.nodes[n as usize].parent as usize].is_cluster()).collect();
-        let eps = mesh.diagonal * 1e-6;
-        let open: Vec<f64> = roots
-            .par_iter()
-            .map(|&n| {
-                let node = &self.nodes[n as usize];
-                let el = &mesh.elements[node.element as usize];
-                let poly = &mesh.polygons[el.polygon as usize];
-                let [u0, v0, u1, v1] = mesh.uv_rect(el.polygon, el.rect);
-                let reach = self.nodes[node.parent as usize].radius;
-                let mut rng = radray_optics::Rng::new(crate::quadrature::element_seed(mesh, node.element), 0, 0xE7_905E);
-                let own = poly.triangles;
-                let mut free = 0u32;
-                for j in 0..rays {
-                    for i in 0..rays {
-                        let x = poly.point(u0 + (i as f64 + rng.next_f64()) / rays as f64 * (u1 - u0), v0 + (j as f64 + rng.next_f64()) / rays as f64 * (v1 - v0));
-                        let d = radray_optics::sampling::cosine_hemisphere(node.normal, rng.next_f64(), rng.next_f64());
-                        let from = x + node.normal * eps;
-                        if !accel.occluded(from.as_vec3(), (from + d * reach).as_vec3(), |t| !own.contains(&t)) {
-                            free += 1;
-                        }
-                    }
-                }
-                free as f64 / (rays * rays).max(1) as f64
-            })
-            .collect();
+        let open: Vec<f64> = roots.par_iter().map(|&n| self.open_share(mesh, accel, n, self.nodes[self.nodes[n as usize].parent as usize].radius, rays)).collect();
         for (&n, w) in roots.iter().zip(open) {
             let node = &mut self.nodes[n as usize];
             node.exposed = node.area * w;
@@ -240,6 +226,46 @@ impl Tree {
         }
     }
 
+    /// Measures the exposure of the surface nodes split off since the last call (their
+    /// [`Node::exposed`] is NaN until then): the share of `rays` x `rays` cosine rays that leave
+    /// within the node's radius ([`SPLIT_REACH`]), in parallel. A split element's children are weighted by
+    /// it in their parent's radiosity ([`Tree::weight`]), so the part of a ceiling under a
+    /// light's housing, of a wall behind a shelf or of a floor under a cabinet, dark and hidden
+    /// from everything, does not darken what the rest of the element shows.
+    pub fn measure_split_exposure(&mut self, mesh: &Mesh, accel: &radray_accel::Accel, rays: u32) {
+        use rayon::prelude::*;
+        let fresh: Vec<u32> = (0..self.nodes.len() as u32).filter(|&n| self.nodes[n as usize].exposed.is_nan()).collect();
+        let open: Vec<f64> = fresh.par_iter().map(|&n| self.open_share(mesh, accel, n, SPLIT_REACH * self.nodes[n as usize].radius, rays)).collect();
+        for (&n, w) in fresh.iter().zip(open) {
+            let node = &mut self.nodes[n as usize];
+            node.exposed = node.area * w;
+        }
+    }
+
+    /// The share of `rays` x `rays` cosine-distributed rays from stratified points of surface
+    /// node `n` that travel `reach` unblocked (its own polygon never blocks).
+    fn open_share(&self, mesh: &Mesh, accel: &radray_accel::Accel, n: u32, reach: f64, rays: u32) -> f64 {
+        let node = &self.nodes[n as usize];
+        let el = &mesh.elements[node.element as usize];
+        let poly = &mesh.polygons[el.polygon as usize];
+        let [u0, v0, u1, v1] = mesh.uv_rect(el.polygon, el.rect);
+        let eps = mesh.diagonal * 1e-6;
+        let mut rng = radray_optics::Rng::new(crate::quadrature::element_seed(mesh, node.element), 0, 0xE7_905E);
+        let own = poly.triangles;
+        let mut free = 0u32;
+        for j in 0..rays {
+            for i in 0..rays {
+                let x = poly.point(u0 + (i as f64 + rng.next_f64()) / rays as f64 * (u1 - u0), v0 + (j as f64 + rng.next_f64()) / rays as f64 * (v1 - v0));
+                let d = radray_optics::sampling::cosine_hemisphere(node.normal, rng.next_f64(), rng.next_f64());
+                let from = x + node.normal * eps;
+                if !accel.occluded(from.as_vec3(), (from + d * reach).as_vec3(), |t| !own.contains(&t)) {
+                    free += 1;
+                }
+            }
+        }
+        free as f64 / (rays * rays).max(1) as f64
+    }
+
     /// Extends `b` (a value per node, or empty before the first solve) to the nodes split off
     /// since: each new node starts from its parent's value.
     pub fn inherit(&self, b: &mut Vec<DVec3>) {
@@ -251,14 +277,14 @@ impl Tree {
         }
     }
 
-    /// The weight of node `n` in its parent's radiosity: its area under a surface, its exposed
-    /// area under a cluster (with a floor, so a cluster of wholly hidden faces still has one).
+    /// The weight of node `n` in its parent's radiosity: its exposed area (with a floor, so a
+    /// node of wholly hidden faces still has one), or its area where that is not measured yet.
     pub fn weight(&self, n: u32) -> f64 {
         let node = &self.nodes[n as usize];
         match node.parent {
             NONE => node.area,
-            p if self.nodes[p as usize].is_cluster() => node.exposed.max(1e-3 * node.area),
-            _ => node.area,
+            _ if node.exposed.is_nan() => node.area,
+            _ => node.exposed.max(1e-3 * node.area),
         }
     }
 
