@@ -151,16 +151,34 @@ fn write_frame(output: &Path, frame: &radray_trace::Frame, layers: &[Layer], exp
             _ => {}
         }
     }
-    radray_image::exr_io::write(output, frame.width, frame.height, &channels)?;
-    for (layer, image) in &colour {
+    // Every file or none: where one fails (a full disk, a folder in the PNG's place), the ones
+    // this run wrote already are removed, so no output is left that the others do not match.
+    let mut written: Vec<std::path::PathBuf> = Vec::new();
+    let result = write_outputs(output, frame, &channels, &colour, exposure, &mut written);
+    if result.is_err() {
+        for path in &written {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+    result
+}
+
+/// Writes the EXR and the PNGs of [`write_frame`], recording in `written` each file once it is
+/// whole.
+fn write_outputs(output: &Path, frame: &radray_trace::Frame, channels: &[radray_image::exr_io::Channels], colour: &[(Layer, &radray_image::Image)], exposure: f32, written: &mut Vec<std::path::PathBuf>) -> Result<()> {
+    radray_image::exr_io::write(output, frame.width, frame.height, channels)?;
+    written.push(output.to_path_buf());
+    for (layer, image) in colour {
         let png = if *layer == Layer::Combined { output.with_extension("png") } else { output.with_extension(format!("{}.png", layer.name())) };
         radray_image::png::write(&png, image, exposure).with_context(|| format!("cannot write {}", png.display()))?;
+        written.push(png);
     }
     let find = |l: Layer| colour.iter().find(|(k, _)| *k == l).map(|(_, i)| *i);
     if let (Some(r), Some(t), Some(c)) = (find(Layer::Radiosity), find(Layer::Raytrace), find(Layer::Combined)) {
         let sheet = output.with_extension("sheet.png");
         let picture = radray_image::png::side_by_side(&[r, t, c]);
         radray_image::png::write(&sheet, &picture, exposure).with_context(|| format!("cannot write {}", sheet.display()))?;
+        written.push(sheet);
     }
     Ok(())
 }

@@ -298,3 +298,16 @@ fn options_cameras_and_outputs_are_checked_before_the_solve() {
     let left: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).filter(|n| n != "folder.exr" && n != "flat.glb").collect();
     assert!(left.is_empty(), "{left:?}");
 }
+
+#[test]
+fn a_failed_write_of_any_output_leaves_none_behind() {
+    // The EXR is written, then its PNG preview cannot be (a folder stands in its place): the
+    // run fails with exit code 1, naming the file, and takes the EXR and any other PNG with it.
+    let dir = common::scratch("cli_failed_write");
+    std::fs::create_dir_all(dir.join("x.png")).unwrap();
+    let (code, _, err) = run(radray().args(["render", "--width", "16", "--quality", "draft", "-o"]).arg(dir.join("x.exr")));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("x.png"), "{err}");
+    let left: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).filter(|n| n != "x.png").collect();
+    assert!(left.is_empty(), "{left:?}");
+}
