@@ -129,7 +129,7 @@ fn solve_command(args: SolveArgs, log: &Log) -> Result<()> {
         if !matches!(ext.as_deref(), Some("json" | "csv")) {
             anyhow::bail!("--report {} must end in .json or .csv (the format follows the name)", path.display());
         }
-        output::check_output(path, ext.as_deref().unwrap_or("json"))?;
+        output::check_folder(path)?;
     }
     if let Some(path) = &args.output {
         output::check_folder(path)?;

@@ -173,18 +173,22 @@ impl Refiner<'_> {
     /// The power link `l` carries (reflected by its receiver), given the sources' radiosity
     /// `b` (empty: emission and the ambient estimate).
     pub fn carried(&self, tree: &Tree, l: &Link, b: &[DVec3]) -> f64 {
-        let (pn, qn) = (&tree.nodes[l.receiver as usize], &tree.nodes[l.source as usize]);
-        let source_b = b.get(l.source as usize).map_or(self.probe.ambient, |v| luminance(*v)).max(luminance(qn.emission));
-        luminance(pn.reflectance) * source_b * l.factor as f64 * pn.area
+        let pn = &tree.nodes[l.receiver as usize];
+        luminance(pn.reflectance) * self.source_radiosity(tree, l, b) * l.factor as f64 * pn.area
     }
 
     /// The power link `l` may carry wrongly, given the sources' radiosity `b` (empty: emission
     /// and the ambient estimate).
     pub fn link_error(&self, tree: &Tree, l: &Link, b: &[DVec3]) -> f64 {
         let (pn, qn) = (&tree.nodes[l.receiver as usize], &tree.nodes[l.source as usize]);
-        let source_b = b.get(l.source as usize).map_or(self.probe.ambient, |v| luminance(*v)).max(luminance(qn.emission));
         let open = l.factor as f64 / (l.visibility as f64).max(1e-6);
-        link_error(pn, qn, source_b, open, l.spread as f64)
+        link_error(pn, qn, self.source_radiosity(tree, l, b), open, l.spread as f64)
+    }
+
+    /// The radiosity (luminance) link `l`'s source is taken to have: its own in `b` (empty:
+    /// the ambient estimate), at least its emission.
+    fn source_radiosity(&self, tree: &Tree, l: &Link, b: &[DVec3]) -> f64 {
+        b.get(l.source as usize).map_or(self.probe.ambient, |v| luminance(*v)).max(luminance(tree.nodes[l.source as usize].emission))
     }
 
     /// Whether link `l` should be refined now that the sources' radiosity `b` is known.

@@ -32,10 +32,10 @@ pub(crate) struct Node {
     /// The area through which the node's light leaves its parent: a polygon's area times the
     /// share of its hemisphere open beyond its cluster's radius; a cluster's, the sum of its
     /// children's; a split element's child's, its area times the share open within its radius
-    /// (NaN until measured, [`Tree::measure_split_exposure`]). A node's radiosity is the mean of
-    /// its children's by this weight, not by area, so the parts a node hides (books pressed
-    /// together, a desk's underside, the ceiling under a light's housing), which are dark, do
-    /// not darken what it shows.
+    /// (its area until measured, [`Tree::measure_split_exposure`]). A node's radiosity is the
+    /// mean of its children's by this weight, not by area, so the parts a node hides (books
+    /// pressed together, a desk's underside, the ceiling under a light's housing), which are
+    /// dark, do not darken what it shows.
     pub exposed: f64,
 }
 
@@ -62,6 +62,9 @@ pub(crate) struct Tree {
     pub node_of_element: Vec<u32>,
     /// The smallest edge a surface node may be split to (m).
     pub min_edge: f64,
+    /// Nodes below this id have their exposure measured (nodes are only ever appended; those
+    /// split off since are measured before the next solve, [`Tree::measure_split_exposure`]).
+    exposure_measured: usize,
 }
 
 /// Representative members per cluster.
@@ -89,7 +92,7 @@ impl Tree {
     /// Surface roots for every level-0 element of a non-specular polygon, and the clusters
     /// above them.
     pub fn build(mesh: &Mesh, min_edge: f64) -> Tree {
-        let mut tree = Tree { nodes: Vec::new(), root: NONE, samples: Vec::new(), node_of_element: vec![NONE; mesh.elements.len()], min_edge };
+        let mut tree = Tree { nodes: Vec::new(), root: NONE, samples: Vec::new(), node_of_element: vec![NONE; mesh.elements.len()], min_edge, exposure_measured: 0 };
         let roots: Vec<u32> = (0..mesh.elements.len() as u32).filter(|&e| mesh.elements[e as usize].level == 0 && !mesh.polygons[mesh.elements[e as usize].polygon as usize].specular).map(|e| tree.add_surface(mesh, e, NONE)).collect();
         tree.root = if roots.is_empty() { NONE } else { tree.cluster(roots) };
         if tree.root != NONE && !tree.nodes[tree.root as usize].is_cluster() {
@@ -115,7 +118,7 @@ impl Tree {
             normal: mesh.polygons[el.polygon as usize].normal,
             reflectance: el.reflectance.as_dvec3(),
             emission: el.emission.as_dvec3(),
-            exposed: if parent == NONE { el.area } else { f64::NAN },
+            exposed: el.area,
         });
         self.samples.push(Vec::new());
         if self.node_of_element.len() <= e as usize {
@@ -209,13 +212,8 @@ impl Tree {
     /// rays from stratified points of the polygon, of the length of its cluster's radius; the
     /// clusters' sums follow.
     pub fn measure_exposure(&mut self, mesh: &Mesh, accel: &radray_accel::Accel, rays: u32) {
-        use rayon::prelude::*;
         let roots: Vec<u32> = (0..self.nodes.len() as u32).filter(|&n| !self.nodes[n as usize].is_cluster() && self.nodes[n as usize].parent != NONE && self.nodes[self.nodes[n as usize].parent as usize].is_cluster()).collect();
-        let open: Vec<f64> = roots.par_iter().map(|&n| self.open_share(mesh, accel, n, self.nodes[self.nodes[n as usize].parent as usize].radius, rays)).collect();
-        for (&n, w) in roots.iter().zip(open) {
-            let node = &mut self.nodes[n as usize];
-            node.exposed = node.area * w;
-        }
+        self.expose(mesh, accel, &roots, rays, |tree, node| tree.nodes[node.parent as usize].radius);
         // Clusters were built after their children: their ids are larger, so one pass in id
         // order sums bottom-up.
         for k in 0..self.nodes.len() {
@@ -224,19 +222,26 @@ impl Tree {
                 self.nodes[k].exposed = sum;
             }
         }
+        self.exposure_measured = self.nodes.len();
     }
 
-    /// Measures the exposure of the surface nodes split off since the last call (their
-    /// [`Node::exposed`] is NaN until then): the share of `rays` x `rays` cosine rays that leave
-    /// within the node's radius ([`SPLIT_REACH`]), in parallel. A split element's children are weighted by
-    /// it in their parent's radiosity ([`Tree::weight`]), so the part of a ceiling under a
-    /// light's housing, of a wall behind a shelf or of a floor under a cabinet, dark and hidden
-    /// from everything, does not darken what the rest of the element shows.
+    /// Measures the exposure of the surface nodes split off since the last call: the share of
+    /// `rays` x `rays` cosine rays that leave within the node's radius ([`SPLIT_REACH`]), in
+    /// parallel. A split element's children are weighted by it in their parent's radiosity
+    /// ([`Tree::weight`]), so the part of a ceiling under a light's housing, of a wall behind a
+    /// shelf or of a floor under a cabinet, dark and hidden from everything, does not darken
+    /// what the rest of the element shows.
     pub fn measure_split_exposure(&mut self, mesh: &Mesh, accel: &radray_accel::Accel, rays: u32) {
+        let fresh: Vec<u32> = (self.exposure_measured as u32..self.nodes.len() as u32).collect();
+        self.expose(mesh, accel, &fresh, rays, |_, node| SPLIT_REACH * node.radius);
+        self.exposure_measured = self.nodes.len();
+    }
+
+    /// Sets the exposure of surface nodes `nodes`, each from rays of length `reach(tree, node)`.
+    fn expose(&mut self, mesh: &Mesh, accel: &radray_accel::Accel, nodes: &[u32], rays: u32, reach: impl Fn(&Tree, &Node) -> f64 + Sync) {
         use rayon::prelude::*;
-        let fresh: Vec<u32> = (0..self.nodes.len() as u32).filter(|&n| self.nodes[n as usize].exposed.is_nan()).collect();
-        let open: Vec<f64> = fresh.par_iter().map(|&n| self.open_share(mesh, accel, n, SPLIT_REACH * self.nodes[n as usize].radius, rays)).collect();
-        for (&n, w) in fresh.iter().zip(open) {
+        let open: Vec<f64> = nodes.par_iter().map(|&n| self.open_share(mesh, accel, n, reach(self, &self.nodes[n as usize]), rays)).collect();
+        for (&n, w) in nodes.iter().zip(open) {
             let node = &mut self.nodes[n as usize];
             node.exposed = node.area * w;
         }
@@ -278,12 +283,11 @@ impl Tree {
     }
 
     /// The weight of node `n` in its parent's radiosity: its exposed area (with a floor, so a
-    /// node of wholly hidden faces still has one), or its area where that is not measured yet.
+    /// node of wholly hidden faces still has one).
     pub fn weight(&self, n: u32) -> f64 {
         let node = &self.nodes[n as usize];
         match node.parent {
             NONE => node.area,
-            _ if node.exposed.is_nan() => node.area,
             _ => node.exposed.max(1e-3 * node.area),
         }
     }
