@@ -155,16 +155,58 @@ fn mutated_solution_files_never_panic() {
     let bytes = solution.to_bytes(&scene);
     assert!(radray_radiosity::RadiositySolution::from_bytes(&scene, &bytes).is_ok());
     let mut rng = Rng(0xF11E);
-    let mut refused = 0;
+    let (mut refused, mut unchanged) = (0, 0);
     for i in 0..2000 {
         let mutant = mutate_bytes(&bytes, &mut rng);
         let result = std::panic::catch_unwind(|| radray_radiosity::RadiositySolution::from_bytes(&scene, &mutant).map(|s| s.radiosity().iter().all(|b| b.is_finite())));
         match result {
-            Ok(Ok(finite)) => assert!(finite, "mutant {i} loaded non-finite values"),
+            Ok(Ok(finite)) => {
+                assert!(finite, "mutant {i} loaded non-finite values");
+                assert!(mutant == bytes, "mutant {i} differs from the file but was accepted");
+                unchanged += 1;
+            }
             Ok(Err(_)) => refused += 1,
             Err(_) => panic!("mutant {i} of a solution file panicked the reader"),
         }
     }
-    println!("2000 solution mutants: {refused} refused with an error");
-    assert!(refused > 1000);
+    println!("2000 solution mutants: {refused} refused with an error, {unchanged} equal to the file (accepted)");
+    assert!(refused > 1900);
+}
+
+/// The parser behind the checksum, fed damaged contents that carry a valid checksum (as a fuzzer
+/// does through `persist::seal`): errors, never a panic or a non-finite value.
+#[test]
+fn resealed_mutants_of_solutions_and_caches_never_panic() {
+    use radray_radiosity::persist::{seal, FormFactorCache};
+    let scene = radray_scene::load_slice(&std::fs::read(common::repo_path("scenes/cornell.glb")).unwrap(), "cornell.glb", None).unwrap();
+    let mut s = radray_radiosity::Settings::default();
+    s.refine.max_rounds = 1;
+    let (solution, _) = common::solve(&scene, &s);
+    let bytes = solution.to_bytes(&scene);
+    let body = &bytes[..bytes.len() - 4];
+    let mut cache = FormFactorCache::default();
+    let accel = common::accel_for(&scene);
+    radray_radiosity::solve_with(&scene, &accel, &s, &radray_radiosity::NoProgress, &radray_radiosity::NoControl, None, Some(&mut cache)).unwrap();
+    let cache_bytes = cache.encode();
+    let cache_body = &cache_bytes[..cache_bytes.len() - 4];
+    let mut rng = Rng(0x5EA1);
+    let mut refused = 0;
+    for i in 0..1000 {
+        let mutant = seal(mutate_bytes(body, &mut rng));
+        let result = std::panic::catch_unwind(|| radray_radiosity::RadiositySolution::from_bytes(&scene, &mutant).map(|s| s.radiosity().iter().all(|b| b.is_finite())));
+        match result {
+            Ok(Ok(finite)) => assert!(finite, "resealed mutant {i} loaded non-finite values"),
+            Ok(Err(_)) => refused += 1,
+            Err(_) => panic!("resealed mutant {i} of a solution file panicked the reader"),
+        }
+        let mutant = seal(mutate_bytes(cache_body, &mut rng));
+        let result = std::panic::catch_unwind(|| FormFactorCache::decode(&mutant).map(|c| c.rows.values().flatten().all(|(_, f)| f.is_finite())));
+        match result {
+            Ok(Ok(finite)) => assert!(finite, "resealed cache mutant {i} loaded a non-finite factor"),
+            Ok(Err(_)) => refused += 1,
+            Err(_) => panic!("resealed mutant {i} of a form-factor cache panicked the reader"),
+        }
+    }
+    println!("2000 resealed mutants: {refused} refused with an error");
+    assert!(refused > 500);
 }

@@ -118,6 +118,55 @@ fn bad_solution_files_are_clear_errors() {
     assert!(err.contains("not a checkpoint"), "{err}");
 }
 
+/// Every single-bit flip of a saved solution, a checkpoint or a form-factor cache, and a
+/// plausible edit (one element's radiosity halved), is refused as damaged: each file carries a
+/// CRC-32C of its contents. (Before the checksum, 29 of 30 bit flips were accepted.)
+#[test]
+fn damaged_files_are_refused() {
+    use radray_radiosity::persist::{decode, FormFactorCache};
+    use radray_radiosity::{solve_with, NoControl, NoProgress, Settings};
+    let scene = common::scene_from(&radray_scenegen::scenes::cornell(), "cornell.glb");
+    let accel = common::accel_for(&scene);
+    let mut s = Settings::default();
+    s.refine.max_rounds = 1;
+    let mut cache = FormFactorCache::default();
+    let solution = solve_with(&scene, &accel, &s, &NoProgress, &NoControl, None, Some(&mut cache)).unwrap();
+    let saved = solution.to_bytes(&scene);
+    let mut checkpoint = decode(&saved).unwrap();
+    checkpoint.checkpoint = Some(radray_radiosity::persist::SolverState { round: 0, iterations: 3, unshot: None, links: Vec::new(), threshold_scale: 1.0 });
+    let files: [(&str, Vec<u8>); 3] = [("solution", saved.clone()), ("checkpoint", radray_radiosity::persist::encode(&checkpoint)), ("cache", cache.encode())];
+    let read = |kind: &str, b: &[u8]| -> Result<(), String> {
+        match kind {
+            "solution" => radray_radiosity::RadiositySolution::from_bytes(&scene, b).map(|_| ()).map_err(|e| e.to_string()),
+            "checkpoint" => decode(b).map(|_| ()).map_err(|e| e.to_string()),
+            _ => FormFactorCache::decode(b).map(|_| ()).map_err(|e| e.to_string()),
+        }
+    };
+    for (kind, bytes) in &files {
+        read(kind, bytes).unwrap_or_else(|e| panic!("the intact {kind} is refused: {e}"));
+        // A flip in each of the first 256 bytes (the header and the counts), the last 8 (the
+        // checksum), and 2000 spread over the rest, of a bit that varies with the byte.
+        let n = bytes.len();
+        let spread = (256..n).step_by(((n - 256) / 2000).max(1));
+        let positions: Vec<usize> = (0..256.min(n)).chain(spread).chain(n.saturating_sub(8)..n).collect();
+        for (i, bit) in positions.iter().map(|&i| (i, i % 8)) {
+            let mut b = bytes.clone();
+            b[i] ^= 1 << bit;
+            let err = read(kind, &b).expect_err(&format!("{kind}: a flip of bit {bit} of byte {i} of {} was accepted", bytes.len()));
+            assert!(!err.is_empty());
+        }
+        println!("{kind}: all {} single-bit flips refused ({n} bytes)", positions.len());
+    }
+    // The first leaf's radiosity halved, in place (the leaves follow the header and the splits).
+    let mut edited = decode(&saved).unwrap();
+    edited.radiosity[0] *= 0.5;
+    let mut bytes = radray_radiosity::persist::encode(&edited);
+    let n = saved.len();
+    bytes[n - 4..].copy_from_slice(&saved[n - 4..]);
+    let err = read("solution", &bytes).unwrap_err();
+    assert!(err.contains("damaged"), "{err}");
+}
+
 /// The Cornell box with another light and another red wall: the same geometry.
 fn recoloured_cornell() -> radray_scene::Scene {
     let (mut doc, bin) = radray_scenegen::scenes::cornell().to_json_and_bin();

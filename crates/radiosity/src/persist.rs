@@ -15,7 +15,9 @@
 //! adds round u32, sweeps done u64, an unshot flag u8 with, if set, 3 f64 per patch count u32
 //! entries, then the hierarchy's links (count u32, each receiver u32, source u32, factor,
 //! visibility and spread f32, then the 8 bytes of its visible shares over the source's
-//! grandchildren; none for patch and element) and its threshold scale f64.
+//! grandchildren; none for patch and element) and its threshold scale f64. Every file (the
+//! form-factor cache too) ends in the CRC-32C of all the bytes before it, u32: any damaged byte
+//! is refused before anything is read ([`seal`], [`unseal`]).
 
 use glam::DVec3;
 use radray_scene::Scene;
@@ -25,7 +27,7 @@ use crate::{Error, Settings};
 
 const MAGIC: &[u8; 8] = b"RADRAY\0S";
 /// The format version; files of another version are refused.
-pub const VERSION: u32 = 3;
+pub const VERSION: u32 = 4;
 
 /// What a file holds.
 #[derive(Clone, Debug, PartialEq)]
@@ -209,19 +211,44 @@ pub fn encode(saved: &Saved) -> Vec<u8> {
         }
         out.extend_from_slice(&state.threshold_scale.to_le_bytes());
     }
-    out
+    seal(out)
+}
+
+/// Appends the CRC-32C of `bytes` to them: what every file this module writes ends with.
+pub fn seal(mut bytes: Vec<u8>) -> Vec<u8> {
+    let crc = crc32c::crc32c(&bytes);
+    bytes.extend_from_slice(&crc.to_le_bytes());
+    bytes
+}
+
+/// The contents of a sealed file of this `magic` and version, without its checksum. Refused,
+/// in this order: another kind of file (`what` names the kind), another format version
+/// (`stale`, whose `{}` is the file's version), a checksum that does not match (a damaged or
+/// edited file).
+pub fn unseal<'a>(bytes: &'a [u8], magic: &[u8; 8], what: &str, stale: &str) -> Result<&'a [u8], Error> {
+    if !bytes.starts_with(magic) {
+        return Err(Error::BadFile(format!("not a {what}")));
+    }
+    if bytes.len() < 16 {
+        return Err(Error::BadFile(format!("truncated: {} bytes, too short for a {what}", bytes.len())));
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
+    if version != VERSION {
+        return Err(Error::BadFile(format!("{}; this radray reads version {VERSION}", stale.replace("{}", &version.to_string()))));
+    }
+    let (body, tail) = bytes.split_at(bytes.len() - 4);
+    let stored = u32::from_le_bytes(tail.try_into().unwrap());
+    let actual = crc32c::crc32c(body);
+    if stored != actual {
+        return Err(Error::BadFile(format!("damaged or truncated: its CRC-32C is {actual:08x} where the file says {stored:08x} (changed after radray wrote it; solve again)")));
+    }
+    Ok(body)
 }
 
 /// Reads `bytes`, refusing anything that is not a complete file of this version.
 pub fn decode(bytes: &[u8]) -> Result<Saved, Error> {
-    let mut r = Reader { bytes, at: 0 };
-    if r.take(8)? != MAGIC {
-        return Err(Error::BadFile("not a radray solution file".into()));
-    }
-    let version = r.u32()?;
-    if version != VERSION {
-        return Err(Error::BadFile(format!("format version {version}; this radray reads version {VERSION} (solve the scene again)")));
-    }
+    let bytes = unseal(bytes, MAGIC, "radray solution file", "format version {} (solve the scene again)")?;
+    let mut r = Reader { bytes, at: 12 };
     let kind = r.u8()?;
     if kind > 1 {
         return Err(Error::BadFile(format!("unknown kind {kind}")));
@@ -372,18 +399,12 @@ impl FormFactorCache {
                 out.extend_from_slice(&f.to_le_bytes());
             }
         }
-        out
+        seal(out)
     }
 
     pub fn decode(bytes: &[u8]) -> Result<FormFactorCache, Error> {
-        let mut r = Reader { bytes, at: 0 };
-        if r.take(8)? != CACHE_MAGIC {
-            return Err(Error::BadFile("not a radray form-factor cache".into()));
-        }
-        let version = r.u32()?;
-        if version != VERSION {
-            return Err(Error::BadFile(format!("form-factor cache version {version}; this radray uses {VERSION}")));
-        }
+        let bytes = unseal(bytes, CACHE_MAGIC, "radray form-factor cache", "form-factor cache version {}")?;
+        let mut r = Reader { bytes, at: 12 };
         let key = r.u64()?;
         let mut rows = std::collections::HashMap::new();
         for _ in 0..r.count(24)? {
