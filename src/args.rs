@@ -74,6 +74,14 @@ pub struct RenderArgs {
     /// Leaving out raytrace skips its separate render.
     #[arg(long, value_delimiter = ',', value_enum)]
     pub layers: Option<Vec<Layer>>,
+    /// EXR compression: zip and piz are lossless; dwaa is lossy on every channel named R, G, B
+    /// or Y (OpenEXR's rule: normal.Y too; depth and element ids stay exact); none is fastest to read.
+    #[arg(long, value_enum, default_value_t = ExrCompression::Zip)]
+    pub exr_compression: ExrCompression,
+    /// Colour channels (the beauty, colour layers, albedo) as 16-bit half floats; depth,
+    /// normals and element ids stay 32-bit.
+    #[arg(long)]
+    pub half: bool,
     /// Specular bounces at most along a camera path [8].
     #[arg(long)]
     pub max_depth: Option<u32>,
@@ -193,6 +201,26 @@ impl Layer {
             Layer::Normal => "normal",
             Layer::Albedo => "albedo",
             Layer::Element => "element",
+        }
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ExrCompression {
+    Zip,
+    Piz,
+    Dwaa,
+    None,
+}
+
+impl ExrCompression {
+    pub fn codec(self) -> radray_image::exr_io::Compression {
+        use radray_image::exr_io::Compression;
+        match self {
+            ExrCompression::Zip => Compression::Zip,
+            ExrCompression::Piz => Compression::Piz,
+            ExrCompression::Dwaa => Compression::Dwaa,
+            ExrCompression::None => Compression::None,
         }
     }
 }

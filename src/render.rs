@@ -117,16 +117,49 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
     let frame = radray_trace::render(&scene, &accel, &solution, &view, &render_settings, &bar);
     let corners = if frame.corner_pixels() > 0 { format!(" ({:.0}% of pixels from shared corners: plain surface across the pixel)", 100.0 * frame.corner_pixels() as f64 / (args.width * height) as f64) } else { String::new() };
     log.info(format!("render: {}x{} at {} spp in {:.3} s{corners}", args.width, height, samples * samples, t.elapsed().as_secs_f64()));
-    write_frame(&args.output, &frame, &layers, args.exposure)?;
+    let settings_text = format!(
+        "scene {}; camera {}; {}x{}, {} spp, {}; pass one: {}; pass two: {:?}",
+        scene.source,
+        camera.name,
+        args.width,
+        height,
+        samples * samples,
+        if args.solution.is_some() { "from a saved solution" } else { "solved" },
+        settings_summary(&settings),
+        render_settings
+    );
+    let options = radray_image::exr_io::Options {
+        compression: args.exr_compression.codec(),
+        half: args.half,
+        header: radray_image::exr_io::Header {
+            software: format!("radray {}", env!("CARGO_PKG_VERSION")),
+            settings: settings_text,
+            world_to_camera: Some(view.world_to_camera()),
+            world_to_ndc: Some(view.world_to_ndc(NEAR_CLIP)),
+            near_clip: Some(NEAR_CLIP),
+        },
+    };
+    write_frame(&args.output, &frame, &layers, args.exposure, &options)?;
     let names: Vec<&str> = layers.iter().map(Layer::name).collect();
     log.info(format!("wrote {} (layers {}) with PNG previews beside it", args.output.display(), names.join(", ")));
     Ok(())
 }
 
-/// The EXR of the chosen layers, a PNG per colour layer (`NAME.png` for combined,
-/// `NAME.LAYER.png` for the others) and, where all three are there, the side-by-side sheet
-/// `NAME.sheet.png` of radiosity | raytrace | combined.
-fn write_frame(output: &Path, frame: &radray_trace::Frame, layers: &[Layer], exposure: f32) -> Result<()> {
+/// The near plane of the header's `worldToNDC` projection, in metres (radray clips nothing).
+const NEAR_CLIP: f32 = 0.01;
+
+/// Pass one's settings as the EXR header states them: all of them but the memory budget, whose
+/// default follows the memory free at the start (it would make two runs' files differ).
+fn settings_summary(settings: &radray_radiosity::Settings) -> String {
+    let mut s = *settings;
+    s.hierarchy.memory_budget = None;
+    format!("{s:?}")
+}
+
+/// The EXR of the chosen layers (combined as the beauty `R`, `G`, `B`, `A`), a PNG per colour
+/// layer (`NAME.png` for combined, `NAME.LAYER.png` for the others) and, where all three are
+/// there, the side-by-side sheet `NAME.sheet.png` of radiosity | raytrace | combined.
+fn write_frame(output: &Path, frame: &radray_trace::Frame, layers: &[Layer], exposure: f32, options: &radray_image::exr_io::Options) -> Result<()> {
     use radray_image::exr_io::Channels;
     let mut channels = Vec::new();
     let mut colour: Vec<(Layer, &radray_image::Image)> = Vec::new();
@@ -140,6 +173,10 @@ fn write_frame(output: &Path, frame: &radray_trace::Frame, layers: &[Layer], exp
             _ => None,
         };
         match (layer, image) {
+            (Layer::Combined, _) => {
+                channels.push(Channels::Beauty(&frame.combined, &frame.alpha));
+                colour.push((layer, &frame.combined));
+            }
             (_, Some(image)) => {
                 channels.push(Channels::Rgb(layer.name(), image));
                 colour.push((layer, image));
@@ -154,7 +191,7 @@ fn write_frame(output: &Path, frame: &radray_trace::Frame, layers: &[Layer], exp
     // Every file or none: where one fails (a full disk, a folder in the PNG's place), the ones
     // this run wrote already are removed, so no output is left that the others do not match.
     let mut written: Vec<std::path::PathBuf> = Vec::new();
-    let result = write_outputs(output, frame, &channels, &colour, exposure, &mut written);
+    let result = write_outputs(output, frame, &channels, &colour, exposure, options, &mut written);
     if result.is_err() {
         for path in &written {
             let _ = std::fs::remove_file(path);
@@ -165,8 +202,8 @@ fn write_frame(output: &Path, frame: &radray_trace::Frame, layers: &[Layer], exp
 
 /// Writes the EXR and the PNGs of [`write_frame`], recording in `written` each file once it is
 /// whole.
-fn write_outputs(output: &Path, frame: &radray_trace::Frame, channels: &[radray_image::exr_io::Channels], colour: &[(Layer, &radray_image::Image)], exposure: f32, written: &mut Vec<std::path::PathBuf>) -> Result<()> {
-    radray_image::exr_io::write(output, frame.width, frame.height, channels)?;
+fn write_outputs(output: &Path, frame: &radray_trace::Frame, channels: &[radray_image::exr_io::Channels], colour: &[(Layer, &radray_image::Image)], exposure: f32, options: &radray_image::exr_io::Options, written: &mut Vec<std::path::PathBuf>) -> Result<()> {
+    radray_image::exr_io::write_with(output, frame.width, frame.height, channels, options)?;
     written.push(output.to_path_buf());
     for (layer, image) in colour {
         let png = if *layer == Layer::Combined { output.with_extension("png") } else { output.with_extension(format!("{}.png", layer.name())) };

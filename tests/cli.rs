@@ -26,7 +26,7 @@ fn default_render_writes_exr_layers_and_png() {
     let (w, h, channels) = radray_image::exr_io::read_channels(&exr).unwrap();
     assert_eq!((w, h), (64, 64));
     let names: Vec<&str> = channels.iter().map(|(n, _)| n.as_str()).collect();
-    for n in ["combined.R", "combined.G", "combined.B", "radiosity.R", "specular.G", "raytrace.B", "depth.Z", "normal.X", "albedo.G", "element.id"] {
+    for n in ["R", "G", "B", "A", "radiosity.R", "specular.G", "raytrace.B", "depth.Z", "normal.X", "albedo.G", "element.id"] {
         assert!(names.contains(&n), "missing channel {n} in {names:?}");
     }
     let combined = radray_image::exr_io::read_layer(&exr, "combined").unwrap();
@@ -54,7 +54,7 @@ fn default_render_writes_exr_layers_and_png() {
     assert_eq!(code, 0, "{err}");
     let (_, _, channels) = radray_image::exr_io::read_channels(&few).unwrap();
     let names: Vec<&str> = channels.iter().map(|(n, _)| n.as_str()).collect();
-    assert_eq!(names.len(), 4, "{names:?}");
+    assert_eq!(names, ["A", "B", "G", "R", "depth.Z"], "the beauty and depth");
     let png = image::open(dir.join("cornell.png")).expect("a PNG preview beside the EXR").to_rgb8();
     assert_eq!(png.dimensions(), (64, 64));
     // No temporary files left behind.
@@ -184,7 +184,7 @@ fn compare_reports_figures_and_refuses_mismatches() {
     assert!(err.contains("32x32") && err.contains("24x24"), "{err}");
     let (code, _, err) = run(radray().arg("compare").arg(&a).arg(&a).args(["--layer", "nosuch"]));
     assert_eq!(code, 1);
-    assert!(err.contains("no layer 'nosuch'") && err.contains("combined.R"), "{err}");
+    assert!(err.contains("no layer 'nosuch'") && err.contains("radiosity.R"), "{err}");
     // Against the Mitsuba reference (plain R/G/B channels), a Cornell box render is within 5%.
     let c = dir.join("c.exr");
     let (code, _, err) = run(radray().arg("render").arg(common::repo_path("scenes/cornell.glb")).args(["--width", "256", "-o"]).arg(&c));

@@ -78,7 +78,7 @@ fn the_final_gathers_direct_light_is_the_analytic_one() {
             let centre = view.direction(x as f32 + 0.5, y as f32 + 0.5);
             let floor_t = -view.position.y / centre.y;
             let on_floor = (view.position + centre * floor_t).abs().max_element() < 1.9;
-            if frame.emitter[i] || !on_floor || (frame.depth[i] - floor_t).abs() > 1e-3 {
+            if frame.emitter[i] || !on_floor || (frame.depth[i] - floor_t * centre.dot(view.forward)).abs() > 1e-3 {
                 continue;
             }
             // The mean of F over the pixel's footprint on the floor, from 4x4 points.

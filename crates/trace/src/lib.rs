@@ -27,7 +27,7 @@
 
 mod lights;
 
-use glam::Vec3;
+use glam::{Mat4, Vec3, Vec4};
 use radray_accel::{Accel, Hit};
 use radray_image::Image;
 use radray_optics::sampling::cone_direction;
@@ -69,6 +69,31 @@ impl View {
         let px = (2.0 * x / self.width as f32 - 1.0) * self.tan_half_fov_y * aspect;
         let py = (1.0 - 2.0 * y / self.height as f32) * self.tan_half_fov_y;
         (self.forward + self.right * px + self.up * py).normalize()
+    }
+
+    /// OpenEXR's `worldToCamera` matrix: camera space has x right, y up and looks down +z
+    /// (left-handed; glTF's camera looks down -Z), for row vectors (`p · M`, Imath's
+    /// convention), row-major.
+    pub fn world_to_camera(&self) -> [f32; 16] {
+        self.camera_matrix().to_cols_array()
+    }
+
+    /// OpenEXR's `worldToNDC` matrix (row vectors, row-major): after the divide by w, x and y
+    /// span the display window from (0, 0) at its top-left corner to (1, 1) at its bottom-right
+    /// (pixel (x, y) is NDC (x / width, y / height)), and z is `1 - near / depth`.
+    pub fn world_to_ndc(&self, near: f32) -> [f32; 16] {
+        let aspect = self.width as f32 / self.height as f32;
+        let (sx, sy) = (0.5 / (self.tan_half_fov_y * aspect), -0.5 / self.tan_half_fov_y);
+        // Column-vector form: x_h = sx x + z/2, y_h = sy y + z/2, z_h = z - near, w = z.
+        let projection = Mat4::from_cols(Vec4::new(sx, 0.0, 0.0, 0.0), Vec4::new(0.0, sy, 0.0, 0.0), Vec4::new(0.5, 0.5, 1.0, 1.0), Vec4::new(0.0, 0.0, -near, 0.0));
+        (projection * self.camera_matrix()).to_cols_array()
+    }
+
+    /// World to camera space for column vectors: its transpose, stored column by column, is the
+    /// row-vector matrix row by row.
+    fn camera_matrix(&self) -> Mat4 {
+        let row = |axis: Vec3| Vec4::new(axis.x, axis.y, axis.z, -axis.dot(self.position));
+        Mat4::from_cols(row(self.right), row(self.up), row(self.forward), Vec4::W).transpose()
     }
 
     /// The angle one pixel subtends at the image centre.
@@ -139,8 +164,13 @@ pub struct Frame {
     /// With the final gather, the direct light it computed at the first diffuse hits (the rest of
     /// `radiosity` is pass one's indirect light and the emitters' own radiance).
     pub direct: Option<Image>,
-    /// Distance along the centre ray to the first hit (infinity for none).
+    /// Planar camera-space depth of the centre ray's first hit: its distance along the view
+    /// direction, not along the ray (what defocus tools expect); [`BACKGROUND_DEPTH`] where the
+    /// ray hits nothing.
     pub depth: Vec<f32>,
+    /// Coverage: the share of the pixel's camera samples that hit geometry (box filter, the
+    /// same samples as the colour, which is therefore premultiplied by it).
+    pub alpha: Vec<f32>,
     /// World-space geometric normal of the face seen, at the pixel centre.
     pub normal: Image,
     /// Reflectance of the face seen (diffuse, or a metal's specular colour), at the centre.
@@ -161,6 +191,10 @@ impl Frame {
         self.from_corners.iter().filter(|&&c| c).count()
     }
 }
+
+/// The depth of a pixel whose centre ray hits nothing: finite, so that depth tools can read it,
+/// and farther than anything a scene holds (Blender writes the same for its background).
+pub const BACKGROUND_DEPTH: f32 = 1e10;
 
 /// How diffuse hits are shaded.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -197,10 +231,12 @@ struct Sample {
     direct: Vec3,
     raytrace: Vec3,
     emitter: bool,
+    /// Whether the camera ray hit geometry.
+    hit: bool,
 }
 
 impl std::ops::AddAssign for Sample {
-    /// Sums the radiances (a pixel's samples; `emitter` is counted by the caller).
+    /// Sums the radiances (a pixel's samples; `emitter` and `hit` are counted by the caller).
     fn add_assign(&mut self, s: Sample) {
         self.combined += s.combined;
         self.radiosity += s.radiosity;
@@ -363,11 +399,12 @@ impl<'a> Tracer<'a> {
     /// `share` is the sample's share of the final gather's rays (see [`SAMPLED_PIXEL_SHARE`]).
     fn camera_sample(&self, origin: Vec3, dir: Vec3, share: f32, rng: &mut Rng) -> Sample {
         let Some(s) = self.first_hit(origin, dir, u32::MAX) else { return Sample::default() };
+        let hit = true;
         let shade = self.shade(&s, Shading::Radiosity, share, rng);
         let combined = shade.radiance + self.scatter(&s, dir, Depth { share, ..Depth::default() }, 1.0, Shading::Radiosity, true, rng);
         let raytrace = if self.settings.raytrace { self.diffuse(&s, Shading::Direct, rng) + self.scatter(&s, dir, Depth::default(), 1.0, Shading::Direct, true, rng) } else { Vec3::ZERO };
         let emitter = s.face == Face::Front && s.material.is_emitter();
-        Sample { combined, radiosity: shade.radiance, direct: shade.direct, raytrace, emitter }
+        Sample { combined, radiosity: shade.radiance, direct: shade.direct, raytrace, emitter, hit }
     }
 }
 
@@ -405,6 +442,7 @@ struct Pixel {
     radiosity: Vec3,
     direct: Vec3,
     raytrace: Vec3,
+    alpha: f32,
     depth: f32,
     normal: Vec3,
     albedo: Vec3,
@@ -460,6 +498,7 @@ pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: 
         raytrace: settings.raytrace.then(|| Image::new(w, h)),
         direct: settings.final_gather.then(|| Image::new(w, h)),
         depth: vec![0.0; w * h],
+        alpha: vec![0.0; w * h],
         normal: Image::new(w, h),
         albedo: Image::new(w, h),
         element: vec![-1.0; w * h],
@@ -480,6 +519,7 @@ pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: 
                 d.pixels[i] = p.direct;
             }
             frame.depth[i] = p.depth;
+            frame.alpha[i] = p.alpha;
             frame.normal.pixels[i] = p.normal;
             frame.albedo.pixels[i] = p.albedo;
             frame.element[i] = p.element;
@@ -494,19 +534,19 @@ pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: 
 fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Option<Corner>]>) -> Pixel {
     let dir = view.direction(x as f32 + 0.5, y as f32 + 0.5);
     let centre = tracer.first_hit(view.position, dir, u32::MAX);
-    let aovs = centre_aovs(tracer, centre.as_ref());
+    let aovs = centre_aovs(tracer, centre.as_ref(), dir.dot(view.forward));
     if let (Some(corners), Some(surface)) = (corners, centre.as_ref().and_then(|s| tracer.plain(s))) {
         let at = |cx: usize, cy: usize| corners[cy * (view.width + 1) + cx].filter(|c| c.surface == surface);
         if let (Some(a), Some(b), Some(c), Some(d)) = (at(x, y), at(x + 1, y), at(x, y + 1), at(x + 1, y + 1)) {
             let radiance = (a.radiance + b.radiance + c.radiance + d.radiance) * 0.25;
             let direct = (a.direct + b.direct + c.direct + d.direct) * 0.25;
-            return Pixel { combined: radiance, radiosity: radiance, direct, from_corners: true, ..aovs.pixel() };
+            return Pixel { combined: radiance, radiosity: radiance, direct, alpha: 1.0, from_corners: true, ..aovs.pixel() };
         }
     }
     let pixel = (y * view.width + x) as u64;
-    let strat = |n: u32, salt: u64| -> (Sample, usize, usize) {
+    let strat = |n: u32, salt: u64| -> (Sample, usize, usize, usize) {
         let mut sum = Sample::default();
-        let mut emitters = 0;
+        let (mut emitters, mut hits) = (0, 0);
         for j in 0..n {
             for i in 0..n {
                 let k = salt + (j * n + i) as u64;
@@ -516,20 +556,23 @@ fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Opt
                 let sy = y as f32 + (j as f32 + u.y) / n as f32;
                 let s = tracer.camera_sample(view.position, view.direction(sx, sy), SAMPLED_PIXEL_SHARE / (n * n) as f32, &mut rng);
                 emitters += s.emitter as usize;
+                hits += s.hit as usize;
                 sum += s;
             }
         }
-        (sum, emitters, (n * n) as usize)
+        (sum, emitters, hits, (n * n) as usize)
     };
     let settings = &tracer.settings;
-    let (mut sum, emitters, mut count) = strat(settings.samples, 0);
+    let (mut sum, emitters, mut hits, mut count) = strat(settings.samples, 0);
     if emitters > 0 && emitters < count && settings.edge_samples > settings.samples {
-        let (s2, _, c2) = strat(settings.edge_samples, 1 << 20);
+        let (s2, _, h2, c2) = strat(settings.edge_samples, 1 << 20);
         sum += s2;
+        hits += h2;
         count += c2;
     }
     let inv = 1.0 / count as f32;
-    Pixel { combined: sum.combined * inv, radiosity: sum.radiosity * inv, direct: sum.direct * inv, raytrace: sum.raytrace * inv, emitter: emitters > 0 || aovs.centre_emitter, ..aovs.pixel() }
+    let alpha = hits as f32 * inv;
+    Pixel { combined: sum.combined * inv, radiosity: sum.radiosity * inv, direct: sum.direct * inv, raytrace: sum.raytrace * inv, alpha, emitter: emitters > 0 || aovs.centre_emitter, ..aovs.pixel() }
 }
 
 /// What a pixel's centre ray sees: the AOVs.
@@ -545,18 +588,20 @@ struct Aovs {
 impl Aovs {
     /// A pixel with these AOVs and no radiance yet.
     fn pixel(&self) -> Pixel {
-        Pixel { combined: Vec3::ZERO, radiosity: Vec3::ZERO, direct: Vec3::ZERO, raytrace: Vec3::ZERO, depth: self.depth, normal: self.normal, albedo: self.albedo, element: self.element, emitter: self.centre_emitter, specular_hit: self.specular_hit, from_corners: false }
+        Pixel { combined: Vec3::ZERO, radiosity: Vec3::ZERO, direct: Vec3::ZERO, raytrace: Vec3::ZERO, alpha: 0.0, depth: self.depth, normal: self.normal, albedo: self.albedo, element: self.element, emitter: self.centre_emitter, specular_hit: self.specular_hit, from_corners: false }
     }
 }
 
-fn centre_aovs(tracer: &Tracer, centre: Option<&SurfaceHit>) -> Aovs {
+/// The AOVs of the centre ray's first hit; `cos_forward` is the cosine between the ray and the
+/// view direction, which turns distance along the ray into planar depth.
+fn centre_aovs(tracer: &Tracer, centre: Option<&SurfaceHit>, cos_forward: f32) -> Aovs {
     match centre {
         Some(s) => {
             let surface = tracer.solution.surface(s.hit.triangle, s.point, s.face, false);
             let element = surface.map(|p| p.element);
             let albedo = if s.material.kind.is_specular() { s.material.base_color } else { surface.map_or(Vec3::ZERO, |p| p.reflectance) };
             Aovs {
-                depth: s.hit.t,
+                depth: s.hit.t * cos_forward,
                 normal: s.normal,
                 albedo,
                 element: element.map(|e| e as f32).unwrap_or(-1.0),
@@ -564,6 +609,6 @@ fn centre_aovs(tracer: &Tracer, centre: Option<&SurfaceHit>) -> Aovs {
                 centre_emitter: s.face == Face::Front && s.material.is_emitter(),
             }
         }
-        None => Aovs { depth: f32::INFINITY, normal: Vec3::ZERO, albedo: Vec3::ZERO, element: -1.0, specular_hit: false, centre_emitter: false },
+        None => Aovs { depth: BACKGROUND_DEPTH, normal: Vec3::ZERO, albedo: Vec3::ZERO, element: -1.0, specular_hit: false, centre_emitter: false },
     }
 }
