@@ -106,8 +106,9 @@ pub struct RenderArgs {
 
 #[derive(Args)]
 pub struct CheckpointOptions {
-    /// Save the solver's state to FILE now and then, and on Ctrl-C; if FILE exists, resume from
-    /// it (with the same scene and options). It is removed when the solve completes.
+    /// Save the solver's state to FILE now and then, and at SIGINT or SIGTERM; if FILE exists,
+    /// resume from it (with the same scene and options). Once solved it holds the finished
+    /// solve, and it is removed when the run's outputs are written.
     #[arg(long, value_name = "FILE")]
     pub checkpoint: Option<PathBuf>,
     /// Seconds between checkpoints.

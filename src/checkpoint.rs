@@ -1,9 +1,9 @@
-//! Checkpoints on disk for `--checkpoint FILE`, and Ctrl-C: the binary's side of
+//! Checkpoints on disk for `--checkpoint FILE`, and stopping at a signal: the binary's side of
 //! `radray_radiosity::Control`.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Result};
@@ -12,10 +12,12 @@ pub struct FileControl {
     path: Option<PathBuf>,
     interval: Duration,
     last: Mutex<Instant>,
-    stop: Arc<AtomicBool>,
-    /// `RADRAY_TEST_STOP_AFTER=N`: behave as if Ctrl-C came after N solver sweeps. For tests of
+    /// `RADRAY_TEST_STOP_AFTER=N`: behave as if SIGINT came after N solver sweeps. For tests of
     /// resuming, which need an interruption at a known point.
     stop_after: Option<usize>,
+    /// `RADRAY_TEST_SWEEP_DELAY=SECONDS`: wait this long at each sweep, so that a test's signal
+    /// lands in the solver of a small scene.
+    sweep_delay: Option<Duration>,
     steps: AtomicUsize,
     error: Mutex<Option<String>>,
 }
@@ -25,14 +27,9 @@ impl FileControl {
         if !(interval_s.is_finite() && interval_s >= 0.0) {
             bail!("--checkpoint-interval {interval_s} must be zero or positive");
         }
-        let stop = Arc::new(AtomicBool::new(false));
-        if path.is_some() {
-            let flag = stop.clone();
-            // Only one handler per process; a second solve in one run keeps the first.
-            let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-        }
         let stop_after = std::env::var("RADRAY_TEST_STOP_AFTER").ok().and_then(|v| v.parse().ok());
-        Ok(FileControl { path, interval: Duration::from_secs_f64(interval_s), last: Mutex::new(Instant::now()), stop, stop_after, steps: AtomicUsize::new(0), error: Mutex::new(None) })
+        let sweep_delay = std::env::var("RADRAY_TEST_SWEEP_DELAY").ok().and_then(|v| v.parse::<f64>().ok()).filter(|s| s.is_finite() && *s >= 0.0).map(Duration::from_secs_f64);
+        Ok(FileControl { path, interval: Duration::from_secs_f64(interval_s), last: Mutex::new(Instant::now()), stop_after, sweep_delay, steps: AtomicUsize::new(0), error: Mutex::new(None) })
     }
 
     /// An error met while writing a checkpoint, reported once the solve returns.
@@ -47,7 +44,10 @@ impl FileControl {
 impl radray_radiosity::Control for FileControl {
     fn stop_requested(&self) -> bool {
         let steps = self.steps.fetch_add(1, Ordering::SeqCst) + 1;
-        self.stop.load(Ordering::SeqCst) || self.stop_after.is_some_and(|n| steps >= n)
+        if let Some(delay) = self.sweep_delay {
+            std::thread::sleep(delay);
+        }
+        crate::signals::requested().is_some() || self.stop_after.is_some_and(|n| steps >= n)
     }
 
     fn checkpoint_due(&self) -> bool {

@@ -1,7 +1,8 @@
 //! The `radray` command line: parses arguments, runs the pipeline crates, reports and exits.
 //!
 //! Exit codes: 0 success; 1 for every user error (bad arguments included); 2 for an internal
-//! error (a panic), with a request to report it.
+//! error (a panic), with a request to report it; 130 and 143 for a run stopped by SIGINT or
+//! SIGTERM.
 
 /// `println!` that ignores a closed stdout (`radray info | head` must not panic on the broken
 /// pipe).
@@ -20,6 +21,7 @@ mod output;
 mod pipeline;
 mod progress;
 mod render;
+mod signals;
 mod study;
 
 use std::path::PathBuf;
@@ -80,7 +82,7 @@ fn main() -> ExitCode {
         Ok(Ok(())) => ExitCode::SUCCESS,
         Ok(Err(e)) if e.downcast_ref::<Interrupted>().is_some() => {
             eprintln!("radray: {e}");
-            ExitCode::from(130)
+            ExitCode::from(e.downcast_ref::<Interrupted>().map_or(130, |i| i.exit_code))
         }
         Ok(Err(e)) => {
             eprintln!("radray: error: {e:#}");
@@ -110,6 +112,7 @@ fn run(cli: Cli) -> Result<()> {
         rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().context("cannot set up the thread pool")?;
     }
     let log = Log { quiet: cli.quiet };
+    signals::install().context("cannot handle SIGINT and SIGTERM")?;
     match cli.command {
         Command::Info { scene } => info::info(&load_scene(scene.as_deref(), &log, false)?),
         Command::Solve(args) => {
@@ -150,5 +153,6 @@ fn solve_command(args: SolveArgs, log: &Log) -> Result<()> {
         None if args.output.is_none() => out!("{}", report.to_json()),
         None => {}
     }
+    pipeline::finish_checkpoint(&args.checkpoint);
     Ok(())
 }

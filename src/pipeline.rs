@@ -35,17 +35,38 @@ pub fn accel_for(scene: &Scene) -> radray_accel::Accel {
     radray_accel::Accel::new(&tris)
 }
 
-/// Marks a solve stopped by Ctrl-C (or the test hook) with its state saved: exit code 130.
+/// Marks a run stopped by a signal (or the test hook): exit code 130 for SIGINT, 143 for
+/// SIGTERM.
 #[derive(Debug)]
-pub struct Interrupted(pub String);
+pub struct Interrupted {
+    pub message: String,
+    pub exit_code: u8,
+}
+
+impl Interrupted {
+    /// The run stopped `during` a stage (by the signal received; the test hook counts as
+    /// SIGINT), with `saved` saying what was kept.
+    pub fn new(during: &str, saved: &str) -> Interrupted {
+        let signal = crate::signals::requested();
+        let name = signal.map_or("SIGINT (test hook)", |s| s.name());
+        Interrupted { message: format!("{name}: interrupted during {during}; {saved}"), exit_code: signal.map_or(130, |s| s.exit_code()) }
+    }
+}
 
 impl std::fmt::Display for Interrupted {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+        f.write_str(&self.message)
     }
 }
 
 impl std::error::Error for Interrupted {}
+
+/// Removes the checkpoint once the run it served has finished (its outputs written).
+pub fn finish_checkpoint(checkpoint: &CheckpointOptions) {
+    if let Some(path) = &checkpoint.checkpoint {
+        let _ = std::fs::remove_file(path);
+    }
+}
 
 pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path>, checkpoint: &CheckpointOptions, log: &Log) -> Result<(radray_radiosity::RadiositySolution, radray_accel::Accel)> {
     let t = Instant::now();
@@ -59,6 +80,13 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
         Some(path) if path.exists() => {
             let bytes = std::fs::read(path).with_context(|| format!("cannot read the checkpoint {}", path.display()))?;
             let saved = radray_radiosity::persist::decode(&bytes).map_err(|e| anyhow::anyhow!("{}: cannot resume: {e}", path.display()))?;
+            // A run stopped after its solve left the finished solution there.
+            let finished = saved.checkpoint.is_none() && saved.settings_fingerprint == radray_radiosity::persist::settings_fingerprint(settings) && saved.scene_fingerprint == radray_radiosity::persist::scene_fingerprint(scene);
+            if finished {
+                let solution = radray_radiosity::RadiositySolution::from_bytes(scene, &bytes).map_err(|e| anyhow::anyhow!("{}: cannot resume: {e}", path.display()))?;
+                log.info(format!("the checkpoint {} holds this scene's finished solve ({} elements): not solving again", path.display(), solution.leaves().len()));
+                return Ok((solution, accel));
+            }
             log.info(format!("resuming from the checkpoint {}", path.display()));
             Some(saved)
         }
@@ -81,18 +109,20 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
         Ok(s) => s,
         Err(radray_radiosity::Error::Interrupted) => {
             control.finish_error()?;
-            let msg = match &checkpoint.checkpoint {
-                Some(p) => format!("interrupted; the solver's state is in {} (run the same command to resume)", p.display()),
-                None => "interrupted".to_string(),
+            let saved = match &checkpoint.checkpoint {
+                Some(p) => format!("the solver's state is in {} (run the same command to resume)", p.display()),
+                None => "nothing was saved (--checkpoint FILE keeps the solver's state to resume from)".to_string(),
             };
-            return Err(Interrupted(msg).into());
+            return Err(Interrupted::new("pass one", &saved).into());
         }
         Err(radray_radiosity::Error::BadFile(m)) => bail!("{}: cannot resume: {m}", checkpoint.checkpoint.as_deref().unwrap_or(Path::new("checkpoint")).display()),
         Err(e) => return Err(e.into()),
     };
     control.finish_error()?;
+    // The finished solve replaces the solver's state until the whole run has finished
+    // ([`finish_checkpoint`]): a run stopped after this point renders it without solving.
     if let Some(path) = &checkpoint.checkpoint {
-        let _ = std::fs::remove_file(path);
+        radray_image::atomic_write(path, |tmp| std::fs::write(tmp, solution.to_bytes_with_settings(scene, settings))).with_context(|| format!("cannot write the checkpoint {}", path.display()))?;
     }
     if let (Some(path), Some(c)) = (cache_path, &cache) {
         log.info(format!("form-factor cache {}: {} rows reused, {} computed", path.display(), c.hits, c.misses));

@@ -48,6 +48,10 @@ impl Bar {
 }
 
 impl radray_radiosity::Progress for Bar {
+    fn cancelled(&self) -> bool {
+        crate::signals::requested().is_some()
+    }
+
     fn start(&self, phase: &str, total: u64) {
         if self.quiet {
             return;

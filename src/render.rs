@@ -9,7 +9,7 @@ use radray_scene::Camera;
 
 use crate::args::{FinalGather, Interpolate, Layer, RenderArgs};
 use crate::output::check_output;
-use crate::pipeline::{accel_for, load_scene, solve};
+use crate::pipeline::{accel_for, finish_checkpoint, load_scene, solve, Interrupted};
 use crate::{progress, Log};
 
 /// The largest image side, in pixels (a 16384 x 16384 frame of every layer takes about 20 GiB).
@@ -114,7 +114,13 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
         "pass two: pass one's radiosity at diffuse hits (no final gather)".to_string()
     });
     let bar = progress::Bar::new(log.quiet);
-    let frame = radray_trace::render(&scene, &accel, &solution, &view, &render_settings, &bar);
+    let kept = match &args.checkpoint.checkpoint {
+        Some(p) if args.solution.is_none() => format!("the finished solve is in {} (run the same command to render it without solving)", p.display()),
+        _ => "no file was written".to_string(),
+    };
+    let Some(frame) = radray_trace::render_cancellable(&scene, &accel, &solution, &view, &render_settings, &bar) else {
+        return Err(Interrupted::new("pass two", &kept).into());
+    };
     let corners = if frame.corner_pixels() > 0 { format!(" ({:.0}% of pixels from shared corners: plain surface across the pixel)", 100.0 * frame.corner_pixels() as f64 / (args.width * height) as f64) } else { String::new() };
     log.info(format!("render: {}x{} at {} spp in {:.3} s{corners}", args.width, height, samples * samples, t.elapsed().as_secs_f64()));
     let settings_text = format!(
@@ -139,9 +145,13 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
             near_clip: Some(NEAR_CLIP),
         },
     };
-    write_frame(&args.output, &frame, &layers, args.exposure, &options)?;
+    write_frame(&args.output, &frame, &layers, args.exposure, &options).map_err(|e| match e.downcast::<Interrupted>() {
+        Ok(_) => Interrupted::new("writing", &format!("the files written were removed; {kept}")).into(),
+        Err(e) => e,
+    })?;
     let names: Vec<&str> = layers.iter().map(Layer::name).collect();
     log.info(format!("wrote {} (layers {}) with PNG previews beside it", args.output.display(), names.join(", ")));
+    finish_checkpoint(&args.checkpoint);
     Ok(())
 }
 
@@ -188,12 +198,14 @@ fn write_frame(output: &Path, frame: &radray_trace::Frame, layers: &[Layer], exp
             _ => {}
         }
     }
-    // Every file or none: where one fails (a full disk, a folder in the PNG's place), the ones
-    // this run wrote already are removed, so no output is left that the others do not match.
-    let mut written: Vec<std::path::PathBuf> = Vec::new();
+    // Every file or none: where one fails (a full disk, a folder in the PNG's place) or a
+    // signal comes, the ones this run wrote already are removed, so no output is left that the
+    // others do not match. Until the set is whole they are pending, so that a run ended at once
+    // removes them too.
+    let mut written: Vec<(std::path::PathBuf, radray_image::Pending)> = Vec::new();
     let result = write_outputs(output, frame, &channels, &colour, exposure, options, &mut written);
     if result.is_err() {
-        for path in &written {
+        for (path, _) in &written {
             let _ = std::fs::remove_file(path);
         }
     }
@@ -201,21 +213,28 @@ fn write_frame(output: &Path, frame: &radray_trace::Frame, layers: &[Layer], exp
 }
 
 /// Writes the EXR and the PNGs of [`write_frame`], recording in `written` each file once it is
-/// whole.
-fn write_outputs(output: &Path, frame: &radray_trace::Frame, channels: &[radray_image::exr_io::Channels], colour: &[(Layer, &radray_image::Image)], exposure: f32, options: &radray_image::exr_io::Options, written: &mut Vec<std::path::PathBuf>) -> Result<()> {
+/// whole, and stopping after any file if a signal came.
+fn write_outputs(output: &Path, frame: &radray_trace::Frame, channels: &[radray_image::exr_io::Channels], colour: &[(Layer, &radray_image::Image)], exposure: f32, options: &radray_image::exr_io::Options, written: &mut Vec<(std::path::PathBuf, radray_image::Pending)>) -> Result<()> {
+    let mut done = |path: &Path| -> Result<()> {
+        written.push((path.to_path_buf(), radray_image::Pending::new(path)));
+        match crate::signals::requested() {
+            Some(_) => Err(Interrupted::new("writing", "").into()),
+            None => Ok(()),
+        }
+    };
     radray_image::exr_io::write_with(output, frame.width, frame.height, channels, options)?;
-    written.push(output.to_path_buf());
+    done(output)?;
     for (layer, image) in colour {
         let png = if *layer == Layer::Combined { output.with_extension("png") } else { output.with_extension(format!("{}.png", layer.name())) };
         radray_image::png::write(&png, image, exposure).with_context(|| format!("cannot write {}", png.display()))?;
-        written.push(png);
+        done(&png)?;
     }
     let find = |l: Layer| colour.iter().find(|(k, _)| *k == l).map(|(_, i)| *i);
     if let (Some(r), Some(t), Some(c)) = (find(Layer::Radiosity), find(Layer::Raytrace), find(Layer::Combined)) {
         let sheet = output.with_extension("sheet.png");
         let picture = radray_image::png::side_by_side(&[r, t, c]);
         radray_image::png::write(&sheet, &picture, exposure).with_context(|| format!("cannot write {}", sheet.display()))?;
-        written.push(sheet);
+        done(&sheet)?;
     }
     Ok(())
 }

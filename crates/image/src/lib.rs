@@ -59,14 +59,53 @@ impl Image {
 }
 
 /// Writes a file by writing `path`'s temporary sibling with `write` and renaming it into place.
-/// On any error the temporary file is removed and `path` is untouched.
+/// On any error the temporary file is removed and `path` is untouched; while it is written,
+/// the temporary file is [`Pending`], so a run ended at once removes it.
 pub fn atomic_write<E: From<std::io::Error>>(path: &Path, write: impl FnOnce(&Path) -> Result<(), E>) -> Result<(), E> {
     let tmp = temporary_sibling(path);
+    let pending = Pending::new(&tmp);
     let result = write(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(E::from));
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
+    drop(pending);
     result
+}
+
+/// Files that must not outlive an unfinished run: temporary files being written, and the
+/// finished files of a set that must be whole (a render's EXR before its PNGs).
+static PENDING: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// A file registered as pending while this lives; [`remove_pending`] removes every one.
+pub struct Pending(PathBuf);
+
+impl Pending {
+    pub fn new(path: &Path) -> Pending {
+        PENDING.lock().unwrap_or_else(|e| e.into_inner()).push(path.to_path_buf());
+        Pending(path.to_path_buf())
+    }
+}
+
+impl Drop for Pending {
+    fn drop(&mut self) {
+        let mut list = PENDING.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(i) = list.iter().rposition(|p| *p == self.0) {
+            list.swap_remove(i);
+        }
+    }
+}
+
+/// Removes every pending file, for a run that is ended at once (a second signal); returns how
+/// many there were. Later registrations wait on the lock, which is never given back: the
+/// process is about to exit.
+pub fn remove_pending() -> usize {
+    let list = PENDING.lock().unwrap_or_else(|e| e.into_inner());
+    for path in list.iter() {
+        let _ = std::fs::remove_file(path);
+    }
+    let n = list.len();
+    std::mem::forget(list);
+    n
 }
 
 fn temporary_sibling(path: &Path) -> PathBuf {

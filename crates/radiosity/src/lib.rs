@@ -94,6 +94,11 @@ pub trait Progress: Sync {
     /// What a phase whose end cannot be foreseen (the hierarchy's links) has done so far.
     fn status(&self, _what: &str) {}
     fn finish(&self) {}
+    /// Whether the caller asked the work under way to stop (a signal): phases that can stop
+    /// part way (pass two's rows) ask it.
+    fn cancelled(&self) -> bool {
+        false
+    }
 }
 
 /// Reports nothing.

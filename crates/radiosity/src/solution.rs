@@ -130,10 +130,21 @@ impl RadiositySolution {
 
     /// Encodes the solution for `radray solve -o` (see [`persist`]).
     pub fn to_bytes(&self, scene: &Scene) -> Vec<u8> {
+        self.encode(scene, 0)
+    }
+
+    /// Encodes the solution tied to the `settings` it was solved with: what a checkpoint holds
+    /// once its solve has finished, so that a run stopped later (in pass two) renders it
+    /// without solving again.
+    pub fn to_bytes_with_settings(&self, scene: &Scene, settings: &crate::Settings) -> Vec<u8> {
+        self.encode(scene, persist::settings_fingerprint(settings))
+    }
+
+    fn encode(&self, scene: &Scene, settings_fingerprint: u64) -> Vec<u8> {
         persist::encode(&persist::Saved {
             checkpoint: None,
             scene_fingerprint: persist::scene_fingerprint(scene),
-            settings_fingerprint: 0,
+            settings_fingerprint,
             patch_size: self.sizes.patch,
             element_size: self.sizes.element,
             splits: self.splits.clone(),

@@ -454,6 +454,16 @@ struct Pixel {
 
 /// Renders the scene from `view`: pass two over the pass-one `solution`.
 pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: &View, settings: &RenderSettings, progress: &dyn Progress) -> Frame {
+    render_rows(scene, accel, solution, view, settings, progress, false).expect("a render that is not cancellable finishes")
+}
+
+/// [`render`], stopping part way (`None`) when `progress` says it is cancelled.
+pub fn render_cancellable(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: &View, settings: &RenderSettings, progress: &dyn Progress) -> Option<Frame> {
+    render_rows(scene, accel, solution, view, settings, progress, true)
+}
+
+fn render_rows(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: &View, settings: &RenderSettings, progress: &dyn Progress, cancellable: bool) -> Option<Frame> {
+    let cancelled = || cancellable && progress.cancelled();
     let (w, h) = (view.width, view.height);
     let tracer = Tracer {
         scene,
@@ -483,12 +493,18 @@ pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: 
     let rows: Vec<Vec<Pixel>> = (0..h)
         .into_par_iter()
         .map(|y| {
+            if cancelled() {
+                return Vec::new();
+            }
             let row = (0..w).map(|x| pixel(&tracer, view, x, y, corners.as_deref())).collect();
             progress.advance(1);
             row
         })
         .collect();
     progress.finish();
+    if cancelled() {
+        return None;
+    }
     let mut frame = Frame {
         width: w,
         height: h,
@@ -528,7 +544,7 @@ pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: 
             frame.from_corners[i] = p.from_corners;
         }
     }
-    frame
+    Some(frame)
 }
 
 fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Option<Corner>]>) -> Pixel {

@@ -1,0 +1,148 @@
+//! SIGINT and SIGTERM, as a user at a terminal, `timeout` or a batch scheduler sends them: a
+//! run ends cleanly at any stage with exit code 130 or 143 and a message, saves its state first
+//! with `--checkpoint`, ends at once at a second signal, and leaves no partial or hidden file.
+//! A rerun resumes to exactly the uninterrupted result.
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Instant;
+
+fn radray() -> Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_radray"));
+    // A progress line at every step, so the test can tell which stage the run is in.
+    cmd.env("RADRAY_LOG_INTERVAL", "0");
+    cmd
+}
+
+/// Runs `cmd`, sending each signal (a name for kill(1)) once a line of its log contains its
+/// cue (in order; signals sent at once could merge into one), and returns the exit code, the
+/// log, and the seconds from the first signal to the exit.
+fn interrupt(cmd: &mut Command, cues: &[(&str, &str)]) -> (i32, String, f64) {
+    let mut child = cmd.stderr(Stdio::piped()).stdout(Stdio::null()).spawn().expect("radray starts");
+    let mut log = String::new();
+    let mut reader = BufReader::new(child.stderr.take().unwrap());
+    let (mut first, mut next) = (None, 0);
+    let mut line = String::new();
+    while reader.read_line(&mut line).unwrap_or(0) > 0 {
+        let cue = cues.get(next).filter(|(when, _)| line.contains(when));
+        if let Some((_, signal)) = cue {
+            assert!(Command::new("kill").args(["-s", signal, &child.id().to_string()]).status().unwrap().success());
+            first.get_or_insert_with(Instant::now);
+            next += 1;
+        }
+        // Keep what matters, not every progress line.
+        if !line.starts_with("progress:") || cue.is_some() {
+            log.push_str(&line);
+        }
+        line.clear();
+    }
+    let status = child.wait().unwrap();
+    assert_eq!(next, cues.len(), "the log never showed every cue of {cues:?}: {log}");
+    (status.code().unwrap_or(-1), log, first.map_or(0.0, |t| t.elapsed().as_secs_f64()))
+}
+
+/// Runs `cmd` to its end: the exit code and the log.
+fn finish(cmd: &mut Command) -> (i32, String) {
+    let (code, log, _) = interrupt(cmd, &[]);
+    (code, log)
+}
+
+/// Files in `dir` whose names start with a dot (temporary files) or are among `names`.
+fn left_behind(dir: &Path, names: &[&str]) -> Vec<String> {
+    std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with('.') || names.contains(&n.as_str())).collect()
+}
+
+fn beauty(path: &Path) -> Vec<u32> {
+    let (_, _, channels) = radray_image::exr_io::read_channels(path).unwrap();
+    channels.iter().filter(|(n, _)| ["R", "G", "B", "A"].contains(&n.as_str())).flat_map(|(_, d)| d.iter().map(|v| v.to_bits())).collect()
+}
+
+#[test]
+fn sigterm_in_pass_one_saves_the_state_and_exits_143_and_the_rerun_resumes_exactly() {
+    let dir = common::scratch("signals_pass_one");
+    let scene = common::repo_path("scenes/cornell.glb");
+    // Slow sweeps (a test hook), so that the signal lands in the solver; a tight tolerance, so
+    // that there are many.
+    let slow = ["--quality", "draft", "--width", "32", "--tolerance", "1e-9"];
+    let cp = dir.join("state.rrc");
+    let out = dir.join("out.exr");
+    let (code, log, took) = interrupt(radray().env("RADRAY_TEST_SWEEP_DELAY", "0.05").arg("render").arg(&scene).args(slow).arg("--checkpoint").arg(&cp).arg("-o").arg(&out), &[("progress: form factors done", "TERM")]);
+    println!("{log}");
+    assert_eq!(code, 143, "SIGTERM exits 143: {log}");
+    assert!(log.contains("SIGTERM") && log.contains("interrupted during pass one") && log.contains("state.rrc"), "{log}");
+    assert!(took < 10.0, "stopped {took:.1} s after the signal");
+    assert!(cp.exists(), "the state is saved");
+    assert_eq!(left_behind(&dir, &["out.exr", "out.png"]), Vec::<String>::new(), "no output, no hidden file");
+    let (code, log) = finish(radray().arg("render").arg(&scene).args(slow).arg("--checkpoint").arg(&cp).arg("-o").arg(&out));
+    assert_eq!(code, 0, "{log}");
+    assert!(log.contains("resuming from the checkpoint"), "{log}");
+    assert!(!cp.exists(), "a finished run removes its checkpoint");
+    let whole = dir.join("whole.exr");
+    let status = radray().arg("-q").arg("render").arg(&scene).args(slow).arg("-o").arg(&whole).status().unwrap();
+    assert!(status.success());
+    assert!(beauty(&out) == beauty(&whole), "the resumed run's image is the uninterrupted one's, bit for bit");
+}
+
+#[test]
+fn sigint_in_pass_two_keeps_the_finished_solve_and_the_rerun_renders_it_without_solving() {
+    let dir = common::scratch("signals_pass_two");
+    let scene = common::repo_path("scenes/cornell.glb");
+    // Many samples a pixel, every pixel sampled, so that the signal lands in the render.
+    let slow = ["--quality", "draft", "--width", "48", "--spp", "2048", "--interpolate", "none"];
+    let cp = dir.join("state.rrc");
+    let out = dir.join("out.exr");
+    let (code, log, took) = interrupt(radray().arg("render").arg(&scene).args(slow).arg("--checkpoint").arg(&cp).arg("-o").arg(&out), &[("progress: render 1/", "INT")]);
+    println!("{log}");
+    assert_eq!(code, 130, "SIGINT exits 130: {log}");
+    assert!(log.contains("SIGINT") && log.contains("interrupted during pass two") && log.contains("finished solve is in"), "{log}");
+    assert!(took < 10.0, "stopped {took:.1} s after the signal");
+    assert_eq!(left_behind(&dir, &["out.exr", "out.png"]), Vec::<String>::new());
+    assert!(cp.exists());
+    let (code, log) = finish(radray().arg("render").arg(&scene).args(slow).arg("--checkpoint").arg(&cp).arg("-o").arg(&out));
+    assert_eq!(code, 0, "{log}");
+    assert!(log.contains("not solving again"), "{log}");
+    assert!(!cp.exists());
+    let whole = dir.join("whole.exr");
+    assert!(radray().arg("-q").arg("render").arg(&scene).args(slow).arg("-o").arg(&whole).status().unwrap().success());
+    assert!(beauty(&out) == beauty(&whole), "the image from the kept solve is the uninterrupted one's, bit for bit");
+
+    // Without --checkpoint, Ctrl-C says what it stopped and that nothing was kept.
+    let again = dir.join("again.exr");
+    let (code, log, _) = interrupt(radray().arg("render").arg(&scene).args(slow).arg("-o").arg(&again), &[("progress: render 1/", "INT")]);
+    assert_eq!(code, 130, "{log}");
+    assert!(log.contains("SIGINT") && log.contains("interrupted during pass two") && log.contains("no file was written"), "{log}");
+    assert_eq!(left_behind(&dir, &["again.exr", "again.png"]), Vec::<String>::new());
+}
+
+#[test]
+fn a_second_signal_ends_the_run_at_once() {
+    let dir = common::scratch("signals_twice");
+    let scene = common::repo_path("scenes/cornell.glb");
+    // Form factors at high quality: a phase with no point to stop at.
+    let out = dir.join("out.exr");
+    let (code, log, took) = interrupt(radray().arg("render").arg(&scene).args(["--quality", "high", "--width", "32"]).arg("-o").arg(&out), &[("progress: form factors 1", "TERM"), ("SIGTERM received", "TERM")]);
+    println!("{log}");
+    assert_eq!(code, 143, "{log}");
+    assert!(log.contains("ended at once"), "{log}");
+    assert!(took < 2.0, "ended {took:.1} s after the signals");
+    assert_eq!(left_behind(&dir, &["out.exr", "out.png"]), Vec::<String>::new());
+}
+
+/// Where the run has no point to stop at (form factors, the hierarchy's linking), it is ended
+/// at once after the grace period (8 s; 0.2 s here, by `RADRAY_SIGNAL_GRACE`, so that it ends
+/// inside the form factors).
+#[test]
+fn a_signal_where_the_run_cannot_stop_ends_it_after_the_grace_period() {
+    let dir = common::scratch("signals_grace");
+    let scene = common::repo_path("scenes/cornell.glb");
+    let out = dir.join("out.exr");
+    let (code, log, took) = interrupt(radray().env("RADRAY_SIGNAL_GRACE", "0.2").arg("render").arg(&scene).args(["--quality", "high", "--width", "32"]).arg("-o").arg(&out), &[("progress: form factors 1", "TERM")]);
+    println!("{log}");
+    assert_eq!(code, 143, "{log}");
+    assert!(log.contains("no point to stop at within 0.2 s"), "{log}");
+    assert!(took < 2.0, "ended {took:.1} s after the signal");
+    assert_eq!(left_behind(&dir, &["out.exr", "out.png"]), Vec::<String>::new());
+}
