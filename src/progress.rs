@@ -17,6 +17,8 @@ pub struct Bar {
     log: Mutex<Option<LogLine>>,
     quiet: bool,
     terminal: bool,
+    /// When the work this bar follows (a solve, a render) began: log lines say how long ago.
+    began: Instant,
 }
 
 /// The phase under way, as the log reports it.
@@ -43,7 +45,17 @@ impl LogLine {
 
 impl Bar {
     pub fn new(quiet: bool) -> Bar {
-        Bar { bar: Mutex::new(None), log: Mutex::new(None), quiet, terminal: std::io::stderr().is_terminal() }
+        Bar { bar: Mutex::new(None), log: Mutex::new(None), quiet, terminal: std::io::stderr().is_terminal(), began: Instant::now() }
+    }
+
+    /// A log line: the phase, what it has done, and, with a share done, what is left of it.
+    fn line(&self, l: &LogLine, done: &str, share: Option<f64>) {
+        let elapsed = l.started.elapsed().as_secs_f64();
+        let left = match share.filter(|s| *s > 0.0) {
+            Some(s) => format!(" ({:.0}%), about {:.0} s left", 100.0 * s.min(1.0), elapsed * (1.0 - s.min(1.0)) / s),
+            None => String::new(),
+        };
+        eprintln!("progress: {}{done}{left}; {:.0} s in this phase, {:.0} s in all", l.phase, elapsed, self.began.elapsed().as_secs_f64());
     }
 }
 
@@ -74,21 +86,27 @@ impl radray_radiosity::Progress for Bar {
         if let Some(l) = self.log.lock().unwrap().as_mut() {
             l.done += n;
             if l.due() && l.total > 0 {
-                let elapsed = l.started.elapsed().as_secs_f64();
-                let share = (l.done as f64 / l.total as f64).min(1.0);
-                let left = if share > 0.0 { elapsed * (1.0 - share) / share } else { f64::NAN };
-                eprintln!("progress: {} {}/{} ({:.0}%), {:.0} s elapsed, about {:.0} s left", l.phase, l.done, l.total, 100.0 * share, elapsed, left);
+                self.line(l, &format!(" {}/{}", l.done, l.total), Some(l.done as f64 / l.total as f64));
             }
         }
     }
 
     fn status(&self, what: &str) {
+        self.status_share(what, f64::NAN);
+    }
+
+    fn status_share(&self, what: &str, share: f64) {
         if let Some(b) = self.bar.lock().unwrap().as_ref() {
             b.set_message(what.to_string());
+            if share.is_finite() {
+                b.set_length(1000);
+                b.set_position((share.clamp(0.0, 1.0) * 1000.0) as u64);
+            }
         }
         if let Some(l) = self.log.lock().unwrap().as_mut() {
             if l.due() {
-                eprintln!("progress: {}: {what}, {:.0} s elapsed", l.phase, l.started.elapsed().as_secs_f64());
+                let guess = if share.is_finite() { ", by the pairs decided and those they may make" } else { ", the end not foreseeable yet" };
+                self.line(l, &format!(": {what}{guess}"), share.is_finite().then_some(share));
             }
         }
     }

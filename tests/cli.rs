@@ -258,6 +258,10 @@ fn progress_reaches_a_log() {
     assert_eq!(code, 0, "{err}");
     assert!(err.lines().any(|l| l.starts_with("progress: links: ") && l.contains(" links, ") && l.contains("pairs to decide")), "{err}");
     assert!(err.contains("progress: links done in"), "{err}");
+    // Once the pairs stop multiplying, a guess of what is left; every line says how long the
+    // phase and the whole run have taken.
+    assert!(err.lines().any(|l| l.starts_with("progress: links: ") && l.contains("s left; ")), "{err}");
+    assert!(err.lines().filter(|l| l.starts_with("progress: ") && !l.contains(" done in ")).all(|l| l.contains(" s in this phase, ") && l.ends_with(" s in all")), "{err}");
     // Without it, a phase shorter than the interval prints no progress at all.
     let (code, _, err) = run(radray().args(["render"]).arg(&cornell).args(["--hierarchy", "on", "--width", "32", "-o"]).arg(dir.join("i.exr")));
     assert_eq!(code, 0, "{err}");

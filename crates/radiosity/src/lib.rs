@@ -93,6 +93,11 @@ pub trait Progress: Sync {
     fn advance(&self, _n: u64) {}
     /// What a phase whose end cannot be foreseen (the hierarchy's links) has done so far.
     fn status(&self, _what: &str) {}
+    /// [`Progress::status`] with a guess of the share done (0 to 1), which may fall back as
+    /// the work reveals more work.
+    fn status_share(&self, what: &str, _share: f64) {
+        self.status(what)
+    }
     fn finish(&self) {}
     /// Whether the caller asked the work under way to stop (a signal): phases that can stop
     /// part way (pass two's rows) ask it.

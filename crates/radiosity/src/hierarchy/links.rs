@@ -74,6 +74,10 @@ pub(crate) struct Refiner<'a> {
     pub abandon_at_budget: bool,
     /// Told how far refinement has got, a chunk of pairs at a time.
     pub progress: &'a dyn crate::Progress,
+    /// Pairs decided so far, and the pairs each decision has made lately (a moving mean), for
+    /// the share done told to `progress`.
+    pub decided: std::cell::Cell<u64>,
+    pub branching: std::cell::Cell<f64>,
 }
 
 pub(crate) fn luminance(v: DVec3) -> f64 {
@@ -109,6 +113,7 @@ impl Refiner<'_> {
             // Decided a chunk at a time, so the decisions held stay small whatever the wave.
             for start in (0..wave.len()).step_by(WAVE_CHUNK) {
                 let chunk = &wave[start..wave.len().min(start + WAVE_CHUNK)];
+                let made_before = next.len();
                 let steps: Vec<Step> = {
                     let (tree, mesh) = (&*tree, &*mesh);
                     chunk.par_iter().map(|&(p, q)| probe.decide(tree, mesh, p, q, b)).collect()
@@ -152,10 +157,25 @@ impl Refiner<'_> {
                     }
                 }
                 let pending = wave.len() - start - chunk.len() + next.len();
-                self.progress.status(&format!("{} links, {} nodes, {pending} pairs to decide", self.links_elsewhere.get() + out.len(), tree.nodes.len()));
+                self.decided.set(self.decided.get() + chunk.len() as u64);
+                let made = (next.len() - made_before) as f64 / chunk.len() as f64;
+                self.branching.set(0.8 * self.branching.get() + 0.2 * made);
+                self.progress.status_share(&format!("{} links, {} nodes, {pending} pairs to decide", self.links_elsewhere.get() + out.len(), tree.nodes.len()), self.share_decided(pending));
             }
             wave = next;
         }
+    }
+
+    /// A guess of the share of this refinement's decisions made, with `pending` pairs waiting:
+    /// a branching process whose pairs each make `branching` pairs leaves `pending / (1 -
+    /// branching)` decisions to make. NaN (no guess) while the pairs still multiply.
+    fn share_decided(&self, pending: usize) -> f64 {
+        let c = self.branching.get();
+        if c >= 0.95 {
+            return f64::NAN;
+        }
+        let decided = self.decided.get() as f64;
+        decided / (decided + pending as f64 / (1.0 - c))
     }
 
     /// Whether the hierarchy with `pending` links more than those kept elsewhere would pass

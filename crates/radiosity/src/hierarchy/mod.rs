@@ -135,6 +135,8 @@ impl Hierarchy {
             stopped_power: std::cell::Cell::new(0.0),
             abandon_at_budget: false,
             progress: inputs.progress,
+            decided: std::cell::Cell::new(0),
+            branching: std::cell::Cell::new(1.0),
         }
     }
 
