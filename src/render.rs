@@ -114,12 +114,12 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
         "pass two: pass one's radiosity at diffuse hits (no final gather)".to_string()
     });
     let bar = progress::Bar::new(log.quiet);
-    let kept = match &args.checkpoint.checkpoint {
-        Some(p) if args.solution.is_none() => format!("the finished solve is in {} (run the same command to render it without solving)", p.display()),
-        _ => "no file was written".to_string(),
+    let solve_kept = match &args.checkpoint.checkpoint {
+        Some(p) if args.solution.is_none() => format!("; the finished solve is in {} (run the same command to render it without solving)", p.display()),
+        _ => String::new(),
     };
     let Some(frame) = radray_trace::render_cancellable(&scene, &accel, &solution, &view, &render_settings, &bar) else {
-        return Err(Interrupted::new("pass two", &kept).into());
+        return Err(Interrupted::new("pass two", &format!("no file was written{solve_kept}")).into());
     };
     let corners = if frame.corner_pixels() > 0 { format!(" ({:.0}% of pixels from shared corners: plain surface across the pixel)", 100.0 * frame.corner_pixels() as f64 / (args.width * height) as f64) } else { String::new() };
     log.info(format!("render: {}x{} at {} spp in {:.3} s{corners}", args.width, height, samples * samples, t.elapsed().as_secs_f64()));
@@ -146,7 +146,7 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
         },
     };
     write_frame(&args.output, &frame, &layers, args.exposure, &options).map_err(|e| match e.downcast::<Interrupted>() {
-        Ok(_) => Interrupted::new("writing", &format!("the files written were removed; {kept}")).into(),
+        Ok(_) => Interrupted::new("writing", &format!("the frame's files written so far were removed{solve_kept}")).into(),
         Err(e) => e,
     })?;
     let names: Vec<&str> = layers.iter().map(Layer::name).collect();

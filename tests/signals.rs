@@ -97,7 +97,7 @@ fn sigint_in_pass_two_keeps_the_finished_solve_and_the_rerun_renders_it_without_
     let (code, log, took) = interrupt(radray().arg("render").arg(&scene).args(slow).arg("--checkpoint").arg(&cp).arg("-o").arg(&out), &[("progress: render 1/", "INT")]);
     println!("{log}");
     assert_eq!(code, 130, "SIGINT exits 130: {log}");
-    assert!(log.contains("SIGINT") && log.contains("interrupted during pass two") && log.contains("finished solve is in"), "{log}");
+    assert!(log.contains("SIGINT") && log.contains("interrupted during pass two; no file was written; the finished solve is in"), "{log}");
     assert!(took < 10.0, "stopped {took:.1} s after the signal");
     assert_eq!(left_behind(&dir, &["out.exr", "out.png"]), Vec::<String>::new());
     assert!(cp.exists());
@@ -145,4 +145,21 @@ fn a_signal_where_the_run_cannot_stop_ends_it_after_the_grace_period() {
     assert!(log.contains("no point to stop at within 0.2 s"), "{log}");
     assert!(took < 2.0, "ended {took:.1} s after the signal");
     assert_eq!(left_behind(&dir, &["out.exr", "out.png"]), Vec::<String>::new());
+}
+
+/// A signal while the files are written: the run stops after the file under way and removes
+/// every file of the frame it wrote, so no EXR stands without its previews, and none is hidden.
+#[test]
+fn a_signal_while_writing_leaves_no_file_of_the_frame() {
+    let dir = common::scratch("signals_writing");
+    let solution = dir.join("cornell.rrs");
+    assert!(radray().arg("-q").arg("solve").arg(common::repo_path("scenes/cornell.glb")).args(["--quality", "draft", "-o"]).arg(&solution).status().unwrap().success());
+    // A large frame of every layer, so that its writing takes a while.
+    let out = dir.join("big.exr");
+    let (code, log, took) = interrupt(radray().arg("render").arg(common::repo_path("scenes/cornell.glb")).args(["--quality", "draft", "--width", "1536", "--solution"]).arg(&solution).arg("-o").arg(&out), &[("render: 1536x1536", "TERM")]);
+    println!("{log}");
+    assert_eq!(code, 143, "{log}");
+    assert!(log.contains("interrupted during writing; the frame's files written so far were removed"), "{log}");
+    assert!(took < 10.0);
+    assert_eq!(left_behind(&dir, &["big.exr", "big.png", "big.radiosity.png", "big.direct.png", "big.specular.png"]), Vec::<String>::new());
 }
