@@ -84,12 +84,15 @@ def walk(doc, node_index, parent, out):
         walk(doc, child, world, out)
 
 
-def write_ply(path, positions, faces):
+def write_ply(path, positions, faces, normals=None):
     with open(path, "wb") as f:
         f.write(b"ply\nformat binary_little_endian 1.0\n")
         f.write(b"element vertex %d\nproperty float x\nproperty float y\nproperty float z\n" % len(positions))
+        if normals is not None:
+            f.write(b"property float nx\nproperty float ny\nproperty float nz\n")
         f.write(b"element face %d\nproperty list uchar int vertex_indices\nend_header\n" % len(faces))
-        f.write(positions.astype("<f4").tobytes())
+        vertices = positions if normals is None else np.hstack([positions, normals])
+        f.write(vertices.astype("<f4").tobytes())
         rows = np.empty(len(faces), dtype=[("n", "u1"), ("i", "<i4", 3)])
         rows["n"] = 3
         rows["i"] = faces
@@ -210,12 +213,19 @@ def build_scene_dict(doc, binary, workdir, width, height, max_depth=-1, camera_n
                 idx = idx[:, ::-1]
             name = f"n{node_index}_p{p_index}"
             ply = os.path.join(workdir, name + ".ply")
-            write_ply(ply, pos, idx)
             mat = material_of(doc, prim.get("material"))
+            # SCENES.md: a NORMAL shades specular surfaces (diffuse ones are shaded flat, as
+            # radray's pass one sees them).
+            normals = None
+            if "NORMAL" in prim["attributes"] and mat["bsdf"]["type"] in ("dielectric", "thindielectric", "conductor", "roughconductor"):
+                normals = accessor_array(doc, binary, prim["attributes"]["NORMAL"]).astype(np.float64)
+                normals = (np.linalg.inv(world[:3, :3]).T @ normals.T).T
+                normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+            write_ply(ply, pos, idx, normals)
             bsdf = mat["bsdf"]
             if mat["two_sided"]:
                 bsdf = {"type": "twosided", "bsdf": bsdf}
-            shape = {"type": "ply", "filename": ply, "face_normals": True, "bsdf": bsdf}
+            shape = {"type": "ply", "filename": ply, "face_normals": normals is None, "bsdf": bsdf}
             if max(mat["emission"]) > 0:
                 shape["emitter"] = {"type": "area", "radiance": {"type": "rgb", "value": mat["emission"]}}
             scene[name] = shape

@@ -8,6 +8,8 @@
 //!   the ray's direction into a [`Scatter`]: a mirror direction, a GGX lobe, a
 //!   reflection/transmission split (Fresnel at glass, R'/T' at a pane) or a total internal
 //!   reflection (which spends no depth), with the back-face rules of ../shared/SCENES.md;
+//!   [`scatter_shaded`] is the same with a smooth mesh's shading normal, and the rule for
+//!   directions it sends through the geometric surface;
 //! - [`dielectric`]: Fresnel's reflectance, the thin slab's R' and T', reflection and
 //!   refraction;
 //! - [`ggx`]: the GGX lobe of glossy metals, sampled by visible normals (Heitz 2018), and its
@@ -25,4 +27,4 @@ pub mod scatter;
 pub use dielectric::{fresnel_dielectric, reflect, refract, thin_slab};
 pub use ggx::{ggx_pdf, sample_ggx};
 pub use sampling::{frame, stratified, Rng};
-pub use scatter::{scatter, Scatter};
+pub use scatter::{scatter, scatter_shaded, Scatter};

@@ -60,6 +60,36 @@ pub fn scatter(material: &Material, face: Face, dir: Vec3, n: Vec3) -> Scatter {
     }
 }
 
+/// [`scatter`] at a surface with a shading normal (the interpolated NORMAL of a smooth mesh):
+/// the face is the geometric one's (`geometric`, the unit geometric normal pointing back
+/// against the ray), and reflection, refraction and Fresnel follow `shading` (turned to the
+/// same side).
+///
+/// The rule where the two disagree is the geometric-side test that pbrt-v3 applies to every
+/// scattered direction (`BSDF::f` decides reflection against transmission by the geometric
+/// normal, Pharr, Jakob & Humphreys 2016, sec. 9.1): a direction the shading normal sends to the
+/// wrong side of the geometric surface (a reflection into it, a transmission back out of it), or
+/// a ray that meets the shading normal from behind, is not followed; the event is that of the
+/// geometric normal instead. So no path crosses a surface the wrong way, and energy is
+/// conserved: each event still splits its weight into branches that sum to one.
+pub fn scatter_shaded(material: &Material, face: Face, dir: Vec3, geometric: Vec3, shading: Vec3) -> Scatter {
+    if shading == geometric || dir.dot(shading) >= 0.0 {
+        return scatter(material, face, dir, geometric);
+    }
+    let event = scatter(material, face, dir, shading);
+    let above = |d: Vec3| d.dot(geometric) > 0.0;
+    let right_side = match event {
+        Scatter::Absorbed | Scatter::Glossy { .. } => true,
+        Scatter::Mirror { dir, .. } | Scatter::TotalInternal { dir } => above(dir),
+        Scatter::Split { reflected, transmitted, .. } => above(reflected) && !above(transmitted),
+    };
+    if right_side {
+        event
+    } else {
+        scatter(material, face, dir, geometric)
+    }
+}
+
 impl Scatter {
     /// One direction of a glossy lobe and its estimator weight G1 (colour aside), from `u`;
     /// `None` below the surface or for other kinds.
@@ -116,6 +146,30 @@ mod tests {
         let tir = scatter(&glass, Face::Back, d, Vec3::Y);
         assert!(matches!(tir, Scatter::TotalInternal { .. }));
         assert_eq!(tir.pick(Vec2::new(0.5, 0.5)).map(|p| p.2), Some(false), "total internal reflection spends no depth");
+    }
+
+    #[test]
+    fn shading_normals_steer_directions_but_never_through_the_geometric_surface() {
+        let mirror = material(MaterialKind::Mirror, false);
+        let glass = material(MaterialKind::Glass { ior: 1.5 }, false);
+        let tilted = Vec3::new(0.3, 1.0, 0.0).normalize();
+        // Straight down onto a tilted shading normal: reflected about it, still above.
+        let down = Vec3::new(0.0, -1.0, 0.0);
+        let Scatter::Mirror { dir, .. } = scatter_shaded(&mirror, Face::Front, down, Vec3::Y, tilted) else { panic!() };
+        assert!((dir - reflect(down, tilted)).length() < 1e-6 && dir.y > 0.0);
+        // Low, towards the tilt: about the shading normal the reflection would go below the
+        // geometric surface, so the geometric normal's event is taken.
+        let grazing = Vec3::new(0.9, -0.436, 0.0).normalize();
+        assert!(reflect(grazing, tilted).y < 0.0);
+        assert_eq!(scatter_shaded(&mirror, Face::Front, grazing, Vec3::Y, tilted), scatter(&mirror, Face::Front, grazing, Vec3::Y));
+        // Glass: refracted about the shading normal, reflected and transmitted weights summing
+        // to one, the transmitted ray going in.
+        let Scatter::Split { transmitted, reflectance, transmittance, reflected } = scatter_shaded(&glass, Face::Front, down, Vec3::Y, tilted) else { panic!() };
+        assert!((reflectance + transmittance - 1.0).abs() < 1e-6);
+        assert!(transmitted.y < 0.0 && reflected.y > 0.0);
+        assert!((transmitted - refract(down, tilted, 1.0 / 1.5).unwrap()).length() < 1e-6);
+        // The geometric normal as shading normal is plain `scatter`.
+        assert_eq!(scatter_shaded(&glass, Face::Front, down, Vec3::Y, Vec3::Y), scatter(&glass, Face::Front, down, Vec3::Y));
     }
 
     #[test]

@@ -37,6 +37,9 @@ pub struct Triangle {
     pub positions: [Vec3; 3],
     /// Texture coordinates of the base-colour texture's set, where the material has one.
     pub uvs: Option<[Vec2; 3]>,
+    /// World-space unit shading normals at the corners (glTF NORMAL), on specular surfaces
+    /// whose file gives them; each on the front's side of the triangle.
+    pub normals: Option<[Vec3; 3]>,
     /// Index into [`Scene::surfaces`].
     pub surface: u32,
 }
@@ -46,6 +49,21 @@ impl Triangle {
     pub fn cross(&self) -> Vec3 {
         let [a, b, c] = self.positions;
         (b - a).cross(c - a)
+    }
+
+    /// The unit shading normal at barycentric (b1, b2), turned to the side of `facing` (the
+    /// geometric normal of the face a ray met); `facing` itself where the triangle has none.
+    pub fn shading_normal(&self, barycentric: Vec2, facing: Vec3) -> Vec3 {
+        let Some([n0, n1, n2]) = self.normals else { return facing };
+        let n = (n0 * (1.0 - barycentric.x - barycentric.y) + n1 * barycentric.x + n2 * barycentric.y).normalize_or_zero();
+        if n == Vec3::ZERO {
+            return facing;
+        }
+        if n.dot(self.cross()) * facing.dot(self.cross()) < 0.0 {
+            -n
+        } else {
+            n
+        }
     }
 }
 

@@ -142,6 +142,9 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
                     if let gltf::Semantic::TexCoords(set) = semantic {
                         check_accessor(&acc, &[DataType::F32, DataType::U8, DataType::U16], Dimensions::Vec2, &located(&format!("{what}.attributes.TEXCOORD_{set}")))?;
                     }
+                    if semantic == gltf::Semantic::Normals {
+                        check_accessor(&acc, &[DataType::F32], Dimensions::Vec3, &located(&format!("{what}.attributes.NORMAL")))?;
+                    }
                 }
                 let count = prim.indices().map(|a| a.count()).unwrap_or(positions.count()) as u64;
                 if count % 3 != 0 {
@@ -176,6 +179,15 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
                     },
                     _ => None,
                 };
+                // Shading normals where they shade: on specular surfaces (SCENES.md); diffuse
+                // surfaces are shaded by pass one's radiosity.
+                let normals: Option<Vec<Vec3>> = match reader.read_normals().filter(|_| material.kind.is_specular()) {
+                    Some(n) => {
+                        let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
+                        Some(n.map(|v| normal_matrix * Vec3::from(v)).collect())
+                    }
+                    None => None,
+                };
                 let indices: Vec<u32> = match reader.read_indices() {
                     Some(i) => i.into_u32().collect(),
                     None => (0..world_positions.len() as u32).collect(),
@@ -189,18 +201,37 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
                     location: format!("{node_what} ({what})"),
                     material: material_index,
                 });
+                let (mut bad_normals, mut against) = (0usize, 0usize);
                 for tri in indices.chunks_exact(3) {
                     let mut idx = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
                     if flip {
                         idx.swap(1, 2);
                     }
                     let positions = idx.map(|i| world_positions[i]);
-                    let t = Triangle { positions, uvs: uvs.as_ref().map(|uv| idx.map(|i| uv.get(i).copied().unwrap_or(Vec2::ZERO))), surface };
+                    let mut t = Triangle { positions, uvs: uvs.as_ref().map(|uv| idx.map(|i| uv.get(i).copied().unwrap_or(Vec2::ZERO))), normals: None, surface };
                     if is_degenerate(&t) {
                         degenerate += 1;
                         continue;
                     }
+                    if let Some(n) = &normals {
+                        let corners = idx.map(|i| n.get(i).copied().unwrap_or(Vec3::ZERO));
+                        let ng = t.cross();
+                        if corners.iter().any(|c| !c.is_finite() || c.length_squared() < 1e-12) {
+                            bad_normals += 1;
+                        } else if corners.iter().any(|c| c.dot(ng) <= 0.0) {
+                            against += 1;
+                        } else {
+                            t.normals = Some(corners.map(Vec3::normalize));
+                        }
+                    }
                     scene.triangles.push(t);
+                }
+                let name = node.name().or(mesh.name()).unwrap_or(&node_what);
+                if bad_normals > 0 {
+                    warnings.push(format!("surface '{name}' ({what}): {bad_normals} triangle(s) with a NORMAL of zero length or not finite are shaded by their geometric normal"));
+                }
+                if against > 0 {
+                    warnings.push(format!("surface '{name}' ({what}): {against} triangle(s) whose NORMAL points against their winding (the back) are shaded by their geometric normal"));
                 }
             }
         }

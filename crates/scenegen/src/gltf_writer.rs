@@ -105,6 +105,8 @@ struct MeshDef {
     name: String,
     positions: Vec<[f32; 3]>,
     uvs: Option<Vec<[f32; 2]>>,
+    /// Per-vertex shading normals (NORMAL), unit length.
+    normals: Option<Vec<[f32; 3]>>,
     indices: Vec<u32>,
     material: Option<usize>,
 }
@@ -130,12 +132,18 @@ impl GltfBuilder {
 
     /// Adds a named mesh (one node, one primitive) of indexed triangles.
     pub fn mesh(&mut self, name: &str, positions: Vec<[f32; 3]>, indices: Vec<u32>, material: Option<usize>) {
-        self.meshes.push(MeshDef { name: name.to_string(), positions, uvs: None, indices, material });
+        self.meshes.push(MeshDef { name: name.to_string(), positions, uvs: None, normals: None, indices, material });
+    }
+
+    /// Adds a named mesh with per-vertex shading normals (NORMAL): a smooth surface such as a
+    /// sphere.
+    pub fn mesh_with_normals(&mut self, name: &str, positions: Vec<[f32; 3]>, normals: Vec<[f32; 3]>, indices: Vec<u32>, material: Option<usize>) {
+        self.meshes.push(MeshDef { name: name.to_string(), positions, uvs: None, normals: Some(normals), indices, material });
     }
 
     /// Adds a named mesh with texture coordinates (TEXCOORD_0).
     pub fn mesh_with_uvs(&mut self, name: &str, positions: Vec<[f32; 3]>, uvs: Vec<[f32; 2]>, indices: Vec<u32>, material: Option<usize>) {
-        self.meshes.push(MeshDef { name: name.to_string(), positions, uvs: Some(uvs), indices, material });
+        self.meshes.push(MeshDef { name: name.to_string(), positions, uvs: Some(uvs), normals: None, indices, material });
     }
 
     /// Adds a mesh of planar quads, each given counter-clockwise as seen from its front.
@@ -188,6 +196,17 @@ impl GltfBuilder {
                 buffer_views.push(json!({"buffer": 0, "byteOffset": uv_offset, "byteLength": bin.len() - uv_offset, "target": 34962}));
                 accessors.push(json!({"bufferView": buffer_views.len() - 1, "componentType": 5126, "count": uvs.len(), "type": "VEC2"}));
                 primitive["attributes"]["TEXCOORD_0"] = json!(accessors.len() - 1);
+            }
+            if let Some(normals) = &mesh.normals {
+                let offset = bin.len();
+                for n in normals {
+                    for c in n {
+                        bin.extend_from_slice(&c.to_le_bytes());
+                    }
+                }
+                buffer_views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bin.len() - offset, "target": 34962}));
+                accessors.push(json!({"bufferView": buffer_views.len() - 1, "componentType": 5126, "count": normals.len(), "type": "VEC3"}));
+                primitive["attributes"]["NORMAL"] = json!(accessors.len() - 1);
             }
             if let Some(m) = mesh.material {
                 primitive["material"] = json!(m);

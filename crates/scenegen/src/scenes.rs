@@ -50,7 +50,8 @@ pub fn cornell_mirror_glass() -> GltfBuilder {
     tall_block(&mut b, white);
     let glass = b.material(MaterialDef::glass("glass", 1.5));
     let (positions, indices) = uv_sphere([0.186, 0.1, 0.169], 0.1, 32, 16);
-    b.mesh("glass_sphere", positions, indices, Some(glass));
+    let normals = sphere_normals([0.186, 0.1, 0.169], &positions);
+    b.mesh_with_normals("glass_sphere", positions, normals, indices, Some(glass));
     green_wall_mirror(&mut b);
     cornell_camera(&mut b);
     b
@@ -72,6 +73,18 @@ pub fn cornell_mirror() -> GltfBuilder {
 fn green_wall_mirror(b: &mut GltfBuilder) {
     let mirror = b.material(MaterialDef::mirror("mirror", [0.9, 0.9, 0.9]));
     b.quads("mirror", &[facing(mm([[1.0, 60.0, 80.0], [1.0, 60.0, 480.0], [1.0, 440.0, 480.0], [1.0, 440.0, 80.0]]), [0.3, 0.3, 0.3])], Some(mirror));
+}
+
+/// The unit outward normals of a sphere about `centre` at `positions`: its shading normals.
+pub fn sphere_normals(centre: [f32; 3], positions: &[[f32; 3]]) -> Vec<[f32; 3]> {
+    positions
+        .iter()
+        .map(|p| {
+            let d = [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]];
+            let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            [d[0] / l, d[1] / l, d[2] / l]
+        })
+        .collect()
 }
 
 /// A sphere of `segments` x `rings` quads (triangles at the poles), counter-clockwise seen from
@@ -371,13 +384,15 @@ pub fn specular_furnace() -> GltfBuilder {
     b
 }
 
-/// Lossless glass in the white furnace: a sphere and a cube of index 1.5, so every pixel still
-/// shows radiance 2 (pass two's Fresnel splits and pass one's ray-cast extended form factors).
+/// Lossless glass in the white furnace: a sphere (smooth, with shading normals) and a cube of
+/// index 1.5, so every pixel still shows radiance 2 (pass two's Fresnel splits and pass one's
+/// ray-cast extended form factors).
 pub fn glass_furnace() -> GltfBuilder {
     let mut b = furnace(0.5, 1.0);
     let glass = b.material(MaterialDef::glass("glass", 1.5));
     let (positions, indices) = uv_sphere([-0.15, -0.1, -0.2], 0.12, 24, 12);
-    b.mesh("sphere", positions, indices, Some(glass));
+    let normals = sphere_normals([-0.15, -0.1, -0.2], &positions);
+    b.mesh_with_normals("sphere", positions, normals, indices, Some(glass));
     let cube: Vec<[[f32; 3]; 4]> = inward_cube_faces(0.1).iter().map(|f| [f[3], f[2], f[1], f[0]]).map(|q| q.map(|p| [p[0] + 0.18, p[1] - 0.1, p[2] - 0.2])).collect();
     b.quads("cube", &cube, Some(glass));
     b

@@ -31,7 +31,7 @@ use glam::{Mat4, Vec3, Vec4};
 use radray_accel::{Accel, Hit};
 use radray_image::Image;
 use radray_optics::sampling::cone_direction;
-use radray_optics::{scatter, Rng, Scatter};
+use radray_optics::{scatter_shaded, Rng, Scatter};
 use radray_radiosity::{Progress, RadiositySolution, SurfacePoint};
 use radray_scene::{Camera, Face, Scene};
 use rayon::prelude::*;
@@ -268,8 +268,12 @@ struct Tracer<'a> {
 struct SurfaceHit<'a> {
     hit: Hit,
     point: Vec3,
-    /// Unit geometric normal of the face the ray met (pointing back at the ray).
+    /// Unit geometric normal of the face the ray met (pointing back at the ray): sides and ray
+    /// offsets.
     normal: Vec3,
+    /// The shading normal there, on the same side (the geometric one where the mesh has none):
+    /// what specular surfaces reflect and refract about.
+    shading: Vec3,
     face: Face,
     material: &'a radray_scene::Material,
 }
@@ -281,7 +285,8 @@ impl<'a> Tracer<'a> {
         let n = tri.cross().normalize_or_zero();
         let face = if n.dot(dir) < 0.0 { Face::Front } else { Face::Back };
         let normal = if face == Face::Front { n } else { -n };
-        Some(SurfaceHit { hit, point: origin + dir * hit.t, normal, face, material: self.scene.material_of(tri) })
+        let shading = tri.shading_normal(hit.barycentric, normal);
+        Some(SurfaceHit { hit, point: origin + dir * hit.t, normal, shading, face, material: self.scene.material_of(tri) })
     }
 
     /// The diffuse part of the radiance leaving `s` back along the ray.
@@ -348,7 +353,7 @@ impl<'a> Tracer<'a> {
             let next = Depth { bounces: depth.bounces + 1, events: depth.events + 1, share: depth.share * w * part };
             self.radiance(off(d), d, tri, next, w * weight, shading, rng) * w
         };
-        let event = scatter(s.material, s.face, dir, n);
+        let event = scatter_shaded(s.material, s.face, dir, n, s.shading);
         match event {
             Scatter::Mirror { colour, .. } | Scatter::Glossy { colour, .. } => {
                 let w = colour.max_element();

@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 
 use glam::{DVec3, Vec2, Vec3};
 use radray_optics::sampling::{cosine_hemisphere, uniform_cone};
-use radray_optics::{scatter, Rng};
+use radray_optics::{scatter_shaded, Rng};
 
 use super::{Ctx, RayObject};
 use crate::mesh::Face;
@@ -99,7 +99,7 @@ fn follow(cx: &Ctx, mut origin: Vec3, mut dir: Vec3, mut hit: radray_accel::Hit,
             return Some((mesh.elements[leaf as usize].patch, colour, met));
         }
         let u = Vec2::new(rng.next_f64() as f32, rng.next_f64() as f32);
-        let (new_dir, weight, spends_depth) = scatter(material, face, dir, nf).pick(u)?;
+        let (new_dir, weight, spends_depth) = scatter_shaded(material, face, dir, nf, tri.shading_normal(hit.barycentric, nf)).pick(u)?;
         colour *= weight;
         if colour.max_element() <= 0.0 {
             return None;
