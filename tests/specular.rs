@@ -160,14 +160,38 @@ fn pane_between_plates_passes_the_mean_slab_transmittance() {
 #[test]
 fn mirror_images_and_ray_cast_form_factors_agree() {
     let scene = common::scene_from(&radray_scenegen::scenes::cornell_mirror(), "cornell-mirror.glb");
+    // Measured 0.2% apart (256 rays per receiver point).
+    let (images, rays) = through_the_mirror(&scene, &["glass_sphere", "mirror"], 256);
+    assert!((rays / images - 1.0).abs() < 0.05, "{rays} vs {images}");
+}
+
+/// Issue 14: a mirror of many planar faces (the Cornell box's tall block, mirror-faced) is
+/// carried plane by plane by mirror images, not ray-cast, and they agree with ray casting.
+#[test]
+fn a_mirror_of_many_faces_gets_mirror_images_per_face() {
+    let scene = common::scene_from(&radray_scenegen::scenes::cornell_mirror_box(), "cornell-mirror-box.glb");
+    let plan = radray_radiosity::Plan::new(&scene, &radray_radiosity::mesh::Mesh::build(&scene, coarse().sizes), &coarse().extended);
+    println!("{:?}", plan.lines);
+    assert!(plan.lines.iter().any(|l| l.starts_with("mirror images: on (tall_block: ") && l.contains("5 planes")), "{:?}", plan.lines);
+    assert!(plan.lines.iter().any(|l| l.starts_with("ray-cast extended form factors: off")), "{:?}", plan.lines);
+    // Measured 0.2% apart at draft sizes and 4096 rays (radray solve --report); here 1.6% at
+    // 1024 rays, 4.5% at 256: the rays converge on the images.
+    let (images, rays) = through_the_mirror(&scene, &["tall_block"], 1024);
+    assert!((rays / images - 1.0).abs() < 0.04, "{rays} vs {images}");
+}
+
+/// The power every surface but `skip` receives by way of the mirrors, by mirror images and by
+/// ray casting (`--mirror-method raycast`, `rays` per receiver point): the difference each
+/// makes to a solve without mirror images or ray casting.
+fn through_the_mirror(scene: &radray_scene::Scene, skip: &[&str], rays: u32) -> (f64, f64) {
     let run = |images: bool, method: MirrorMethod| {
         let mut s = coarse();
         s.extended.mirror_method = method;
         s.extended.mirror_images = images;
-        s.extended.ray_cast = true;
-        s.extended.rays = 256;
-        let (solution, _) = common::solve(&scene, &s);
-        let report = radray_radiosity::report::Report::new(&scene, &solution);
+        s.extended.ray_cast = images;
+        s.extended.rays = rays;
+        let (solution, _) = common::solve(scene, &s);
+        let report = radray_radiosity::report::Report::new(scene, &solution);
         let v: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
         let mut out = std::collections::BTreeMap::new();
         for s in v["surfaces"].as_array().unwrap() {
@@ -182,7 +206,7 @@ fn mirror_images_and_ray_cast_form_factors_agree() {
     let raycast = run(true, MirrorMethod::RayCast);
     let (mut through_images, mut through_rays) = (0.0, 0.0);
     for (name, base) in &none {
-        if name.starts_with("glass_sphere") || name.starts_with("mirror") {
+        if skip.iter().any(|s| name.starts_with(s)) {
             continue;
         }
         let (a, b) = (images[name] - base, raycast[name] - base);
@@ -192,8 +216,7 @@ fn mirror_images_and_ray_cast_form_factors_agree() {
     }
     println!("total through the mirror: images {through_images:.5}, ray cast {through_rays:.5}");
     assert!(through_images > 0.0);
-    // Measured 0.2% apart (256 rays per receiver point).
-    assert!((through_rays / through_images - 1.0).abs() < 0.05, "{through_rays} vs {through_images}");
+    (through_images, through_rays)
 }
 
 /// Issue 6: a right-angle glass prism seen through one leg shows, by total internal reflection

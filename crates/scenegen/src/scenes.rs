@@ -11,6 +11,7 @@ pub fn all() -> Vec<(&'static str, GltfBuilder)> {
         ("perpendicular-plates.glb", perpendicular_plates()),
         ("translucent-screen.glb", translucent_screen()),
         ("cornell-mirror-glass.glb", cornell_mirror_glass()),
+        ("cornell-mirror-box.glb", cornell_mirror_box()),
         ("window-room.glb", window_room()),
         ("specular-furnace.glb", specular_furnace()),
         ("glass-furnace.glb", glass_furnace()),
@@ -65,6 +66,18 @@ pub fn cornell_mirror() -> GltfBuilder {
     short_block(&mut b, white);
     tall_block(&mut b, white);
     green_wall_mirror(&mut b);
+    cornell_camera(&mut b);
+    b
+}
+
+/// The Cornell box of [`cornell`] whose tall block is a mirror-faced box (one mesh, five planar
+/// faces, reflectance 0.9): a mirror of many faces, carried plane by plane by mirror images.
+pub fn cornell_mirror_box() -> GltfBuilder {
+    let mut b = cornell_shell();
+    let white = 0;
+    short_block(&mut b, white);
+    let mirror = b.material(MaterialDef::mirror("mirror", [0.9, 0.9, 0.9]));
+    tall_block(&mut b, mirror);
     cornell_camera(&mut b);
     b
 }

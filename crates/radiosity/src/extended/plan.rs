@@ -64,6 +64,14 @@ pub struct Plan {
 /// The most mirror-image chains pass one will follow.
 pub const MAX_CHAINS: usize = 4096;
 
+/// A mirror surface of at most this many planes (a mirror, a mirrored box or wardrobe) is
+/// carried by mirror images, plane by plane; one of more (a faceted curve) is ray-cast whole.
+pub const MAX_MIRROR_PLANES: usize = 16;
+
+/// A shading normal further than this from its face's normal (cosine; 1 degree) marks a curved
+/// surface, which is ray-cast.
+const FLAT_SHADING_COS: f64 = 0.999_847_7;
+
 impl Plan {
     pub fn new(scene: &Scene, mesh: &Mesh, settings: &ExtendedSettings) -> Plan {
         let mut plan = Plan { settings: *settings, object_of_surface: vec![u32::MAX; scene.surfaces.len()], panes: super::windows::panes(scene, settings), ..Plan::default() };
@@ -82,22 +90,37 @@ impl Plan {
 
         let panes: Vec<u32> = (0..scene.surfaces.len() as u32).filter(|&s| matches!(kind_of(s), MaterialKind::ThinWindow { .. })).collect();
 
-        // Planar surfaces: every polygon of the surface in one plane.
-        let planar = |s: u32| {
+        // A surface of planar faces: its polygons in at most MAX_MIRROR_PLANES planes, each
+        // shaded flat (no shading normal bent away from its face); how many planes.
+        let planes = |s: u32| -> Option<usize> {
             let polys: Vec<&crate::mesh::Polygon> = mesh.polygons.iter().filter(|p| p.surface == s && p.face == Face::Front).collect();
-            let Some(first) = polys.first() else { return false };
-            polys.iter().all(|p| p.normal.dot(first.normal) > 1.0 - 1e-9 && p.corners.iter().all(|c| first.normal.dot(*c - first.corners[0]).abs() <= mesh.diagonal * 1e-7))
+            let flat = |p: &crate::mesh::Polygon| p.triangles.iter().filter(|&&t| t != u32::MAX).all(|&t| scene.triangles[t as usize].normals.is_none_or(|ns| ns.iter().all(|n| n.as_dvec3().dot(p.normal) > FLAT_SHADING_COS)));
+            let mut found: Vec<(DVec3, DVec3)> = Vec::new();
+            for p in &polys {
+                if !flat(p) {
+                    return None;
+                }
+                let same = |(n, o): &(DVec3, DVec3)| p.normal.dot(*n) > 1.0 - 1e-9 && p.corners.iter().all(|c| n.dot(*c - *o).abs() <= mesh.diagonal * 1e-7);
+                if !found.iter().any(same) {
+                    found.push((p.normal, p.corners[0]));
+                    if found.len() > MAX_MIRROR_PLANES {
+                        return None;
+                    }
+                }
+            }
+            (!found.is_empty()).then_some(found.len())
         };
         let diffuse_polys: Vec<&crate::mesh::Polygon> = mesh.polygons.iter().filter(|p| !p.specular).collect();
         let faces_something = |corners: &[DVec3], normal: DVec3| diffuse_polys.iter().any(|p| in_front(&p.corners, corners[0], normal, eps));
         let mut skipped = Vec::new();
-        let mut image_mirrors = 0;
+        let mut image_mirrors: Vec<String> = Vec::new();
         let mut ray_surfaces: Vec<u32> = Vec::new();
         for s in 0..scene.surfaces.len() as u32 {
             let kind = kind_of(s);
             let name = &scene.surfaces[s as usize].name;
+            let faces = planes(s);
             let by_image = match kind {
-                MaterialKind::Mirror => planar(s) && settings.mirror_method == MirrorMethod::Image,
+                MaterialKind::Mirror => faces.is_some() && settings.mirror_method == MirrorMethod::Image,
                 MaterialKind::ThinWindow { .. } => true,
                 MaterialKind::Glass { .. } | MaterialKind::GlossyMetal { .. } => false,
                 _ => continue,
@@ -110,18 +133,19 @@ impl Plan {
                 continue;
             }
             let colour = scene.materials[scene.surfaces[s as usize].material as usize].base_color;
-            let mut any = false;
+            let mut any = 0;
             for (pi, p) in mesh.polygons.iter().enumerate().filter(|(_, p)| p.surface == s) {
                 let corners = patch_polygon(&p.corners);
                 if !faces_something(&corners, p.normal) {
                     continue;
                 }
-                any = true;
+                any += 1;
                 let pane_ior = if let MaterialKind::ThinWindow { ior } = kind { Some(ior) } else { None };
                 plan.reflectors.push(Reflector { polygon: pi as u32, corners, normal: p.normal, colour: if pane_ior.is_some() { Vec3::ONE } else { colour }, pane_ior });
             }
-            if any {
-                image_mirrors += 1;
+            if any > 0 {
+                let planes = faces.filter(|&n| n > 1).map_or(String::new(), |n| format!(", {n} planes"));
+                image_mirrors.push(format!("{name}: {any} reflector face(s){planes}"));
             } else {
                 skipped.push(name.clone());
             }
@@ -145,9 +169,8 @@ impl Plan {
             }
         } else {
             format!(
-                "mirror images: on ({} reflecting surface(s), {} reflector face(s), {} chain(s) to depth {}, energy threshold {}{}{})",
-                image_mirrors,
-                plan.reflectors.len(),
+                "mirror images: on ({}; {} chain(s) to depth {}, energy threshold {}{}{})",
+                image_mirrors.join("; "),
                 plan.chains.len(),
                 settings.mirror_depth,
                 settings.energy_threshold,
