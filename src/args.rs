@@ -352,6 +352,11 @@ pub struct SolveOptions {
     /// there and the solve finishes, saying what it cost [half the memory available at start].
     #[arg(long, value_parser = parse_bytes, value_name = "SIZE")]
     pub memory_budget: Option<u64>,
+    /// Seed of every random number both passes draw: another seed gives an independent estimate
+    /// of their Monte Carlo parts (ray-cast extended form factors, visibility, pixel samples),
+    /// so their noise can be measured; the same seed always gives the same image.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
 }
 
 /// A size in bytes: a number with an optional unit (K, M, G, T; KiB, MiB, GiB, TiB; KB, MB,
@@ -458,6 +463,7 @@ impl SolveOptions {
         s.hierarchy.link_threshold = self.link_threshold.unwrap_or(s.hierarchy.link_threshold);
         s.hierarchy.visibility_rays = self.link_rays.unwrap_or(s.hierarchy.visibility_rays);
         s.hierarchy.memory_budget = self.memory_budget.or_else(default_memory_budget);
+        s.seed = self.seed;
         s.validate()?;
         Ok(s)
     }

@@ -92,6 +92,7 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
         raytrace: layers.contains(&Layer::Raytrace),
         final_gather,
         direct_rays: args.direct_rays.unwrap_or(preset.direct_rays),
+        seed: args.solve.seed,
         ..preset
     };
     if final_gather && !(1..=4096).contains(&render_settings.direct_rays) {

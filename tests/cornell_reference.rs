@@ -40,6 +40,28 @@ fn cornell_box_matches_mitsuba_reference() {
     }
 }
 
+/// The Cornell box's figure is not one seed's luck: with `--seed` 1 to 3 (both passes' random
+/// numbers), the error on the blocks outside the emitter stays within the issue's 5% and within
+/// half a point of seed 0's (measured 3.06 to 3.19%), while the solutions do differ.
+#[test]
+fn the_cornell_figure_holds_at_other_seeds() {
+    let scene = common::scene_from(&radray_scenegen::scenes::cornell(), "cornell.glb");
+    let reference = radray_image::exr_io::read_layer(&common::repo_path("reference/cornell.exr"), "").expect("reference/cornell.exr");
+    let measure = |seed: u64| {
+        let settings = radray_radiosity::Settings { seed, ..radray_radiosity::Settings::default() };
+        let (frame, solution) = common::render(&scene, &settings, 256, 256, &RenderSettings { seed, ..RenderSettings::default() });
+        let mask: Vec<bool> = frame.emitter.iter().map(|e| !e).collect();
+        (compare(&frame.combined, &reference, 4, Some(&mask)).unwrap().relative_rmse_all, solution)
+    };
+    let (base, first) = measure(0);
+    for seed in 1..4 {
+        let (e, solution) = measure(seed);
+        println!("seed {seed}: relative RMSE {e:.4} on blocks outside the emitter (seed 0: {base:.4})");
+        assert!(e <= 0.05 && (e - base).abs() <= 0.005, "seed {seed}: {e} against {base}");
+        assert!(solution.radiosity() != first.radiosity(), "seed {seed} drew other random numbers");
+    }
+}
+
 /// The metrics of issues 3 and 4 for a scene with specular surfaces against its Mitsuba
 /// reference: the `combined` layer over all non-emitter blocks, and pass one's `radiosity`
 /// layer over the blocks whose every pixel first hits a diffuse surface.

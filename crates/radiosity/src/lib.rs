@@ -246,6 +246,7 @@ impl Prepared {
         settings.validate()?;
         let (hierarchical, strategy_line) = choose_strategy(scene, settings);
         let mut mesh = Mesh::build(scene, if hierarchical { MeshSizes::COARSEST } else { settings.sizes });
+        mesh.seed = settings.seed;
         if !settings.extended.translucency {
             mesh.polygons.iter_mut().for_each(|p| p.transmittance = Vec3::ZERO);
         }

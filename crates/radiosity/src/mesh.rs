@@ -180,6 +180,8 @@ pub struct Mesh {
     pub diagonal: f64,
     /// Triangle pairs merged into quads.
     pub merged_quads: usize,
+    /// The solve's seed ([`crate::Settings::seed`]), mixed into every element's random numbers.
+    pub seed: u64,
 }
 
 /// Sizes of the mesh, relative to the scene's bounding-box diagonal.
@@ -212,6 +214,7 @@ impl Mesh {
             geometry: Vec::with_capacity(geometric.len()),
             diagonal,
             merged_quads,
+            seed: 0,
         };
         for g in &geometric {
             let tri = &scene.triangles[g.triangles[0] as usize];

@@ -12,7 +12,8 @@ use crate::mesh::Mesh;
 /// form factors, whatever order refinement created it in (which lets rows be cached).
 pub fn element_seed(mesh: &Mesh, e: u32) -> u64 {
     let el = &mesh.elements[e as usize];
-    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    // Seed 0 leaves the hash as it always was.
+    let mut h = 0xcbf2_9ce4_8422_2325u64 ^ mesh.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15);
     for v in [el.polygon, el.rect[0], el.rect[1], el.rect[2], el.rect[3]] {
         h = (h ^ v as u64).wrapping_mul(0x0100_0000_01b3);
     }

@@ -22,6 +22,10 @@ pub struct Settings {
     pub extended: ExtendedSettings,
     /// Hierarchical radiosity: whether, and how finely (see [`crate::hierarchy`]).
     pub hierarchy: HierarchySettings,
+    /// Mixed into every random number pass one draws (`--seed`): another seed gives an
+    /// independent estimate of the Monte Carlo parts, so their noise can be measured; the same
+    /// seed, the same result.
+    pub seed: u64,
 }
 
 /// Which strategy solves pass one.
@@ -133,6 +137,7 @@ impl Settings {
             renormalize: Renormalize::Auto,
             extended: ExtendedSettings { rays: p.rays, ..ExtendedSettings::default() },
             hierarchy: HierarchySettings { mode: HierarchyMode::Auto, link_threshold: p.link_threshold, visibility_rays: p.link_rays, memory_budget: None },
+            seed: 0,
         }
     }
 

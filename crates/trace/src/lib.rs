@@ -125,6 +125,8 @@ pub struct RenderSettings {
     pub final_gather: bool,
     /// Shadow rays per diffuse hit in the final gather.
     pub direct_rays: u32,
+    /// Mixed into every random number pass two draws (`--seed`); 0 by default.
+    pub seed: u64,
 }
 
 impl RenderSettings {
@@ -136,7 +138,7 @@ impl RenderSettings {
             radray_radiosity::Quality::Medium => (3, 4, 16),
             radray_radiosity::Quality::High => (4, 8, 32),
         };
-        RenderSettings { samples, edge_samples: (samples * 4).max(16), smooth: true, max_depth: 8, cutoff: 1e-3, frustum_rays, raytrace: true, final_gather: true, direct_rays }
+        RenderSettings { samples, edge_samples: (samples * 4).max(16), smooth: true, max_depth: 8, cutoff: 1e-3, frustum_rays, raytrace: true, final_gather: true, direct_rays, seed: 0 }
     }
 }
 
@@ -396,7 +398,7 @@ impl<'a> Tracer<'a> {
     fn corner(&self, origin: Vec3, dir: Vec3, index: u64) -> Option<Corner> {
         let s = self.first_hit(origin, dir, u32::MAX)?;
         let surface = self.plain(&s)?;
-        let shade = self.shade(&s, Shading::Radiosity, 1.0, &mut Rng::new(index, 0, 0xC0_4E25));
+        let shade = self.shade(&s, Shading::Radiosity, 1.0, &mut Rng::new(index, self.settings.seed, 0xC0_4E25));
         Some(Corner { surface, radiance: shade.radiance, direct: shade.direct })
     }
 
@@ -571,7 +573,7 @@ fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Opt
         for j in 0..n {
             for i in 0..n {
                 let k = salt + (j * n + i) as u64;
-                let mut rng = Rng::new(pixel, k, 0x5EED_7001);
+                let mut rng = Rng::new(pixel, k, 0x5EED_7001 ^ tracer.settings.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15));
                 let u = rng.next_2d();
                 let sx = x as f32 + (i as f32 + u.x) / n as f32;
                 let sy = y as f32 + (j as f32 + u.y) / n as f32;
