@@ -133,6 +133,18 @@ fn cornell_mirror_glass_matches_mitsuba_reference() {
     m.assert_diffuse();
 }
 
+/// Issue 14: the Cornell box whose tall block is mirror-faced (five planar faces, carried plane
+/// by plane by mirror images): issue 14's target, within 8% on 4x4 blocks outside the emitter
+/// (seen directly or in the mirror), means within 2%.
+#[test]
+fn cornell_mirror_box_matches_mitsuba_reference() {
+    let m = measure_specular(&radray_scenegen::scenes::cornell_mirror_box(), "cornell-mirror-box.glb", "reference/cornell-mirror-box.exr");
+    assert!(m.combined_rmse <= 0.08, "combined relative RMSE {}", m.combined_rmse);
+    assert!((m.combined_means - Vec3::ONE).abs().max_element() <= 0.02, "combined means {:?}", m.combined_means);
+    assert!((m.bright_ratio - Vec3::ONE).abs().max_element() <= 0.05, "the light, seen directly and in the mirror {:?}", m.bright_ratio);
+    m.assert_diffuse();
+}
+
 /// Issues 3 and 4: a room lit only through a thin pane, the pane's own pixels included (the sky
 /// panel seen through it, and the room reflected in it).
 #[test]
