@@ -68,11 +68,14 @@ fn the_cornell_figure_holds_at_other_seeds() {
 struct SpecularMeasure {
     /// Over every block, the ones that see emitters through glass included.
     all_rmse: f32,
-    /// Summed radiance over the pixels the reference shows brighter than 2 (emitters seen
-    /// directly or through specular surfaces), radray over reference.
+    /// Summed radiance over the pixels that show an emitter (directly or through specular
+    /// surfaces, `Frame::emitter_seen`), radray over reference.
     bright_ratio: Vec3,
     combined_rmse: f32,
     combined_means: Vec3,
+    /// Summed radiance over the caustics (diffuse surfaces lit brighter than 1, and around
+    /// them), radray over reference; None where there are none.
+    caustic_ratio: Option<Vec3>,
     diffuse_rmse: f32,
     diffuse_means: Vec3,
 }
@@ -98,19 +101,35 @@ fn measure_specular(builder: &radray_scenegen::GltfBuilder, name: &str, referenc
     let reference = radray_image::exr_io::read_layer(&common::repo_path(reference), "").expect("reference EXR");
     let (frame, solution) = common::render(&scene, &radray_radiosity::Settings::default(), 256, 256, &RenderSettings { raytrace: false, ..RenderSettings::default() });
     println!("{name}: plan {:?}", solution.stats.plan);
-    // Blocks that see an emitter, directly or through glass and mirrors (a reference pixel
-    // brighter than 2, or a neighbour of one: radray_image::metrics::dim_mask, as `radray
-    // compare` and the study use), are left out: their few bright pixels and the reference's
-    // caustic fireflies would swamp the diffuse error.
-    let dim = radray_image::metrics::dim_mask(&reference, 2.0);
-    let not_emitter: Vec<bool> = frame.emitter.iter().zip(&dim).map(|(e, d)| !e && *d).collect();
+    // Blocks that show an emitter, directly, in a mirror or through glass (a pixel whose camera
+    // path first meets a non-specular surface at an emitter: Frame::emitter_seen, decided by
+    // geometry, not by brightness), are judged apart by their summed radiance; every other
+    // block counts, caustics and highlights included.
+    let not_emitter: Vec<bool> = frame.emitter_seen.iter().map(|e| !e).collect();
     let combined = compare(&frame.combined, &reference, 4, Some(&not_emitter)).unwrap();
     let whole = compare(&frame.combined, &reference, 1, None).unwrap();
     let all = compare(&frame.combined, &reference, 4, None).unwrap();
-    let bright = |img: &radray_image::Image| -> Vec3 { img.pixels.iter().zip(&reference.pixels).filter(|(_, r)| r.max_element() > 2.0).map(|(p, _)| *p).sum() };
-    let bright_ratio = bright(&frame.combined) / bright(&reference);
-    println!("{name}: every block: relative RMSE {:.4}; bright pixels' summed radiance ratio {bright_ratio:?}", all.relative_rmse_all);
+    let seen = |img: &radray_image::Image| -> Vec3 { img.pixels.iter().zip(&frame.emitter_seen).filter(|(_, e)| **e).map(|(p, _)| *p).sum() };
+    let bright_ratio = seen(&frame.combined) / seen(&reference);
+    println!("{name}: every block: relative RMSE {:.4}; the pixels that show an emitter ({}): summed radiance ratio {bright_ratio:?}", all.relative_rmse_all, frame.emitter_seen.iter().filter(|e| **e).count());
     let diffuse_first: Vec<bool> = not_emitter.iter().zip(&frame.specular_hit).map(|(e, s)| *e && !s).collect();
+    // Caustics: the diffuse first hits within 3 pixels of one that either image shows brighter
+    // than 1 (no wall lit straight from the light is), by their summed radiance: a region
+    // chosen from both, so that neither's noise selects it.
+    let (w, h) = (reference.width, reference.height);
+    let hot: Vec<bool> = (0..w * h).map(|i| diffuse_first[i] && (reference.pixels[i].max_element() > 1.0 || frame.combined.pixels[i].max_element() > 1.0)).collect();
+    let near_hot = |i: usize| {
+        let (x, y) = ((i % w) as i64, (i / w) as i64);
+        (-3..=3).any(|dy: i64| (-3..=3).any(|dx: i64| {
+            let (nx, ny) = (x + dx, y + dy);
+            nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64 && hot[ny as usize * w + nx as usize]
+        }))
+    };
+    let caustic: Vec<bool> = (0..w * h).map(|i| diffuse_first[i] && near_hot(i)).collect();
+    let sum_over = |img: &radray_image::Image, m: &[bool]| -> Vec3 { img.pixels.iter().zip(m).filter(|(_, k)| **k).map(|(p, _)| *p).sum() };
+    let caustic_pixels = caustic.iter().filter(|c| **c).count();
+    let caustic_ratio = (caustic_pixels > 0).then(|| sum_over(&frame.combined, &caustic) / sum_over(&reference, &caustic));
+    println!("{name}: caustic pixels {caustic_pixels}: summed radiance ratio {caustic_ratio:?}");
     let diffuse = compare(&frame.radiosity, &reference, 4, Some(&diffuse_first)).unwrap();
     println!(
         "{name}: combined: relative RMSE {:.4} over {} blocks, image means {:?}; radiosity on diffuse first hits: relative RMSE {:.4} over {} blocks, means {:?}",
@@ -121,7 +140,7 @@ fn measure_specular(builder: &radray_scenegen::GltfBuilder, name: &str, referenc
         radray_image::png::write(&dir.join("radray.png"), &frame.combined, 1.0).unwrap();
         radray_image::png::write(&dir.join("difference.png"), &difference_image(&frame.combined, &reference, 0.05), 1.0).unwrap();
     }
-    SpecularMeasure { all_rmse: all.relative_rmse_all, bright_ratio, combined_rmse: combined.relative_rmse_all, combined_means: whole.mean_ratio, diffuse_rmse: diffuse.relative_rmse_all, diffuse_means: diffuse.mean_ratio }
+    SpecularMeasure { all_rmse: all.relative_rmse_all, bright_ratio, combined_rmse: combined.relative_rmse_all, combined_means: whole.mean_ratio, caustic_ratio, diffuse_rmse: diffuse.relative_rmse_all, diffuse_means: diffuse.mean_ratio }
 }
 
 /// Issues 3 and 4: the Cornell box with a mirror and a glass sphere. Expected differences: the
@@ -131,6 +150,13 @@ fn cornell_mirror_glass_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::cornell_mirror_glass(), "cornell-mirror-glass.glb", "reference/cornell-mirror-glass.exr");
     m.assert_combined();
     m.assert_diffuse();
+    // Issue 14: every block but those showing the light counts, caustics included: within 8%
+    // (measured 7.3%); the caustics' summed radiance within 5% (0.991); the light, seen
+    // directly, in the mirror and through the sphere, within 3% (0.998).
+    assert!(m.combined_rmse <= 0.08, "combined relative RMSE {}", m.combined_rmse);
+    let caustic = m.caustic_ratio.expect("the sphere makes a caustic");
+    assert!((caustic - Vec3::ONE).abs().max_element() <= 0.05, "the caustic's summed radiance {caustic:?}");
+    assert!((m.bright_ratio - Vec3::ONE).abs().max_element() <= 0.03, "the light {:?}", m.bright_ratio);
 }
 
 /// Issue 14: the Cornell box whose tall block is mirror-faced (five planar faces, carried plane

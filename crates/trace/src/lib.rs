@@ -181,6 +181,10 @@ pub struct Frame {
     pub element: Vec<f32>,
     /// Whether any sample of the pixel sees an emitter directly.
     pub emitter: Vec<bool>,
+    /// Whether any sample's camera path first meets a non-specular surface at an emitter's
+    /// front face: directly, in a mirror or through glass (by a branch carrying at least
+    /// [`SEEN_WEIGHT`] of the sample). What the reference tests judge by summed radiance.
+    pub emitter_seen: Vec<bool>,
     /// Whether the centre ray's first hit is a specular surface.
     pub specular_hit: Vec<bool>,
     /// Whether the pixel was shaded from its shared corners rather than sampled.
@@ -192,6 +196,17 @@ impl Frame {
     pub fn corner_pixels(&self) -> usize {
         self.from_corners.iter().filter(|&&c| c).count()
     }
+}
+
+/// A specular branch carrying at least this share of its sample counts as seeing what it
+/// reaches ([`Frame::emitter_seen`]): a mirror's or glass's transmission, not glass's 4%
+/// Fresnel reflection.
+pub const SEEN_WEIGHT: f32 = 0.1;
+
+thread_local! {
+    /// Set by [`Tracer::radiance`] when a camera path's specular branch reaches an emitter; a
+    /// camera sample clears and reads it (one sample runs on one thread, start to end).
+    static SEEN_THROUGH: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
 /// The depth of a pixel whose centre ray hits nothing: finite, so that depth tools can read it,
@@ -233,6 +248,8 @@ struct Sample {
     direct: Vec3,
     raytrace: Vec3,
     emitter: bool,
+    /// Whether it first met an emitter past the specular surfaces ([`Frame::emitter_seen`]).
+    seen: bool,
     /// Whether the camera ray hit geometry.
     hit: bool,
 }
@@ -333,6 +350,9 @@ impl<'a> Tracer<'a> {
     /// Radiance arriving at `origin` from `dir`, after `depth` specular bounces.
     fn radiance(&self, origin: Vec3, dir: Vec3, skip: u32, depth: Depth, weight: f32, shading: Shading, rng: &mut Rng) -> Vec3 {
         let Some(s) = self.first_hit(origin, dir, skip) else { return Vec3::ZERO };
+        if weight >= SEEN_WEIGHT && s.face == Face::Front && s.material.is_emitter() {
+            SEEN_THROUGH.with(|c| c.set(true));
+        }
         self.shade(&s, shading, depth.share, rng).radiance + self.scatter(&s, dir, depth, weight, shading, false, rng)
     }
 
@@ -408,10 +428,12 @@ impl<'a> Tracer<'a> {
         let Some(s) = self.first_hit(origin, dir, u32::MAX) else { return Sample::default() };
         let hit = true;
         let shade = self.shade(&s, Shading::Radiosity, share, rng);
+        SEEN_THROUGH.with(|c| c.set(false));
         let combined = shade.radiance + self.scatter(&s, dir, Depth { share, ..Depth::default() }, 1.0, Shading::Radiosity, true, rng);
+        let seen_through = SEEN_THROUGH.with(|c| c.get());
         let raytrace = if self.settings.raytrace { self.diffuse(&s, Shading::Direct, rng) + self.scatter(&s, dir, Depth::default(), 1.0, Shading::Direct, true, rng) } else { Vec3::ZERO };
         let emitter = s.face == Face::Front && s.material.is_emitter();
-        Sample { combined, radiosity: shade.radiance, direct: shade.direct, raytrace, emitter, hit }
+        Sample { combined, radiosity: shade.radiance, direct: shade.direct, raytrace, emitter, seen: emitter || seen_through, hit }
     }
 }
 
@@ -455,6 +477,7 @@ struct Pixel {
     albedo: Vec3,
     element: f32,
     emitter: bool,
+    emitter_seen: bool,
     specular_hit: bool,
     from_corners: bool,
 }
@@ -526,6 +549,7 @@ fn render_rows(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view:
         albedo: Image::new(w, h),
         element: vec![-1.0; w * h],
         emitter: vec![false; w * h],
+        emitter_seen: vec![false; w * h],
         specular_hit: vec![false; w * h],
         from_corners: vec![false; w * h],
     };
@@ -547,6 +571,7 @@ fn render_rows(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view:
             frame.albedo.pixels[i] = p.albedo;
             frame.element[i] = p.element;
             frame.emitter[i] = p.emitter;
+            frame.emitter_seen[i] = p.emitter_seen;
             frame.specular_hit[i] = p.specular_hit;
             frame.from_corners[i] = p.from_corners;
         }
@@ -567,9 +592,9 @@ fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Opt
         }
     }
     let pixel = (y * view.width + x) as u64;
-    let strat = |n: u32, salt: u64| -> (Sample, usize, usize, usize) {
+    let strat = |n: u32, salt: u64| -> (Sample, usize, usize, usize, bool) {
         let mut sum = Sample::default();
-        let (mut emitters, mut hits) = (0, 0);
+        let (mut emitters, mut hits, mut seen) = (0, 0, false);
         for j in 0..n {
             for i in 0..n {
                 let k = salt + (j * n + i) as u64;
@@ -579,23 +604,24 @@ fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Opt
                 let sy = y as f32 + (j as f32 + u.y) / n as f32;
                 let s = tracer.camera_sample(view.position, view.direction(sx, sy), SAMPLED_PIXEL_SHARE / (n * n) as f32, &mut rng);
                 emitters += s.emitter as usize;
+                seen |= s.seen;
                 hits += s.hit as usize;
                 sum += s;
             }
         }
-        (sum, emitters, hits, (n * n) as usize)
+        (sum, emitters, hits, (n * n) as usize, seen)
     };
     let settings = &tracer.settings;
-    let (mut sum, emitters, mut hits, mut count) = strat(settings.samples, 0);
+    let (mut sum, emitters, mut hits, mut count, seen) = strat(settings.samples, 0);
     if emitters > 0 && emitters < count && settings.edge_samples > settings.samples {
-        let (s2, _, h2, c2) = strat(settings.edge_samples, 1 << 20);
+        let (s2, _, h2, c2, _) = strat(settings.edge_samples, 1 << 20);
         sum += s2;
         hits += h2;
         count += c2;
     }
     let inv = 1.0 / count as f32;
     let alpha = hits as f32 * inv;
-    Pixel { combined: sum.combined * inv, radiosity: sum.radiosity * inv, direct: sum.direct * inv, raytrace: sum.raytrace * inv, alpha, emitter: emitters > 0 || aovs.centre_emitter, ..aovs.pixel() }
+    Pixel { combined: sum.combined * inv, radiosity: sum.radiosity * inv, direct: sum.direct * inv, raytrace: sum.raytrace * inv, alpha, emitter: emitters > 0 || aovs.centre_emitter, emitter_seen: seen || emitters > 0 || aovs.centre_emitter, ..aovs.pixel() }
 }
 
 /// What a pixel's centre ray sees: the AOVs.
@@ -611,7 +637,7 @@ struct Aovs {
 impl Aovs {
     /// A pixel with these AOVs and no radiance yet.
     fn pixel(&self) -> Pixel {
-        Pixel { combined: Vec3::ZERO, radiosity: Vec3::ZERO, direct: Vec3::ZERO, raytrace: Vec3::ZERO, alpha: 0.0, depth: self.depth, normal: self.normal, albedo: self.albedo, element: self.element, emitter: self.centre_emitter, specular_hit: self.specular_hit, from_corners: false }
+        Pixel { combined: Vec3::ZERO, radiosity: Vec3::ZERO, direct: Vec3::ZERO, raytrace: Vec3::ZERO, alpha: 0.0, depth: self.depth, normal: self.normal, albedo: self.albedo, element: self.element, emitter: self.centre_emitter, emitter_seen: self.centre_emitter, specular_hit: self.specular_hit, from_corners: false }
     }
 }
 
