@@ -111,6 +111,18 @@ struct MeshDef {
     material: Option<usize>,
 }
 
+/// Appends a vertex attribute of `count` float elements of glTF `kind` (`VEC2`, `VEC3`) to the
+/// buffer, with its buffer view and accessor; returns the accessor's index.
+fn float_attribute<'a>(bin: &mut Vec<u8>, buffer_views: &mut Vec<Value>, accessors: &mut Vec<Value>, values: impl Iterator<Item = &'a f32>, count: usize, kind: &str) -> usize {
+    let offset = bin.len();
+    for c in values {
+        bin.extend_from_slice(&c.to_le_bytes());
+    }
+    buffer_views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bin.len() - offset, "target": 34962}));
+    accessors.push(json!({"bufferView": buffer_views.len() - 1, "componentType": 5126, "count": count, "type": kind}));
+    accessors.len() - 1
+}
+
 /// Collects meshes, materials and a camera and serialises them as one GLB file.
 #[derive(Default)]
 pub struct GltfBuilder {
@@ -187,26 +199,12 @@ impl GltfBuilder {
             accessors.push(json!({"bufferView": buffer_views.len() - 1, "componentType": 5125, "count": mesh.indices.len(), "type": "SCALAR"}));
             let mut primitive = json!({"attributes": {"POSITION": accessors.len() - 2}, "indices": accessors.len() - 1, "mode": 4});
             if let Some(uvs) = &mesh.uvs {
-                let uv_offset = bin.len();
-                for uv in uvs {
-                    for c in uv {
-                        bin.extend_from_slice(&c.to_le_bytes());
-                    }
-                }
-                buffer_views.push(json!({"buffer": 0, "byteOffset": uv_offset, "byteLength": bin.len() - uv_offset, "target": 34962}));
-                accessors.push(json!({"bufferView": buffer_views.len() - 1, "componentType": 5126, "count": uvs.len(), "type": "VEC2"}));
-                primitive["attributes"]["TEXCOORD_0"] = json!(accessors.len() - 1);
+                let index = float_attribute(&mut bin, &mut buffer_views, &mut accessors, uvs.iter().flatten(), uvs.len(), "VEC2");
+                primitive["attributes"]["TEXCOORD_0"] = json!(index);
             }
             if let Some(normals) = &mesh.normals {
-                let offset = bin.len();
-                for n in normals {
-                    for c in n {
-                        bin.extend_from_slice(&c.to_le_bytes());
-                    }
-                }
-                buffer_views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bin.len() - offset, "target": 34962}));
-                accessors.push(json!({"bufferView": buffer_views.len() - 1, "componentType": 5126, "count": normals.len(), "type": "VEC3"}));
-                primitive["attributes"]["NORMAL"] = json!(accessors.len() - 1);
+                let index = float_attribute(&mut bin, &mut buffer_views, &mut accessors, normals.iter().flatten(), normals.len(), "VEC3");
+                primitive["attributes"]["NORMAL"] = json!(index);
             }
             if let Some(m) = mesh.material {
                 primitive["material"] = json!(m);
