@@ -12,6 +12,7 @@ pub fn all() -> Vec<(&'static str, GltfBuilder)> {
         ("translucent-screen.glb", translucent_screen()),
         ("cornell-mirror-glass.glb", cornell_mirror_glass()),
         ("cornell-mirror-box.glb", cornell_mirror_box()),
+        ("cornell-glossy.glb", cornell_glossy()),
         ("window-room.glb", window_room()),
         ("specular-furnace.glb", specular_furnace()),
         ("glass-furnace.glb", glass_furnace()),
@@ -78,6 +79,21 @@ pub fn cornell_mirror_box() -> GltfBuilder {
     short_block(&mut b, white);
     let mirror = b.material(MaterialDef::mirror("mirror", [0.9, 0.9, 0.9]));
     tall_block(&mut b, mirror);
+    cornell_camera(&mut b);
+    b
+}
+
+/// The Cornell box of [`cornell`] with a rough metal panel (GGX, roughness 0.45, so alpha 0.2;
+/// reflectance 0.9) hung where [`cornell_mirror_glass`]'s mirror is: a glossy reflector beside
+/// diffuse walls, carried by ray casting through its lobe in pass one and the frustum gather in
+/// pass two.
+pub fn cornell_glossy() -> GltfBuilder {
+    let mut b = cornell_shell();
+    let white = 0;
+    short_block(&mut b, white);
+    tall_block(&mut b, white);
+    let metal = b.material(MaterialDef::glossy_metal("rough_metal", [0.9, 0.9, 0.9], 0.45));
+    b.quads("glossy_panel", &[facing(mm([[1.0, 60.0, 80.0], [1.0, 60.0, 480.0], [1.0, 440.0, 480.0], [1.0, 440.0, 80.0]]), [0.3, 0.3, 0.3])], Some(metal));
     cornell_camera(&mut b);
     b
 }
