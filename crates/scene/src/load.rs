@@ -517,8 +517,24 @@ fn check_views(doc: &gltf::Document, blob: Option<&[u8]>, source: &str) -> Resul
         if count == 0 {
             return Err(Error::new(ErrorKind::Invalid, what, "count is 0; glTF requires at least 1".to_string()));
         }
-        if acc.sparse().is_some() {
-            return Err(Error::new(ErrorKind::Unsupported, what, "sparse accessors are not supported".to_string()));
+        // Sparse accessors (core glTF 2.0; the gltf crate's readers apply them): their index and
+        // value arrays must lie inside their views, as the dense part must.
+        if let Some(sparse) = acc.sparse() {
+            let n = sparse.count() as u64;
+            if n == 0 || n > count {
+                return Err(Error::new(ErrorKind::Invalid, format!("{what}.sparse"), format!("count {n} must be between 1 and the accessor's count {count}")));
+            }
+            let index_size = match sparse.indices().index_type() {
+                gltf::accessor::sparse::IndexType::U8 => 1,
+                gltf::accessor::sparse::IndexType::U16 => 2,
+                gltf::accessor::sparse::IndexType::U32 => 4,
+            };
+            for (part, view, offset, size) in [("indices", sparse.indices().view(), sparse.indices().offset() as u64, index_size), ("values", sparse.values().view(), sparse.values().offset() as u64, acc.size() as u64)] {
+                let end = offset + n * size;
+                if end > view.length() as u64 {
+                    return Err(Error::new(ErrorKind::Invalid, format!("{what}.sparse.{part}"), format!("{n} elements end at byte {end}, past the end of bufferViews[{}] ({} bytes)", view.index(), view.length())));
+                }
+            }
         }
         let Some(view) = acc.view() else { continue };
         let elem = acc.size() as u64;

@@ -262,3 +262,52 @@ fn regression_zero_count_accessor_underflowed_in_gltf() {
     let bytes = edited(&scenes::parallel_plates(), |d| d["bufferViews"][0]["byteStride"] = json!(4));
     assert!(err(&bytes).to_string().contains("byteStride"));
 }
+
+/// The Cornell box with its floor's POSITION replaced by a sparse accessor that lifts the floor
+/// by 5 cm: `dense` keeps the original positions as the base, else the base is zeros (no
+/// bufferView) and the sparse values give every vertex. Sparse accessors are core glTF 2.0.
+fn sparse_floor(dense: bool, values_view_length: Option<usize>) -> Vec<u8> {
+    let (mut doc, mut bin) = scenes::cornell().to_json_and_bin();
+    let mesh = doc["meshes"].as_array().unwrap().iter().position(|m| m["name"] == "floor").unwrap();
+    let accessor = doc["meshes"][mesh]["primitives"][0]["attributes"]["POSITION"].as_u64().unwrap() as usize;
+    let view = doc["accessors"][accessor]["bufferView"].as_u64().unwrap() as usize;
+    let offset = doc["bufferViews"][view]["byteOffset"].as_u64().unwrap_or(0) as usize;
+    let count = doc["accessors"][accessor]["count"].as_u64().unwrap() as usize;
+    let positions: Vec<[f32; 3]> = (0..count).map(|i| std::array::from_fn(|c| f32::from_le_bytes(bin[offset + 12 * i + 4 * c..][..4].try_into().unwrap()))).collect();
+    let indices_at = bin.len();
+    for i in 0..count as u32 {
+        bin.extend_from_slice(&i.to_le_bytes());
+    }
+    let values_at = bin.len();
+    for p in &positions {
+        for (c, v) in p.iter().enumerate() {
+            bin.extend_from_slice(&(if c == 1 { v + 0.05 } else { *v }).to_le_bytes());
+        }
+    }
+    let views = doc["bufferViews"].as_array_mut().unwrap();
+    views.push(json!({"buffer": 0, "byteOffset": indices_at, "byteLength": 4 * count}));
+    views.push(json!({"buffer": 0, "byteOffset": values_at, "byteLength": values_view_length.unwrap_or(12 * count)}));
+    let n = views.len();
+    let acc = &mut doc["accessors"][accessor];
+    acc["sparse"] = json!({"count": count, "indices": {"bufferView": n - 2, "componentType": 5125}, "values": {"bufferView": n - 1}});
+    if !dense {
+        acc.as_object_mut().unwrap().remove("bufferView");
+    }
+    doc["buffers"][0]["byteLength"] = json!(bin.len());
+    glb_from_parts(&doc, &bin)
+}
+
+#[test]
+fn sparse_accessors_are_read() {
+    for dense in [true, false] {
+        let scene = load_slice(&sparse_floor(dense, None), "sparse.glb", None).unwrap_or_else(|e| panic!("dense base {dense}: {e}"));
+        let floor = scene.surfaces.iter().position(|s| s.name == "floor").unwrap() as u32;
+        let tris: Vec<_> = scene.triangles.iter().filter(|t| t.surface == floor).collect();
+        assert!(!tris.is_empty());
+        assert!(tris.iter().all(|t| t.positions.iter().all(|p| (p.y - 0.05).abs() < 1e-6)), "dense base {dense}: the floor is lifted by its sparse values: {:?}", tris[0].positions);
+    }
+    // Sparse values past their view: a located error, not a panic.
+    let e = err(&sparse_floor(true, Some(20)));
+    assert_eq!(e.kind, ErrorKind::Invalid, "{e}");
+    assert!(e.to_string().contains(".sparse.values") && e.to_string().contains("past the end of bufferViews"), "{e}");
+}
