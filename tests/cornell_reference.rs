@@ -172,19 +172,20 @@ fn cornell_mirror_box_matches_mitsuba_reference() {
 }
 
 /// Issue 14: a rough metal panel (GGX alpha 0.2) beside the Cornell box's diffuse walls: the
-/// frustum gather through its lobe in pass two, ray-cast rows through it in pass one.
+/// frustum gather through its lobe in pass two (with light sampling, weighed by multiple
+/// importance), ray-cast rows through it in pass one.
 ///
-/// Issue 14's target (10%) is not met yet, and these guards hold today's figures (measured:
-/// 10.6% on blocks, means 2.2 to 2.4% low; diffuse first hits 8.8%, means 3.8 to 4.8% low):
-/// the light the panel throws onto the walls and floor (a glossy caustic) reaches them at half
-/// its strength, since rays cast from a receiver through the lobe rarely find the small light
-/// (shooting it from the light is the cure), and the panel sparkles where 36 lobe rays a pixel
-/// meet the light (light sampling with multiple importance is).
+/// Issue 14's target, 10% (measured 8.8%; 10.6% before light sampling, when the panel
+/// sparkled), means within 3%. Pass one's share is short of it, and guarded at today's
+/// figures (diffuse first hits 8.8%, means 3.8 to 4.8% low): the light the panel throws onto
+/// the walls and floor (a glossy caustic) reaches them at half its strength, since rays cast
+/// from a receiver through the lobe rarely find the small light (shooting it from the light is
+/// the cure).
 #[test]
-fn cornell_glossy_against_mitsuba_reference_within_todays_figures() {
+fn cornell_glossy_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::cornell_glossy(), "cornell-glossy.glb", "reference/cornell-glossy.exr");
-    assert!(m.combined_rmse <= 0.115, "combined relative RMSE {}", m.combined_rmse);
-    assert!((m.combined_means - Vec3::ONE).abs().max_element() <= 0.03, "combined means {:?}", m.combined_means);
+    m.assert_combined();
+    assert!((m.bright_ratio - Vec3::ONE).abs().max_element() <= 0.03, "the light, seen directly and in the panel {:?}", m.bright_ratio);
     assert!(m.diffuse_rmse <= 0.095, "radiosity relative RMSE on diffuse first hits {}", m.diffuse_rmse);
     assert!((m.diffuse_means - Vec3::ONE).abs().max_element() <= 0.055, "diffuse means {:?}", m.diffuse_means);
 }

@@ -296,8 +296,9 @@ fn two_facing_mirrors_terminate_by_depth() {
 }
 
 /// A glossy metal (colour 1, roughness 0.2) in the furnace: pass one ray-casts it (its GGX lobe
-/// sampled), pass two gathers its lobe through the frustum; single-scattering GGX keeps all but
-/// a few percent at this roughness, so the image stays just below 2 and never above.
+/// sampled), pass two gathers its lobe through the frustum and samples the emitters, weighed by
+/// multiple importance; single-scattering GGX keeps all but a few percent at this roughness, so
+/// the metal's mean stays just below 2.
 #[test]
 fn glossy_metal_in_the_furnace_keeps_almost_everything() {
     let mut b = radray_scenegen::scenes::furnace(0.5, 1.0);
@@ -310,11 +311,16 @@ fn glossy_metal_in_the_furnace_keeps_almost_everything() {
     assert!(solution.stats.plan.iter().any(|l| l.contains("ray-cast extended form factors: on (plate")), "{:?}", solution.stats.plan);
     let metal_pixels: Vec<f32> = frame.combined.pixels.iter().zip(&frame.specular_hit).filter(|(_, s)| **s).map(|(p, _)| p.x).collect();
     let mean = metal_pixels.iter().sum::<f32>() / metal_pixels.len().max(1) as f32;
-    let max = frame.combined.pixels.iter().map(|p| p.x).fold(0.0f32, f32::max);
-    println!("{} metal pixels, mean {mean:.4}; image max {max:.4}", metal_pixels.len());
+    // Pixels are noisy since the lobe also samples the emitters (every wall is one here): the
+    // brightest pixel reached 2.085 at 9 samples, 2.050 at 36, the metal's mean staying at
+    // 1.989 (noise, not energy made), so the bound is on 2x2 blocks: the brightest, 2.040 with
+    // light sampling or without it and at any sample count, is pass one's, near the plate.
+    let blocks = frame.combined.downsample(2);
+    let max = blocks.pixels.iter().map(|p| p.x).fold(0.0f32, f32::max);
+    println!("{} metal pixels, mean {mean:.4}; brightest 2x2 block {max:.4}", metal_pixels.len());
     assert!(metal_pixels.len() > 100);
     assert!(mean > 1.85 && mean < 2.0, "{mean}");
-    assert!(max < 2.06, "{max}");
+    assert!(max < 2.05, "{max}");
 }
 
 /// Issue 4: the layers written to EXR read back, through the exr crate, under their

@@ -61,6 +61,18 @@ pub fn ggx_pdf(n: Vec3, wo: Vec3, wi: Vec3, alpha: f32) -> f32 {
     smith_g1(cos_o, alpha) * distribution(m.dot(n), alpha) / (4.0 * cos_o)
 }
 
+/// The GGX lobe's BRDF times the cosine at `wi`, the colour (Fresnel) aside:
+/// D(m) G1(wo) G1(wi) / (4 wo.n); zero below the surface. Over [`ggx_pdf`] it is the sampling
+/// weight G1(wi) that [`sample_ggx`] returns, so light sampled by direction and by lobe weigh
+/// alike.
+pub fn ggx_cos_weighted(n: Vec3, wo: Vec3, wi: Vec3, alpha: f32) -> f32 {
+    let cos_i = wi.dot(n);
+    if cos_i <= 0.0 {
+        return 0.0;
+    }
+    ggx_pdf(n, wo, wi, alpha) * smith_g1(cos_i, alpha)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

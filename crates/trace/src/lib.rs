@@ -31,7 +31,7 @@ use glam::{Mat4, Vec3, Vec4};
 use radray_accel::{Accel, Hit};
 use radray_image::Image;
 use radray_optics::sampling::cone_direction;
-use radray_optics::{scatter_shaded, Rng, Scatter};
+use radray_optics::{ggx_cos_weighted, ggx_pdf, scatter_shaded, Rng, Scatter};
 use radray_radiosity::{Progress, RadiositySolution, SurfacePoint};
 use radray_scene::{Camera, Face, Scene};
 use rayon::prelude::*;
@@ -198,6 +198,19 @@ impl Frame {
     }
 }
 
+/// The power heuristic's weight (Veach 1997) of a sample drawn with density `a` against another
+/// strategy's density `b` for the same direction.
+fn power_heuristic(a: f32, b: f32) -> f32 {
+    let (a2, b2) = (a * a, b * b);
+    if a2 + b2 > 0.0 && (a2 + b2).is_finite() {
+        a2 / (a2 + b2)
+    } else if a.is_infinite() {
+        1.0
+    } else {
+        0.0
+    }
+}
+
 /// A specular branch carrying at least this share of its sample counts as seeing what it
 /// reaches ([`Frame::emitter_seen`]): a mirror's or glass's transmission, not glass's 4%
 /// Fresnel reflection.
@@ -349,11 +362,25 @@ impl<'a> Tracer<'a> {
 
     /// Radiance arriving at `origin` from `dir`, after `depth` specular bounces.
     fn radiance(&self, origin: Vec3, dir: Vec3, skip: u32, depth: Depth, weight: f32, shading: Shading, rng: &mut Rng) -> Vec3 {
+        self.radiance_drawn(origin, dir, skip, depth, weight, shading, None, rng)
+    }
+
+    /// [`Tracer::radiance`] along a direction a glossy lobe drew with density `lobe_pdf`: an
+    /// emitter met there counts with the lobe's multiple-importance weight (the power
+    /// heuristic, Veach 1997), the light sampling at the glossy surface counting the rest.
+    #[allow(clippy::too_many_arguments)]
+    fn radiance_drawn(&self, origin: Vec3, dir: Vec3, skip: u32, depth: Depth, weight: f32, shading: Shading, lobe_pdf: Option<f32>, rng: &mut Rng) -> Vec3 {
         let Some(s) = self.first_hit(origin, dir, skip) else { return Vec3::ZERO };
-        if weight >= SEEN_WEIGHT && s.face == Face::Front && s.material.is_emitter() {
+        let emitter = s.face == Face::Front && s.material.is_emitter();
+        if weight >= SEEN_WEIGHT && emitter {
             SEEN_THROUGH.with(|c| c.set(true));
         }
-        self.shade(&s, shading, depth.share, rng).radiance + self.scatter(&s, dir, depth, weight, shading, false, rng)
+        let mut radiance = self.shade(&s, shading, depth.share, rng).radiance + self.scatter(&s, dir, depth, weight, shading, false, rng);
+        if let (Some(pb), true) = (lobe_pdf, emitter) {
+            let pl = self.emitters.pdf(self.scene, origin, s.hit.triangle, s.point);
+            radiance -= s.material.emission * (1.0 - power_heuristic(pb, pl));
+        }
+        radiance
     }
 
     /// The specular part of the radiance leaving `s` back along `dir`: reflection and
@@ -367,13 +394,14 @@ impl<'a> Tracer<'a> {
         let n = s.normal;
         let tri = s.hit.triangle;
         let off = |d: Vec3| s.point + n * if d.dot(n) > 0.0 { self.eps } else { -self.eps };
-        // A branch of weight `w` that counts `part` of this event's result.
-        let branch = |d: Vec3, w: f32, part: f32, rng: &mut Rng| -> Vec3 {
+        // A branch of weight `w` that counts `part` of this event's result, drawn by a glossy
+        // lobe with density `lobe_pdf` if given.
+        let branch = |d: Vec3, w: f32, part: f32, lobe_pdf: Option<f32>, rng: &mut Rng| -> Vec3 {
             if w * weight < self.settings.cutoff {
                 return Vec3::ZERO;
             }
             let next = Depth { bounces: depth.bounces + 1, events: depth.events + 1, share: depth.share * w * part };
-            self.radiance(off(d), d, tri, next, w * weight, shading, rng) * w
+            self.radiance_drawn(off(d), d, tri, next, w * weight, shading, lobe_pdf, rng) * w
         };
         let event = scatter_shaded(s.material, s.face, dir, n, s.shading);
         match event {
@@ -390,13 +418,30 @@ impl<'a> Tracer<'a> {
                         Scatter::Mirror { dir: mirrored, .. } => Some((cone_direction(mirrored, if first { self.footprint } else { 0.0 }, k, rays, u), 1.0)).filter(|(d, _)| d.dot(n) > 0.0),
                         _ => event.sample_lobe(u),
                     };
+                    let lobe = match event {
+                        Scatter::Glossy { normal, wo, alpha, .. } => Some((normal, wo, alpha)),
+                        _ => None,
+                    };
                     if let Some((d, g)) = sample {
-                        sum += branch(d, w * g, 1.0 / rays as f32, rng) / w.max(1e-12) * colour;
+                        let pdf = lobe.map(|(normal, wo, alpha)| ggx_pdf(normal, wo, d, alpha));
+                        sum += branch(d, w * g, 1.0 / rays as f32, pdf, rng) / w.max(1e-12) * colour;
+                    }
+                    // A glossy lobe also samples the emitters (a small bright light is what its
+                    // own rays rarely find: the panel would sparkle), weighed against the
+                    // lobe's own rays by the power heuristic.
+                    if let Some((normal, wo, alpha)) = lobe {
+                        let from = off(normal);
+                        if let Some((d, pl, arriving)) = self.emitters.sample_direction(self.scene, self.accel, from, tri, rng.next_f32(), rng.next_2d()) {
+                            if d.dot(n) > 0.0 {
+                                let pb = ggx_pdf(normal, wo, d, alpha);
+                                sum += colour * arriving * (ggx_cos_weighted(normal, wo, d, alpha) * power_heuristic(pl, pb) / pl);
+                            }
+                        }
                     }
                 }
                 sum / rays as f32
             }
-            Scatter::Split { reflected, transmitted, reflectance, transmittance } => branch(reflected, reflectance, 1.0, rng) + branch(transmitted, transmittance, 1.0, rng),
+            Scatter::Split { reflected, transmitted, reflectance, transmittance } => branch(reflected, reflectance, 1.0, None, rng) + branch(transmitted, transmittance, 1.0, None, rng),
             // Lossless and unbranched: the depth is not spent, the event cap still counts.
             Scatter::TotalInternal { dir: d } => self.radiance(off(d), d, tri, Depth { events: depth.events + 1, ..depth }, weight, shading, rng),
             Scatter::Absorbed => Vec3::ZERO,

@@ -35,6 +35,8 @@ pub struct Emitters {
     /// The squared distance below which the kernel's 1 / r^2 is held (near contact with an
     /// emitter).
     min_r2: f32,
+    /// Each scene triangle's index in `triangles`, or u32::MAX where it does not emit.
+    slot: Vec<u32>,
 }
 
 impl Emitters {
@@ -96,7 +98,59 @@ impl Emitters {
                 .collect()
         };
         let guard = 1e-4 * scene.diagonal();
-        Emitters { triangles, cumulative, group, groups, geometry, min_r2: guard * guard }
+        let mut slot = vec![u32::MAX; scene.triangles.len()];
+        for (k, &t) in triangles.iter().enumerate() {
+            slot[t as usize] = k as u32;
+        }
+        Emitters { triangles, cumulative, group, groups, geometry, min_r2: guard * guard, slot }
+    }
+
+    /// One point of the emitters, its triangle drawn by power (`pick` in [0, 1)) and the point
+    /// uniformly on it (`u`), seen from `point`: the unit direction to it, the density of that
+    /// direction per unit solid angle, and the radiance arriving along it (the emission times
+    /// the transmittance of panes on the way; zero where something opaque is in between).
+    /// `None` where there is no emitter or the point faces away.
+    pub fn sample_direction(&self, scene: &Scene, accel: &Accel, point: Vec3, skip: u32, pick: f32, u: glam::Vec2) -> Option<(Vec3, f32, Vec3)> {
+        let total = *self.cumulative.last()?;
+        let k = self.cumulative.partition_point(|&c| c < pick as f64 * total).min(self.triangles.len() - 1);
+        let id = self.triangles[k];
+        let tri = &scene.triangles[id as usize];
+        let su = u.x.sqrt();
+        let [a, b, c] = tri.positions;
+        let y = a * (1.0 - su) + b * (su * (1.0 - u.y)) + c * (su * u.y);
+        let pdf = self.pdf(scene, point, id, y);
+        if !(pdf > 0.0 && pdf.is_finite()) {
+            return None;
+        }
+        let dir = (y - point).normalize();
+        let through = accel.transmittance(point, y, |t, d| {
+            if t == skip || t == id {
+                return 1.0;
+            }
+            match scene.material_of(&scene.triangles[t as usize]).kind {
+                MaterialKind::ThinWindow { ior } => thin_slab(scene.triangles[t as usize].cross().normalize_or_zero().dot(d), ior).1,
+                _ => 0.0,
+            }
+        });
+        Some((dir, pdf, scene.material_of(tri).emission * through))
+    }
+
+    /// The density per unit solid angle with which [`Emitters::sample_direction`] draws the
+    /// direction from `point` to `y` on triangle `id`: zero for a triangle that does not emit
+    /// or a point on its back.
+    pub fn pdf(&self, scene: &Scene, point: Vec3, id: u32, y: Vec3) -> f32 {
+        let Some(&k) = self.slot.get(id as usize).filter(|&&k| k != u32::MAX) else { return 0.0 };
+        let k = k as usize;
+        let total = *self.cumulative.last().expect("an emitter");
+        let chosen = (self.cumulative[k] - if k > 0 { self.cumulative[k - 1] } else { 0.0 }) / total;
+        let cross = scene.triangles[id as usize].cross();
+        let d = y - point;
+        let r2 = d.length_squared();
+        let cos_y = -cross.normalize_or_zero().dot(d) / r2.sqrt();
+        if cos_y <= 0.0 || r2 <= 0.0 {
+            return 0.0;
+        }
+        (chosen as f32) / (0.5 * cross.length()) * r2 / cos_y
     }
 
     /// An estimate from `rays` shadow rays of the irradiance at `point` (normal `normal`)
