@@ -19,6 +19,8 @@ pub struct Bar {
     terminal: bool,
     /// When the work this bar follows (a solve, a render) began: log lines say how long ago.
     began: Instant,
+    /// The solve's refinement round under way and the last there may be.
+    round: Mutex<Option<(u32, u32)>>,
 }
 
 /// The phase under way, as the log reports it.
@@ -45,14 +47,25 @@ impl LogLine {
 
 impl Bar {
     pub fn new(quiet: bool) -> Bar {
-        Bar { bar: Mutex::new(None), log: Mutex::new(None), quiet, terminal: std::io::stderr().is_terminal(), began: Instant::now() }
+        Bar { bar: Mutex::new(None), log: Mutex::new(None), quiet, terminal: std::io::stderr().is_terminal(), began: Instant::now(), round: Mutex::new(None) }
     }
 
-    /// A log line: the phase, what it has done, and, with a share done, what is left of it.
+    /// A log line: the phase, what it has done, and, with a share done, what is left of it and
+    /// of the whole solve: at most the rounds still possible, each taking as long as this one.
     fn line(&self, l: &LogLine, done: &str, share: Option<f64>) {
         let elapsed = l.started.elapsed().as_secs_f64();
+        let round = *self.round.lock().unwrap();
         let left = match share.filter(|s| *s > 0.0) {
-            Some(s) => format!(" ({:.0}%), about {:.0} s left", 100.0 * s.min(1.0), elapsed * (1.0 - s.min(1.0)) / s),
+            Some(s) => {
+                let s = s.min(1.0);
+                let (phase_left, phase_total) = (elapsed * (1.0 - s) / s, elapsed / s);
+                let whole = match round {
+                    Some((r, last)) if last > r => format!(" (round {} of at most {}: at most about {:.0} s left in all)", r + 1, last + 1, phase_left + (last - r) as f64 * phase_total),
+                    Some((r, last)) => format!(" (round {} of {})", r + 1, last + 1),
+                    None => String::new(),
+                };
+                format!(" ({:.0}%), about {phase_left:.0} s left{whole}", 100.0 * s)
+            }
             None => String::new(),
         };
         eprintln!("progress: {}{done}{left}; {:.0} s in this phase, {:.0} s in all", l.phase, elapsed, self.began.elapsed().as_secs_f64());
@@ -62,6 +75,10 @@ impl Bar {
 impl radray_radiosity::Progress for Bar {
     fn cancelled(&self) -> bool {
         crate::signals::requested().is_some()
+    }
+
+    fn round(&self, round: u32, last: u32) {
+        *self.round.lock().unwrap() = Some((round, last));
     }
 
     fn start(&self, phase: &str, total: u64) {

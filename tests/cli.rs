@@ -260,8 +260,14 @@ fn progress_reaches_a_log() {
     assert!(err.contains("progress: links done in"), "{err}");
     // Once the pairs stop multiplying, a guess of what is left; every line says how long the
     // phase and the whole run have taken.
-    assert!(err.lines().any(|l| l.starts_with("progress: links: ") && l.contains("s left; ")), "{err}");
+    assert!(err.lines().any(|l| l.starts_with("progress: links: ") && l.contains(" s left") && l.contains("s left in all); ")), "{err}");
     assert!(err.lines().filter(|l| l.starts_with("progress: ") && !l.contains(" done in ")).all(|l| l.contains(" s in this phase, ") && l.ends_with(" s in all")), "{err}");
+    // Patch and element: its refinement rounds each compute form factors, and the lines bound
+    // what is left of the whole solve by the rounds still possible.
+    let (code, _, err) = run(radray().env("RADRAY_LOG_INTERVAL", "0").args(["render"]).arg(&cornell).args(["--width", "32", "-o"]).arg(dir.join("p.exr")));
+    assert_eq!(code, 0, "{err}");
+    assert!(err.lines().any(|l| l.starts_with("progress: form factors ") && l.contains("(round 1 of at most 4: at most about ") && l.contains(" s left in all)")), "{err}");
+    assert!(err.lines().any(|l| l.starts_with("progress: form factors ") && l.contains("(round 2 of at most 4")), "{err}");
     // Without it, a phase shorter than the interval prints no progress at all.
     let (code, _, err) = run(radray().args(["render"]).arg(&cornell).args(["--hierarchy", "on", "--width", "32", "-o"]).arg(dir.join("i.exr")));
     assert_eq!(code, 0, "{err}");

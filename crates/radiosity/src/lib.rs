@@ -93,6 +93,9 @@ pub trait Progress: Sync {
     fn advance(&self, _n: u64) {}
     /// What a phase whose end cannot be foreseen (the hierarchy's links) has done so far.
     fn status(&self, _what: &str) {}
+    /// The solve's refinement round under way (0 for the first) and the last there may be: a
+    /// round's phases are followed by at most `last - round` more like them.
+    fn round(&self, _round: u32, _last: u32) {}
     /// [`Progress::status`] with a guess of the share done (0 to 1), which may fall back as
     /// the work reveals more work.
     fn status_share(&self, what: &str, _share: f64) {
@@ -330,8 +333,10 @@ fn drive<S: Strategy>(mut strategy: S, inputs: &Inputs, control: &dyn Control, r
     // The state each round starts from: a checkpoint's, or emission (round 0), or the parents'
     // converged values (later rounds).
     let mut start = persist::Resume::default();
+    let mut round = 0;
     if let Some(saved) = resume {
         let history = saved.check_resumable(scene_fp, settings_fp)?;
+        round = history.round;
         strategy.restore(inputs, &history)?;
         start = saved.into_resume(strategy.leaves().len(), strategy.mesh().patches.len())?;
     }
@@ -339,6 +344,8 @@ fn drive<S: Strategy>(mut strategy: S, inputs: &Inputs, control: &dyn Control, r
     (stats.polygons, stats.merged_quads, stats.patches) = (mesh.polygons.len(), mesh.merged_quads, mesh.patches.len());
     stats.time_mesh_s = started.elapsed().as_secs_f64();
 
+    let last_round = inputs.settings.refine.max_rounds;
+    inputs.progress.round(round, last_round);
     strategy.build_interactions(inputs)?;
     let mut solve_time = std::time::Duration::ZERO;
     let solution = loop {
@@ -358,6 +365,8 @@ fn drive<S: Strategy>(mut strategy: S, inputs: &Inputs, control: &dyn Control, r
         if solution.interrupted {
             return Err(Error::Interrupted);
         }
+        round += 1;
+        inputs.progress.round(round.min(last_round), last_round);
         match strategy.refine(inputs, &solution)? {
             Some(next) => start = persist::Resume { radiosity: Some(next), unshot: None, iterations: 0 },
             None => break solution,

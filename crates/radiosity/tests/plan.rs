@@ -36,7 +36,7 @@ fn each_specular_surface_gets_exactly_one_method() {
     assert_eq!(relays, ["mirror"]);
     assert_eq!(plan.objects[1].targets.len(), 1);
     assert!((plan.objects[1].targets[0].0.x - (0.002 - plan.objects[0].centre.x)).abs() < 1e-4, "the sphere mirrored in the plane x = 1 mm");
-    assert!(line(&plan, "mirror images").starts_with("mirror images: on (1 reflecting surface(s), 1 reflector face(s), 1 chain(s)"));
+    assert!(line(&plan, "mirror images").starts_with("mirror images: on (mirror: 1 reflector face(s); 1 chain(s)"), "{}", line(&plan, "mirror images"));
     // Forcing the mirror to ray casting moves it there, and out of the images.
     let plan = plan_of(&scenes::cornell_mirror_glass(), ExtendedSettings { mirror_method: MirrorMethod::RayCast, ..ExtendedSettings::default() });
     assert!(plan.reflectors.is_empty());
