@@ -112,7 +112,10 @@ fn run(cli: Cli) -> Result<()> {
         rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().context("cannot set up the thread pool")?;
     }
     let log = Log { quiet: cli.quiet };
-    signals::install().context("cannot handle SIGINT and SIGTERM")?;
+    // Solving and rendering stop at their next safe point; the other commands have none, and
+    // end at once.
+    let stops = matches!(cli.command, Command::Render(_) | Command::Solve(_));
+    signals::install(if stops { signals::grace() } else { std::time::Duration::ZERO }).context("cannot handle SIGINT and SIGTERM")?;
     match cli.command {
         Command::Info { scene } => info::info(&load_scene(scene.as_deref(), &log, false)?),
         Command::Solve(args) => {

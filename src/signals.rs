@@ -20,7 +20,7 @@ use signal_hook::consts::{SIGINT, SIGTERM};
 pub const GRACE: Duration = Duration::from_secs(8);
 
 /// [`GRACE`], or `RADRAY_SIGNAL_GRACE` seconds (for tests of the path that ends a run at once).
-fn grace() -> Duration {
+pub fn grace() -> Duration {
     std::env::var("RADRAY_SIGNAL_GRACE").ok().and_then(|v| v.parse::<f64>().ok()).filter(|s| s.is_finite() && *s >= 0.0).map_or(GRACE, Duration::from_secs_f64)
 }
 
@@ -55,8 +55,9 @@ pub fn requested() -> Option<Signal> {
 }
 
 /// Handles SIGINT and SIGTERM for the rest of the process, on a thread of its own (so what it
-/// does is not limited to what a signal handler may do).
-pub fn install() -> std::io::Result<()> {
+/// does is not limited to what a signal handler may do): the run is asked to stop, and ended
+/// at once `grace` later (at once for zero).
+pub fn install(grace: Duration) -> std::io::Result<()> {
     let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])?;
     std::thread::Builder::new().name("signals".into()).spawn(move || {
         for s in signals.forever() {
@@ -64,8 +65,10 @@ pub fn install() -> std::io::Result<()> {
             if SIGNAL.compare_exchange(0, s, Ordering::SeqCst, Ordering::SeqCst).is_err() {
                 end_now(signal, "a second signal");
             }
+            if grace.is_zero() {
+                end_now(signal, "nothing to save");
+            }
             eprintln!("radray: {} received: stopping at the next safe point (a second signal ends the run at once)", signal.name());
-            let grace = grace();
             std::thread::spawn(move || {
                 std::thread::sleep(grace);
                 end_now(signal, &format!("no point to stop at within {:.1} s: the last checkpoint, if any, is what a rerun resumes from", grace.as_secs_f64()));
