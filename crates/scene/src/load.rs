@@ -64,6 +64,9 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
     if doc.skins().next().is_some() {
         warnings.push("skins are ignored; skinned meshes are rendered in their bind pose".into());
     }
+    if doc.extensions_used().any(|e| e == "KHR_texture_transform") {
+        warnings.push("KHR_texture_transform is ignored; textures are applied untransformed".into());
+    }
     if doc.extensions_used().any(|e| e == "KHR_lights_punctual") {
         warnings.push("KHR_lights_punctual lights are ignored; only emissive surfaces light the scene".into());
     }
@@ -125,6 +128,9 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
                 let what = format!("meshes[{}].primitives[{}]", mesh.index(), prim.index());
                 if prim.mode() != Mode::Triangles {
                     return Err(err(ErrorKind::Unsupported, &what, format!("primitive mode {:?} is not supported; only triangles (mode 4) are", prim.mode())));
+                }
+                if prim.get(&gltf::Semantic::Colors(0)).is_some() {
+                    warnings.push(format!("{what}: COLOR_0 is ignored; the base colour comes from the material alone"));
                 }
                 if !morph_warned && prim.morph_targets().next().is_some() {
                     warnings.push("morph targets are ignored".into());
@@ -306,6 +312,32 @@ fn read_material(m: &gltf::Material, what: &str, warnings: &mut Vec<String>) -> 
     let ior = m.ior().unwrap_or(1.5);
     if !(ior.is_finite() && ior >= 1.0) {
         return Err(invalid(format!("ior {ior} must be finite and at least 1")));
+    }
+
+    // Inputs radray does not use yet are named, never dropped silently.
+    let mut ignored: Vec<&str> = Vec::new();
+    if m.emissive_texture().is_some() {
+        ignored.push("emissiveTexture (the whole surface emits emissiveFactor)");
+    }
+    match m.alpha_mode() {
+        gltf::material::AlphaMode::Opaque => {}
+        gltf::material::AlphaMode::Mask => ignored.push("alphaMode MASK (the surface is opaque)"),
+        gltf::material::AlphaMode::Blend => ignored.push("alphaMode BLEND (the surface is opaque)"),
+    }
+    if m.extension_value("KHR_materials_unlit").is_some() {
+        ignored.push("KHR_materials_unlit (the surface is lit)");
+    }
+    if m.normal_texture().is_some() {
+        ignored.push("normalTexture");
+    }
+    if m.occlusion_texture().is_some() {
+        ignored.push("occlusionTexture");
+    }
+    if pbr.metallic_roughness_texture().is_some() {
+        ignored.push("metallicRoughnessTexture (metallicFactor and roughnessFactor decide)");
+    }
+    if !ignored.is_empty() {
+        warnings.push(format!("{what}: ignored: {}", ignored.join("; ")));
     }
 
     let diffuse_transmission = m.extension_value("KHR_materials_diffuse_transmission");

@@ -311,3 +311,40 @@ fn sparse_accessors_are_read() {
     assert_eq!(e.kind, ErrorKind::Invalid, "{e}");
     assert!(e.to_string().contains(".sparse.values") && e.to_string().contains("past the end of bufferViews"), "{e}");
 }
+
+/// Material inputs radray does not use yet are named in a warning, never dropped silently
+/// (issue 16): emissive, normal, occlusion and metallic-roughness textures, alpha modes,
+/// KHR_materials_unlit, KHR_texture_transform and COLOR_0.
+#[test]
+fn unused_material_inputs_are_named() {
+    let mut b = GltfBuilder::new();
+    let tex = radray_scenegen::TextureDef { width: 2, height: 2, rgb: vec![200; 12] };
+    let m = b.material(MaterialDef { texture: Some(tex), ..MaterialDef::emitter("panel", [0.5; 3], [1.0; 3]) });
+    b.mesh_with_uvs("panel", vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]], vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]], vec![0, 1, 2], Some(m));
+    let bytes = edited(&b, |doc| {
+        let mat = &mut doc["materials"][0];
+        mat["emissiveTexture"] = json!({"index": 0});
+        mat["normalTexture"] = json!({"index": 0});
+        mat["occlusionTexture"] = json!({"index": 0});
+        mat["pbrMetallicRoughness"]["metallicRoughnessTexture"] = json!({"index": 0});
+        mat["alphaMode"] = json!("MASK");
+        mat["extensions"]["KHR_materials_unlit"] = json!({});
+        mat["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] = json!({"KHR_texture_transform": {"scale": [2.0, 2.0]}});
+        let used = doc["extensionsUsed"].as_array().cloned().unwrap_or_default();
+        let mut used: Vec<serde_json::Value> = used;
+        used.push(json!("KHR_materials_unlit"));
+        used.push(json!("KHR_texture_transform"));
+        doc["extensionsUsed"] = json!(used);
+        let position = doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"].clone();
+        doc["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"] = position;
+    });
+    let scene = load_slice(&bytes, "inputs.glb", None).unwrap();
+    let all = scene.warnings.join("\n");
+    for named in ["emissiveTexture (the whole surface emits emissiveFactor)", "alphaMode MASK", "KHR_materials_unlit", "normalTexture", "occlusionTexture", "metallicRoughnessTexture", "KHR_texture_transform is ignored", "COLOR_0 is ignored"] {
+        assert!(all.contains(named), "{named} not named in: {all}");
+    }
+    assert!(all.contains("'panel'"), "the material is named: {all}");
+    // A plain scene gets none of these.
+    let plain = load_slice(&glb(&scenes::cornell()), "cornell.glb", None).unwrap();
+    assert!(!plain.warnings.iter().any(|w| w.contains("ignored: ")), "{:?}", plain.warnings);
+}
