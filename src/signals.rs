@@ -7,8 +7,9 @@
 //! unfinished frame. A phase with no such point (form factors, linking) cannot be stopped
 //! there; so [`GRACE`] after the signal, or at a second signal, the run is ended at once: the
 //! files being written are removed ([`radray_image::remove_pending`]) and the process exits
-//! with the signal's code. With `--checkpoint`, the state saved at the end of the last gather
-//! is then what a rerun resumes from.
+//! with the signal's code. With `--checkpoint`, the last checkpoint written (every
+//! `--checkpoint-interval` during the solver's sweeps) is then what a rerun resumes from.
+//! `info`, `compare` and `study` have nothing to stop at or save, and end at once.
 
 use std::sync::atomic::{AtomicI32, Ordering};
 use std::time::Duration;
