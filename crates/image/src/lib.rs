@@ -1,7 +1,8 @@
 //! radray-image: images in and out.
 //!
 //! [`Image`] is a linear-RGB float image; [`exr_io`] writes single-part OpenEXR files whose
-//! channels are named `layer.R/G/B` (Nuke's and Blender's convention) and reads them back;
+//! beauty is plain `R/G/B/A` and whose other channels are named `layer.R/G/B` (Nuke's and
+//! Blender's convention), and reads them back;
 //! [`png`] writes tone-mapped previews; [`metrics`] compares images as the reference tests do.
 //! Every file is written to a temporary name beside its target and renamed into place, so an
 //! interrupted write never leaves a truncated file and an existing output is only replaced by a
