@@ -132,7 +132,7 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
         height,
         samples * samples,
         if args.solution.is_some() { "from a saved solution" } else { "solved" },
-        settings_summary(&settings),
+        format!("{:?}", settings.reproducible()),
         render_settings
     );
     let options = radray_image::exr_io::Options {
@@ -158,14 +158,6 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
 
 /// The near plane of the header's `worldToNDC` projection, in metres (radray clips nothing).
 const NEAR_CLIP: f32 = 0.01;
-
-/// Pass one's settings as the EXR header states them: all of them but the memory budget, whose
-/// default follows the memory free at the start (it would make two runs' files differ).
-fn settings_summary(settings: &radray_radiosity::Settings) -> String {
-    let mut s = *settings;
-    s.hierarchy.memory_budget = None;
-    format!("{s:?}")
-}
 
 /// The EXR of the chosen layers (combined as the beauty `R`, `G`, `B`, `A`), a PNG per colour
 /// layer (`NAME.png` for combined, `NAME.LAYER.png` for the others) and, where all three are

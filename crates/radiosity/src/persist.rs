@@ -166,8 +166,7 @@ pub fn scene_fingerprint(scene: &Scene) -> u64 {
 pub fn settings_fingerprint(s: &Settings) -> u64 {
     // The memory budget is left out: its default follows the memory free at the start, and a
     // resume saves the links it allowed.
-    let mut s = *s;
-    s.hierarchy.memory_budget = None;
+    let s = s.reproducible();
     let mut h = Fnv::new();
     h.bytes(format!("{:?}", s).as_bytes());
     h.f64(0.0);

@@ -141,6 +141,15 @@ impl Settings {
         }
     }
 
+    /// These settings without what follows the machine rather than the user: the memory
+    /// budget, whose default is a share of the memory free at the start. What a checkpoint is
+    /// tied to, and what an output's header states, so that two runs of one command agree.
+    pub fn reproducible(&self) -> Settings {
+        let mut s = *self;
+        s.hierarchy.memory_budget = None;
+        s
+    }
+
     /// Checks that every setting is usable, naming the command-line option of the first that
     /// is not.
     pub fn validate(&self) -> Result<(), Error> {

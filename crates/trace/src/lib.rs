@@ -407,6 +407,10 @@ impl<'a> Tracer<'a> {
         match event {
             Scatter::Mirror { colour, .. } | Scatter::Glossy { colour, .. } => {
                 let w = colour.max_element();
+                let lobe = match event {
+                    Scatter::Glossy { normal, wo, alpha, .. } => Some((normal, wo, alpha)),
+                    _ => None,
+                };
                 let rays = if first { self.settings.frustum_rays.max(1) } else { 1 };
                 let mut sum = Vec3::ZERO;
                 for k in 0..rays {
@@ -417,10 +421,6 @@ impl<'a> Tracer<'a> {
                     let sample = match event {
                         Scatter::Mirror { dir: mirrored, .. } => Some((cone_direction(mirrored, if first { self.footprint } else { 0.0 }, k, rays, u), 1.0)).filter(|(d, _)| d.dot(n) > 0.0),
                         _ => event.sample_lobe(u),
-                    };
-                    let lobe = match event {
-                        Scatter::Glossy { normal, wo, alpha, .. } => Some((normal, wo, alpha)),
-                        _ => None,
                     };
                     if let Some((d, g)) = sample {
                         let pdf = lobe.map(|(normal, wo, alpha)| ggx_pdf(normal, wo, d, alpha));
@@ -471,14 +471,13 @@ impl<'a> Tracer<'a> {
     /// `share` is the sample's share of the final gather's rays (see [`SAMPLED_PIXEL_SHARE`]).
     fn camera_sample(&self, origin: Vec3, dir: Vec3, share: f32, rng: &mut Rng) -> Sample {
         let Some(s) = self.first_hit(origin, dir, u32::MAX) else { return Sample::default() };
-        let hit = true;
         let shade = self.shade(&s, Shading::Radiosity, share, rng);
         SEEN_THROUGH.with(|c| c.set(false));
         let combined = shade.radiance + self.scatter(&s, dir, Depth { share, ..Depth::default() }, 1.0, Shading::Radiosity, true, rng);
         let seen_through = SEEN_THROUGH.with(|c| c.get());
         let raytrace = if self.settings.raytrace { self.diffuse(&s, Shading::Direct, rng) + self.scatter(&s, dir, Depth::default(), 1.0, Shading::Direct, true, rng) } else { Vec3::ZERO };
         let emitter = s.face == Face::Front && s.material.is_emitter();
-        Sample { combined, radiosity: shade.radiance, direct: shade.direct, raytrace, emitter, seen: emitter || seen_through, hit }
+        Sample { combined, radiosity: shade.radiance, direct: shade.direct, raytrace, emitter, seen: emitter || seen_through, hit: true }
     }
 }
 
@@ -624,6 +623,35 @@ fn render_rows(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view:
     Some(frame)
 }
 
+/// A pixel's camera samples so far: their summed radiances, and how many there were, saw an
+/// emitter directly, hit geometry, and whether any saw an emitter past the specular surfaces.
+#[derive(Default)]
+struct Strata {
+    sum: Sample,
+    count: usize,
+    emitters: usize,
+    hits: usize,
+    seen: bool,
+}
+
+impl Strata {
+    fn add(&mut self, s: Sample) {
+        self.count += 1;
+        self.emitters += s.emitter as usize;
+        self.hits += s.hit as usize;
+        self.seen |= s.seen;
+        self.sum += s;
+    }
+
+    fn merge(&mut self, other: Strata) {
+        self.sum += other.sum;
+        self.count += other.count;
+        self.emitters += other.emitters;
+        self.hits += other.hits;
+        self.seen |= other.seen;
+    }
+}
+
 fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Option<Corner>]>) -> Pixel {
     let dir = view.direction(x as f32 + 0.5, y as f32 + 0.5);
     let centre = tracer.first_hit(view.position, dir, u32::MAX);
@@ -637,9 +665,8 @@ fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Opt
         }
     }
     let pixel = (y * view.width + x) as u64;
-    let strat = |n: u32, salt: u64| -> (Sample, usize, usize, usize, bool) {
-        let mut sum = Sample::default();
-        let (mut emitters, mut hits, mut seen) = (0, 0, false);
+    let strat = |n: u32, salt: u64| -> Strata {
+        let mut t = Strata::default();
         for j in 0..n {
             for i in 0..n {
                 let k = salt + (j * n + i) as u64;
@@ -647,25 +674,19 @@ fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Opt
                 let u = rng.next_2d();
                 let sx = x as f32 + (i as f32 + u.x) / n as f32;
                 let sy = y as f32 + (j as f32 + u.y) / n as f32;
-                let s = tracer.camera_sample(view.position, view.direction(sx, sy), SAMPLED_PIXEL_SHARE / (n * n) as f32, &mut rng);
-                emitters += s.emitter as usize;
-                seen |= s.seen;
-                hits += s.hit as usize;
-                sum += s;
+                t.add(tracer.camera_sample(view.position, view.direction(sx, sy), SAMPLED_PIXEL_SHARE / (n * n) as f32, &mut rng));
             }
         }
-        (sum, emitters, hits, (n * n) as usize, seen)
+        t
     };
     let settings = &tracer.settings;
-    let (mut sum, emitters, mut hits, mut count, seen) = strat(settings.samples, 0);
-    if emitters > 0 && emitters < count && settings.edge_samples > settings.samples {
-        let (s2, _, h2, c2, _) = strat(settings.edge_samples, 1 << 20);
-        sum += s2;
-        hits += h2;
-        count += c2;
+    let mut t = strat(settings.samples, 0);
+    if t.emitters > 0 && t.emitters < t.count && settings.edge_samples > settings.samples {
+        t.merge(strat(settings.edge_samples, 1 << 20));
     }
-    let inv = 1.0 / count as f32;
-    let alpha = hits as f32 * inv;
+    let (sum, emitters, seen) = (t.sum, t.emitters, t.seen);
+    let inv = 1.0 / t.count as f32;
+    let alpha = t.hits as f32 * inv;
     Pixel { combined: sum.combined * inv, radiosity: sum.radiosity * inv, direct: sum.direct * inv, raytrace: sum.raytrace * inv, alpha, emitter: emitters > 0 || aovs.centre_emitter, emitter_seen: seen || emitters > 0 || aovs.centre_emitter, ..aovs.pixel() }
 }
 

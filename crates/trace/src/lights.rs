@@ -115,24 +115,13 @@ impl Emitters {
         let k = self.cumulative.partition_point(|&c| c < pick as f64 * total).min(self.triangles.len() - 1);
         let id = self.triangles[k];
         let tri = &scene.triangles[id as usize];
-        let su = u.x.sqrt();
-        let [a, b, c] = tri.positions;
-        let y = a * (1.0 - su) + b * (su * (1.0 - u.y)) + c * (su * u.y);
+        let y = point_on(tri, u);
         let pdf = self.pdf(scene, point, id, y);
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
         let dir = (y - point).normalize();
-        let through = accel.transmittance(point, y, |t, d| {
-            if t == skip || t == id {
-                return 1.0;
-            }
-            match scene.material_of(&scene.triangles[t as usize]).kind {
-                MaterialKind::ThinWindow { ior } => thin_slab(scene.triangles[t as usize].cross().normalize_or_zero().dot(d), ior).1,
-                _ => 0.0,
-            }
-        });
-        Some((dir, pdf, scene.material_of(tri).emission * through))
+        Some((dir, pdf, scene.material_of(tri).emission * transmittance(scene, accel, point, y, skip, id)))
     }
 
     /// The density per unit solid angle with which [`Emitters::sample_direction`] draws the
@@ -271,9 +260,7 @@ impl Emitters {
     #[allow(clippy::too_many_arguments)]
     fn sample(&self, scene: &Scene, accel: &Accel, point: Vec3, normal: Vec3, skip: u32, id: u32, u: glam::Vec2) -> Ray {
         let tri = &scene.triangles[id as usize];
-        let su = u.x.sqrt();
-        let [a, b, c] = tri.positions;
-        let y = a * (1.0 - su) + b * (su * (1.0 - u.y)) + c * (su * u.y);
+        let y = point_on(tri, u);
         let d = y - point;
         let r2 = d.length_squared();
         if r2 <= 0.0 {
@@ -288,20 +275,30 @@ impl Emitters {
             return Ray::NONE;
         }
         let kernel = cos_x * cos_y / r2.max(self.min_r2) * 0.5 * cross.length();
-        let through = accel.transmittance(point, y, |t, d| {
-            if t == skip || t == id {
-                return 1.0;
-            }
-            match scene.material_of(&scene.triangles[t as usize]).kind {
-                MaterialKind::ThinWindow { ior } => {
-                    let n = scene.triangles[t as usize].cross().normalize_or_zero();
-                    thin_slab(n.dot(d), ior).1
-                }
-                _ => 0.0,
-            }
-        });
+        let through = transmittance(scene, accel, point, y, skip, id);
         Ray { kernel, through, radiance: scene.material_of(tri).emission }
     }
+}
+
+/// The point at `u` of the unit square mapped uniformly onto triangle `tri`.
+fn point_on(tri: &radray_scene::Triangle, u: glam::Vec2) -> Vec3 {
+    let su = u.x.sqrt();
+    let [a, b, c] = tri.positions;
+    a * (1.0 - su) + b * (su * (1.0 - u.y)) + c * (su * u.y)
+}
+
+/// The share of light from `y` on emitter `id` that reaches `point` (on triangle `skip`): panes
+/// on the way pass their slab transmittance T'(theta), anything else opaque stops it.
+fn transmittance(scene: &Scene, accel: &Accel, point: Vec3, y: Vec3, skip: u32, id: u32) -> f32 {
+    accel.transmittance(point, y, |t, d| {
+        if t == skip || t == id {
+            return 1.0;
+        }
+        match scene.material_of(&scene.triangles[t as usize]).kind {
+            MaterialKind::ThinWindow { ior } => thin_slab(scene.triangles[t as usize].cross().normalize_or_zero().dot(d), ior).1,
+            _ => 0.0,
+        }
+    })
 }
 
 /// An emitting triangle's shape and emitted radiance.
