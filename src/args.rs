@@ -340,8 +340,9 @@ pub struct SolveOptions {
     #[arg(long, value_name = "FILE")]
     pub form_factor_cache: Option<PathBuf>,
     /// Which strategy solves pass one: the hierarchy (hierarchical radiosity with clustering,
-    /// for large diffuse scenes), patch and element, or auto (the hierarchy from
-    /// 5000 triangles up, where the scene is diffuse) [auto].
+    /// for large scenes: diffuse and translucent surfaces, panes; no mirrors, glass or glossy
+    /// metal yet), patch and element, or auto (the hierarchy from 5000 triangles up, where it
+    /// carries the scene) [auto].
     #[arg(long, value_enum)]
     pub hierarchy: Option<HierarchyArg>,
     #[arg(long, help = preset_help("Hierarchy: refine a link while the power it may carry wrongly is above this share of the emitted power", "--link-threshold"))]

@@ -240,7 +240,12 @@ fn the_plan_says_which_strategy_solves_and_why() {
     assert_ne!(code, 0, "info takes no solve options: {err}");
     let (code, _, err) = run(radray().args(["solve", "--hierarchy", "on", "--quality", "draft", "--report"]).arg(dir.join("r.json")));
     assert_eq!(code, 0, "{err}");
-    assert!(err.contains("--hierarchy on refused: the scene has specular or translucent surfaces"), "{err}");
+    assert!(err.contains("--hierarchy on refused: the scene has mirrors, glass or glossy metal ('"), "{err}");
+    // Translucent screens and panes it carries (issue 13), and says what it leaves out.
+    let (code, _, err) = run(radray().args(["solve"]).arg(common::repo_path("scenes/window-room.glb")).args(["--hierarchy", "on", "--quality", "draft", "--report"]).arg(dir.join("w.json")));
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("strategy: hierarchical radiosity with clustering (--hierarchy on"), "{err}");
+    assert!(err.contains("mirror images: off (the hierarchy does not carry them yet: the panes' reflection R'(theta)"), "{err}");
     // Small diffuse scenes stay with patch and element under auto.
     let (code, out, _) = run(radray().arg("info").arg(&cornell));
     assert_eq!(code, 0);

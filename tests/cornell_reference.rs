@@ -97,9 +97,15 @@ impl SpecularMeasure {
 }
 
 fn measure_specular(builder: &radray_scenegen::GltfBuilder, name: &str, reference: &str) -> SpecularMeasure {
+    measure_specular_with(builder, name, reference, &radray_radiosity::Settings::default())
+}
+
+/// [`measure_specular`] with pass one's `settings`.
+fn measure_specular_with(builder: &radray_scenegen::GltfBuilder, name: &str, reference: &str, settings: &radray_radiosity::Settings) -> SpecularMeasure {
     let scene = common::scene_from(builder, name);
     let reference = radray_image::exr_io::read_layer(&common::repo_path(reference), "").expect("reference EXR");
-    let (frame, solution) = common::render(&scene, &radray_radiosity::Settings::default(), 256, 256, &RenderSettings { raytrace: false, ..RenderSettings::default() });
+    let (frame, solution) = common::render(&scene, settings, 256, 256, &RenderSettings { raytrace: false, ..RenderSettings::default() });
+    println!("{name}: strategy {}", solution.stats.strategy);
     println!("{name}: plan {:?}", solution.stats.plan);
     // Blocks that show an emitter, directly, in a mirror or through glass (a pixel whose camera
     // path first meets a non-specular surface at an emitter: Frame::emitter_seen, decided by
@@ -198,6 +204,41 @@ fn window_room_matches_mitsuba_reference() {
     assert!(m.all_rmse <= 0.10, "relative RMSE over every block {}", m.all_rmse);
     assert!((m.bright_ratio - Vec3::ONE).abs().max_element() <= 0.03, "the sky through the pane {:?}", m.bright_ratio);
     m.assert_combined();
+    m.assert_diffuse();
+}
+
+/// The default settings with the hierarchy forced on.
+fn hierarchy_on() -> radray_radiosity::Settings {
+    let mut s = radray_radiosity::Settings::default();
+    s.hierarchy.mode = radray_radiosity::HierarchyMode::On;
+    s
+}
+
+/// Issue 13: the window room solved by the hierarchy, its links through the pane carrying
+/// T'(theta). The panes' reflection R' (mirror images) is not in the hierarchy: 0.3% of the
+/// image's mean in this room (`--mirror-depth 0` with patch and element).
+#[test]
+fn window_room_in_the_hierarchy_matches_mitsuba_reference() {
+    let m = measure_specular_with(&radray_scenegen::scenes::window_room(), "window-room.glb", "reference/window-room.exr", &hierarchy_on());
+    // Issue 13's target: within 1 percentage point of patch and element's 2.8% (measured 3.6%).
+    assert!(m.combined_rmse <= 0.038, "combined relative RMSE {}", m.combined_rmse);
+    assert!(m.all_rmse <= 0.10, "relative RMSE over every block {}", m.all_rmse);
+    assert!((m.bright_ratio - Vec3::ONE).abs().max_element() <= 0.03, "the sky through the pane {:?}", m.bright_ratio);
+    m.assert_combined();
+    m.assert_diffuse();
+}
+
+/// Issue 13: the translucent screen solved by the hierarchy (its two faces coupled by tau, the
+/// dark face split wherever the lit one is). Issue 13's target, within 1 percentage point of
+/// patch and element's 1.3%, is not met at the default link threshold: 3.1% (in 0.4 times
+/// patch and element's time); at --link-threshold 2e-5, in the same time as patch and element,
+/// 1.8%. What is left is the hierarchy's own error in any room (leaves along the room's
+/// corners 10 to 20% bright, links' visibility noise), not the coupling: the furnace with a
+/// translucent panel is uniform (`crates/radiosity/tests/translucent.rs`).
+#[test]
+fn translucent_screen_in_the_hierarchy_matches_mitsuba_reference() {
+    let m = measure_specular_with(&radray_scenegen::scenes::translucent_screen(), "translucent-screen.glb", "reference/translucent-screen.exr", &hierarchy_on());
+    assert!(m.diffuse_rmse <= 0.035, "radiosity relative RMSE on diffuse first hits {}", m.diffuse_rmse);
     m.assert_diffuse();
 }
 

@@ -72,21 +72,33 @@ fn an_interrupted_solve_resumes_to_the_same_result() {
         assert!(err.contains("different settings"), "{err}");
     }
     // The hierarchy: stopped in its first solve and in a later round (after links were
-    // refined), resumed from the saved splits and links, bit-identical to an uninterrupted run.
+    // refined), resumed from the saved splits and links, bit-identical to an uninterrupted run;
+    // also with a translucent screen (whose faces' matching splits are saved with the rest) and
+    // light through a pane (issue 13).
     let hierarchy = ["--hierarchy", "on"];
-    let whole = dir.join("whole-hierarchy.json");
-    let (code, err) = run(radray().arg("solve").arg(&scene).args(hierarchy).arg("--report").arg(&whole));
-    assert_eq!(code, 0, "{err}");
-    for stop_after in ["3", "11"] {
-        let cp = dir.join(format!("hierarchy-{stop_after}.ckpt"));
-        let resumed = dir.join(format!("resumed-hierarchy-{stop_after}.json"));
-        let (code, err) = run(radray().arg("solve").arg(&scene).args(hierarchy).arg("--checkpoint").arg(&cp).arg("--report").arg(&resumed).env("RADRAY_TEST_STOP_AFTER", stop_after));
-        assert_eq!(code, 130, "an interruption exits 130: {err}");
-        let (code, err) = run(radray().arg("solve").arg(&scene).args(hierarchy).arg("--checkpoint").arg(&cp).arg("--report").arg(&resumed));
+    for (name, stops) in [("cornell", ["3", "11"]), ("translucent-screen", ["5", "25"]), ("window-room", ["5", "17"])] {
+        let scene = common::repo_path(&format!("scenes/{name}.glb"));
+        let whole = dir.join(format!("whole-hierarchy-{name}.json"));
+        let (code, err) = run(radray().arg("solve").arg(&scene).args(hierarchy).arg("--report").arg(&whole));
         assert_eq!(code, 0, "{err}");
-        assert!(err.contains("resuming from the checkpoint"), "{err}");
-        assert_eq!(report_values(&whole), report_values(&resumed), "the hierarchy stopped after {stop_after} sweeps and resumed differs from an uninterrupted run");
+        for stop_after in stops {
+            let cp = dir.join(format!("hierarchy-{name}-{stop_after}.ckpt"));
+            let resumed = dir.join(format!("resumed-hierarchy-{name}-{stop_after}.json"));
+            let (code, err) = run(radray().arg("solve").arg(&scene).args(hierarchy).arg("--checkpoint").arg(&cp).arg("--report").arg(&resumed).env("RADRAY_TEST_STOP_AFTER", stop_after));
+            assert_eq!(code, 130, "an interruption exits 130: {err}");
+            let (code, err) = run(radray().arg("solve").arg(&scene).args(hierarchy).arg("--checkpoint").arg(&cp).arg("--report").arg(&resumed));
+            assert_eq!(code, 0, "{err}");
+            assert!(err.contains("resuming from the checkpoint"), "{err}");
+            assert_eq!(report_values(&whole), report_values(&resumed), "{name}: the hierarchy stopped after {stop_after} sweeps and resumed differs from an uninterrupted run");
+        }
     }
+    // A checkpoint of one strategy is not resumed by the other.
+    let cp = dir.join("hierarchy-mismatch.ckpt");
+    let (code, _) = run(radray().arg("solve").arg(&scene).args(hierarchy).arg("--checkpoint").arg(&cp).env("RADRAY_TEST_STOP_AFTER", "2"));
+    assert_eq!(code, 130);
+    let (code, err) = run(radray().arg("solve").arg(&scene).args(["--hierarchy", "off"]).arg("--checkpoint").arg(&cp));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("the checkpoint was made by the hierarchy (--hierarchy on), and this run solves by patch and element"), "{err}");
 }
 
 #[test]

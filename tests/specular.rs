@@ -101,7 +101,8 @@ fn lossless_glass_in_the_furnace_shows_the_furnace() {
 
 /// Window form factors: a pane between an emitter and a receiver passes the kernel-weighted mean
 /// of T'(theta), here computed by an independent quadrature over both squares; for a small,
-/// distant pair that tends to 2n / (n^2 + 1).
+/// distant pair that tends to 2n / (n^2 + 1). In both strategies: the hierarchy's link rays
+/// pass panes with the same T'(theta) (issue 13).
 #[test]
 fn pane_between_plates_passes_the_mean_slab_transmittance() {
     let plates = |with_pane: bool, size: f32, gap: f32| {
@@ -119,12 +120,16 @@ fn pane_between_plates_passes_the_mean_slab_transmittance() {
         camera(&mut b, [0.0, gap / 2.0, 3.0 * gap], [0.0, 0.0, -1.0], 0.5);
         common::scene_from(&b, "pane-plates.glb")
     };
-    let receiver_irradiance = |scene: &radray_scene::Scene| {
+    let receiver_irradiance = |scene: &radray_scene::Scene, hierarchy: bool| {
         let mut s = radray_radiosity::Settings::preset(radray_radiosity::Quality::High);
         s.refine.threshold = 0.0;
         s.formfactor.receiver_samples = 4;
         s.formfactor.source_samples = 4;
+        if hierarchy {
+            s.hierarchy.mode = radray_radiosity::HierarchyMode::On;
+        }
         let (solution, _) = common::solve(scene, &s);
+        assert_eq!(solution.stats.strategy, if hierarchy { "hierarchy" } else { "patch-element" });
         let report = radray_radiosity::report::Report::new(scene, &solution);
         let v: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
         v["surfaces"].as_array().unwrap().iter().find(|s| s["name"] == "receiver").unwrap()["irradiance"][0].as_f64().unwrap()
@@ -145,11 +150,13 @@ fn pane_between_plates_passes_the_mean_slab_transmittance() {
         }
         num / den
     };
-    for (size, gap, tolerance) in [(1.0f32, 1.0f32, 0.01), (0.1, 10.0, 0.01)] {
-        let ratio = receiver_irradiance(&plates(true, size, gap)) / receiver_irradiance(&plates(false, size, gap));
-        let expected = quadrature(size as f64, gap as f64);
-        println!("plates {size} m apart {gap} m: through the pane {ratio:.5}, quadrature {expected:.5}, 2n/(n^2+1) = {:.5}", 3.0 / 3.25);
-        assert!((ratio / expected - 1.0).abs() < tolerance, "{ratio} vs {expected}");
+    for hierarchy in [false, true] {
+        for (size, gap, tolerance) in [(1.0f32, 1.0f32, 0.01), (0.1, 10.0, 0.01)] {
+            let ratio = receiver_irradiance(&plates(true, size, gap), hierarchy) / receiver_irradiance(&plates(false, size, gap), hierarchy);
+            let expected = quadrature(size as f64, gap as f64);
+            println!("{}: plates {size} m apart {gap} m: through the pane {ratio:.5}, quadrature {expected:.5}, 2n/(n^2+1) = {:.5}", if hierarchy { "hierarchy" } else { "patch and element" }, 3.0 / 3.25);
+            assert!((ratio / expected - 1.0).abs() < tolerance, "{ratio} vs {expected}");
+        }
     }
     assert!((quadrature(0.1, 10.0) - 3.0 / 3.25).abs() < 1e-4);
 }

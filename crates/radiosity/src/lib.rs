@@ -256,7 +256,10 @@ impl Prepared {
         if !hierarchical {
             patch_element::check_size(&mesh)?;
         }
-        let plan = Plan::new(scene, &mesh, &settings.extended);
+        let mut plan = Plan::new(scene, &mesh, &settings.extended);
+        if hierarchical {
+            plan.for_hierarchy();
+        }
         Ok(Prepared { mesh, plan, hierarchical, strategy_line, started })
     }
 
@@ -267,17 +270,29 @@ impl Prepared {
     }
 }
 
-/// Whether the hierarchy solves `scene`, and the plan's line saying so and why.
+/// Whether the hierarchy solves `scene`, and the plan's line saying so and why. It carries
+/// diffuse interreflection, diffuse transmission and light through panes; a scene with mirrors,
+/// glass or glossy metal is solved by patch and element, which carries those too.
 fn choose_strategy(scene: &Scene, settings: &Settings) -> (bool, String) {
-    let kinds = |f: fn(&radray_scene::MaterialKind) -> bool| scene.surfaces.iter().any(|s| f(&scene.materials[s.material as usize].kind));
-    let extended = kinds(|k| k.is_specular()) || (settings.extended.translucency && kinds(|k| matches!(k, radray_scene::MaterialKind::Translucent { .. })));
+    use radray_scene::MaterialKind;
+    let mut beyond: Vec<&str> = Vec::new();
+    for s in &scene.surfaces {
+        if matches!(scene.materials[s.material as usize].kind, MaterialKind::Mirror | MaterialKind::Glass { .. } | MaterialKind::GlossyMetal { .. }) && !beyond.contains(&s.name.as_str()) {
+            beyond.push(&s.name);
+        }
+    }
     let n = scene.triangles.len();
     let h = &settings.hierarchy;
     match h.mode {
         HierarchyMode::Off => (false, "strategy: patch and element (--hierarchy off)".into()),
-        HierarchyMode::On | HierarchyMode::Auto if extended => (
+        HierarchyMode::On | HierarchyMode::Auto if !beyond.is_empty() => (
             false,
-            format!("strategy: patch and element ({}the scene has specular or translucent surfaces, which the hierarchy does not carry yet)", if h.mode == HierarchyMode::On { "--hierarchy on refused: " } else { "" }),
+            format!(
+                "strategy: patch and element ({}the scene has mirrors, glass or glossy metal ({}{}), which the hierarchy does not carry yet)",
+                if h.mode == HierarchyMode::On { "--hierarchy on refused: " } else { "" },
+                beyond.iter().take(3).map(|s| format!("'{s}'")).collect::<Vec<_>>().join(", "),
+                if beyond.len() > 3 { format!(" and {} more", beyond.len() - 3) } else { String::new() }
+            ),
         ),
         HierarchyMode::On => (true, format!("strategy: hierarchical radiosity with clustering (--hierarchy on; link threshold {} of the emitted power, {}x{} visibility rays per link)", h.link_threshold, h.visibility_rays, h.visibility_rays)),
         HierarchyMode::Auto if n >= AUTO_HIERARCHY_TRIANGLES => (true, format!("strategy: hierarchical radiosity with clustering ({n} triangles, at least {AUTO_HIERARCHY_TRIANGLES}; link threshold {} of the emitted power)", h.link_threshold)),
@@ -327,7 +342,8 @@ pub fn solve_prepared(prepared: Prepared, scene: &Scene, accel: &Accel, settings
 /// The stages over any [`Strategy`]: resume, build the interactions, then gather and refine
 /// until refinement stops, checkpointing when asked; then display.
 fn drive<S: Strategy>(mut strategy: S, inputs: &Inputs, control: &dyn Control, resume: Option<persist::Saved>, started: Instant) -> Result<RadiositySolution, Error> {
-    let mut stats = Stats { plan: inputs.plan.lines.clone(), strategy: "patch-element".into(), ..Stats::default() };
+    let label = strategy.label();
+    let mut stats = Stats { plan: inputs.plan.lines.clone(), strategy: label.into(), ..Stats::default() };
     let scene_fp = persist::scene_fingerprint(inputs.scene);
     let settings_fp = persist::settings_fingerprint(inputs.settings);
     // The state each round starts from: a checkpoint's, or emission (round 0), or the parents'
@@ -335,7 +351,7 @@ fn drive<S: Strategy>(mut strategy: S, inputs: &Inputs, control: &dyn Control, r
     let mut start = persist::Resume::default();
     let mut round = 0;
     if let Some(saved) = resume {
-        let history = saved.check_resumable(scene_fp, settings_fp)?;
+        let history = saved.check_resumable(scene_fp, settings_fp, strategy.label())?;
         round = history.round;
         strategy.restore(inputs, &history)?;
         start = saved.into_resume(strategy.leaves().len(), strategy.mesh().patches.len())?;
@@ -354,7 +370,7 @@ fn drive<S: Strategy>(mut strategy: S, inputs: &Inputs, control: &dyn Control, r
         let mut hook = |b: &[DVec3], unshot: Option<&[DVec3]>, iterations: usize| -> bool {
             let stop = control.stop_requested();
             if control.keeps_checkpoints() && (stop || control.checkpoint_due()) {
-                control.checkpoint(persist::encode(&persist::Saved::checkpoint(&history, iterations, unshot, b, scene_fp, settings_fp, inputs.settings.sizes)));
+                control.checkpoint(persist::encode(&persist::Saved::checkpoint(&history, iterations, unshot, b, scene_fp, settings_fp, inputs.settings.sizes, label)));
             }
             stop
         };

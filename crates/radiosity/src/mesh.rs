@@ -333,6 +333,22 @@ impl Mesh {
         (other != u32::MAX).then_some(other)
     }
 
+    /// The element of `polygon` over lattice rectangle `rect`: the one with that rectangle, or
+    /// the leaf that holds it where the quadtree stops short (a twin face split less far).
+    pub fn element_over(&self, polygon: u32, rect: [u32; 4]) -> u32 {
+        let poly = &self.polygons[polygon as usize];
+        let [gu, gv] = poly.element_grid();
+        let (iu, iv) = ((rect[0] + rect[2]) / 2, (rect[1] + rect[3]) / 2);
+        let top = (iv >> MAX_LEVEL).min(gv - 1) * gu + (iu >> MAX_LEVEL).min(gu - 1);
+        let mut e = poly.first_element + top;
+        while self.elements[e as usize].rect != rect {
+            let Some(first) = self.elements[e as usize].children else { break };
+            let [u0, v0, u1, v1] = self.elements[e as usize].rect;
+            e = first + (iu >= (u0 + u1) / 2) as u32 + 2 * (iv >= (v0 + v1) / 2) as u32;
+        }
+        e
+    }
+
     /// The leaf elements, in index order.
     pub fn leaves(&self) -> Vec<u32> {
         (0..self.elements.len() as u32).filter(|&e| self.elements[e as usize].children.is_none()).collect()

@@ -148,6 +148,10 @@ impl Strategy for PatchElement<'_> {
         Ok(Some(self.leaves.iter().map(|e| value[e]).collect()))
     }
 
+    fn label(&self) -> &'static str {
+        "patch-element"
+    }
+
     fn leaves(&self) -> &[u32] {
         &self.leaves
     }

@@ -76,7 +76,8 @@ pub struct Resume {
 impl Saved {
     /// The checkpoint of a solve: its refinement `history`, the solver's state and per-leaf
     /// radiosity `b`, tied to the scene and settings by their fingerprints.
-    pub fn checkpoint(history: &History, iterations: usize, unshot: Option<&[DVec3]>, b: &[DVec3], scene_fingerprint: u64, settings_fingerprint: u64, sizes: crate::mesh::MeshSizes) -> Saved {
+    #[allow(clippy::too_many_arguments)] // what a checkpoint holds, each named
+    pub fn checkpoint(history: &History, iterations: usize, unshot: Option<&[DVec3]>, b: &[DVec3], scene_fingerprint: u64, settings_fingerprint: u64, sizes: crate::mesh::MeshSizes, strategy: &str) -> Saved {
         Saved {
             checkpoint: Some(SolverState { round: history.round, iterations: iterations as u64, unshot: unshot.map(<[DVec3]>::to_vec), links: history.links.clone(), threshold_scale: history.threshold_scale }),
             scene_fingerprint,
@@ -84,7 +85,7 @@ impl Saved {
             patch_size: sizes.patch,
             element_size: sizes.element,
             splits: history.splits.clone(),
-            strategy: String::new(),
+            strategy: strategy.into(),
             radiosity: b.to_vec(),
             irradiance: vec![DVec3::ZERO; b.len()],
             direct: vec![DVec3::ZERO; b.len()],
@@ -93,12 +94,16 @@ impl Saved {
 
     /// The refinement history to replay, if this file is a checkpoint of this scene made with
     /// these settings.
-    pub fn check_resumable(&self, scene_fingerprint: u64, settings_fingerprint: u64) -> Result<History, Error> {
+    pub fn check_resumable(&self, scene_fingerprint: u64, settings_fingerprint: u64, strategy: &str) -> Result<History, Error> {
         let Some(state) = &self.checkpoint else {
             return Err(Error::BadFile("this is a saved solution, not a checkpoint".into()));
         };
         if self.scene_fingerprint != scene_fingerprint {
             return Err(Error::BadFile("the checkpoint was made for a different scene".into()));
+        }
+        if self.strategy != strategy {
+            let name = |s: &str| if s == "hierarchy" { "the hierarchy (--hierarchy on)" } else { "patch and element (--hierarchy off)" };
+            return Err(Error::BadFile(format!("the checkpoint was made by {}, and this run solves by {}; resume with the same --hierarchy", name(&self.strategy), name(strategy))));
         }
         if self.settings_fingerprint != settings_fingerprint {
             return Err(Error::BadFile("the checkpoint was made with different settings; resume with the same options".into()));

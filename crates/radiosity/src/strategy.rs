@@ -81,6 +81,9 @@ pub trait Strategy {
     /// gather from, or `None` when nothing was refined (or the rounds are spent).
     fn refine(&mut self, inputs: &Inputs, solution: &Solution) -> Result<Option<Vec<DVec3>>, Error>;
 
+    /// The strategy's name, as `Stats::strategy` and saved files hold it.
+    fn label(&self) -> &'static str;
+
     /// The current leaves (element ids): the order of every per-leaf vector.
     fn leaves(&self) -> &[u32];
 

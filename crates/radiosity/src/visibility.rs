@@ -210,6 +210,17 @@ pub(crate) fn segment_pass(accel: &Accel, panes: &Panes, candidates: &[u32], own
     }
 }
 
+/// What gets through the segment `from` -> `to` where the triangles `skip` accepts never block
+/// (the polygons a transfer joins): 0 if an opaque triangle is in the way, else the product of
+/// T'(theta) of the panes crossed. For segments without a shaft (the hierarchy's links).
+pub(crate) fn pass_skipping(accel: &Accel, panes: &Panes, skip: impl Fn(u32) -> bool, from: DVec3, to: DVec3) -> f64 {
+    let (a, b) = (from.as_vec3(), to.as_vec3());
+    if !panes.any {
+        return if accel.occluded(a, b, |t| !skip(t)) { 0.0 } else { 1.0 };
+    }
+    accel.transmittance(a, b, |t, d| if skip(t) { 1.0 } else { pane_pass(accel, panes, t, d) }) as f64
+}
+
 /// What one crossed triangle lets through.
 pub(crate) fn pane_pass(accel: &Accel, panes: &Panes, t: u32, d: Vec3) -> f32 {
     let ior = panes.ior.get(t as usize).copied().unwrap_or(0.0);

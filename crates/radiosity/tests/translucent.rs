@@ -80,3 +80,101 @@ fn translucent_room_conserves_energy() {
         assert!((ratio - 1.0).abs() < 0.01, "{}: {ratio}", method.label());
     }
 }
+
+/// The hierarchy's settings for these tests: the link threshold pinned rather than the
+/// preset's, so the tolerances stay calibrated when presets move.
+fn hierarchical() -> radray_radiosity::Settings {
+    let mut s = radray_radiosity::Settings::default();
+    s.hierarchy.mode = radray_radiosity::HierarchyMode::On;
+    s.solve.tolerance = 1e-5;
+    s.hierarchy.link_threshold = 4e-5;
+    s
+}
+
+/// Issue 13: the lossless panel in the furnace, solved by the hierarchy. Every element should
+/// stay at 2 pi; the hierarchy renormalises nothing (the panel's open edges are where its
+/// factors stray), so the mean is held to the tolerance of its furnace test at reflectance 0.9
+/// (measured +0.36%; the panel's own mean +0.22%) and single leaves to the error its pushed-down
+/// links allow.
+#[test]
+fn the_hierarchy_keeps_the_furnace_uniform_with_a_translucent_panel() {
+    let mut b = scenes::furnace(0.5, 1.0);
+    let paper = b.material(translucent("paper", 1.0, 0.5, 1.0));
+    b.quads("panel", &[[[-0.3, -0.1, -0.3], [-0.3, -0.1, 0.3], [0.3, -0.1, 0.3], [0.3, -0.1, -0.3]]], Some(paper));
+    let (scene, sol) = solve_scene(&b, &hierarchical());
+    assert_eq!(sol.stats.strategy, "hierarchy");
+    let expected = 2.0 * std::f64::consts::PI;
+    let (mut sum, mut area, mut worst, mut panel_sum, mut panel_area) = (0.0, 0.0, 0.0f64, 0.0, 0.0);
+    for &e in sol.leaves() {
+        let el = &sol.mesh().elements[e as usize];
+        let v = sol.radiosity()[e as usize].x as f64 / expected;
+        sum += v * el.area;
+        area += el.area;
+        worst = worst.max((v - 1.0).abs());
+        if scene.surfaces[sol.mesh().polygons[el.polygon as usize].surface as usize].name == "panel" {
+            panel_sum += v * el.area;
+            panel_area += el.area;
+        }
+    }
+    let (mean, panel) = (sum / area - 1.0, panel_sum / panel_area - 1.0);
+    println!("hierarchy, furnace with a translucent panel: mean off by {mean:.5}, panel's mean off by {panel:.5}, worst leaf {worst:.4}");
+    assert!(mean.abs() < 5e-3, "mean off by {mean}");
+    // Without the coupling the panel's faces would sit at half (they reflect 0.5 only).
+    assert!(panel.abs() < 5e-3, "the panel's mean off by {panel}");
+    assert!(worst < 0.2, "worst leaf off by {worst}");
+}
+
+/// Issue 13: the closed room with a translucent partition conserves energy in the hierarchy.
+#[test]
+fn the_hierarchy_conserves_energy_in_a_translucent_room() {
+    let r = 0.7f32;
+    let mut b = lit_cube(r, 0);
+    let screen = b.material(translucent("screen", r, 0.5, r));
+    b.quads("screen", &[[[0.1, -0.5, -0.5], [0.1, 0.5, -0.5], [0.1, 0.5, 0.5], [0.1, -0.5, 0.5]]], Some(screen));
+    let (_, sol) = solve_scene(&b, &hierarchical());
+    assert_eq!(sol.stats.strategy, "hierarchy");
+    let ratio = energy_ratio(&sol, r as f64);
+    println!("hierarchy, translucent room: energy ratio {ratio:.5}");
+    assert!((ratio - 1.0).abs() < 0.01, "{ratio}");
+}
+
+/// Issue 13: under a screen lit from above, the hierarchy splits the dark face wherever the lit
+/// one is split (a face's light is `rho H + tau H_twin`, and its own links never ask for the
+/// lit face's detail), and the floor below gets what patch and element give it.
+#[test]
+fn the_hierarchy_matches_a_screens_faces_and_agrees_below_it() {
+    let scene_with = |t: f32| {
+        let mut b = GltfBuilder::new();
+        let lamp = b.material(MaterialDef::emitter("lamp", [0.0; 3], [1.0; 3]));
+        let grey = b.material(MaterialDef::diffuse("floor", [0.5; 3]));
+        let screen = b.material(translucent("screen", 0.2, t, 1.0));
+        b.quads("lamp", &[[[-0.2, 1.0, -0.2], [0.2, 1.0, -0.2], [0.2, 1.0, 0.2], [-0.2, 1.0, 0.2]]], Some(lamp));
+        b.quads("screen", &[[[-0.6, 0.7, -0.6], [-0.6, 0.7, 0.6], [0.6, 0.7, 0.6], [0.6, 0.7, -0.6]]], Some(screen));
+        b.quads("floor", &[[[-1.0, 0.0, -1.0], [-1.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 0.0, -1.0]]], Some(grey));
+        b
+    };
+    let floor = |b: &GltfBuilder, s: &radray_radiosity::Settings| {
+        let (scene, sol) = solve_scene(b, s);
+        let report = radray_radiosity::report::Report::new(&scene, &sol);
+        (report.surfaces.iter().find(|s| s.name == "floor").unwrap().irradiance[0], sol)
+    };
+    let b = scene_with(0.6);
+    let (hier, sol) = floor(&b, &hierarchical());
+    assert_eq!(sol.stats.strategy, "hierarchy");
+    let mesh = sol.mesh();
+    let mut translucent_leaves = 0;
+    for &e in sol.leaves() {
+        let el = &mesh.elements[e as usize];
+        if mesh.polygons[el.polygon as usize].transmittance.max_element() <= 0.0 {
+            continue;
+        }
+        translucent_leaves += 1;
+        let other = mesh.other_face(el.polygon).expect("a screen has two faces");
+        let twin = &mesh.elements[mesh.element_over(other, el.rect) as usize];
+        assert!(twin.rect == el.rect && twin.children.is_none(), "leaf {e} of the screen has no twin leaf");
+    }
+    let (patch_element, _) = floor(&b, &settings(Method::Analytic));
+    println!("screen: {translucent_leaves} leaves on its faces; floor irradiance: hierarchy {hier:.5}, patch and element {patch_element:.5}");
+    assert!(translucent_leaves > 8, "the lit face is split under the lamp");
+    assert!((hier / patch_element - 1.0).abs() < 0.02, "{hier} vs {patch_element}");
+}

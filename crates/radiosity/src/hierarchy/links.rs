@@ -15,7 +15,8 @@
 //! one's disc form factor per unit area with both cosines clamped, times the area it stands for
 //! (representatives are drawn by area, [`super::tree`]). Visibility
 //! is a few rays from the receiver's points to points of the source (Haines & Wallace's
-//! shafts are future work), never through the receiver's or the source's own polygon; a link
+//! shafts are future work), never through the receiver's or the source's own polygon, each
+//! passing T'(theta) of the panes it crosses (window links); a link
 //! keeps the share seen by a second, independent draw of them, since the first decided whether
 //! to refine it. Those rays also record which of the source's grandchildren they reached, and
 //! the gather weighs the source's radiosity by them ([`Link::children`]).
@@ -30,9 +31,11 @@ use super::tree::{Tree, NONE};
 use crate::formfactor::point_polygon_form_factor;
 use crate::mesh::Mesh;
 use crate::quadrature::element_seed;
+use crate::visibility::{pass_skipping, Panes};
 
 /// One link: light from `source` received at `receiver` (a surface node) as `factor` times the
-/// source's radiosity; `visibility` is the share of its rays that got through and `spread` how
+/// source's radiosity (panes crossed included, by their T'(theta)); `visibility` is the share of
+/// its rays no opaque surface blocked and `spread` how
 /// much the unoccluded factor varies over the receiver (both kept for later refinement
 /// rounds), and `children` where the visible part of the source lies. 28 bytes.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -88,6 +91,9 @@ pub(crate) fn luminance(v: DVec3) -> f64 {
 struct Transfer {
     open: f64,
     seen: f64,
+    /// The share of the kernel-weighted rays that no opaque surface blocked (panes attenuate
+    /// `seen` but do not make a link partly occluded).
+    clear: f64,
     /// The visible kernel weight per bin of the source (see [`Link::children`]).
     children: [f64; 16],
     /// The largest minus the smallest factor at the receiver's quadrature points.
@@ -153,7 +159,7 @@ impl Refiner<'_> {
                     }
                     let kept = kept.unwrap_or_else(|| probe.transfer(tree, mesh, p, q, Some(1), Some(&t)));
                     if kept.seen > 0.0 {
-                        out.push(Link { receiver: p, source: q, factor: kept.seen as f32, visibility: (kept.seen / t.open) as f32, spread: t.spread as f32, children: quantize(kept.children) });
+                        out.push(Link { receiver: p, source: q, factor: kept.seen as f32, visibility: kept.clear as f32, spread: t.spread as f32, children: quantize(kept.children) });
                     }
                 }
                 let pending = wave.len() - start - chunk.len() + next.len();
@@ -194,7 +200,7 @@ impl Refiner<'_> {
     /// `b` (empty: emission and the ambient estimate).
     pub fn carried(&self, tree: &Tree, l: &Link, b: &[DVec3]) -> f64 {
         let pn = &tree.nodes[l.receiver as usize];
-        luminance(pn.reflectance) * self.source_radiosity(tree, l, b) * l.factor as f64 * pn.area
+        luminance(pn.scattering()) * self.source_radiosity(tree, l, b) * l.factor as f64 * pn.area
     }
 
     /// The power link `l` may carry wrongly, given the sources' radiosity `b` (empty: emission
@@ -237,6 +243,8 @@ pub(crate) struct Probe<'a> {
     pub ambient: f64,
     /// Visibility rays per link (a square).
     pub rays: u32,
+    /// The thin panes rays pass through, with T'(theta) (window links).
+    pub panes: &'a Panes,
 }
 
 /// What refinement decided for one pair, against the tree as it stood.
@@ -290,7 +298,7 @@ impl Probe<'_> {
         // Above the threshold the link is refined and below its partial share it is kept,
         // whatever is occluded: the first draw of rays is needed only in between.
         let partial = match &t {
-            Some(t) if error > PARTIAL_SHARE * self.epsilon && error <= self.epsilon => self.transfer(tree, mesh, p, q, Some(0), Some(t)).seen < open * (1.0 - 1e-9),
+            Some(t) if error > PARTIAL_SHARE * self.epsilon && error <= self.epsilon => self.transfer(tree, mesh, p, q, Some(0), Some(t)).clear < 1.0 - 1e-9,
             _ => false,
         };
         // A cluster is no source for a receiver within its bounding sphere, however little
@@ -302,7 +310,7 @@ impl Probe<'_> {
         let refine = contains || inside || error > self.epsilon || (partial && error > PARTIAL_SHARE * self.epsilon);
         let split = if refine { choose_split(tree, mesh, p, q, contains) } else { Split::Neither };
         // (An upper bound: the factor unoccluded.)
-        let bound = t.as_ref().map_or(0.0, |t| luminance(pn.reflectance) * source_b * t.open * pn.area);
+        let bound = t.as_ref().map_or(0.0, |t| luminance(pn.scattering()) * source_b * t.open * pn.area);
         // What the link keeps is measured by rays of their own, not the ones that decided
         // it was fine enough: those were read to stop refining where they saw no occluder,
         // and refining further where they saw one, so the links they leave err high where
@@ -373,13 +381,13 @@ impl Probe<'_> {
                     }
                 }
                 if open <= 0.0 {
-                    return Transfer { open: 0.0, seen: 0.0, spread: 0.0, children: [0.0; 16] };
+                    return Transfer { open: 0.0, seen: 0.0, clear: 1.0, spread: 0.0, children: [0.0; 16] };
                 }
                 (open, hi - lo)
             }
         };
         let Some(draw) = draw else {
-            return Transfer { open, seen: open, spread, children: [0.0; 16] };
+            return Transfer { open, seen: open, clear: 1.0, spread, children: [0.0; 16] };
         };
         // Visibility: rays from jittered receiver points to points of the source, weighted by
         // the factor at their origin.
@@ -387,7 +395,7 @@ impl Probe<'_> {
         let mut rng = Rng::new(element_seed(mesh, pn.element), qn.element as u64 ^ ((q as u64) << 32), 0x5EED_4812 ^ (draw << 40));
         let eps = mesh.diagonal * 1e-6;
         let own = ppoly.triangles;
-        let (mut weight, mut through) = (0.0, 0.0);
+        let (mut weight, mut through, mut clear) = (0.0, 0.0, 0.0);
         let mut children = [0.0f64; 16];
         for j in 0..n {
             for i in 0..n {
@@ -440,14 +448,16 @@ impl Probe<'_> {
                 let from = x + pn.normal * eps;
                 let to = y + tpoly.normal * eps;
                 weight += k;
-                if !self.accel.occluded(from.as_vec3(), to.as_vec3(), |t| !own.contains(&t) && !theirs.contains(&t)) {
-                    through += k;
-                    children[tree.grandchild_bin(q, chosen_rep, u, w)] += k;
+                let pass = pass_skipping(self.accel, self.panes, |t| own.contains(&t) || theirs.contains(&t), from, to);
+                if pass > 0.0 {
+                    through += k * pass;
+                    clear += k;
+                    children[tree.grandchild_bin(q, chosen_rep, u, w)] += k * pass;
                 }
             }
         }
-        let visible = if weight > 0.0 { through / weight } else { 1.0 };
-        Transfer { open, seen: open * visible, spread, children }
+        let (visible, clear) = if weight > 0.0 { (through / weight, clear / weight) } else { (1.0, 1.0) };
+        Transfer { open, seen: open * visible, clear, spread, children }
     }
 }
 
@@ -520,7 +530,8 @@ pub(crate) fn split_source(tree: &mut Tree, mesh: &mut Mesh, scene: &Scene, q: u
     kids.into_iter().filter(|&c| c != NONE).collect()
 }
 
-/// The power link `p` <- `q` may carry wrongly: the receiver's reflectance times the source's
+/// The power link `p` <- `q` may carry wrongly: the receiver's reflectance (and transmittance:
+/// a translucent face passes its error to the other side) times the source's
 /// radiosity times the receiver's area times how wrong the factor may be over it. For an
 /// element source, that is how much the factor varies over the receiver (pushing a mean down
 /// to the receiver's children is exact where it does not vary), with a tenth of the factor
@@ -528,7 +539,7 @@ pub(crate) fn split_source(tree: &mut Tree, mesh: &mut Mesh, scene: &Scene, q: u
 /// its representatives can miss what it holds.
 fn link_error(p: &super::tree::Node, q: &super::tree::Node, source_b: f64, open: f64, spread: f64) -> f64 {
     let wrong = if q.is_cluster() { open.max(cluster_bound(p, q)) } else { spread.max(0.1 * open) };
-    luminance(p.reflectance).max(1e-3) * source_b * wrong * p.area
+    luminance(p.scattering()).max(1e-3) * source_b * wrong * p.area
 }
 
 /// An upper bound of the form factor from receiver `p` to cluster `q`: the solid angle of

@@ -9,8 +9,11 @@
 //!
 //! Elements are the mesh's (one per polygon at the root, split into quadtrees as links ask),
 //! so display, reports and saved solutions work unchanged. This strategy carries diffuse
-//! interreflection only; scenes with translucent or specular surfaces are solved by
-//! patch-and-element (the plan says so).
+//! interreflection, diffuse transmission (a translucent leaf is `E + rho H + tau H_twin`,
+//! [`Hierarchy::twin_irradiance`], its faces' quadtrees kept alike by
+//! [`Hierarchy::match_twins`]) and light through panes (T'(theta) in every link ray,
+//! [`links`]); scenes with mirrors, glass or glossy metal are solved by patch-and-element, and
+//! the panes' reflection R' is left out (the plan says both).
 
 mod links;
 mod tree;
@@ -78,6 +81,9 @@ pub struct Hierarchy {
     coarsened: f64,
     /// Restored from a checkpoint: the links are there already.
     restored: bool,
+    /// Per node, a translucent leaf's twin on the other face ([`Hierarchy::find_twins`]; empty
+    /// in a scene without translucency).
+    twins: Vec<u32>,
 }
 
 /// Exposure rays per node along each axis ([`tree::Node::exposed`]).
@@ -100,7 +106,7 @@ impl Hierarchy {
             }
         }
         let mut tree = Tree::build(&mesh, settings.refine.min_element_size * mesh.diagonal);
-        tree.measure_exposure(&mesh, inputs.accel, EXPOSURE_RAYS);
+        tree.measure_exposure(&mesh, inputs.accel, &inputs.plan.panes, EXPOSURE_RAYS);
         Ok(Hierarchy::from_parts(mesh, tree, inputs))
     }
 
@@ -116,19 +122,19 @@ impl Hierarchy {
         for n in tree.nodes.iter().filter(|n| !n.is_cluster() && n.parent != NONE && tree.nodes[n.parent as usize].is_cluster()) {
             power += luminance(n.emission) * n.area;
             area += n.area;
-            rho += luminance(n.reflectance) * n.area;
+            rho += luminance(n.reflectance + n.transmittance) * n.area;
         }
         let mean_rho = if area > 0.0 { (rho / area).min(0.99) } else { 0.0 };
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
         let leaves = mesh.leaves();
-        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false }
+        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new() }
     }
 
     fn refiner<'a>(&self, inputs: &Inputs<'a>) -> Refiner<'a> {
         Refiner {
             scene: inputs.scene,
-            probe: links::Probe { accel: inputs.accel, epsilon: self.epsilon, ambient: self.ambient, rays: inputs.settings.hierarchy.visibility_rays },
+            probe: links::Probe { accel: inputs.accel, epsilon: self.epsilon, ambient: self.ambient, rays: inputs.settings.hierarchy.visibility_rays, panes: &inputs.plan.panes },
             budget: inputs.settings.hierarchy.memory_budget,
             links_elsewhere: std::cell::Cell::new(self.links.len()),
             stopped: std::cell::Cell::new(0),
@@ -198,6 +204,40 @@ impl Hierarchy {
         split_count
     }
 
+    /// Splits translucent leaves wherever the other face is split further, until the two
+    /// faces' quadtrees match: a face's radiosity is `E + rho H + tau H_twin`, and the light
+    /// through a screen from a lamp behind it varies as finely as the lit face's irradiance,
+    /// which that face's own links (dim, on the dark side) never ask for. New leaves take their
+    /// parent's links by the push, and their parent's value in `b`. Returns how many were split.
+    fn match_twins(&mut self, scene: &radray_scene::Scene, b: &mut Vec<DVec3>) -> usize {
+        let mut count = 0;
+        loop {
+            let mut split = Vec::new();
+            for (k, node) in self.tree.nodes.iter().enumerate() {
+                if node.child_count > 0 || node.is_cluster() || node.transmittance.max_element() <= 0.0 {
+                    continue;
+                }
+                let el = &self.mesh.elements[node.element as usize];
+                if let Some(other) = self.mesh.other_face(el.polygon) {
+                    let twin = &self.mesh.elements[self.mesh.element_over(other, el.rect) as usize];
+                    if twin.rect == el.rect && twin.children.is_some() && self.tree.splittable(&self.mesh, k as u32) {
+                        split.push(k as u32);
+                    }
+                }
+            }
+            if split.is_empty() {
+                return count;
+            }
+            let mut splits = Vec::new();
+            for n in split {
+                self.tree.split(&mut self.mesh, scene, n, &mut splits);
+                self.tree.inherit(b);
+                count += 1;
+            }
+            self.history.splits.extend(splits);
+        }
+    }
+
     /// Sorts the links by receiver and indexes them.
     fn index_links(&mut self) {
         self.links.sort_by_key(|l| (l.receiver, l.source));
@@ -214,20 +254,38 @@ impl Hierarchy {
         self.leaves = self.mesh.leaves();
     }
 
-    /// Pushes irradiance down from `n` (with `above` gathered by its ancestors) and pulls
-    /// radiosity up; returns the node's radiosity. Writes `b` and `h` per node.
-    fn push_pull(&self, n: u32, above: DVec3, gathered: &[DVec3], b: &mut [DVec3], h: &mut [DVec3]) -> DVec3 {
+    /// Pushes irradiance down from `n` (with `above` gathered by its ancestors): writes `h`, per
+    /// node what it and its ancestors gathered (a leaf's total irradiance).
+    fn push(&self, n: u32, above: DVec3, gathered: &[DVec3], h: &mut [DVec3]) {
         let node = &self.tree.nodes[n as usize];
         let total = above + gathered[n as usize];
         h[n as usize] = total;
+        // A cluster's links carry light to its members' elements only by their own links.
+        let down = if node.is_cluster() { DVec3::ZERO } else { total };
+        for &c in node.children() {
+            self.push(c, down, gathered, h);
+        }
+    }
+
+    /// Pushes irradiance down and pulls radiosity up the tree from the gathered irradiance per
+    /// node: writes `h` ([`Hierarchy::push`]) and `b`, per node its radiosity (a leaf's `E +
+    /// rho H + tau H_twin`, a parent's the mean of its children's by [`Tree::weight`]).
+    fn push_pull(&self, gathered: &[DVec3], b: &mut [DVec3], h: &mut [DVec3]) {
+        let root = self.tree.root;
+        self.push(root, DVec3::ZERO, gathered, h);
+        self.radiosity_up(root, h, b);
+    }
+
+    /// Leaf radiosity from the irradiance `h`, pulled up from `n`; returns `n`'s.
+    fn radiosity_up(&self, n: u32, h: &[DVec3], b: &mut [DVec3]) -> DVec3 {
+        let node = &self.tree.nodes[n as usize];
         let value = if node.child_count == 0 {
-            node.emission + node.reflectance * total
+            node.emission + node.reflectance * h[n as usize] + node.transmittance * self.twin_irradiance(n, h)
         } else {
-            let down = if node.is_cluster() { DVec3::ZERO } else { total };
             let (mut sum, mut area) = (DVec3::ZERO, 0.0);
             for &c in node.children() {
                 let a = self.tree.weight(c);
-                sum += self.push_pull(c, down, gathered, b, h) * a;
+                sum += self.radiosity_up(c, h, b) * a;
                 area += a;
             }
             if area > 0.0 {
@@ -238,6 +296,55 @@ impl Hierarchy {
         };
         b[n as usize] = value;
         value
+    }
+
+    /// What the other face of translucent leaf `n` receives over `n`'s rectangle: the mean by
+    /// area of the irradiance of its twin's leaves there (zero where `n` has no twin).
+    fn twin_irradiance(&self, n: u32, h: &[DVec3]) -> DVec3 {
+        match self.twins.get(n as usize) {
+            Some(&t) if t != NONE => self.mean_irradiance(t, h),
+            _ => DVec3::ZERO,
+        }
+    }
+
+    /// The mean by area of the leaves' irradiance below surface node `n`.
+    fn mean_irradiance(&self, n: u32, h: &[DVec3]) -> DVec3 {
+        let node = &self.tree.nodes[n as usize];
+        if node.child_count == 0 {
+            return h[n as usize];
+        }
+        let (mut sum, mut area) = (DVec3::ZERO, 0.0);
+        for &c in node.children() {
+            let a = self.tree.nodes[c as usize].area;
+            sum += self.mean_irradiance(c, h) * a;
+            area += a;
+        }
+        if area > 0.0 {
+            sum / area
+        } else {
+            DVec3::ZERO
+        }
+    }
+
+    /// Finds, for every translucent leaf, the node of its polygon's other face over the same
+    /// rectangle (or the leaf there that holds it): the faces share their (u, v) map and
+    /// lattice, so the two quadtrees' rectangles line up wherever both are split.
+    fn find_twins(&mut self) {
+        self.twins.clear();
+        if !self.tree.nodes.iter().any(|n| n.transmittance.max_element() > 0.0) {
+            return;
+        }
+        self.twins = vec![NONE; self.tree.nodes.len()];
+        for (k, node) in self.tree.nodes.iter().enumerate() {
+            if node.child_count > 0 || node.is_cluster() || node.transmittance.max_element() <= 0.0 {
+                continue;
+            }
+            let el = &self.mesh.elements[node.element as usize];
+            if let Some(other) = self.mesh.other_face(el.polygon) {
+                let e = self.mesh.element_over(other, el.rect);
+                self.twins[k] = self.tree.node_of_element.get(e as usize).copied().unwrap_or(NONE);
+            }
+        }
     }
 
     /// Pulls leaf values up the tree below `n` (means weighted by [`Tree::weight`]); returns
@@ -303,8 +410,8 @@ impl Hierarchy {
         }
         self.pull(self.tree.root, &mut e);
         let gathered = self.gather_links(&e);
-        let (mut b, mut h) = (vec![DVec3::ZERO; self.tree.nodes.len()], vec![DVec3::ZERO; self.tree.nodes.len()]);
-        self.push_pull(self.tree.root, DVec3::ZERO, &gathered, &mut b, &mut h);
+        let mut h = vec![DVec3::ZERO; self.tree.nodes.len()];
+        self.push(self.tree.root, DVec3::ZERO, &gathered, &mut h);
         self.leaf_values(&h)
     }
 
@@ -369,6 +476,7 @@ impl Strategy for Hierarchy {
             let mut none = Vec::new();
             if refiner.stopped.get() == 0 || !refiner.abandon_at_budget {
                 self.refine_receivers(&refiner, inputs.scene, &mut none);
+                self.match_twins(inputs.scene, &mut none);
             }
             inputs.progress.finish();
             if refiner.stopped.get() > 0 && refiner.abandon_at_budget {
@@ -388,7 +496,8 @@ impl Strategy for Hierarchy {
     }
 
     fn gather(&mut self, inputs: &Inputs, start: Start, hook: StepHook) -> Result<Solution, Error> {
-        self.tree.measure_split_exposure(&self.mesh, inputs.accel, EXPOSURE_RAYS);
+        self.tree.measure_split_exposure(&self.mesh, inputs.accel, &inputs.plan.panes, EXPOSURE_RAYS);
+        self.find_twins();
         let nodes = self.tree.nodes.len();
         let mut b = vec![DVec3::ZERO; nodes];
         let mut h = vec![DVec3::ZERO; nodes];
@@ -411,7 +520,8 @@ impl Strategy for Hierarchy {
         let settings = &inputs.settings.solve;
         let area_total: f64 = self.leaves.iter().map(|&e| self.mesh.elements[e as usize].area).sum();
         let mean_rho = {
-            let s: f64 = self.leaves.iter().map(|&e| luminance(self.mesh.elements[e as usize].reflectance.as_dvec3()) * self.mesh.elements[e as usize].area).sum();
+            let scattered = |e: &crate::mesh::Element| e.reflectance.as_dvec3() + self.mesh.polygons[e.polygon as usize].transmittance.as_dvec3();
+            let s: f64 = self.leaves.iter().map(|&e| luminance(scattered(&self.mesh.elements[e as usize])) * self.mesh.elements[e as usize].area).sum();
             if area_total > 0.0 { (s / area_total).min(0.999_999) } else { 0.0 }
         };
         let mut iterations = start.iterations;
@@ -420,7 +530,7 @@ impl Strategy for Hierarchy {
             // Gather over every node's links, in parallel; then push-pull.
             let gathered = self.gather_links(&b);
             let mut next = vec![DVec3::ZERO; nodes];
-            self.push_pull(self.tree.root, DVec3::ZERO, &gathered, &mut next, &mut h);
+            self.push_pull(&gathered, &mut next, &mut h);
             iterations += 1;
             // Estimated remaining relative error: the sweep's change over the power, over 1 - rho.
             let (mut change, mut total) = (0.0, 0.0);
@@ -517,11 +627,16 @@ impl Strategy for Hierarchy {
         self.links = keep;
         self.history.splits.extend(splits);
         self.refine_receivers(&refiner, inputs.scene, &mut b);
+        self.match_twins(inputs.scene, &mut b);
         self.tally(&refiner);
         self.history.round += 1;
         self.index_links();
         self.link_time += t.elapsed().as_secs_f64();
         Ok(Some(self.leaf_values(&b)))
+    }
+
+    fn label(&self) -> &'static str {
+        "hierarchy"
     }
 
     fn leaves(&self) -> &[u32] {

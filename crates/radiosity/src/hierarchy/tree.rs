@@ -6,6 +6,7 @@
 use glam::DVec3;
 
 use crate::mesh::{Mesh, MAX_LEVEL};
+use crate::visibility::{pass_skipping, Panes};
 
 /// "No node".
 pub(crate) const NONE: u32 = u32::MAX;
@@ -29,6 +30,9 @@ pub(crate) struct Node {
     /// Area-weighted means over the node: diffuse reflectance and emitted radiosity.
     pub reflectance: DVec3,
     pub emission: DVec3,
+    /// Diffuse transmittance to the other face of a translucent polygon (zero elsewhere, and
+    /// for clusters): a surface node's light is `E + rho H + tau H_twin`.
+    pub transmittance: DVec3,
     /// The area through which the node's light leaves its parent: a polygon's area times the
     /// share of its hemisphere open beyond its cluster's radius; a cluster's, the sum of its
     /// children's; a split element's child's, its area times the share open within its radius
@@ -42,6 +46,11 @@ pub(crate) struct Node {
 impl Node {
     pub fn is_cluster(&self) -> bool {
         self.element == NONE
+    }
+
+    /// What the node sends on of the light it receives: reflectance plus transmittance.
+    pub fn scattering(&self) -> DVec3 {
+        self.reflectance + self.transmittance
     }
 
     pub fn children(&self) -> &[u32] {
@@ -118,6 +127,7 @@ impl Tree {
             normal: mesh.polygons[el.polygon as usize].normal,
             reflectance: el.reflectance.as_dvec3(),
             emission: el.emission.as_dvec3(),
+            transmittance: mesh.polygons[el.polygon as usize].transmittance.as_dvec3(),
             exposed: el.area,
         });
         self.samples.push(Vec::new());
@@ -164,7 +174,7 @@ impl Tree {
         let mut kids = [NONE; 4];
         kids[..children.len()].copy_from_slice(children);
         let inv = if area > 0.0 { 1.0 / area } else { 0.0 };
-        self.nodes.push(Node { element: NONE, children: kids, child_count: children.len() as u8, parent: NONE, area, centre, radius, normal: DVec3::ZERO, reflectance: rho * inv, emission: emit * inv, exposed });
+        self.nodes.push(Node { element: NONE, children: kids, child_count: children.len() as u8, parent: NONE, area, centre, radius, normal: DVec3::ZERO, reflectance: rho * inv, emission: emit * inv, transmittance: DVec3::ZERO, exposed });
         for &c in children {
             self.nodes[c as usize].parent = id;
         }
@@ -211,9 +221,9 @@ impl Tree {
     /// Measures each polygon's exposure ([`Node::exposed`]): `rays` x `rays` cosine-distributed
     /// rays from stratified points of the polygon, of the length of its cluster's radius; the
     /// clusters' sums follow.
-    pub fn measure_exposure(&mut self, mesh: &Mesh, accel: &radray_accel::Accel, rays: u32) {
+    pub fn measure_exposure(&mut self, mesh: &Mesh, accel: &radray_accel::Accel, panes: &Panes, rays: u32) {
         let roots: Vec<u32> = (0..self.nodes.len() as u32).filter(|&n| !self.nodes[n as usize].is_cluster() && self.nodes[n as usize].parent != NONE && self.nodes[self.nodes[n as usize].parent as usize].is_cluster()).collect();
-        self.expose(mesh, accel, &roots, rays, |tree, node| tree.nodes[node.parent as usize].radius);
+        self.expose(mesh, accel, panes, &roots, rays, |tree, node| tree.nodes[node.parent as usize].radius);
         // Clusters were built after their children: their ids are larger, so one pass in id
         // order sums bottom-up.
         for k in 0..self.nodes.len() {
@@ -231,16 +241,17 @@ impl Tree {
     /// ([`Tree::weight`]), so the part of a ceiling under a light's housing, of a wall behind a
     /// shelf or of a floor under a cabinet, dark and hidden from everything, does not darken
     /// what the rest of the element shows.
-    pub fn measure_split_exposure(&mut self, mesh: &Mesh, accel: &radray_accel::Accel, rays: u32) {
+    pub fn measure_split_exposure(&mut self, mesh: &Mesh, accel: &radray_accel::Accel, panes: &Panes, rays: u32) {
         let fresh: Vec<u32> = (self.exposure_measured as u32..self.nodes.len() as u32).collect();
-        self.expose(mesh, accel, &fresh, rays, |_, node| SPLIT_REACH * node.radius);
+        self.expose(mesh, accel, panes, &fresh, rays, |_, node| SPLIT_REACH * node.radius);
         self.exposure_measured = self.nodes.len();
     }
 
-    /// Sets the exposure of surface nodes `nodes`, each from rays of length `reach(tree, node)`.
-    fn expose(&mut self, mesh: &Mesh, accel: &radray_accel::Accel, nodes: &[u32], rays: u32, reach: impl Fn(&Tree, &Node) -> f64 + Sync) {
+    /// Sets the exposure of surface nodes `nodes`, each from rays of length `reach(tree, node)`
+    /// (a pane in the way passes its T'(theta)).
+    fn expose(&mut self, mesh: &Mesh, accel: &radray_accel::Accel, panes: &Panes, nodes: &[u32], rays: u32, reach: impl Fn(&Tree, &Node) -> f64 + Sync) {
         use rayon::prelude::*;
-        let open: Vec<f64> = nodes.par_iter().map(|&n| self.open_share(mesh, accel, n, reach(self, &self.nodes[n as usize]), rays)).collect();
+        let open: Vec<f64> = nodes.par_iter().map(|&n| self.open_share(mesh, accel, panes, n, reach(self, &self.nodes[n as usize]), rays)).collect();
         for (&n, w) in nodes.iter().zip(open) {
             let node = &mut self.nodes[n as usize];
             node.exposed = node.area * w;
@@ -249,7 +260,7 @@ impl Tree {
 
     /// The share of `rays` x `rays` cosine-distributed rays from stratified points of surface
     /// node `n` that travel `reach` unblocked (its own polygon never blocks).
-    fn open_share(&self, mesh: &Mesh, accel: &radray_accel::Accel, n: u32, reach: f64, rays: u32) -> f64 {
+    fn open_share(&self, mesh: &Mesh, accel: &radray_accel::Accel, panes: &Panes, n: u32, reach: f64, rays: u32) -> f64 {
         let node = &self.nodes[n as usize];
         let el = &mesh.elements[node.element as usize];
         let poly = &mesh.polygons[el.polygon as usize];
@@ -257,18 +268,16 @@ impl Tree {
         let eps = mesh.diagonal * 1e-6;
         let mut rng = radray_optics::Rng::new(crate::quadrature::element_seed(mesh, node.element), 0, 0xE7_905E);
         let own = poly.triangles;
-        let mut free = 0u32;
+        let mut free = 0.0;
         for j in 0..rays {
             for i in 0..rays {
                 let x = poly.point(u0 + (i as f64 + rng.next_f64()) / rays as f64 * (u1 - u0), v0 + (j as f64 + rng.next_f64()) / rays as f64 * (v1 - v0));
                 let d = radray_optics::sampling::cosine_hemisphere(node.normal, rng.next_f64(), rng.next_f64());
                 let from = x + node.normal * eps;
-                if !accel.occluded(from.as_vec3(), (from + d * reach).as_vec3(), |t| !own.contains(&t)) {
-                    free += 1;
-                }
+                free += pass_skipping(accel, panes, |t| own.contains(&t), from, from + d * reach);
             }
         }
-        free as f64 / (rays * rays).max(1) as f64
+        free / (rays * rays).max(1) as f64
     }
 
     /// Extends `b` (a value per node, or empty before the first solve) to the nodes split off
