@@ -235,17 +235,13 @@ fn the_plan_says_which_strategy_solves_and_why() {
     assert!(err.contains("strategy: hierarchical radiosity with clustering (--hierarchy on"), "{err}");
     assert!(err.contains("hierarchy: ") && err.contains("links of 28 bytes"), "{err}");
     assert!(out.exists());
-    // A scene with specular surfaces is solved by patch and element, and the plan says why.
     let (code, _, err) = run(radray().args(["info", "--hierarchy"]).arg("on"));
     assert_ne!(code, 0, "info takes no solve options: {err}");
+    // The default scene's mirror and glass sphere are carried by the hierarchy too (issue 13).
     let (code, _, err) = run(radray().args(["solve", "--hierarchy", "on", "--quality", "draft", "--report"]).arg(dir.join("r.json")));
     assert_eq!(code, 0, "{err}");
-    assert!(err.contains("--hierarchy on refused: the scene has mirrors, glass or glossy metal ('"), "{err}");
-    // Translucent screens and panes it carries (issue 13), and says what it leaves out.
-    let (code, _, err) = run(radray().args(["solve"]).arg(common::repo_path("scenes/window-room.glb")).args(["--hierarchy", "on", "--quality", "draft", "--report"]).arg(dir.join("w.json")));
-    assert_eq!(code, 0, "{err}");
     assert!(err.contains("strategy: hierarchical radiosity with clustering (--hierarchy on"), "{err}");
-    assert!(err.contains("mirror images: off (the hierarchy does not carry them yet: the panes' reflection R'(theta)"), "{err}");
+    assert!(err.contains("mirror images: on (") && err.contains("ray-cast extended form factors: on (glass_sphere"), "{err}");
     // Small diffuse scenes stay with patch and element under auto.
     let (code, out, _) = run(radray().arg("info").arg(&cornell));
     assert_eq!(code, 0);

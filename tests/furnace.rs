@@ -72,3 +72,36 @@ fn the_furnace_stays_two_with_lossless_translucent_pane_and_mirror() {
     println!("without mirror images: worst deviation {worst_off:.2e}");
     assert!(worst_off > 0.05);
 }
+
+/// Issue 13: the same furnace solved by the hierarchy: the panel by its two faces' coupling,
+/// the pane by T'(theta) in every link ray and R' in its leaves' mirror-image rows, the mirror
+/// by those rows. The hierarchy renormalises nothing and pushes each link's mean irradiance
+/// down to a receiver's children: the mean is held within 0.8% (measured +0.5% at link
+/// threshold 4e-5, +0.16% on the floor at 2e-5; patch and element +0.01%), single pixels within
+/// the per-leaf error of pushed-down links (measured 9.9%). A screen's two faces once linked to
+/// each other here (a tilted screen puts one face's points a rounding error in front of the
+/// other): the paper came out 35% bright.
+#[test]
+fn the_hierarchy_keeps_the_furnace_with_lossless_translucent_pane_and_mirror() {
+    let scene = common::scene_from(&radray_scenegen::scenes::specular_furnace(), "specular-furnace.glb");
+    let mut s = radray_radiosity::Settings::default();
+    s.solve.ambient = false;
+    s.solve.tolerance = 1e-5;
+    s.hierarchy.mode = radray_radiosity::HierarchyMode::On;
+    s.hierarchy.link_threshold = 4e-5;
+    let plain = RenderSettings { samples: 2, edge_samples: 2, smooth: true, raytrace: false, final_gather: false, ..RenderSettings::default() };
+    let (frame, solution) = common::render(&scene, &s, 64, 64, &plain);
+    assert_eq!(solution.stats.strategy, "hierarchy");
+    let dev = |p: &glam::Vec3| p.to_array().iter().map(|c| (c / 2.0 - 1.0).abs()).fold(0.0f32, f32::max);
+    let worst = frame.combined.pixels.iter().map(dev).fold(0.0f32, f32::max);
+    let mean = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / frame.combined.pixels.len() as f64;
+    println!("hierarchy: worst pixel deviation {worst:.2e}, mean {mean:.5}");
+    assert!((mean / 2.0 - 1.0).abs() < 0.008, "mean {mean}");
+    assert!(worst < 0.15, "a pixel is off by {worst}");
+    // Without the mirror images the walls that see the mirror lose light: the test can fail.
+    s.extended.mirror_images = false;
+    let (frame, _) = common::render(&scene, &s, 64, 64, &plain);
+    let mean_off = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / frame.combined.pixels.len() as f64;
+    println!("hierarchy without mirror images: mean {mean_off:.5}");
+    assert!((mean_off / 2.0 - 1.0).abs() > 0.01, "mean without mirror images {mean_off}");
+}

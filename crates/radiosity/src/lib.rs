@@ -256,10 +256,7 @@ impl Prepared {
         if !hierarchical {
             patch_element::check_size(&mesh)?;
         }
-        let mut plan = Plan::new(scene, &mesh, &settings.extended);
-        if hierarchical {
-            plan.for_hierarchy();
-        }
+        let plan = Plan::new(scene, &mesh, &settings.extended);
         Ok(Prepared { mesh, plan, hierarchical, strategy_line, started })
     }
 
@@ -270,30 +267,12 @@ impl Prepared {
     }
 }
 
-/// Whether the hierarchy solves `scene`, and the plan's line saying so and why. It carries
-/// diffuse interreflection, diffuse transmission and light through panes; a scene with mirrors,
-/// glass or glossy metal is solved by patch and element, which carries those too.
+/// Whether the hierarchy solves `scene`, and the plan's line saying so and why.
 fn choose_strategy(scene: &Scene, settings: &Settings) -> (bool, String) {
-    use radray_scene::MaterialKind;
-    let mut beyond: Vec<&str> = Vec::new();
-    for s in &scene.surfaces {
-        if matches!(scene.materials[s.material as usize].kind, MaterialKind::Mirror | MaterialKind::Glass { .. } | MaterialKind::GlossyMetal { .. }) && !beyond.contains(&s.name.as_str()) {
-            beyond.push(&s.name);
-        }
-    }
     let n = scene.triangles.len();
     let h = &settings.hierarchy;
     match h.mode {
         HierarchyMode::Off => (false, "strategy: patch and element (--hierarchy off)".into()),
-        HierarchyMode::On | HierarchyMode::Auto if !beyond.is_empty() => (
-            false,
-            format!(
-                "strategy: patch and element ({}the scene has mirrors, glass or glossy metal ({}{}), which the hierarchy does not carry yet)",
-                if h.mode == HierarchyMode::On { "--hierarchy on refused: " } else { "" },
-                beyond.iter().take(3).map(|s| format!("'{s}'")).collect::<Vec<_>>().join(", "),
-                if beyond.len() > 3 { format!(" and {} more", beyond.len() - 3) } else { String::new() }
-            ),
-        ),
         HierarchyMode::On => (true, format!("strategy: hierarchical radiosity with clustering (--hierarchy on; link threshold {} of the emitted power, {}x{} visibility rays per link)", h.link_threshold, h.visibility_rays, h.visibility_rays)),
         HierarchyMode::Auto if n >= AUTO_HIERARCHY_TRIANGLES => (true, format!("strategy: hierarchical radiosity with clustering ({n} triangles, at least {AUTO_HIERARCHY_TRIANGLES}; link threshold {} of the emitted power)", h.link_threshold)),
         HierarchyMode::Auto => (false, format!("strategy: patch and element ({n} triangles, under the {AUTO_HIERARCHY_TRIANGLES} where the hierarchy pays)")),

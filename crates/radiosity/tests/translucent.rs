@@ -100,7 +100,9 @@ fn hierarchical() -> radray_radiosity::Settings {
 fn the_hierarchy_keeps_the_furnace_uniform_with_a_translucent_panel() {
     let mut b = scenes::furnace(0.5, 1.0);
     let paper = b.material(translucent("paper", 1.0, 0.5, 1.0));
-    b.quads("panel", &[[[-0.3, -0.1, -0.3], [-0.3, -0.1, 0.3], [0.3, -0.1, 0.3], [0.3, -0.1, -0.3]]], Some(paper));
+    // Tilted, so rounding puts one face's points a hair in front of the other's plane: the
+    // faces once linked to each other that way, the panel 35% bright.
+    b.quads("panel", &[[[-0.3, -0.1, -0.3], [-0.3, -0.03, 0.3], [0.3, -0.03, 0.3], [0.3, -0.1, -0.3]]], Some(paper));
     let (scene, sol) = solve_scene(&b, &hierarchical());
     assert_eq!(sol.stats.strategy, "hierarchy");
     let expected = 2.0 * std::f64::consts::PI;

@@ -115,7 +115,8 @@ pub(super) fn add(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u3
             total += w * f * vis;
         }
         if total > 0.0 {
-            *acc.entry(j).or_insert(DVec3::ZERO) += colour * total;
+            let source = cx.patch_elements.map_or(j, |p| p[j as usize]);
+            *acc.entry(source).or_insert(DVec3::ZERO) += colour * total;
         }
     }
 }

@@ -55,7 +55,8 @@ use crate::quadrature::{element_seed, receiver_points};
 use mirror_images::Legs;
 pub use plan::{Plan, RayObject, Reflector, MAX_CHAINS};
 
-/// An element's extended form factors: (source patch, RGB factor), the specular colours folded in.
+/// An element's extended form factors: (source patch, RGB factor), the specular colours folded
+/// in; or, from [`compute_rows_by_element`], (source element, RGB factor).
 pub type ExtRow = Vec<(u32, Vec3)>;
 
 /// How planar mirrors are carried.
@@ -116,16 +117,44 @@ struct Ctx<'a> {
     counters: &'a ExtendedCounters,
     receiver_samples: u32,
     source_samples: u32,
+    /// Where rows are by source element ([`compute_rows_by_element`]): per patch, its element
+    /// (the mesh's coarsest, a patch and an element per polygon), for the mirror images' whole
+    /// virtual patches; ray-cast paths give the leaf they reach.
+    patch_elements: Option<&'a [u32]>,
+    /// Mixed into the receiver points' and rays' seeds: another draw of the same rows.
+    draw: u64,
 }
 
 /// Computes the extended rows of `elements`, in parallel.
 #[allow(clippy::too_many_arguments)]
 pub fn compute_rows(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress) -> Vec<ExtRow> {
+    rows_over(plan, scene, mesh, accel, elements, receiver_samples, source_samples, counters, progress, None, 0)
+}
+
+/// [`compute_rows`] with sources by element id, for the hierarchy: a ray-cast path's source is
+/// the leaf it reaches (the floor's caustic under a glass sphere, not the floor's mean), a
+/// mirror image's the element of its patch (`mesh` is the coarsest, a patch and an element per
+/// polygon). `draw` 0 gives the rows [`compute_rows`] would; another, an independent estimate of
+/// them (to decide by, where deciding on the kept estimate would keep the ones it
+/// underestimates).
+#[allow(clippy::too_many_arguments)]
+pub fn compute_rows_by_element(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress, draw: u64) -> Vec<ExtRow> {
+    let mut patch_elements = vec![u32::MAX; mesh.patches.len()];
+    for (e, el) in mesh.elements.iter().enumerate() {
+        if el.level == 0 && patch_elements[el.patch as usize] == u32::MAX {
+            patch_elements[el.patch as usize] = e as u32;
+        }
+    }
+    rows_over(plan, scene, mesh, accel, elements, receiver_samples, source_samples, counters, progress, Some(&patch_elements), draw)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn rows_over(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress, patch_elements: Option<&[u32]>, draw: u64) -> Vec<ExtRow> {
     if !plan.has_extended() {
         return vec![ExtRow::new(); elements.len()];
     }
     let legs = Legs::new(plan, mesh, accel);
-    let cx = Ctx { plan, scene, mesh, accel, legs: &legs, counters, receiver_samples, source_samples };
+    let cx = Ctx { plan, scene, mesh, accel, legs: &legs, counters, receiver_samples, source_samples, patch_elements, draw };
     progress.start("extended form factors", elements.len() as u64);
     let rows = elements
         .par_iter()
@@ -149,14 +178,15 @@ fn element_row(cx: &Ctx, e: u32) -> ExtRow {
         return ExtRow::new();
     }
     let n = poly.normal;
-    let recv = receiver_points(mesh, e, receiver_samples, SALT_EXTENDED);
+    let salt = SALT_EXTENDED ^ (cx.draw << 40);
+    let recv = receiver_points(mesh, e, receiver_samples, salt);
     let mut acc: BTreeMap<u32, DVec3> = BTreeMap::new();
     let mut points = Vec::new();
     for chain in &plan.chains {
         mirror_images::add(cx, e, n, &recv, chain, &mut points, &mut acc);
     }
     if !plan.objects.is_empty() {
-        let mut rng = Rng::new(element_seed(mesh, e), 0, SALT_EXTENDED);
+        let mut rng = Rng::new(element_seed(mesh, e), 0, salt);
         for &(x, w) in recv.iter() {
             for (o, object) in plan.objects.iter().enumerate() {
                 ray_cast::add(cx, poly, x, n, w, o as u32, object, &mut rng, &mut acc);

@@ -268,25 +268,6 @@ impl Plan {
         format!("plan:\n{}", lines.join("\n"))
     }
 
-    /// The plan as the hierarchy carries it: diffuse transmission and light through panes, but
-    /// no mirror images (the scene has no mirror, or the hierarchy would not solve it: the
-    /// panes' reflection R' is what is left out) and no ray-cast factors (no glass or metal).
-    pub fn for_hierarchy(&mut self) {
-        if !self.chains.is_empty() {
-            for line in self.lines.iter_mut() {
-                if line.starts_with("window form factors: on") {
-                    *line = line.replace("; their reflection R' by mirror images", "");
-                } else if line.starts_with("mirror images: on") {
-                    *line = "mirror images: off (the hierarchy does not carry them yet: the panes' reflection R'(theta) onto diffuse surfaces is left out; --hierarchy off carries it)".into();
-                }
-            }
-        }
-        self.reflectors.clear();
-        self.chains.clear();
-        self.objects.clear();
-        self.object_of_surface.iter_mut().for_each(|o| *o = u32::MAX);
-    }
-
     /// Whether any extended form factor is to be computed.
     pub fn has_extended(&self) -> bool {
         !self.chains.is_empty() || !self.objects.is_empty()

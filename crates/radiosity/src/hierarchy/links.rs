@@ -271,6 +271,10 @@ impl Probe<'_> {
         if p == q || (!qn.is_cluster() && mesh.elements[qn.element as usize].polygon == mesh.elements[pn.element as usize].polygon) {
             return Step::Skip;
         }
+        // Coplanar surfaces (a screen's two faces, tiles of one floor) exchange nothing.
+        if !qn.is_cluster() && pn.normal.dot(qn.normal).abs() > 1.0 - 1e-9 && qn.normal.dot(pn.centre - qn.centre).abs() <= 1e-9 * mesh.diagonal {
+            return Step::Skip;
+        }
         // Wholly behind the receiver, or the receiver wholly behind a surface source.
         if pn.normal.dot(qn.centre - pn.centre) < -qn.radius - 1e-12 * mesh.diagonal {
             return Step::Skip;
@@ -337,10 +341,13 @@ impl Probe<'_> {
         let q_poly = (!qn.is_cluster()).then(|| tree.polygon(mesh, q));
         let members = &tree.samples[q as usize];
         // The factor at receiver point x, with each representative's share (clusters).
+        // A receiver point in the source's plane (the other face of a translucent screen,
+        // where rounding puts it a hair in front) sees nothing of it.
+        let in_plane = 1e-9 * mesh.diagonal;
         let factor_at = |x: DVec3, shares: &mut [f64; 16]| -> f64 {
             match &q_poly {
                 Some(poly) => {
-                    if qn.normal.dot(x - qn.centre) <= 0.0 {
+                    if qn.normal.dot(x - qn.centre) <= in_plane {
                         0.0
                     } else {
                         point_polygon_form_factor(x, pn.normal, poly)

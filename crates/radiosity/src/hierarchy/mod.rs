@@ -11,9 +11,10 @@
 //! so display, reports and saved solutions work unchanged. This strategy carries diffuse
 //! interreflection, diffuse transmission (a translucent leaf is `E + rho H + tau H_twin`,
 //! [`Hierarchy::twin_irradiance`], its faces' quadtrees kept alike by
-//! [`Hierarchy::match_twins`]) and light through panes (T'(theta) in every link ray,
-//! [`links`]); scenes with mirrors, glass or glossy metal are solved by patch-and-element, and
-//! the panes' reflection R' is left out (the plan says both).
+//! [`Hierarchy::match_twins`]), light through panes (T'(theta) in every link ray, [`links`])
+//! and the specular paths (mirror images, the panes' reflection, ray-cast paths through glass
+//! and metal): extended rows on the leaves, by source element ([`Hierarchy::update_extended`],
+//! [`Hierarchy::refine_extended`]).
 
 mod links;
 mod tree;
@@ -84,6 +85,12 @@ pub struct Hierarchy {
     /// Per node, a translucent leaf's twin on the other face ([`Hierarchy::find_twins`]; empty
     /// in a scene without translucency).
     twins: Vec<u32>,
+    /// Per node, a leaf's extended row (mirror images, ray-cast paths through glass and metal)
+    /// by source element ([`Hierarchy::update_extended`]; empty where
+    /// the plan has no extended effect).
+    extended: Vec<Option<crate::extended::ExtRow>>,
+    extended_counters: crate::extended::ExtendedCounters,
+    extended_time: f64,
 }
 
 /// Exposure rays per node along each axis ([`tree::Node::exposed`]).
@@ -128,7 +135,7 @@ impl Hierarchy {
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
         let leaves = mesh.leaves();
-        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new() }
+        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), extended_counters: Default::default(), extended_time: 0.0 }
     }
 
     fn refiner<'a>(&self, inputs: &Inputs<'a>) -> Refiner<'a> {
@@ -236,6 +243,51 @@ impl Hierarchy {
             }
             self.history.splits.extend(splits);
         }
+    }
+
+    /// Splits the leaves whose extended rows bring them too much power to leave unresolved
+    /// (what the mirror images or the glass carry is in no link's error, so the links never
+    /// split the spot a mirror throws the light onto, or a glass sphere's caustic), level by
+    /// level while the power exceeds the link threshold; each level's new leaves get rows of
+    /// their own first. Decided on a second, independent draw of the rows: a small light seen
+    /// through a glossy lobe or a sphere is hit by few rays, and splitting where the kept draw
+    /// happened to be high (and keeping it where it was low) left the glossy box 10% dark.
+    /// Returns how many were split.
+    fn refine_extended(&mut self, inputs: &Inputs, b: &mut Vec<DVec3>) -> usize {
+        if !inputs.plan.has_extended() || b.is_empty() {
+            return 0;
+        }
+        let mut count = 0;
+        for _ in 0..=crate::mesh::MAX_LEVEL {
+            self.update_extended(inputs);
+            let leaves: Vec<u32> = (0..self.extended.len() as u32).filter(|&n| self.extended[n as usize].is_some() && self.tree.splittable(&self.mesh, n)).collect();
+            let elements: Vec<u32> = leaves.iter().map(|&n| self.tree.nodes[n as usize].element).collect();
+            let f = &inputs.settings.formfactor;
+            let t = Instant::now();
+            let probe = crate::extended::compute_rows_by_element(inputs.plan, inputs.scene, &self.mesh, inputs.accel, &elements, f.receiver_samples, f.source_samples, &self.extended_counters, inputs.progress, 1);
+            self.extended_time += t.elapsed().as_secs_f64();
+            let over: Vec<u32> = leaves
+                .iter()
+                .zip(&probe)
+                .filter(|&(&n, row)| {
+                    let node = &self.tree.nodes[n as usize];
+                    let power = luminance(node.scattering()) * luminance(self.row_irradiance(row, b)) * node.area;
+                    power > self.epsilon
+                })
+                .map(|(&n, _)| n)
+                .collect();
+            if over.is_empty() {
+                break;
+            }
+            let mut splits = Vec::new();
+            for &n in &over {
+                self.tree.split(&mut self.mesh, inputs.scene, n, &mut splits);
+                self.tree.inherit(b);
+            }
+            self.history.splits.extend(splits);
+            count += over.len();
+        }
+        count
     }
 
     /// Sorts the links by receiver and indexes them.
@@ -362,6 +414,60 @@ impl Hierarchy {
         }
         b[n as usize] = if area > 0.0 { sum / area } else { DVec3::ZERO };
         b[n as usize]
+    }
+
+    /// What every node gathers over its links and its extended row from per-node radiosity
+    /// `b`.
+    fn gather_all(&self, b: &[DVec3]) -> Vec<DVec3> {
+        let mut gathered = self.gather_links(b);
+        for (n, g) in gathered.iter_mut().enumerate().take(self.extended.len()) {
+            *g += self.extended_irradiance(n as u32, b);
+        }
+        gathered
+    }
+
+    /// Gives every leaf its extended row (computed for the leaves that have none) and takes
+    /// them from nodes split since: light through mirrors, panes' reflection, glass and metal
+    /// reaches leaves only, and the push must not hand a parent's row down on top of its
+    /// children's.
+    fn update_extended(&mut self, inputs: &Inputs) {
+        if !inputs.plan.has_extended() {
+            return;
+        }
+        let t = Instant::now();
+        self.extended.resize(self.tree.nodes.len(), None);
+        let mut missing = Vec::new();
+        for (k, node) in self.tree.nodes.iter().enumerate() {
+            let leaf = !node.is_cluster() && node.child_count == 0;
+            if !leaf {
+                self.extended[k] = None;
+            } else if self.extended[k].is_none() {
+                missing.push(k as u32);
+            }
+        }
+        if missing.is_empty() {
+            return;
+        }
+        let elements: Vec<u32> = missing.iter().map(|&n| self.tree.nodes[n as usize].element).collect();
+        let f = &inputs.settings.formfactor;
+        let rows = crate::extended::compute_rows_by_element(inputs.plan, inputs.scene, &self.mesh, inputs.accel, &elements, f.receiver_samples, f.source_samples, &self.extended_counters, inputs.progress, 0);
+        for (n, row) in missing.into_iter().zip(rows) {
+            self.extended[n as usize] = Some(row);
+        }
+        self.extended_time += t.elapsed().as_secs_f64();
+    }
+
+    /// The irradiance leaf `n` gathers over its extended row from per-node radiosity `b`.
+    fn extended_irradiance(&self, n: u32, b: &[DVec3]) -> DVec3 {
+        match self.extended.get(n as usize) {
+            Some(Some(row)) => self.row_irradiance(row, b),
+            _ => DVec3::ZERO,
+        }
+    }
+
+    /// The irradiance over extended row `row` (by source element) from per-node radiosity `b`.
+    fn row_irradiance(&self, row: &crate::extended::ExtRow, b: &[DVec3]) -> DVec3 {
+        row.iter().map(|&(e, f)| f.as_dvec3() * self.tree.node_of_element.get(e as usize).filter(|&&q| q != NONE).map_or(DVec3::ZERO, |&q| b[q as usize])).sum()
     }
 
     /// What every node gathers over its links from per-node radiosity `b`.
@@ -498,6 +604,7 @@ impl Strategy for Hierarchy {
     fn gather(&mut self, inputs: &Inputs, start: Start, hook: StepHook) -> Result<Solution, Error> {
         self.tree.measure_split_exposure(&self.mesh, inputs.accel, &inputs.plan.panes, EXPOSURE_RAYS);
         self.find_twins();
+        self.update_extended(inputs);
         let nodes = self.tree.nodes.len();
         let mut b = vec![DVec3::ZERO; nodes];
         let mut h = vec![DVec3::ZERO; nodes];
@@ -527,8 +634,8 @@ impl Strategy for Hierarchy {
         let mut iterations = start.iterations;
         let (mut converged, mut interrupted, mut error) = (false, false, f64::INFINITY);
         while self.tree.root != NONE && iterations < settings.max_iterations {
-            // Gather over every node's links, in parallel; then push-pull.
-            let gathered = self.gather_links(&b);
+            // Gather over every node's links (in parallel) and extended rows; then push-pull.
+            let gathered = self.gather_all(&b);
             let mut next = vec![DVec3::ZERO; nodes];
             self.push_pull(&gathered, &mut next, &mut h);
             iterations += 1;
@@ -627,6 +734,7 @@ impl Strategy for Hierarchy {
         self.links = keep;
         self.history.splits.extend(splits);
         self.refine_receivers(&refiner, inputs.scene, &mut b);
+        self.refine_extended(inputs, &mut b);
         self.match_twins(inputs.scene, &mut b);
         self.tally(&refiner);
         self.history.round += 1;
