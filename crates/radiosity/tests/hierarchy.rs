@@ -135,7 +135,7 @@ fn the_hierarchy_agrees_with_patch_and_element_on_the_cornell_box() {
 fn a_hierarchical_solution_saves_and_loads_unchanged() {
     // A furnished room: receivers are split while links are first made, and after solves, so
     // the saved splits must keep the order they were made in.
-    let spec = radray_scenegen::office::OfficeSpec { rooms_x: 1, rooms_z: 1, shelves_per_room: 1, books_per_shelf: 60, desks_per_room: 1, round_tables: false, plants_per_room: 0 };
+    let spec = radray_scenegen::office::OfficeSpec { rooms_x: 1, rooms_z: 1, shelves_per_room: 1, books_per_shelf: 60, desks_per_room: 1, round_tables: false, plants_per_room: 0, specular: false };
     let scene = load(&radray_scenegen::office::office_with(spec));
     let accel = accel(&scene);
     let solved = radray_radiosity::solve(&scene, &accel, &hierarchical(), &NoProgress).unwrap();
@@ -161,7 +161,7 @@ fn a_hierarchical_solution_saves_and_loads_unchanged() {
 /// hide a patch of it, so the identity is held on the area-weighted mean.
 #[test]
 fn the_hierarchy_meets_the_furnace_identity_among_furniture() {
-    let spec = radray_scenegen::office::OfficeSpec { rooms_x: 1, rooms_z: 1, shelves_per_room: 1, books_per_shelf: 60, desks_per_room: 1, round_tables: false, plants_per_room: 0 };
+    let spec = radray_scenegen::office::OfficeSpec { rooms_x: 1, rooms_z: 1, shelves_per_room: 1, books_per_shelf: 60, desks_per_room: 1, round_tables: false, plants_per_room: 0, specular: false };
     let mut scene = load(&radray_scenegen::office::office_with(spec));
     let reflectance = 0.5;
     for m in &mut scene.materials {

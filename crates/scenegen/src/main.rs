@@ -11,7 +11,7 @@ fn main() {
             eprintln!("usage: radray-scenegen office ROOMS_X ROOMS_Z SHELVES BOOKS_PER_SHELF PLANTS OUT.glb [DESKS]");
             std::process::exit(1)
         });
-        let spec = radray_scenegen::office::OfficeSpec { rooms_x: n(2), rooms_z: n(3), shelves_per_room: n(4), books_per_shelf: n(5), desks_per_room: args.get(8).and_then(|v| v.parse().ok()).unwrap_or(2), round_tables: true, plants_per_room: n(6) };
+        let spec = radray_scenegen::office::OfficeSpec { rooms_x: n(2), rooms_z: n(3), shelves_per_room: n(4), books_per_shelf: n(5), desks_per_room: args.get(8).and_then(|v| v.parse().ok()).unwrap_or(2), round_tables: true, plants_per_room: n(6), specular: false };
         let Some(out) = args.get(7) else {
             eprintln!("usage: radray-scenegen office ROOMS_X ROOMS_Z SHELVES BOOKS_PER_SHELF PLANTS OUT.glb [DESKS]");
             std::process::exit(1)

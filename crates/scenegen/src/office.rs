@@ -2,7 +2,9 @@
 //! 0.1 m walls, desks and chairs on legs, shelves of books, round tables, lamps, plants as
 //! finely tessellated spheres, and ceiling lights. [`office`] is about 15k triangles (three
 //! rooms, about 1,200 books, six lights); [`office_floor`] is over 100k (six rooms, a dozen
-//! lights); [`office_with`] builds any size, for scaling measurements.
+//! lights); [`office_extended`] is over 50k with every extended effect (a window with a pane
+//! and the sky outside, a wall mirror, a glass sphere, a translucent screen); [`office_with`]
+//! builds any size, for scaling measurements.
 
 use crate::scenes::uv_sphere;
 use crate::{CameraDef, GltfBuilder, MaterialDef};
@@ -19,6 +21,10 @@ pub struct OfficeSpec {
     /// Round tables with round-seated chairs, lamps and plants (the floor's furniture).
     pub round_tables: bool,
     pub plants_per_room: u32,
+    /// The extended effects in the middle room of the last row: a window in its outer wall
+    /// with a thin pane and a sky panel outside, a wall mirror, a glass sphere on the desk and
+    /// a free-standing translucent screen.
+    pub specular: bool,
 }
 
 const ROOM: f32 = 4.0;
@@ -30,12 +36,19 @@ const FLOOR_GAP: f32 = 0.001;
 
 /// The ~15k-triangle office of three rooms in a row.
 pub fn office() -> GltfBuilder {
-    office_with(OfficeSpec { rooms_x: 3, rooms_z: 1, shelves_per_room: 1, books_per_shelf: 400, desks_per_room: 1, round_tables: false, plants_per_room: 0 })
+    office_with(OfficeSpec { rooms_x: 3, rooms_z: 1, shelves_per_room: 1, books_per_shelf: 400, desks_per_room: 1, round_tables: false, plants_per_room: 0, specular: false })
+}
+
+/// Three rooms of shelves and plants, over 50k triangles, with a window and pane, the sky
+/// outside, a wall mirror, a glass sphere and a translucent screen in the middle room (its
+/// camera `extended` shows them all).
+pub fn office_extended() -> GltfBuilder {
+    office_with(OfficeSpec { rooms_x: 3, rooms_z: 1, shelves_per_room: 2, books_per_shelf: 480, desks_per_room: 1, round_tables: false, plants_per_room: 2, specular: true })
 }
 
 /// The office floor of six rooms (3 x 2), over 100k triangles.
 pub fn office_floor() -> GltfBuilder {
-    office_with(OfficeSpec { rooms_x: 3, rooms_z: 2, shelves_per_room: 2, books_per_shelf: 480, desks_per_room: 2, round_tables: true, plants_per_room: 2 })
+    office_with(OfficeSpec { rooms_x: 3, rooms_z: 2, shelves_per_room: 2, books_per_shelf: 480, desks_per_room: 2, round_tables: true, plants_per_room: 2, specular: false })
 }
 
 /// A small deterministic generator for the furniture's variety.
@@ -146,7 +159,12 @@ pub fn office_with(spec: OfficeSpec) -> GltfBuilder {
             wall_x(&mut walls, x0, z0, z1, true, door_x(i > 0));
             wall_x(&mut walls, x1, z0, z1, false, door_x(i + 1 < spec.rooms_x));
             wall_z(&mut walls, z0, x0, x1, true, door_z(j > 0));
-            wall_z(&mut walls, z1, x0, x1, false, door_z(j + 1 < spec.rooms_z));
+            let glazed = spec.specular && i == spec.rooms_x / 2 && j + 1 == spec.rooms_z;
+            if glazed {
+                window_wall(&mut walls, z1, x0, x1);
+            } else {
+                wall_z(&mut walls, z1, x0, x1, false, door_z(j + 1 < spec.rooms_z));
+            }
             // Doorway reveals through the wall thickness towards +x and +z.
             if i + 1 < spec.rooms_x {
                 let (a, c) = (0.5 * (z0 + z1) - DOOR_W / 2.0, 0.5 * (z0 + z1) + DOOR_W / 2.0);
@@ -231,6 +249,9 @@ pub fn office_with(spec: OfficeSpec) -> GltfBuilder {
             }
         }
     }
+    if spec.specular {
+        extended_effects(&mut b, spec);
+    }
     walls.write(&mut b, "walls", wall);
     floors.write(&mut b, "floor", floor_m);
     woods.write(&mut b, "wood", wood);
@@ -252,6 +273,56 @@ pub fn office_with(spec: OfficeSpec) -> GltfBuilder {
         b.camera(CameraDef { name: name.into(), position, forward, up: [0.0, 1.0, 0.0], yfov: 1.1, aspect_ratio: 1.0 });
     }
     b
+}
+
+/// The window of the glazed room: its opening in the outer wall (x relative to the room's
+/// `x0`, and height).
+const WINDOW: (f32, f32, f32, f32) = (1.2, 2.8, 0.9, 2.1);
+
+/// The outer wall at z = `z` (facing -z, into the room) from `x0` to `x1`, around the window
+/// opening, with the opening's reveals through the wall's half thickness.
+fn window_wall(walls: &mut Parts, z: f32, x0: f32, x1: f32) {
+    let (wx0, wx1, wy0, wy1) = (x0 + WINDOW.0, x0 + WINDOW.1, WINDOW.2, WINDOW.3);
+    for (a, c, y0, y1) in [(x0, wx0, 0.0, HEIGHT), (wx1, x1, 0.0, HEIGHT), (wx0, wx1, 0.0, wy0), (wx0, wx1, wy1, HEIGHT)] {
+        walls.quads.push([[a, y0, z], [a, y1, z], [c, y1, z], [c, y0, z]]);
+    }
+    let z2 = z + WALL / 2.0;
+    // Sill (up), head (down), jambs (facing into the opening).
+    walls.quads.push([[wx0, wy0, z], [wx1, wy0, z], [wx1, wy0, z2], [wx0, wy0, z2]]);
+    walls.quads.push([[wx0, wy1, z], [wx0, wy1, z2], [wx1, wy1, z2], [wx1, wy1, z]]);
+    walls.quads.push([[wx0, wy0, z], [wx0, wy0, z2], [wx0, wy1, z2], [wx0, wy1, z]]);
+    walls.quads.push([[wx1, wy0, z], [wx1, wy1, z], [wx1, wy1, z2], [wx1, wy0, z2]]);
+}
+
+/// The glazed room's specular and translucent surfaces, the sky outside its window and its
+/// camera (see [`OfficeSpec::specular`]).
+fn extended_effects(b: &mut GltfBuilder, spec: OfficeSpec) {
+    let (i, j) = (spec.rooms_x / 2, spec.rooms_z - 1);
+    let h = WALL / 2.0;
+    let (x0, x1) = (i as f32 * ROOM + h, (i + 1) as f32 * ROOM - h);
+    let (z0, z1) = (j as f32 * ROOM + h, (j + 1) as f32 * ROOM - h);
+    let (wx0, wx1, wy0, wy1) = (x0 + WINDOW.0, x0 + WINDOW.1, WINDOW.2, WINDOW.3);
+    let pane = b.material(MaterialDef::thin_window("window_pane", 1.5));
+    b.quads("window_pane", &[[[wx0, wy0, z1 + h / 2.0], [wx0, wy1, z1 + h / 2.0], [wx1, wy1, z1 + h / 2.0], [wx1, wy0, z1 + h / 2.0]]], Some(pane));
+    // The sky: a panel 0.6 m outside, facing the window, a metre wider than it on each side.
+    let sky = b.material(MaterialDef::emitter("sky", [0.0; 3], [5.0, 5.6, 6.4]));
+    let zs = z1 + h + 0.6;
+    b.quads("sky", &[[[wx0 - 1.0, wy0 - 0.9, zs], [wx0 - 1.0, wy1 + 0.9, zs], [wx1 + 1.0, wy1 + 0.9, zs], [wx1 + 1.0, wy0 - 0.9, zs]]], Some(sky));
+    // A mirror on the -x wall above the desk, 1 cm off it, facing +x.
+    let mirror = b.material(MaterialDef::mirror("wall_mirror", [0.9, 0.9, 0.9]));
+    let xm = x0 + 0.01;
+    b.quads("wall_mirror", &[[[xm, 1.0, z0 + 0.2], [xm, 2.0, z0 + 0.2], [xm, 2.0, z0 + 1.3], [xm, 1.0, z0 + 1.3]]], Some(mirror));
+    // A glass sphere on the desk (smooth, by its normals).
+    let glass = b.material(MaterialDef::glass("glass_sphere", 1.5));
+    let (r, centre) = (0.15, [x0 + 1.25, 0.75 + 0.15 + 0.002, z0 + 0.7]);
+    let (p, idx) = uv_sphere(centre, r, 48, 24);
+    let normals = crate::scenes::sphere_normals(centre, &p);
+    b.mesh_with_normals("glass_sphere", p, normals, idx, Some(glass));
+    // A free-standing translucent screen across the room, lit from both sides.
+    let paper = b.material(MaterialDef::translucent("paper_screen", [0.85, 0.82, 0.75], 0.45, [1.0, 0.95, 0.85]));
+    let xs = x0 + 1.0;
+    b.quads("paper_screen", &[[[xs, 0.02, z0 + 1.8], [xs, 1.8, z0 + 1.8], [xs, 1.8, z0 + 3.1], [xs, 0.02, z0 + 3.1]]], Some(paper));
+    b.camera(CameraDef { name: "extended".into(), position: [x1 - 0.25, 1.65, z0 + 0.3], forward: [-0.7, -0.14, 0.5], up: [0.0, 1.0, 0.0], yfov: 1.2, aspect_ratio: 1.0 });
 }
 
 /// A chair at (`x`, `z`) (its corner): four legs, a seat (round if `round`) and a back.

@@ -18,6 +18,7 @@ pub fn all() -> Vec<(&'static str, GltfBuilder)> {
         ("glass-furnace.glb", glass_furnace()),
         ("office.glb", crate::office::office()),
         ("office-floor.glb", crate::office::office_floor()),
+        ("office-extended.glb", crate::office::office_extended()),
     ]
 }
 

@@ -19,7 +19,8 @@ use crate::quadrature::{element_seed, kernel, patch_polygon, source_points_into}
 use crate::visibility::{in_front, segment_pass, shaft_between, transmittance, Shaft};
 
 /// Adds the contributions of every patch seen through `chain` to `acc`.
-pub(super) fn add(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u32], points: &mut Vec<(DVec3, f64)>, acc: &mut BTreeMap<u32, DVec3>) {
+#[allow(clippy::too_many_arguments)]
+pub(super) fn add(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u32], sources: &ChainSources, points: &mut Vec<(DVec3, f64)>, acc: &mut BTreeMap<u32, DVec3>) {
     let Ctx { plan, mesh, counters, .. } = *cx;
     use std::sync::atomic::Ordering::Relaxed;
     let eps = mesh.diagonal * 1e-9;
@@ -65,28 +66,17 @@ pub(super) fn add(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u3
             planes
         })
         .collect();
-    let last = refl[refl.len() - 1];
-    for j in 0..mesh.patches.len() as u32 {
-        let patch = &mesh.patches[j as usize];
-        let pj = &mesh.polygons[patch.polygon as usize];
-        // A receiver may well see its own polygon in a mirror.
-        if pj.specular {
-            continue;
-        }
-        // The source must be in front of the last reflector, and face it.
-        if !in_front(&patch.corners, last.corners[0], last.normal, eps) || !in_front(&last.corners, patch.corners[0], pj.normal, eps) {
-            continue;
-        }
-        let virtual_poly: Vec<DVec3> = patch_polygon(&patch.corners).iter().map(|&c| to_virtual(c, refl.len())).collect();
-        let nv = {
-            let mut v = pj.normal;
-            for r in refl.iter().rev() {
-                v = reflect(v.as_vec3(), r.normal.as_vec3()).as_dvec3();
-            }
-            v
-        };
-        let vc = virtual_poly.iter().copied().sum::<DVec3>() / virtual_poly.len() as f64;
-        let vr = virtual_poly.iter().map(|p| (*p - vc).length()).fold(0.0, f64::max);
+    // The patches whose virtual images may lie in some point's pyramid, by the chain's sphere
+    // tree; each is then tested point by point as before.
+    let mut candidates = Vec::new();
+    for planes in &pyramids {
+        sources.query(planes, &mut candidates);
+    }
+    candidates.sort_unstable();
+    candidates.dedup();
+    for k in candidates {
+        let VirtualPatch { j, ref poly, nv, centre: vc, radius: vr } = sources.patches[k as usize];
+        let virtual_poly = poly;
         let mut total = 0.0;
         let far = (vc - centre).length() > 8.0 * radius + vr;
         let quadrature = if far { &points_and_centre[recv.len()..] } else { &points_and_centre[..recv.len()] };
@@ -96,7 +86,7 @@ pub(super) fn add(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u3
             if pyramids[k].iter().any(|&(pn, d)| pn.dot(vc) - d < -vr) {
                 continue;
             }
-            let mut seen = SmallPoly::new(&virtual_poly);
+            let mut seen = SmallPoly::new(virtual_poly);
             for a in &apertures {
                 seen = clip_to_aperture(seen, x, a);
                 if seen.len < 3 {
@@ -171,13 +161,15 @@ fn unfolded_visibility(cx: &Ctx, e: u32, k: u32, x: DVec3, n: DVec3, j: u32, nv:
             let receiver_patch = mesh.elements[e as usize].patch;
             let last = chain.len() - 1;
             let mut from = x;
+            let triangles = |polygon: u32| mesh.polygons[polygon as usize].triangles;
+            let reflector = |k: usize| triangles(refl[k].polygon);
             for (leg, &p) in hits.iter().chain(std::iter::once(&y)).enumerate() {
-                let shaft = match leg {
-                    0 => legs.patch_reflector.get(&(receiver_patch, chain[0])),
-                    l if l > last => legs.patch_reflector.get(&(j, chain[last])),
-                    l => legs.reflector_pair.get(&(chain[l - 1].min(chain[l]), chain[l - 1].max(chain[l]))),
+                let (shaft, a, b) = match leg {
+                    0 => (legs.patch_reflector.get(&(receiver_patch, chain[0])), triangles(mesh.elements[e as usize].polygon), reflector(0)),
+                    l if l > last => (legs.patch_reflector.get(&(j, chain[last])), triangles(mesh.patches[j as usize].polygon), reflector(last)),
+                    l => (legs.reflector_pair.get(&(chain[l - 1].min(chain[l]), chain[l - 1].max(chain[l]))), reflector(l - 1), reflector(l)),
                 };
-                pass *= legs.pass(plan, accel, shaft, from, p);
+                pass *= legs.pass(plan, accel, shaft, [a[0], a[1], b[0], b[1]], from, p);
                 if pass <= 0.0 {
                     break;
                 }
@@ -272,15 +264,143 @@ fn inside(p: DVec3, poly: &[DVec3], n: DVec3) -> bool {
     true
 }
 
+/// A source patch as a chain shows it: its virtual polygon, normal and bounding sphere.
+pub(super) struct VirtualPatch {
+    j: u32,
+    poly: Vec<DVec3>,
+    nv: DVec3,
+    centre: DVec3,
+    radius: f64,
+}
+
+/// A node of a chain's sphere tree: its bounding sphere, and either two children or a range of
+/// `ChainSources::order`.
+struct SphereNode {
+    centre: DVec3,
+    radius: f64,
+    children: Option<[u32; 2]>,
+    range: (u32, u32),
+}
+
+/// The patches a chain of reflectors can show (in front of its last reflector and facing it),
+/// as virtual patches in a tree of bounding spheres, so that a receiver point's pyramid through
+/// the first aperture finds those it may see without trying every patch of the scene: in a
+/// building, most are in other rooms.
+pub(super) struct ChainSources {
+    patches: Vec<VirtualPatch>,
+    nodes: Vec<SphereNode>,
+    /// Patch indices in tree order.
+    order: Vec<u32>,
+}
+
+/// Patches per leaf of a chain's sphere tree.
+const SPHERE_LEAF: usize = 4;
+
+impl ChainSources {
+    pub(super) fn new(plan: &Plan, mesh: &Mesh, chain: &[u32]) -> ChainSources {
+        let eps = mesh.diagonal * 1e-9;
+        let refl: Vec<&Reflector> = chain.iter().map(|&r| &plan.reflectors[r as usize]).collect();
+        let last = refl[refl.len() - 1];
+        let to_virtual = |mut p: DVec3| {
+            for r in refl.iter().rev() {
+                p = reflect_point(p, r.corners[0], r.normal);
+            }
+            p
+        };
+        let mut patches = Vec::new();
+        for j in 0..mesh.patches.len() as u32 {
+            let patch = &mesh.patches[j as usize];
+            let pj = &mesh.polygons[patch.polygon as usize];
+            // A receiver may well see its own polygon in a mirror.
+            if pj.specular {
+                continue;
+            }
+            // The source must be in front of the last reflector, and face it.
+            if !in_front(&patch.corners, last.corners[0], last.normal, eps) || !in_front(&last.corners, patch.corners[0], pj.normal, eps) {
+                continue;
+            }
+            let poly: Vec<DVec3> = patch_polygon(&patch.corners).iter().map(|&c| to_virtual(c)).collect();
+            let nv = {
+                let mut v = pj.normal;
+                for r in refl.iter().rev() {
+                    v = reflect(v.as_vec3(), r.normal.as_vec3()).as_dvec3();
+                }
+                v
+            };
+            let centre = poly.iter().copied().sum::<DVec3>() / poly.len() as f64;
+            let radius = poly.iter().map(|p| (*p - centre).length()).fold(0.0, f64::max);
+            patches.push(VirtualPatch { j, poly, nv, centre, radius });
+        }
+        let mut sources = ChainSources { order: (0..patches.len() as u32).collect(), patches, nodes: Vec::new() };
+        if !sources.patches.is_empty() {
+            let n = sources.order.len();
+            sources.build(0, n);
+        }
+        sources
+    }
+
+    /// Builds the node over `order[start..end]` (median split along the longest axis of the
+    /// centres); returns its index.
+    fn build(&mut self, start: usize, end: usize) -> u32 {
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for &k in &self.order[start..end] {
+            lo = lo.min(self.patches[k as usize].centre);
+            hi = hi.max(self.patches[k as usize].centre);
+        }
+        let centre = (lo + hi) * 0.5;
+        let radius = self.order[start..end].iter().map(|&k| (self.patches[k as usize].centre - centre).length() + self.patches[k as usize].radius).fold(0.0, f64::max);
+        let id = self.nodes.len() as u32;
+        self.nodes.push(SphereNode { centre, radius, children: None, range: (start as u32, end as u32) });
+        if end - start > SPHERE_LEAF {
+            let axis = (hi - lo).max_position();
+            let patches = &self.patches;
+            self.order[start..end].sort_by(|&a, &b| patches[a as usize].centre[axis].total_cmp(&patches[b as usize].centre[axis]).then(a.cmp(&b)));
+            let mid = (start + end) / 2;
+            let (l, r) = (self.build(start, mid), self.build(mid, end));
+            self.nodes[id as usize].children = Some([l, r]);
+        }
+        id
+    }
+
+    /// Appends to `out` the patches (indices into `patches`) whose bounding spheres are not
+    /// wholly outside one of `planes` (inside where n . p >= d).
+    fn query(&self, planes: &[(DVec3, f64)], out: &mut Vec<u32>) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let mut stack = vec![0u32];
+        while let Some(k) = stack.pop() {
+            let node = &self.nodes[k as usize];
+            if planes.iter().any(|&(n, d)| n.dot(node.centre) - d < -node.radius) {
+                continue;
+            }
+            match node.children {
+                Some([l, r]) => stack.extend([l, r]),
+                None => out.extend_from_slice(&self.order[node.range.0 as usize..node.range.1 as usize]),
+            }
+        }
+    }
+}
+
 /// The shafts of the straight legs of mirror-image paths, computed once per solve round: from
 /// each diffuse patch to each reflector (a path's first and last legs) and between reflectors
 /// (its middle legs). A leg whose shaft is empty is unoccluded and casts no ray.
 pub(super) struct Legs {
     patch_reflector: std::collections::HashMap<(u32, u32), Shaft>,
     reflector_pair: std::collections::HashMap<(u32, u32), Shaft>,
+    /// Whether the shafts were built: without them (rows by element, for the hierarchy, whose
+    /// coarsest patches are whole polygons: a shaft from a wall across a building to a mirror
+    /// holds thousands of triangles, and there are patches times reflectors of them) every leg
+    /// is traced through the whole BVH, its two ends' own triangles left out.
+    built: bool,
 }
 
 impl Legs {
+    /// No shafts: every leg traced through the whole BVH.
+    pub(super) fn none() -> Legs {
+        Legs { patch_reflector: Default::default(), reflector_pair: Default::default(), built: false }
+    }
+
     pub(super) fn new(plan: &Plan, mesh: &Mesh, accel: &Accel) -> Legs {
         let eps = mesh.diagonal * 1e-9;
         let piece = |r: &Reflector| (r.corners.clone(), r.normal, mesh.polygons[r.polygon as usize].triangles);
@@ -313,14 +433,16 @@ impl Legs {
                 });
             }
         }
-        Legs { patch_reflector, reflector_pair }
+        Legs { patch_reflector, reflector_pair, built: true }
     }
 
     /// What gets through the straight leg `from` -> `to` whose shaft is `shaft` (none: the
-    /// whole scene).
-    fn pass(&self, plan: &Plan, accel: &Accel, shaft: Option<&Shaft>, from: DVec3, to: DVec3) -> f64 {
+    /// whole scene; without shafts built, the whole scene but the triangles `own` of the two
+    /// pieces the leg joins).
+    fn pass(&self, plan: &Plan, accel: &Accel, shaft: Option<&Shaft>, own: [u32; 4], from: DVec3, to: DVec3) -> f64 {
         match shaft {
             Some(shaft) => segment_pass(accel, &plan.panes, &shaft.candidates, shaft.own, from, to),
+            None if !self.built => crate::visibility::pass_skipping(accel, &plan.panes, |t| own.contains(&t), from, to),
             None => transmittance(accel, &plan.panes, from, to),
         }
     }

@@ -52,7 +52,7 @@ use rayon::prelude::*;
 
 use crate::mesh::Mesh;
 use crate::quadrature::{element_seed, receiver_points};
-use mirror_images::Legs;
+use mirror_images::{ChainSources, Legs};
 pub use plan::{Plan, RayObject, Reflector, MAX_CHAINS};
 
 /// An element's extended form factors: (source patch, RGB factor), the specular colours folded
@@ -114,6 +114,8 @@ struct Ctx<'a> {
     accel: &'a Accel,
     /// The shafts of the mirror images' straight legs.
     legs: &'a Legs,
+    /// Per chain, the patches it can show ([`mirror_images::ChainSources`]).
+    chain_sources: &'a [ChainSources],
     counters: &'a ExtendedCounters,
     receiver_samples: u32,
     source_samples: u32,
@@ -153,8 +155,9 @@ fn rows_over(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &
     if !plan.has_extended() {
         return vec![ExtRow::new(); elements.len()];
     }
-    let legs = Legs::new(plan, mesh, accel);
-    let cx = Ctx { plan, scene, mesh, accel, legs: &legs, counters, receiver_samples, source_samples, patch_elements, draw };
+    let legs = if patch_elements.is_some() { Legs::none() } else { Legs::new(plan, mesh, accel) };
+    let chain_sources: Vec<ChainSources> = plan.chains.par_iter().map(|c| ChainSources::new(plan, mesh, c)).collect();
+    let cx = Ctx { plan, scene, mesh, accel, legs: &legs, chain_sources: &chain_sources, counters, receiver_samples, source_samples, patch_elements, draw };
     progress.start("extended form factors", elements.len() as u64);
     let rows = elements
         .par_iter()
@@ -182,8 +185,8 @@ fn element_row(cx: &Ctx, e: u32) -> ExtRow {
     let recv = receiver_points(mesh, e, receiver_samples, salt);
     let mut acc: BTreeMap<u32, DVec3> = BTreeMap::new();
     let mut points = Vec::new();
-    for chain in &plan.chains {
-        mirror_images::add(cx, e, n, &recv, chain, &mut points, &mut acc);
+    for (chain, sources) in plan.chains.iter().zip(cx.chain_sources) {
+        mirror_images::add(cx, e, n, &recv, chain, sources, &mut points, &mut acc);
     }
     if !plan.objects.is_empty() {
         let mut rng = Rng::new(element_seed(mesh, e), 0, salt);

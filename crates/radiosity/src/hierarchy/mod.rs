@@ -90,7 +90,10 @@ pub struct Hierarchy {
     /// the plan has no extended effect).
     extended: Vec<Option<crate::extended::ExtRow>>,
     extended_counters: crate::extended::ExtendedCounters,
+    /// Seconds spent on extended rows, and the part of it inside gathers (which the driver
+    /// counts as solving).
     extended_time: f64,
+    extended_in_gather: f64,
 }
 
 /// Exposure rays per node along each axis ([`tree::Node::exposed`]).
@@ -135,7 +138,7 @@ impl Hierarchy {
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
         let leaves = mesh.leaves();
-        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), extended_counters: Default::default(), extended_time: 0.0 }
+        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0 }
     }
 
     fn refiner<'a>(&self, inputs: &Inputs<'a>) -> Refiner<'a> {
@@ -260,7 +263,9 @@ impl Hierarchy {
         let mut count = 0;
         for _ in 0..=crate::mesh::MAX_LEVEL {
             self.update_extended(inputs);
-            let leaves: Vec<u32> = (0..self.extended.len() as u32).filter(|&n| self.extended[n as usize].is_some() && self.tree.splittable(&self.mesh, n)).collect();
+            // Leaves whose row is empty see no mirror, pane or object at all (a fact of
+            // geometry, not of the draw's luck): no second draw for them.
+            let leaves: Vec<u32> = (0..self.extended.len() as u32).filter(|&n| self.extended[n as usize].as_ref().is_some_and(|r| !r.is_empty()) && self.tree.splittable(&self.mesh, n)).collect();
             let elements: Vec<u32> = leaves.iter().map(|&n| self.tree.nodes[n as usize].element).collect();
             let f = &inputs.settings.formfactor;
             let t = Instant::now();
@@ -604,7 +609,9 @@ impl Strategy for Hierarchy {
     fn gather(&mut self, inputs: &Inputs, start: Start, hook: StepHook) -> Result<Solution, Error> {
         self.tree.measure_split_exposure(&self.mesh, inputs.accel, &inputs.plan.panes, EXPOSURE_RAYS);
         self.find_twins();
+        let before = self.extended_time;
         self.update_extended(inputs);
+        self.extended_in_gather += self.extended_time - before;
         let nodes = self.tree.nodes.len();
         let mut b = vec![DVec3::ZERO; nodes];
         let mut h = vec![DVec3::ZERO; nodes];
@@ -699,10 +706,20 @@ impl Strategy for Hierarchy {
         }
         if redo.is_empty() {
             self.links = keep;
-            self.b = b;
+            // The links are fine; the extended rows may still ask for finer receivers.
+            let mut b = b;
+            let before = self.extended_time;
+            let split = self.refine_extended(inputs, &mut b);
             self.tally(&refiner);
-            self.link_time += t.elapsed().as_secs_f64();
-            return Ok(None);
+            self.link_time += t.elapsed().as_secs_f64() - (self.extended_time - before);
+            if split == 0 {
+                self.b = b;
+                return Ok(None);
+            }
+            self.match_twins(inputs.scene, &mut b);
+            self.history.round += 1;
+            self.index_links();
+            return Ok(Some(self.leaf_values(&b)));
         }
         self.refined_links += redo.len();
         let mut splits = Vec::new();
@@ -734,12 +751,14 @@ impl Strategy for Hierarchy {
         self.links = keep;
         self.history.splits.extend(splits);
         self.refine_receivers(&refiner, inputs.scene, &mut b);
+        let before = self.extended_time;
         self.refine_extended(inputs, &mut b);
+        let extended = self.extended_time - before;
         self.match_twins(inputs.scene, &mut b);
         self.tally(&refiner);
         self.history.round += 1;
         self.index_links();
-        self.link_time += t.elapsed().as_secs_f64();
+        self.link_time += t.elapsed().as_secs_f64() - extended;
         Ok(Some(self.leaf_values(&b)))
     }
 
@@ -775,6 +794,14 @@ impl Strategy for Hierarchy {
         stats.budget_stopped_power = if self.power > 0.0 { self.stopped_power / self.power } else { 0.0 };
         stats.footprint_bytes = footprint(self.links.len(), self.tree.nodes.len(), self.mesh.elements.len());
         stats.time_form_factors_s = self.link_time;
+        stats.time_extended_s = self.extended_time;
+        stats.time_solve_s = (stats.time_solve_s - self.extended_in_gather).max(0.0);
+        {
+            use std::sync::atomic::Ordering::Relaxed;
+            stats.virtual_pairs = self.extended_counters.virtual_pairs.load(Relaxed);
+            stats.image_rays = self.extended_counters.image_rays.load(Relaxed);
+            stats.ray_cast_paths = self.extended_counters.ray_cast_paths.load(Relaxed);
+        }
         stats.strategy = "hierarchy".into();
         Finished { mesh: self.mesh, leaves: self.leaves, history: self.history, irradiance, direct }
     }
