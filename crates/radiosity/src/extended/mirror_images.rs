@@ -75,8 +75,7 @@ pub(super) fn add(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u3
     candidates.sort_unstable();
     candidates.dedup();
     for k in candidates {
-        let VirtualPatch { j, ref poly, nv, centre: vc, radius: vr } = sources.patches[k as usize];
-        let virtual_poly = poly;
+        let VirtualPatch { j, poly: ref virtual_poly, nv, centre: vc, radius: vr } = sources.patches[k as usize];
         let mut total = 0.0;
         let far = (vc - centre).length() > 8.0 * radius + vr;
         let quadrature = if far { &points_and_centre[recv.len()..] } else { &points_and_centre[..recv.len()] };

@@ -132,7 +132,7 @@ impl Hierarchy {
         for n in tree.nodes.iter().filter(|n| !n.is_cluster() && n.parent != NONE && tree.nodes[n.parent as usize].is_cluster()) {
             power += luminance(n.emission) * n.area;
             area += n.area;
-            rho += luminance(n.reflectance + n.transmittance) * n.area;
+            rho += luminance(n.scattering()) * n.area;
         }
         let mean_rho = if area > 0.0 { (rho / area).min(0.99) } else { 0.0 };
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
@@ -222,19 +222,14 @@ impl Hierarchy {
     fn match_twins(&mut self, scene: &radray_scene::Scene, b: &mut Vec<DVec3>) -> usize {
         let mut count = 0;
         loop {
-            let mut split = Vec::new();
-            for (k, node) in self.tree.nodes.iter().enumerate() {
-                if node.child_count > 0 || node.is_cluster() || node.transmittance.max_element() <= 0.0 {
-                    continue;
-                }
-                let el = &self.mesh.elements[node.element as usize];
-                if let Some(other) = self.mesh.other_face(el.polygon) {
-                    let twin = &self.mesh.elements[self.mesh.element_over(other, el.rect) as usize];
-                    if twin.rect == el.rect && twin.children.is_some() && self.tree.splittable(&self.mesh, k as u32) {
-                        split.push(k as u32);
-                    }
-                }
-            }
+            let split: Vec<u32> = (0..self.tree.nodes.len() as u32)
+                .filter(|&n| {
+                    self.twin_element(n).is_some_and(|t| {
+                        let twin = &self.mesh.elements[t as usize];
+                        twin.rect == self.mesh.elements[self.tree.nodes[n as usize].element as usize].rect && twin.children.is_some() && self.tree.splittable(&self.mesh, n)
+                    })
+                })
+                .collect();
             if split.is_empty() {
                 return count;
             }
@@ -266,11 +261,7 @@ impl Hierarchy {
             // Leaves whose row is empty see no mirror, pane or object at all (a fact of
             // geometry, not of the draw's luck): no second draw for them.
             let leaves: Vec<u32> = (0..self.extended.len() as u32).filter(|&n| self.extended[n as usize].as_ref().is_some_and(|r| !r.is_empty()) && self.tree.splittable(&self.mesh, n)).collect();
-            let elements: Vec<u32> = leaves.iter().map(|&n| self.tree.nodes[n as usize].element).collect();
-            let f = &inputs.settings.formfactor;
-            let t = Instant::now();
-            let probe = crate::extended::compute_rows_by_element(inputs.plan, inputs.scene, &self.mesh, inputs.accel, &elements, f.receiver_samples, f.source_samples, &self.extended_counters, inputs.progress, 1);
-            self.extended_time += t.elapsed().as_secs_f64();
+            let probe = self.extended_rows(inputs, &leaves, 1);
             let over: Vec<u32> = leaves
                 .iter()
                 .zip(&probe)
@@ -391,17 +382,18 @@ impl Hierarchy {
         if !self.tree.nodes.iter().any(|n| n.transmittance.max_element() > 0.0) {
             return;
         }
-        self.twins = vec![NONE; self.tree.nodes.len()];
-        for (k, node) in self.tree.nodes.iter().enumerate() {
-            if node.child_count > 0 || node.is_cluster() || node.transmittance.max_element() <= 0.0 {
-                continue;
-            }
-            let el = &self.mesh.elements[node.element as usize];
-            if let Some(other) = self.mesh.other_face(el.polygon) {
-                let e = self.mesh.element_over(other, el.rect);
-                self.twins[k] = self.tree.node_of_element.get(e as usize).copied().unwrap_or(NONE);
-            }
+        self.twins = (0..self.tree.nodes.len() as u32).map(|n| self.twin_element(n).and_then(|e| self.tree.node_of_element.get(e as usize).copied()).unwrap_or(NONE)).collect();
+    }
+
+    /// For translucent leaf `n`, the element of its polygon's other face over the same
+    /// lattice rectangle (or the leaf there that holds it); `None` for any other node.
+    fn twin_element(&self, n: u32) -> Option<u32> {
+        let node = &self.tree.nodes[n as usize];
+        if node.child_count > 0 || node.is_cluster() || node.transmittance.max_element() <= 0.0 {
+            return None;
         }
+        let el = &self.mesh.elements[node.element as usize];
+        self.mesh.other_face(el.polygon).map(|other| self.mesh.element_over(other, el.rect))
     }
 
     /// Pulls leaf values up the tree below `n` (means weighted by [`Tree::weight`]); returns
@@ -439,7 +431,6 @@ impl Hierarchy {
         if !inputs.plan.has_extended() {
             return;
         }
-        let t = Instant::now();
         self.extended.resize(self.tree.nodes.len(), None);
         let mut missing = Vec::new();
         for (k, node) in self.tree.nodes.iter().enumerate() {
@@ -453,13 +444,20 @@ impl Hierarchy {
         if missing.is_empty() {
             return;
         }
-        let elements: Vec<u32> = missing.iter().map(|&n| self.tree.nodes[n as usize].element).collect();
-        let f = &inputs.settings.formfactor;
-        let rows = crate::extended::compute_rows_by_element(inputs.plan, inputs.scene, &self.mesh, inputs.accel, &elements, f.receiver_samples, f.source_samples, &self.extended_counters, inputs.progress, 0);
+        let rows = self.extended_rows(inputs, &missing, 0);
         for (n, row) in missing.into_iter().zip(rows) {
             self.extended[n as usize] = Some(row);
         }
+    }
+
+    /// Draw `draw` of the extended rows of leaves `nodes` (0: the rows kept), timed.
+    fn extended_rows(&mut self, inputs: &Inputs, nodes: &[u32], draw: u64) -> Vec<crate::extended::ExtRow> {
+        let t = Instant::now();
+        let elements: Vec<u32> = nodes.iter().map(|&n| self.tree.nodes[n as usize].element).collect();
+        let f = &inputs.settings.formfactor;
+        let rows = crate::extended::compute_rows_by_element(inputs.plan, inputs.scene, &self.mesh, inputs.accel, &elements, f.receiver_samples, f.source_samples, &self.extended_counters, inputs.progress, draw);
         self.extended_time += t.elapsed().as_secs_f64();
+        rows
     }
 
     /// The irradiance leaf `n` gathers over its extended row from per-node radiosity `b`.
@@ -704,58 +702,52 @@ impl Strategy for Hierarchy {
             }
             keep.append(&mut redo);
         }
-        if redo.is_empty() {
-            self.links = keep;
-            // The links are fine; the extended rows may still ask for finer receivers.
-            let mut b = b;
-            let before = self.extended_time;
-            let split = self.refine_extended(inputs, &mut b);
-            self.tally(&refiner);
-            self.link_time += t.elapsed().as_secs_f64() - (self.extended_time - before);
-            if split == 0 {
-                self.b = b;
-                return Ok(None);
-            }
-            self.match_twins(inputs.scene, &mut b);
-            self.history.round += 1;
-            self.index_links();
-            return Ok(Some(self.leaf_values(&b)));
-        }
-        self.refined_links += redo.len();
-        let mut splits = Vec::new();
+        let refined = !redo.is_empty();
         // Radiosity of nodes created now: their parent's.
         let mut b = b;
-        let count = redo.len();
-        for (k, l) in redo.iter().enumerate() {
-            refiner.links_elsewhere.set(keep.len() + count - k);
-            if refiner.over_budget(&self.tree, &self.mesh, 0) {
-                refiner.stop(refiner.carried(&self.tree, l, &b));
-                keep.push(*l);
-                continue;
-            }
-            // Split one level: re-refine the pair from its current nodes with the known values.
-            let mut out = Vec::new();
-            let (p, q) = (l.receiver, l.source);
-            let pairs: Vec<(u32, u32)> = match links::choose_split(&self.tree, &self.mesh, p, q, false) {
-                links::Split::Source => links::split_source(&mut self.tree, &mut self.mesh, inputs.scene, q, &mut splits).into_iter().map(|c| (p, c)).collect(),
-                links::Split::Receiver => self.tree.split(&mut self.mesh, inputs.scene, p, &mut splits).iter().map(|&c| (c, q)).collect(),
-                links::Split::Neither => vec![(p, q)],
-            };
-            self.tree.inherit(&mut b);
-            for (p, q) in pairs {
-                refiner.refine(&mut self.tree, &mut self.mesh, p, q, &b, &mut splits, &mut out);
+        if refined {
+            self.refined_links += redo.len();
+            let mut splits = Vec::new();
+            let count = redo.len();
+            for (k, l) in redo.iter().enumerate() {
+                refiner.links_elsewhere.set(keep.len() + count - k);
+                if refiner.over_budget(&self.tree, &self.mesh, 0) {
+                    refiner.stop(refiner.carried(&self.tree, l, &b));
+                    keep.push(*l);
+                    continue;
+                }
+                // Split one level: re-refine the pair from its current nodes with the known values.
+                let mut out = Vec::new();
+                let (p, q) = (l.receiver, l.source);
+                let pairs: Vec<(u32, u32)> = match links::choose_split(&self.tree, &self.mesh, p, q, false) {
+                    links::Split::Source => links::split_source(&mut self.tree, &mut self.mesh, inputs.scene, q, &mut splits).into_iter().map(|c| (p, c)).collect(),
+                    links::Split::Receiver => self.tree.split(&mut self.mesh, inputs.scene, p, &mut splits).iter().map(|&c| (c, q)).collect(),
+                    links::Split::Neither => vec![(p, q)],
+                };
                 self.tree.inherit(&mut b);
+                for (p, q) in pairs {
+                    refiner.refine(&mut self.tree, &mut self.mesh, p, q, &b, &mut splits, &mut out);
+                    self.tree.inherit(&mut b);
+                }
+                keep.extend(out);
             }
-            keep.extend(out);
+            self.history.splits.extend(splits);
         }
         self.links = keep;
-        self.history.splits.extend(splits);
-        self.refine_receivers(&refiner, inputs.scene, &mut b);
+        if refined {
+            self.refine_receivers(&refiner, inputs.scene, &mut b);
+        }
+        // Even where the links are fine, the extended rows may ask for finer receivers.
         let before = self.extended_time;
-        self.refine_extended(inputs, &mut b);
+        let extended_splits = self.refine_extended(inputs, &mut b);
         let extended = self.extended_time - before;
-        self.match_twins(inputs.scene, &mut b);
         self.tally(&refiner);
+        if !refined && extended_splits == 0 {
+            self.b = b;
+            self.link_time += t.elapsed().as_secs_f64() - extended;
+            return Ok(None);
+        }
+        self.match_twins(inputs.scene, &mut b);
         self.history.round += 1;
         self.index_links();
         self.link_time += t.elapsed().as_secs_f64() - extended;
