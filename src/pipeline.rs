@@ -186,6 +186,7 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
         ));
     }
     let interactions = if hierarchical { "links" } else { "form factors" };
-    log.info(format!("times: mesh {:.3} s, {interactions} {:.3} s, extended {:.3} s, solve {:.3} s, display {:.3} s", s.time_mesh_s, s.time_form_factors_s, s.time_extended_s, s.time_solve_s, s.time_display_s));
+    let leaf_gather = if s.strategy == "hierarchy" { format!(", leaf gather {:.3} s", s.time_leaf_gather_s) } else { String::new() };
+    log.info(format!("times: mesh {:.3} s, {interactions} {:.3} s, extended {:.3} s, solve {:.3} s{leaf_gather}, display {:.3} s", s.time_mesh_s, s.time_form_factors_s, s.time_extended_s, s.time_solve_s, s.time_display_s));
     Ok((solution, accel))
 }

@@ -233,7 +233,7 @@ fn the_plan_says_which_strategy_solves_and_why() {
     let (code, _, err) = run(radray().args(["render"]).arg(&cornell).args(["--hierarchy", "on", "--width", "32", "-o"]).arg(&out));
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("strategy: hierarchical radiosity with clustering (--hierarchy on"), "{err}");
-    assert!(err.contains("hierarchy: ") && err.contains("links of 28 bytes"), "{err}");
+    assert!(err.contains("hierarchy: ") && err.contains("links of 32 bytes"), "{err}");
     assert!(out.exists());
     let (code, _, err) = run(radray().args(["info", "--hierarchy"]).arg("on"));
     assert_ne!(code, 0, "info takes no solve options: {err}");

@@ -173,6 +173,8 @@ pub struct Stats {
     pub time_form_factors_s: f64,
     pub time_extended_s: f64,
     pub time_solve_s: f64,
+    /// Hierarchy: the leaf gather after the solve (`Hierarchy::leaf_gather`).
+    pub time_leaf_gather_s: f64,
     pub time_display_s: f64,
     /// The strategy that solved: "patch-element" or "hierarchy".
     pub strategy: String,
@@ -372,7 +374,8 @@ fn drive<S: Strategy>(mut strategy: S, inputs: &Inputs, control: &dyn Control, r
     stats.time_solve_s = solve_time.as_secs_f64();
     let finished = strategy.finish(&solution.radiosity, &mut stats);
     let t = Instant::now();
-    let values = solution::Values { radiosity: &solution.radiosity, irradiance: &finished.irradiance, direct: &finished.direct };
+    let radiosity = finished.radiosity.as_ref().unwrap_or(&solution.radiosity);
+    let values = solution::Values { radiosity, irradiance: &finished.irradiance, direct: &finished.direct };
     let mut result = solution::assemble(finished.mesh, finished.leaves, values, finished.history.splits, inputs.settings.sizes, stats);
     result.stats.time_display_s = t.elapsed().as_secs_f64();
     Ok(result)

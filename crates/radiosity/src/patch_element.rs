@@ -184,6 +184,6 @@ impl Strategy for PatchElement<'_> {
         stats.unoccluded_pairs = rows.counters.unoccluded_pairs.load(Relaxed);
         stats.form_factor_entries = self.leaves.iter().map(|&e| rows.form_factors[e as usize].len()).sum();
         stats.time_form_factors_s = rows.form_factor_time.as_secs_f64();
-        Finished { mesh: self.mesh, leaves: self.leaves, history: self.history, irradiance, direct }
+        Finished { mesh: self.mesh, leaves: self.leaves, history: self.history, irradiance, direct, radiosity: None }
     }
 }

@@ -14,7 +14,7 @@
 //! count u32 and per leaf radiosity, irradiance and direct irradiance as 9 f64; a checkpoint
 //! adds round u32, sweeps done u64, an unshot flag u8 with, if set, 3 f64 per patch count u32
 //! entries, then the hierarchy's links (count u32, each receiver u32, source u32, factor,
-//! visibility and spread f32, then the 8 bytes of its visible shares over the source's
+//! unoccluded factor, visibility and spread f32, then the 8 bytes of its visible shares over the source's
 //! grandchildren; none for patch and element) and its threshold scale f64. Every file (the
 //! form-factor cache too) ends in the CRC-32C of all the bytes before it, u32: any damaged byte
 //! is refused before anything is read ([`seal`], [`unseal`]).
@@ -27,7 +27,7 @@ use crate::{Error, Settings};
 
 const MAGIC: &[u8; 8] = b"RADRAY\0S";
 /// The format version; files of another version are refused.
-pub const VERSION: u32 = 4;
+pub const VERSION: u32 = 5;
 
 /// What a file holds.
 #[derive(Clone, Debug, PartialEq)]
@@ -208,7 +208,7 @@ pub fn encode(saved: &Saved) -> Vec<u8> {
         }
         out.extend_from_slice(&(state.links.len() as u32).to_le_bytes());
         for l in &state.links {
-            for w in [l.receiver, l.source, l.factor.to_bits(), l.visibility.to_bits(), l.spread.to_bits()] {
+            for w in [l.receiver, l.source, l.factor.to_bits(), l.open.to_bits(), l.visibility.to_bits(), l.spread.to_bits()] {
                 out.extend_from_slice(&w.to_le_bytes());
             }
             out.extend_from_slice(&l.children);
@@ -284,14 +284,15 @@ pub fn decode(bytes: &[u8]) -> Result<Saved, Error> {
             1 => Some((0..r.count(24)?).map(|_| r.dvec3()).collect::<Result<Vec<_>, _>>()?),
             x => return Err(Error::BadFile(format!("bad unshot flag {x}"))),
         };
-        let links = (0..r.count(28)?)
+        let links = (0..r.count(32)?)
             .map(|_| -> Result<crate::hierarchy::Link, Error> {
-                let (receiver, source, factor, visibility, spread) = (r.u32()?, r.u32()?, f32::from_bits(r.u32()?), f32::from_bits(r.u32()?), f32::from_bits(r.u32()?));
+                let (receiver, source) = (r.u32()?, r.u32()?);
+                let (factor, open, visibility, spread) = (f32::from_bits(r.u32()?), f32::from_bits(r.u32()?), f32::from_bits(r.u32()?), f32::from_bits(r.u32()?));
                 let mut children = [0u8; 8];
                 for c in &mut children {
                     *c = r.u8()?;
                 }
-                Ok(crate::hierarchy::Link { receiver, source, factor, visibility, spread, children })
+                Ok(crate::hierarchy::Link { receiver, source, factor, open, visibility, spread, children })
             })
             .collect::<Result<Vec<_>, _>>()?;
         let threshold_scale = r.f64()?;

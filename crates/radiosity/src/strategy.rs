@@ -61,6 +61,9 @@ pub struct Finished {
     /// The share of `irradiance` straight from the emitters, through the form factors or links
     /// alone (no specular path): what pass two's final gather computes per pixel instead.
     pub direct: Vec<DVec3>,
+    /// Radiosity per leaf where the strategy finishes with a gather of its own (the
+    /// hierarchy's leaf gather), else `None`: the solve's.
+    pub radiosity: Option<Vec<DVec3>>,
 }
 
 /// One way of solving pass one (see the module docs).

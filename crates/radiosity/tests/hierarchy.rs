@@ -51,7 +51,7 @@ fn mean_red(sol: &RadiositySolution) -> f64 {
 
 #[test]
 fn the_hierarchy_meets_the_furnace_identity() {
-    for (reflectance, tolerance) in [(0.5f32, 2e-3), (0.9, 5e-3)] {
+    for (reflectance, tolerance, worst_allowed) in [(0.5f32, 2e-3, 0.06), (0.9, 5e-3, 0.1)] {
         let scene = load(&furnace(reflectance, 1.0));
         let accel = accel(&scene);
         let sol = radray_radiosity::solve(&scene, &accel, &hierarchical(), &NoProgress).unwrap();
@@ -62,10 +62,11 @@ fn the_hierarchy_meets_the_furnace_identity() {
         let mean = mean_red(&sol) / expected - 1.0;
         println!("R {reflectance}: mean off by {mean:.5}, worst leaf {worst:.4}, {} links, {} leaves", sol.stats.links, sol.leaves().len());
         assert!(mean.abs() < tolerance, "R {reflectance}: mean off by {mean}");
-        // Pushing a link's mean irradiance down to a receiver's children is the hierarchy's
-        // approximation: within the link threshold it leaves leaves near the box's edges, where
-        // form factors change fastest, off by up to about 13% at the default threshold.
-        assert!(worst < 0.2, "R {reflectance}: worst leaf off by {worst}");
+        // A link's factor is its receiver's mean; pushed down as it is, it left the leaves
+        // along the box's edges, where the factors of both walls change fastest and all err
+        // high, 15% (R 0.5) and 19% (R 0.9) bright. The leaf gather retakes the factors at
+        // the leaves: 4.3% and 7.4%.
+        assert!(worst < worst_allowed, "R {reflectance}: worst leaf off by {worst}");
     }
 }
 

@@ -34,15 +34,17 @@ use crate::quadrature::element_seed;
 use crate::visibility::{pass_skipping, Panes};
 
 /// One link: light from `source` received at `receiver` (a surface node) as `factor` times the
-/// source's radiosity (panes crossed included, by their T'(theta)); `visibility` is the share of
-/// its rays no opaque surface blocked and `spread` how
-/// much the unoccluded factor varies over the receiver (both kept for later refinement
-/// rounds), and `children` where the visible part of the source lies. 28 bytes.
+/// source's radiosity (panes crossed included, by their T'(theta)); `open` is the factor
+/// unoccluded (the leaf gather retakes it at each leaf below the receiver,
+/// `Hierarchy::leaf_gather`), `visibility` the share of its rays no opaque surface blocked and
+/// `spread` how much the unoccluded factor varies over the receiver (both kept for later
+/// refinement rounds), and `children` where the visible part of the source lies. 32 bytes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Link {
     pub receiver: u32,
     pub source: u32,
     pub factor: f32,
+    pub open: f32,
     pub visibility: f32,
     pub spread: f32,
     /// Where the visible part of the source lies: the kernel-weighted rays that got through,
@@ -159,7 +161,7 @@ impl Refiner<'_> {
                     }
                     let kept = kept.unwrap_or_else(|| probe.transfer(tree, mesh, p, q, Some(1), Some(&t)));
                     if kept.seen > 0.0 {
-                        out.push(Link { receiver: p, source: q, factor: kept.seen as f32, visibility: kept.clear as f32, spread: t.spread as f32, children: quantize(kept.children) });
+                        out.push(Link { receiver: p, source: q, factor: kept.seen as f32, open: t.open as f32, visibility: kept.clear as f32, spread: t.spread as f32, children: quantize(kept.children) });
                     }
                 }
                 let pending = wave.len() - start - chunk.len() + next.len();
@@ -338,59 +340,20 @@ impl Probe<'_> {
         let ppoly = &mesh.polygons[pe.polygon as usize];
         let [u0, v0, u1, v1] = mesh.uv_rect(pe.polygon, pe.rect);
         let at = |a: f64, c: f64| ppoly.point(u0 + a * (u1 - u0), v0 + c * (v1 - v0));
-        let q_poly = (!qn.is_cluster()).then(|| tree.polygon(mesh, q));
-        let members = &tree.samples[q as usize];
-        // The factor at receiver point x, with each representative's share (clusters).
-        // A receiver point in the source's plane (the other face of a translucent screen,
-        // where rounding puts it a hair in front) sees nothing of it.
-        let in_plane = 1e-9 * mesh.diagonal;
-        let factor_at = |x: DVec3, shares: &mut [f64; 16]| -> f64 {
-            match &q_poly {
-                Some(poly) => {
-                    if qn.normal.dot(x - qn.centre) <= in_plane {
-                        0.0
-                    } else {
-                        point_polygon_form_factor(x, pn.normal, poly)
-                    }
-                }
-                None => {
-                    let mut total = 0.0;
-                    for (k, &(m, stands_for)) in members.iter().enumerate() {
-                        let mn = &tree.nodes[m as usize];
-                        let d = mn.centre - x;
-                        let r2 = d.length_squared();
-                        let (cx, cy) = (pn.normal.dot(d), -mn.normal.dot(d));
-                        let share = if cx > 0.0 && cy > 0.0 && r2 > 0.0 { stands_for * cx * cy / (r2 * (std::f64::consts::PI * r2 + mn.area)) } else { 0.0 };
-                        shares[k] = share;
-                        total += share;
-                    }
-                    total
-                }
-            }
-        };
+        let source = Source::new(tree, mesh, q);
+        let factor_at = |x: DVec3, shares: &mut [f64; 16]| source.factor_at(tree, x, pn.normal, shares);
+        let (q_poly, members) = (&source.polygon, source.members);
         let mut shares = [0.0f64; 16];
         // The unoccluded factor: `known`'s (when only rays are to be drawn), else the fixed
         // quadrature.
         let (open, spread) = match known {
             Some(t) => (t.open, t.spread),
             None => {
-                let mut open = 0.0;
-                let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
-                // Near pairs (closer than their sizes) vary most across the receiver: 6x6 points.
-                let near = (qn.centre - pn.centre).length() < 2.0 * (pn.radius + qn.radius);
-                let m = if near { 6 } else { 3 };
-                for j in 0..m {
-                    for i in 0..m {
-                        let f = factor_at(at((i as f64 + 0.5) / m as f64, (j as f64 + 0.5) / m as f64), &mut shares);
-                        open += f / (m * m) as f64;
-                        lo = lo.min(f);
-                        hi = hi.max(f);
-                    }
-                }
+                let (open, spread) = unoccluded(tree, mesh, p, &source);
                 if open <= 0.0 {
                     return Transfer { open: 0.0, seen: 0.0, clear: 1.0, spread: 0.0, children: [0.0; 16] };
                 }
-                (open, hi - lo)
+                (open, spread)
             }
         };
         let Some(draw) = draw else {
@@ -410,7 +373,7 @@ impl Probe<'_> {
                 let f = factor_at(x, &mut shares);
                 let (u, w) = (rng.next_f64(), rng.next_f64());
                 let mut chosen_rep = NONE;
-                let target_element = match &q_poly {
+                let target_element = match q_poly {
                     Some(_) => qn.element,
                     None => {
                         // A representative drawn in proportion to its share.
@@ -469,6 +432,77 @@ impl Probe<'_> {
 }
 
 /// The bins' weights in 4 bits each, scaled so the largest is 15 (see [`Link::children`]).
+/// What a receiver point sees of a source node unoccluded: an element's polygon (Lambert's
+/// contour integral), or a cluster's representatives (disc factors, both cosines clamped).
+pub(crate) struct Source<'a> {
+    node: &'a super::tree::Node,
+    /// The element's corners (none for a cluster).
+    pub polygon: Option<Vec<DVec3>>,
+    /// A cluster's representatives, with the area each stands for.
+    pub members: &'a [(u32, f64)],
+    /// Receiver points this close to the source's plane see nothing of it (the other face of
+    /// a translucent screen, where rounding puts them a hair in front).
+    in_plane: f64,
+}
+
+impl<'a> Source<'a> {
+    pub fn new(tree: &'a Tree, mesh: &Mesh, q: u32) -> Source<'a> {
+        let node = &tree.nodes[q as usize];
+        Source { node, polygon: (!node.is_cluster()).then(|| tree.polygon(mesh, q)), members: &tree.samples[q as usize], in_plane: 1e-9 * mesh.diagonal }
+    }
+
+    /// The factor at receiver point `x` of normal `normal`; `shares` gets each
+    /// representative's part of it (clusters).
+    pub fn factor_at(&self, tree: &Tree, x: DVec3, normal: DVec3, shares: &mut [f64; 16]) -> f64 {
+        match &self.polygon {
+            Some(poly) => {
+                if self.node.normal.dot(x - self.node.centre) <= self.in_plane {
+                    0.0
+                } else {
+                    point_polygon_form_factor(x, normal, poly)
+                }
+            }
+            None => {
+                let mut total = 0.0;
+                for (k, &(m, stands_for)) in self.members.iter().enumerate() {
+                    let mn = &tree.nodes[m as usize];
+                    let d = mn.centre - x;
+                    let r2 = d.length_squared();
+                    let (cx, cy) = (normal.dot(d), -mn.normal.dot(d));
+                    let share = if cx > 0.0 && cy > 0.0 && r2 > 0.0 { stands_for * cx * cy / (r2 * (std::f64::consts::PI * r2 + mn.area)) } else { 0.0 };
+                    shares[k] = share;
+                    total += share;
+                }
+                total
+            }
+        }
+    }
+}
+
+/// The unoccluded form factor from `source` to surface node `p`, and its spread (largest less
+/// smallest) over `p`: a fixed 3x3 midpoint quadrature over the receiver, 6x6 for near pairs
+/// (closer than their sizes), which vary most across it.
+pub(crate) fn unoccluded(tree: &Tree, mesh: &Mesh, p: u32, source: &Source) -> (f64, f64) {
+    let pn = &tree.nodes[p as usize];
+    let pe = &mesh.elements[pn.element as usize];
+    let ppoly = &mesh.polygons[pe.polygon as usize];
+    let [u0, v0, u1, v1] = mesh.uv_rect(pe.polygon, pe.rect);
+    let near = (source.node.centre - pn.centre).length() < 2.0 * (pn.radius + source.node.radius);
+    let m = if near { 6 } else { 3 };
+    let mut shares = [0.0f64; 16];
+    let (mut open, mut lo, mut hi) = (0.0, f64::INFINITY, 0.0f64);
+    for j in 0..m {
+        for i in 0..m {
+            let x = ppoly.point(u0 + (i as f64 + 0.5) / m as f64 * (u1 - u0), v0 + (j as f64 + 0.5) / m as f64 * (v1 - v0));
+            let f = source.factor_at(tree, x, pn.normal, &mut shares);
+            open += f / (m * m) as f64;
+            lo = lo.min(f);
+            hi = hi.max(f);
+        }
+    }
+    (open, hi - lo)
+}
+
 fn quantize(c: [f64; 16]) -> [u8; 8] {
     let top = c.iter().copied().fold(0.0, f64::max);
     let mut out = [0u8; 8];

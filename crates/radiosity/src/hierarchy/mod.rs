@@ -99,6 +99,14 @@ pub struct Hierarchy {
 /// Exposure rays per node along each axis ([`tree::Node::exposed`]).
 const EXPOSURE_RAYS: u32 = 4;
 
+/// The leaf gather retakes a link's factor at the leaves below its receiver where the factor
+/// varies over the receiver by more than this share of its mean...
+const LEAF_GATHER_SPREAD: f64 = 0.05;
+
+/// ... and where the most it can be wrong by at a leaf (the source's radiosity seen times the
+/// factor's spread) is above this share of the leaf's irradiance.
+const LEAF_GATHER_SHARE: f64 = 2e-4;
+
 /// The link threshold is raised at most this many times (doubling) to fit the budget.
 const MAX_COARSENINGS: u32 = 12;
 
@@ -521,7 +529,74 @@ impl Hierarchy {
         let gathered = self.gather_links(&e);
         let mut h = vec![DVec3::ZERO; self.tree.nodes.len()];
         self.push(self.tree.root, DVec3::ZERO, &gathered, &mut h);
-        self.leaf_values(&h)
+        self.leaf_values(&self.leaf_gather(&e, &h))
+    }
+
+    /// The leaf gather: irradiance per node `h` (pushed down from radiosity `b`) with each
+    /// leaf's part of its ancestors' links taken at the leaf. A link's factor is its
+    /// receiver's mean, and the push hands that mean to every leaf below it, which the
+    /// oracle allows where the receiver is small; but where the factor varies, the errors
+    /// of all the links above a leaf have one sign (a leaf along a room's edge sees the far
+    /// parts of both walls it meets at grazing angles: in the furnace the leaves along the
+    /// edges were 15% bright). So once the solve has converged, each leaf below a link whose
+    /// factor varies over its receiver ([`LEAF_GATHER_SPREAD`], [`LEAF_GATHER_SHARE`]) gets
+    /// the link's unoccluded factor over its own rectangle instead, times the link's visible
+    /// share (as Lischinski, Tampieri & Greenberg 1993 gather over the links at the final
+    /// resolution). What the corrections would emit again is second order and not fed back.
+    fn leaf_gather(&self, b: &[DVec3], h: &[DVec3]) -> Vec<DVec3> {
+        // By receiver: each link's source is set up once for every leaf below its receiver,
+        // and the corrections are summed in node order, whatever the thread count.
+        let receivers: Vec<u32> = (0..self.tree.nodes.len() as u32)
+            .filter(|&n| {
+                let node = &self.tree.nodes[n as usize];
+                let (s, e) = self.ranges[n as usize];
+                !node.is_cluster() && node.child_count > 0 && e > s
+            })
+            .collect();
+        let corrections: Vec<Vec<(u32, DVec3)>> = receivers.par_iter().map(|&a| self.leaf_corrections(a, b, h)).collect();
+        let mut out = h.to_vec();
+        for (n, d) in corrections.into_iter().flatten() {
+            out[n as usize] += d;
+        }
+        for v in &mut out {
+            *v = v.max(DVec3::ZERO);
+        }
+        out
+    }
+
+    /// What the leaves below surface node `a` get wrongly from `a`'s links by taking `a`'s
+    /// mean factor (see [`Hierarchy::leaf_gather`]), leaf by leaf; `h` is the irradiance
+    /// pushed down, against which a link's possible error is judged.
+    fn leaf_corrections(&self, a: u32, b: &[DVec3], h: &[DVec3]) -> Vec<(u32, DVec3)> {
+        let mut below = Vec::new();
+        let mut stack = vec![a];
+        while let Some(n) = stack.pop() {
+            let node = &self.tree.nodes[n as usize];
+            if node.child_count == 0 {
+                below.push(n);
+            } else {
+                stack.extend_from_slice(node.children());
+            }
+        }
+        let mut out = Vec::new();
+        let (s, e) = self.ranges[a as usize];
+        for l in &self.links[s as usize..e as usize] {
+            let (open, spread) = (l.open as f64, l.spread as f64);
+            if !(open > 0.0) || spread <= LEAF_GATHER_SPREAD * open {
+                continue;
+            }
+            let carried = self.seen_radiosity(l, b) * (l.factor as f64 / open);
+            let bound = luminance(carried) * spread;
+            let source = links::Source::new(&self.tree, &self.mesh, l.source);
+            for &n in &below {
+                if bound <= LEAF_GATHER_SHARE * luminance(h[n as usize]) {
+                    continue;
+                }
+                let (here, _) = links::unoccluded(&self.tree, &self.mesh, n, &source);
+                out.push((n, carried * (here - open)));
+            }
+        }
+        out
     }
 
     /// Radiosity per leaf (in `leaves` order) from radiosity per node.
@@ -743,6 +818,9 @@ impl Strategy for Hierarchy {
         let extended = self.extended_time - before;
         self.tally(&refiner);
         if !refined && extended_splits == 0 {
+            // The links past the budget were put back out of order: the gathers that finish
+            // the solve (direct light, the leaf gather) read them by receiver.
+            self.index_links();
             self.b = b;
             self.link_time += t.elapsed().as_secs_f64() - extended;
             return Ok(None);
@@ -771,8 +849,17 @@ impl Strategy for Hierarchy {
     }
 
     fn finish(self, _radiosity: &[DVec3], stats: &mut Stats) -> Finished {
-        let irradiance = if self.h.is_empty() { vec![DVec3::ZERO; self.leaves.len()] } else { self.leaf_values(&self.h) };
+        let t = Instant::now();
+        let (irradiance, radiosity) = if self.h.is_empty() {
+            (vec![DVec3::ZERO; self.leaves.len()], None)
+        } else {
+            let h = self.leaf_gather(&self.b, &self.h);
+            let mut b = vec![DVec3::ZERO; self.tree.nodes.len()];
+            self.radiosity_up(self.tree.root, &h, &mut b);
+            (self.leaf_values(&h), Some(self.leaf_values(&b)))
+        };
         let direct = self.direct_irradiance();
+        stats.time_leaf_gather_s = t.elapsed().as_secs_f64();
         stats.refinement_rounds = self.history.round;
         stats.refined_elements = self.history.splits.len();
         stats.elements = self.leaves.len();
@@ -795,6 +882,6 @@ impl Strategy for Hierarchy {
             stats.ray_cast_paths = self.extended_counters.ray_cast_paths.load(Relaxed);
         }
         stats.strategy = "hierarchy".into();
-        Finished { mesh: self.mesh, leaves: self.leaves, history: self.history, irradiance, direct }
+        Finished { mesh: self.mesh, leaves: self.leaves, history: self.history, irradiance, direct, radiosity }
     }
 }
