@@ -336,7 +336,8 @@ pub struct SolveOptions {
     #[arg(long, help = preset_help("Ray-cast extended form-factor rays per receiver point per object", "--extended-rays"))]
     pub extended_rays: Option<u32>,
     /// Keep form factors in FILE and reuse them: they depend only on geometry, so a re-solve after
-    /// changing only lights' emission or surfaces' diffuse colours skips computing them.
+    /// changing only lights' emission or surfaces' diffuse colours skips computing them (with the
+    /// hierarchy: the links' transfers, by node geometry, where the same pairs are decided).
     #[arg(long, value_name = "FILE")]
     pub form_factor_cache: Option<PathBuf>,
     /// Which strategy solves pass one: the hierarchy (hierarchical radiosity with clustering,

@@ -125,7 +125,13 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
         radray_image::atomic_write(path, |tmp| std::fs::write(tmp, solution.to_bytes_with_settings(scene, settings))).with_context(|| format!("cannot write the checkpoint {}", path.display()))?;
     }
     if let (Some(path), Some(c)) = (cache_path, &cache) {
-        log.info(format!("form-factor cache {}: {} rows reused, {} computed", path.display(), c.hits, c.misses));
+        if solution.stats.strategy == "hierarchy" {
+            let asked = c.link_hits + c.link_misses;
+            let share = if asked > 0 { 100.0 * c.link_hits as f64 / asked as f64 } else { 0.0 };
+            log.info(format!("form-factor cache {}: {} link transfers reused, {} computed ({share:.1}% reused)", path.display(), c.link_hits, c.link_misses));
+        } else {
+            log.info(format!("form-factor cache {}: {} rows reused, {} computed", path.display(), c.hits, c.misses));
+        }
         radray_image::atomic_write(path, |tmp| std::fs::write(tmp, c.encode())).with_context(|| format!("cannot write {}", path.display()))?;
     }
     let s = &solution.stats;

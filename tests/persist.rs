@@ -181,11 +181,19 @@ fn damaged_files_are_refused() {
 
 /// The Cornell box with another light and another red wall: the same geometry.
 fn recoloured_cornell() -> radray_scene::Scene {
+    edited_cornell(true)
+}
+
+/// The Cornell box with a stronger, bluer light, and with another red wall if `recolour`.
+fn edited_cornell(recolour: bool) -> radray_scene::Scene {
     let (mut doc, bin) = radray_scenegen::scenes::cornell().to_json_and_bin();
     for m in doc["materials"].as_array_mut().unwrap() {
         match m["name"].as_str().unwrap() {
-            "light" => m["extensions"]["KHR_materials_emissive_strength"]["emissiveStrength"] = serde_json::json!(30.0),
-            "red" => m["pbrMetallicRoughness"]["baseColorFactor"] = serde_json::json!([0.2, 0.3, 0.8, 1.0]),
+            "light" => {
+                m["extensions"]["KHR_materials_emissive_strength"]["emissiveStrength"] = serde_json::json!(30.0);
+                m["emissiveFactor"] = serde_json::json!([0.5, 0.7, 1.0]);
+            }
+            "red" if recolour => m["pbrMetallicRoughness"]["baseColorFactor"] = serde_json::json!([0.2, 0.3, 0.8, 1.0]),
             _ => {}
         }
     }
@@ -217,4 +225,41 @@ fn form_factor_cache_serves_a_recoloured_scene_exactly() {
     let other = solve_with(&furnace, &common::accel_for(&furnace), &s, &NoProgress, &NoControl, None, Some(&mut cache)).unwrap();
     assert_eq!(other.stats.cached_rows, 0);
     assert!(FormFactorCache::decode(b"RADRAY\0Fjunk").is_err());
+}
+
+/// Issue 13: the hierarchy keeps its links' transfers in the form-factor cache, by node
+/// geometry. After a change of the light alone (another colour and strength: refinement
+/// weighs power by luminance, so the links change at the margin), a re-solve reuses most of
+/// them and equals a fresh solve bit for bit; with a wall recoloured too, fewer.
+#[test]
+fn form_factor_cache_serves_the_hierarchy_after_a_light_change() {
+    use radray_radiosity::persist::FormFactorCache;
+    use radray_radiosity::{solve_with, HierarchyMode, NoControl, NoProgress, Settings};
+    let mut s = Settings::default();
+    s.hierarchy.mode = HierarchyMode::On;
+    let original = common::scene_from(&radray_scenegen::scenes::cornell(), "cornell.glb");
+    let mut cache = FormFactorCache::default();
+    let first = solve_with(&original, &common::accel_for(&original), &s, &NoProgress, &NoControl, None, Some(&mut cache)).unwrap();
+    assert_eq!(first.stats.strategy, "hierarchy");
+    assert_eq!(cache.link_hits, 0);
+    assert!(cache.link_misses > 0 && !cache.links.is_empty());
+    let saved = cache.encode();
+    for recolour in [false, true] {
+        let mut cache = FormFactorCache::decode(&saved).unwrap();
+        let scene = edited_cornell(recolour);
+        let accel = common::accel_for(&scene);
+        let cached = solve_with(&scene, &accel, &s, &NoProgress, &NoControl, None, Some(&mut cache)).unwrap();
+        let fresh = solve_with(&scene, &accel, &s, &NoProgress, &NoControl, None, None).unwrap();
+        let share = cache.link_hits as f64 / (cache.link_hits + cache.link_misses) as f64;
+        println!("Cornell, light changed{}: {} link transfers from the cache, {} computed ({:.1}% reused)", if recolour { " and a wall recoloured" } else { "" }, cache.link_hits, cache.link_misses, 100.0 * share);
+        assert!(share > 0.5, "reused {share}");
+        assert_eq!(cached.leaves(), fresh.leaves());
+        assert!(cached.radiosity().iter().zip(fresh.radiosity()).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)), "a cached re-solve equals a fresh one bit for bit");
+        assert!(cached.radiosity() != first.radiosity(), "the light did change the solution");
+    }
+    // Other geometry: the transfers are dropped, not misused.
+    let mut cache = FormFactorCache::decode(&saved).unwrap();
+    let furnace = common::scene_from(&radray_scenegen::scenes::furnace(0.5, 1.0), "furnace.glb");
+    solve_with(&furnace, &common::accel_for(&furnace), &s, &NoProgress, &NoControl, None, Some(&mut cache)).unwrap();
+    assert_eq!(cache.link_hits, 0);
 }

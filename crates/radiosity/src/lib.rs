@@ -314,7 +314,21 @@ pub fn solve_prepared(prepared: Prepared, scene: &Scene, accel: &Accel, settings
         let mut settings = *settings;
         settings.sizes = MeshSizes::COARSEST;
         let inputs = Inputs { settings: &settings, ..inputs };
-        return drive(hierarchy::Hierarchy::new(mesh, &inputs)?, &inputs, run.control, run.resume, started);
+        let Some(cache) = run.cache else {
+            return drive(hierarchy::Hierarchy::new(mesh, &inputs)?, &inputs, run.control, run.resume, started);
+        };
+        // The links' transfers of an earlier solve of this geometry (another's are dropped),
+        // and this solve's kept for the next.
+        let key = persist::link_cache_key(scene, &settings);
+        let earlier = if cache.link_key == key { std::mem::take(&mut cache.links) } else { Default::default() };
+        let links = std::sync::Arc::new(hierarchy::LinkCache { earlier, ..Default::default() });
+        let result = hierarchy::Hierarchy::new(mesh, &inputs).and_then(|h| drive(h.with_link_cache(links.clone()), &inputs, run.control, run.resume, started));
+        let links = std::sync::Arc::try_unwrap(links).unwrap_or_default();
+        cache.link_key = key;
+        cache.link_hits = links.hits.into_inner();
+        cache.link_misses = links.misses.into_inner();
+        cache.links = links.used.into_inner().unwrap_or_default();
+        return result;
     }
     let strategy = PatchElement::new(mesh, &inputs, run.cache);
     drive(strategy, &inputs, run.control, run.resume, started)

@@ -353,6 +353,11 @@ impl Reader<'_> {
 /// rectangle), valid for the geometry and form-factor settings `key` was made from
 /// ([`form_factor_key`]). Emission and diffuse reflectance are not in the key, so a re-solve after
 /// changing only those reuses every row whose element exists again.
+///
+/// The hierarchy keeps its links' transfers the same way ([`Transfer`] by node pair and draw,
+/// nodes by geometry: a polygon and lattice rectangle, or a cluster's index in the tree built
+/// from the geometry), valid for `link_key` ([`link_cache_key`]). A change of lights or colours
+/// refines the links differently, so only the pairs decided again are reused.
 #[derive(Clone, Debug, Default)]
 pub struct FormFactorCache {
     pub key: u64,
@@ -360,6 +365,35 @@ pub struct FormFactorCache {
     /// Rows served from the cache, and computed, in the last solve.
     pub hits: usize,
     pub misses: usize,
+    pub link_key: u64,
+    pub links: std::collections::HashMap<TransferKey, Transfer>,
+    /// Transfers served from the cache, and computed, in the last hierarchical solve.
+    pub link_hits: usize,
+    pub link_misses: usize,
+}
+
+/// A node pair by geometry (receiver, then source: polygon and lattice rectangle, or
+/// `u32::MAX` and a cluster's index) and the draw of its rays (0: none, 1 + the draw).
+pub type TransferKey = ([u32; 10], u8);
+
+/// One estimate of a hierarchy link's transfer (see `hierarchy::links`): the unoccluded factor,
+/// the visible one, the share of kernel-weighted rays no opaque surface blocked, the factor's
+/// spread over the receiver, and where the visible rays fell on the source (4 bits a bin).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transfer {
+    pub open: f64,
+    pub seen: f64,
+    pub clear: f64,
+    pub spread: f64,
+    pub children: [u8; 8],
+}
+
+/// The key of the hierarchy's transfers: the geometry as for [`form_factor_key`] (with the
+/// hierarchy's mesh sizes), the visibility rays per link and the seed they are drawn from.
+pub fn link_cache_key(scene: &Scene, settings: &Settings) -> u64 {
+    let mut h = Fnv(form_factor_key(scene, settings, false));
+    h.bytes(format!("{:?}{}", settings.hierarchy.visibility_rays, settings.seed).as_bytes());
+    h.0
 }
 
 const CACHE_MAGIC: &[u8; 8] = b"RADRAY\0F";
@@ -404,6 +438,19 @@ impl FormFactorCache {
                 out.extend_from_slice(&f.to_le_bytes());
             }
         }
+        out.extend_from_slice(&self.link_key.to_le_bytes());
+        out.extend_from_slice(&(self.links.len() as u32).to_le_bytes());
+        let mut keys: Vec<_> = self.links.keys().copied().collect();
+        keys.sort_unstable();
+        for k in keys {
+            let t = &self.links[&k];
+            k.0.iter().for_each(|v| out.extend_from_slice(&v.to_le_bytes()));
+            out.push(k.1);
+            for v in [t.open, t.seen, t.clear, t.spread] {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+            out.extend_from_slice(&t.children);
+        }
         seal(out)
     }
 
@@ -427,9 +474,27 @@ impl FormFactorCache {
             }
             rows.insert((poly, rect), row);
         }
+        let link_key = r.u64()?;
+        let mut links = std::collections::HashMap::new();
+        for _ in 0..r.count(81)? {
+            let mut nodes = [0u32; 10];
+            for v in &mut nodes {
+                *v = r.u32()?;
+            }
+            let draw = r.u8()?;
+            let (open, seen, clear, spread) = (r.f64()?, r.f64()?, r.f64()?, r.f64()?);
+            if ![open, seen, clear, spread].iter().all(|v| v.is_finite() && *v >= 0.0) {
+                return Err(Error::BadFile("a non-finite or negative link transfer".into()));
+            }
+            let mut children = [0u8; 8];
+            for c in &mut children {
+                *c = r.u8()?;
+            }
+            links.insert((nodes, draw), Transfer { open, seen, clear, spread, children });
+        }
         if r.at != bytes.len() {
             return Err(Error::BadFile("unexpected bytes at the end".into()));
         }
-        Ok(FormFactorCache { key, rows, hits: 0, misses: 0 })
+        Ok(FormFactorCache { key, rows, hits: 0, misses: 0, link_key, links, link_hits: 0, link_misses: 0 })
     }
 }

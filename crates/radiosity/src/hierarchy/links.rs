@@ -21,6 +21,10 @@
 //! to refine it. Those rays also record which of the source's grandchildren they reached, and
 //! the gather weighs the source's radiosity by them ([`Link::children`]).
 
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
 use glam::DVec3;
 use radray_accel::Accel;
 use radray_optics::Rng;
@@ -30,6 +34,7 @@ use radray_scene::Scene;
 use super::tree::{Tree, NONE};
 use crate::formfactor::point_polygon_form_factor;
 use crate::mesh::Mesh;
+use crate::persist::TransferKey;
 use crate::quadrature::element_seed;
 use crate::visibility::{pass_skipping, Panes};
 
@@ -89,17 +94,32 @@ pub(crate) fn luminance(v: DVec3) -> f64 {
     0.2126 * v.x + 0.7152 * v.y + 0.0722 * v.z
 }
 
-/// What one transfer estimate found: the unoccluded factor and the visible one.
-struct Transfer {
-    open: f64,
-    seen: f64,
-    /// The share of the kernel-weighted rays that no opaque surface blocked (panes attenuate
-    /// `seen` but do not make a link partly occluded).
-    clear: f64,
-    /// The visible kernel weight per bin of the source (see [`Link::children`]).
-    children: [f64; 16],
-    /// The largest minus the smallest factor at the receiver's quadrature points.
-    spread: f64,
+/// What one transfer estimate found: the unoccluded factor and the visible one, `clear` the
+/// share of the kernel-weighted rays that no opaque surface blocked (panes attenuate `seen` but
+/// do not make a link partly occluded), `spread` the largest minus the smallest factor at the
+/// receiver's quadrature points, `children` the visible kernel weight per bin of the source
+/// (see [`Link::children`]).
+use crate::persist::Transfer;
+
+/// The transfers of an earlier solve of the same geometry, by node pair (see
+/// [`crate::persist::FormFactorCache`]), and those this solve uses, to be saved.
+#[derive(Default)]
+pub(crate) struct LinkCache {
+    pub earlier: HashMap<TransferKey, Transfer>,
+    pub used: Mutex<HashMap<TransferKey, Transfer>>,
+    pub hits: AtomicUsize,
+    pub misses: AtomicUsize,
+}
+
+/// Node `n` by geometry: its polygon and lattice rectangle, or a cluster's index (clusters are
+/// built from the geometry before any element is split).
+fn node_key(tree: &Tree, mesh: &Mesh, n: u32) -> [u32; 5] {
+    let node = &tree.nodes[n as usize];
+    if node.is_cluster() {
+        return [u32::MAX, n, 0, 0, 0];
+    }
+    let el = &mesh.elements[node.element as usize];
+    [el.polygon, el.rect[0], el.rect[1], el.rect[2], el.rect[3]]
 }
 
 impl Refiner<'_> {
@@ -114,7 +134,7 @@ impl Refiner<'_> {
     /// thread count.
     #[allow(clippy::too_many_arguments)] // the tree and mesh it grows, and the two outputs
     pub fn refine(&self, tree: &mut Tree, mesh: &mut Mesh, p: u32, q: u32, b: &[DVec3], splits: &mut Vec<u32>, out: &mut Vec<Link>) {
-        let probe = self.probe;
+        let probe = &self.probe;
         let mut wave = vec![(p, q)];
         while !wave.is_empty() {
             let mut next = Vec::new();
@@ -161,7 +181,7 @@ impl Refiner<'_> {
                     }
                     let kept = kept.unwrap_or_else(|| probe.transfer(tree, mesh, p, q, Some(1), Some(&t)));
                     if kept.seen > 0.0 {
-                        out.push(Link { receiver: p, source: q, factor: kept.seen as f32, open: t.open as f32, visibility: kept.clear as f32, spread: t.spread as f32, children: quantize(kept.children) });
+                        out.push(Link { receiver: p, source: q, factor: kept.seen as f32, open: t.open as f32, visibility: kept.clear as f32, spread: t.spread as f32, children: kept.children });
                     }
                 }
                 let pending = wave.len() - start - chunk.len() + next.len();
@@ -236,7 +256,7 @@ impl Refiner<'_> {
 const WAVE_CHUNK: usize = 4096;
 
 /// What refinement reads to decide a pair: shared by the threads deciding a wave.
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 pub(crate) struct Probe<'a> {
     pub accel: &'a Accel,
     /// Power a link may carry wrongly (W, luminance).
@@ -247,6 +267,8 @@ pub(crate) struct Probe<'a> {
     pub rays: u32,
     /// The thin panes rays pass through, with T'(theta) (window links).
     pub panes: &'a Panes,
+    /// Transfers of an earlier solve to reuse, and this one's to keep (`--form-factor-cache`).
+    pub cache: Option<Arc<LinkCache>>,
 }
 
 /// What refinement decided for one pair, against the tree as it stood.
@@ -334,6 +356,28 @@ impl Probe<'_> {
     /// underestimates), or `known`'s; the visible share is from `rays` x `rays` jittered rays of
     /// draw `draw` (with none, no rays: `seen` is the unoccluded factor).
     fn transfer(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, draw: Option<u64>, known: Option<&Transfer>) -> Transfer {
+        let Some(cache) = &self.cache else {
+            return self.estimate(tree, mesh, p, q, draw, known);
+        };
+        let (a, b) = (node_key(tree, mesh, p), node_key(tree, mesh, q));
+        let key = ([a[0], a[1], a[2], a[3], a[4], b[0], b[1], b[2], b[3], b[4]], draw.map_or(0, |d| d as u8 + 1));
+        let t = match cache.earlier.get(&key) {
+            Some(t) => {
+                cache.hits.fetch_add(1, Ordering::Relaxed);
+                *t
+            }
+            None => {
+                cache.misses.fetch_add(1, Ordering::Relaxed);
+                self.estimate(tree, mesh, p, q, draw, known)
+            }
+        };
+        cache.used.lock().expect("the link cache").insert(key, t);
+        t
+    }
+
+    /// [`Probe::transfer`] computed. Its rays are seeded by the two nodes' geometry, so a
+    /// transfer from the cache is the one computing it again would give.
+    fn estimate(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, draw: Option<u64>, known: Option<&Transfer>) -> Transfer {
         let pn = &tree.nodes[p as usize];
         let qn = &tree.nodes[q as usize];
         let pe = &mesh.elements[pn.element as usize];
@@ -351,18 +395,19 @@ impl Probe<'_> {
             None => {
                 let (open, spread) = unoccluded(tree, mesh, p, &source);
                 if open <= 0.0 {
-                    return Transfer { open: 0.0, seen: 0.0, clear: 1.0, spread: 0.0, children: [0.0; 16] };
+                    return Transfer { open: 0.0, seen: 0.0, clear: 1.0, spread: 0.0, children: [0; 8] };
                 }
                 (open, spread)
             }
         };
         let Some(draw) = draw else {
-            return Transfer { open, seen: open, clear: 1.0, spread, children: [0.0; 16] };
+            return Transfer { open, seen: open, clear: 1.0, spread, children: [0; 8] };
         };
         // Visibility: rays from jittered receiver points to points of the source, weighted by
         // the factor at their origin.
         let n = self.rays.max(1);
-        let mut rng = Rng::new(element_seed(mesh, pn.element), qn.element as u64 ^ ((q as u64) << 32), 0x5EED_4812 ^ (draw << 40));
+        let source_seed = if qn.is_cluster() { q as u64 | 1 << 63 } else { element_seed(mesh, qn.element) };
+        let mut rng = Rng::new(element_seed(mesh, pn.element), source_seed, 0x5EED_4812 ^ (draw << 40));
         let eps = mesh.diagonal * 1e-6;
         let own = ppoly.triangles;
         let (mut weight, mut through, mut clear) = (0.0, 0.0, 0.0);
@@ -427,7 +472,7 @@ impl Probe<'_> {
             }
         }
         let (visible, clear) = if weight > 0.0 { (through / weight, clear / weight) } else { (1.0, 1.0) };
-        Transfer { open, seen: open * visible, clear, spread, children }
+        Transfer { open, seen: open * visible, clear, spread, children: quantize(children) }
     }
 }
 

@@ -19,6 +19,7 @@
 mod links;
 mod tree;
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use glam::DVec3;
@@ -29,6 +30,7 @@ use crate::solve::{Solution, Start, StepHook};
 use crate::strategy::{Finished, History, Inputs, Strategy};
 use crate::{Error, Stats};
 pub use links::Link;
+pub(crate) use links::LinkCache;
 use links::{luminance, Refiner};
 use tree::{Tree, NONE};
 
@@ -94,6 +96,8 @@ pub struct Hierarchy {
     /// counts as solving).
     extended_time: f64,
     extended_in_gather: f64,
+    /// Transfers of an earlier solve of this geometry, and this solve's (`--form-factor-cache`).
+    link_cache: Option<Arc<LinkCache>>,
 }
 
 /// Exposure rays per node along each axis ([`tree::Node::exposed`]).
@@ -129,6 +133,12 @@ impl Hierarchy {
     }
 
     /// The strategy over the coarsest `mesh` and its `tree`, before any link.
+    /// Reuses and fills `cache`'s transfers (see [`LinkCache`]).
+    pub(crate) fn with_link_cache(mut self, cache: Arc<LinkCache>) -> Hierarchy {
+        self.link_cache = Some(cache);
+        self
+    }
+
     fn from_parts(mesh: Mesh, tree: Tree, inputs: &Inputs) -> Hierarchy {
         let settings = inputs.settings;
         // Kept to start again from under a memory budget (one element per polygon: small).
@@ -146,13 +156,13 @@ impl Hierarchy {
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
         let leaves = mesh.leaves();
-        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0 }
+        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, link_cache: None }
     }
 
     fn refiner<'a>(&self, inputs: &Inputs<'a>) -> Refiner<'a> {
         Refiner {
             scene: inputs.scene,
-            probe: links::Probe { accel: inputs.accel, epsilon: self.epsilon, ambient: self.ambient, rays: inputs.settings.hierarchy.visibility_rays, panes: &inputs.plan.panes },
+            probe: links::Probe { accel: inputs.accel, epsilon: self.epsilon, ambient: self.ambient, rays: inputs.settings.hierarchy.visibility_rays, panes: &inputs.plan.panes, cache: self.link_cache.clone() },
             budget: inputs.settings.hierarchy.memory_budget,
             links_elsewhere: std::cell::Cell::new(self.links.len()),
             stopped: std::cell::Cell::new(0),
@@ -666,7 +676,9 @@ impl Strategy for Hierarchy {
             if refiner.stopped.get() > 0 && refiner.abandon_at_budget {
                 let (mesh, tree) = self.coarse.clone().expect("a budget keeps the coarsest mesh");
                 let (epsilon, coarsened, link_time) = (self.epsilon * 2.0, self.coarsened * 2.0, self.link_time + t.elapsed().as_secs_f64());
+                let link_cache = self.link_cache.take();
                 *self = Hierarchy::from_parts(mesh, tree, inputs);
+                self.link_cache = link_cache;
                 (self.epsilon, self.coarsened, self.link_time) = (epsilon, coarsened, link_time);
                 attempt += 1;
                 continue;
