@@ -64,9 +64,17 @@ pub struct Link {
 impl Link {
     /// The visible share (0 to 15) that fell in bin `k` of the source (see `children`).
     pub fn share(&self, k: usize) -> u8 {
-        (self.children[k / 2] >> (4 * (k % 2))) & 15
+        share(&self.children, k)
     }
 }
+
+/// The visible share (0 to 15) that fell in bin `k` of `children` (see [`Link::children`]).
+pub fn share(children: &[u8; 8], k: usize) -> u8 {
+    (children[k / 2] >> (4 * (k % 2))) & 15
+}
+
+/// The draw of rays the leaf gather takes (0 decides refinement, 1 is what a link keeps).
+const LEAF_GATHER_DRAW: u64 = 2;
 
 /// Fixed inputs of refinement.
 pub(crate) struct Refiner<'a> {
@@ -373,6 +381,14 @@ impl Probe<'_> {
         };
         cache.used.lock().expect("the link cache").insert(key, t);
         t
+    }
+
+    /// The visible factor from `q` at leaf `p`, whose unoccluded factor is `open`, by rays of
+    /// the leaf gather's own draw, and where they fell on the source (see [`Link::children`]).
+    pub fn leaf_transfer(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, open: f64) -> (f64, [u8; 8]) {
+        let known = Transfer { open, seen: open, clear: 1.0, spread: 0.0, children: [0; 8] };
+        let t = self.transfer(tree, mesh, p, q, Some(LEAF_GATHER_DRAW), Some(&known));
+        (t.seen, t.children)
     }
 
     /// [`Probe::transfer`] computed. Its rays are seeded by the two nodes' geometry, so a

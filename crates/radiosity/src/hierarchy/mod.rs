@@ -98,6 +98,19 @@ pub struct Hierarchy {
     extended_in_gather: f64,
     /// Transfers of an earlier solve of this geometry, and this solve's (`--form-factor-cache`).
     link_cache: Option<Arc<LinkCache>>,
+    leaf_gather_time: f64,
+    /// Per leaf, once refinement has stopped: irradiance and radiosity after the leaf gather,
+    /// and the direct share of the irradiance ([`Hierarchy::conclude`]).
+    concluded: Option<[Vec<DVec3>; 3]>,
+}
+
+/// What a leaf gets from a link above it in the leaf gather ([`Hierarchy::leaf_shares`]):
+/// its own factor, and where its visible rays fell on the source.
+struct LeafShare {
+    leaf: u32,
+    link: u32,
+    factor: f64,
+    bins: [u8; 8],
 }
 
 /// Exposure rays per node along each axis ([`tree::Node::exposed`]).
@@ -156,7 +169,7 @@ impl Hierarchy {
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
         let leaves = mesh.leaves();
-        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, link_cache: None }
+        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, link_cache: None, leaf_gather_time: 0.0, concluded: None }
     }
 
     fn refiner<'a>(&self, inputs: &Inputs<'a>) -> Refiner<'a> {
@@ -505,10 +518,16 @@ impl Hierarchy {
     /// The radiosity link `l` carries: its source's children's, weighted by how its visible
     /// rays fell over them, where the source has children; else the source's own.
     fn seen_radiosity(&self, l: &Link, b: &[DVec3]) -> DVec3 {
-        let q = &self.tree.nodes[l.source as usize];
+        self.binned_radiosity(l.source, &l.children, b)
+    }
+
+    /// Source `source`'s radiosity weighted by the visible shares `children` (see
+    /// [`Link::children`]): its own where they are all zero.
+    fn binned_radiosity(&self, source: u32, children: &[u8; 8], b: &[DVec3]) -> DVec3 {
+        let q = &self.tree.nodes[source as usize];
         let (mut sum, mut w) = (DVec3::ZERO, 0.0);
         for (k1, &c1) in q.children().iter().enumerate() {
-            let shares: [u8; 4] = std::array::from_fn(|k2| l.share(4 * k1 + k2));
+            let shares: [u8; 4] = std::array::from_fn(|k2| links::share(children, 4 * k1 + k2));
             let n1 = &self.tree.nodes[c1 as usize];
             if n1.child_count > 0 {
                 for (k2, &c2) in n1.children().iter().enumerate() {
@@ -524,38 +543,67 @@ impl Hierarchy {
         if w > 0.0 {
             sum / w
         } else {
-            b[l.source as usize]
+            b[source as usize]
         }
     }
 
-    /// Irradiance per leaf straight from the emitters over the final links: emission pulled up
-    /// the tree, gathered once and pushed down.
-    fn direct_irradiance(&self) -> Vec<DVec3> {
+    /// Emission per node: the leaves' own, pulled up the tree.
+    fn emission(&self) -> Vec<DVec3> {
         let mut e: Vec<DVec3> = self.tree.nodes.iter().map(|n| if n.child_count == 0 { n.emission } else { DVec3::ZERO }).collect();
-        if self.tree.root == NONE {
-            return vec![DVec3::ZERO; self.leaves.len()];
+        if self.tree.root != NONE {
+            self.pull(self.tree.root, &mut e);
         }
-        self.pull(self.tree.root, &mut e);
-        let gathered = self.gather_links(&e);
-        let mut h = vec![DVec3::ZERO; self.tree.nodes.len()];
-        self.push(self.tree.root, DVec3::ZERO, &gathered, &mut h);
-        self.leaf_values(&self.leaf_gather(&e, &h))
+        e
     }
 
-    /// The leaf gather: irradiance per node `h` (pushed down from radiosity `b`) with each
-    /// leaf's part of its ancestors' links taken at the leaf. A link's factor is its
+    /// Irradiance per node pushed down from radiosity per node `b` over the links alone (no
+    /// extended row): from emission, the direct light.
+    fn pushed(&self, b: &[DVec3]) -> Vec<DVec3> {
+        let gathered = self.gather_links(b);
+        let mut h = vec![DVec3::ZERO; self.tree.nodes.len()];
+        if self.tree.root != NONE {
+            self.push(self.tree.root, DVec3::ZERO, &gathered, &mut h);
+        }
+        h
+    }
+
+    /// Once refinement has stopped: the leaf gather, the radiosity it gives, and the direct
+    /// share of the irradiance (straight from the emitters over the links, leaf gathered
+    /// likewise), for [`Strategy::finish`].
+    fn conclude(&mut self, inputs: &Inputs) {
+        if self.h.is_empty() || self.tree.root == NONE {
+            return;
+        }
+        let t = Instant::now();
+        let probe = self.refiner(inputs).probe;
+        let shares = self.leaf_shares(&probe);
+        let h = self.leaf_gather(&shares, &self.b, &self.h);
+        let mut b = vec![DVec3::ZERO; self.tree.nodes.len()];
+        self.radiosity_up(self.tree.root, &h, &mut b);
+        let e = self.emission();
+        let direct = self.leaf_gather(&shares, &e, &self.pushed(&e));
+        self.concluded = Some([self.leaf_values(&h), self.leaf_values(&b), self.leaf_values(&direct)]);
+        self.leaf_gather_time += t.elapsed().as_secs_f64();
+    }
+
+    /// The leaf gather's factors: for the links above each leaf whose share at the leaf may
+    /// differ from their receiver's mean, what the leaf itself gets. A link's factor is its
     /// receiver's mean, and the push hands that mean to every leaf below it, which the
-    /// oracle allows where the receiver is small; but where the factor varies, the errors
-    /// of all the links above a leaf have one sign (a leaf along a room's edge sees the far
+    /// oracle allows where the receiver is small; but where the factor varies, the errors of
+    /// all the links above a leaf have one sign (a leaf along a room's edge sees the far
     /// parts of both walls it meets at grazing angles: in the furnace the leaves along the
-    /// edges were 15% bright). So once the solve has converged, each leaf below a link whose
-    /// factor varies over its receiver ([`LEAF_GATHER_SPREAD`], [`LEAF_GATHER_SHARE`]) gets
-    /// the link's unoccluded factor over its own rectangle instead, times the link's visible
-    /// share (as Lischinski, Tampieri & Greenberg 1993 gather over the links at the final
-    /// resolution). What the corrections would emit again is second order and not fed back.
-    fn leaf_gather(&self, b: &[DVec3], h: &[DVec3]) -> Vec<DVec3> {
-        // By receiver: each link's source is set up once for every leaf below its receiver,
-        // and the corrections are summed in node order, whatever the thread count.
+    /// edges were 15% bright), and where a link is partly occluded its visible share is its
+    /// receiver's mean too (the top of a shelf's side panel, above the books that hide the
+    /// room from the rest of it, was half as bright as it is). So once refinement has
+    /// stopped, each leaf below a link whose factor varies over its receiver
+    /// ([`LEAF_GATHER_SPREAD`]) takes the link's unoccluded factor over its own rectangle,
+    /// times the link's visible share, and each leaf below a partly occluded link casts rays
+    /// of its own, as Lischinski, Tampieri & Greenberg (1993) gather over the links at the
+    /// final resolution; a leaf skips a link that can change its irradiance by no more than
+    /// [`LEAF_GATHER_SHARE`] of it. Not kept: links whose rays were all blocked (a leaf that
+    /// would see their source gets nothing from it; keeping them took seven times the links
+    /// on the office). What the corrections would emit again is second order and not fed back.
+    fn leaf_shares(&self, probe: &links::Probe) -> Vec<Vec<LeafShare>> {
         let receivers: Vec<u32> = (0..self.tree.nodes.len() as u32)
             .filter(|&n| {
                 let node = &self.tree.nodes[n as usize];
@@ -563,21 +611,12 @@ impl Hierarchy {
                 !node.is_cluster() && node.child_count > 0 && e > s
             })
             .collect();
-        let corrections: Vec<Vec<(u32, DVec3)>> = receivers.par_iter().map(|&a| self.leaf_corrections(a, b, h)).collect();
-        let mut out = h.to_vec();
-        for (n, d) in corrections.into_iter().flatten() {
-            out[n as usize] += d;
-        }
-        for v in &mut out {
-            *v = v.max(DVec3::ZERO);
-        }
-        out
+        receivers.par_iter().map(|&a| self.leaf_shares_below(probe, a)).collect()
     }
 
-    /// What the leaves below surface node `a` get wrongly from `a`'s links by taking `a`'s
-    /// mean factor (see [`Hierarchy::leaf_gather`]), leaf by leaf; `h` is the irradiance
-    /// pushed down, against which a link's possible error is judged.
-    fn leaf_corrections(&self, a: u32, b: &[DVec3], h: &[DVec3]) -> Vec<(u32, DVec3)> {
+    /// The leaf gather's factors for the leaves below surface node `a` from `a`'s links (see
+    /// [`Hierarchy::leaf_shares`]); each link's source is set up once for all of them.
+    fn leaf_shares_below(&self, probe: &links::Probe, a: u32) -> Vec<LeafShare> {
         let mut below = Vec::new();
         let mut stack = vec![a];
         while let Some(n) = stack.pop() {
@@ -590,21 +629,47 @@ impl Hierarchy {
         }
         let mut out = Vec::new();
         let (s, e) = self.ranges[a as usize];
-        for l in &self.links[s as usize..e as usize] {
+        for (k, l) in self.links[s as usize..e as usize].iter().enumerate() {
             let (open, spread) = (l.open as f64, l.spread as f64);
-            if !(open > 0.0) || spread <= LEAF_GATHER_SPREAD * open {
+            let partial = l.visibility < 1.0;
+            if !(open > 0.0) || (spread <= LEAF_GATHER_SPREAD * open && !partial) {
                 continue;
             }
-            let carried = self.seen_radiosity(l, b) * (l.factor as f64 / open);
-            let bound = luminance(carried) * spread;
+            let seen = luminance(self.seen_radiosity(l, &self.b));
+            // The most the leaf's share can differ from the link's: its factor's spread, or,
+            // partly occluded, all of what the link carries and what its occluders hide.
+            let bound = if partial { seen * (open + spread) } else { seen * spread * l.factor as f64 / open };
             let source = links::Source::new(&self.tree, &self.mesh, l.source);
             for &n in &below {
-                if bound <= LEAF_GATHER_SHARE * luminance(h[n as usize]) {
+                if bound <= LEAF_GATHER_SHARE * luminance(self.h[n as usize]) {
                     continue;
                 }
                 let (here, _) = links::unoccluded(&self.tree, &self.mesh, n, &source);
-                out.push((n, carried * (here - open)));
+                let (factor, bins) = if !partial {
+                    (here * l.factor as f64 / open, l.children)
+                } else if here > 0.0 {
+                    // What the leaf itself sees of the source: rays of its own.
+                    probe.leaf_transfer(&self.tree, &self.mesh, n, l.source, here)
+                } else {
+                    (0.0, [0; 8])
+                };
+                out.push(LeafShare { leaf: n, link: s + k as u32, factor, bins });
             }
+        }
+        out
+    }
+
+    /// Irradiance per node `h` (pushed down from radiosity per node `b`) with the leaf
+    /// gather's `shares` in place of their links' means, summed in node order whatever the
+    /// thread count.
+    fn leaf_gather(&self, shares: &[Vec<LeafShare>], b: &[DVec3], h: &[DVec3]) -> Vec<DVec3> {
+        let mut out = h.to_vec();
+        for s in shares.iter().flatten() {
+            let l = &self.links[s.link as usize];
+            out[s.leaf as usize] += self.binned_radiosity(l.source, &s.bins, b) * s.factor - self.seen_radiosity(l, b) * l.factor as f64;
+        }
+        for v in &mut out {
+            *v = v.max(DVec3::ZERO);
         }
         out
     }
@@ -767,6 +832,7 @@ impl Strategy for Hierarchy {
 
     fn refine(&mut self, inputs: &Inputs, _solution: &Solution) -> Result<Option<Vec<DVec3>>, Error> {
         if self.history.round >= inputs.settings.refine.max_rounds || self.tree.root == NONE {
+            self.conclude(inputs);
             return Ok(None);
         }
         let t = Instant::now();
@@ -835,6 +901,7 @@ impl Strategy for Hierarchy {
             self.index_links();
             self.b = b;
             self.link_time += t.elapsed().as_secs_f64() - extended;
+            self.conclude(inputs);
             return Ok(None);
         }
         self.match_twins(inputs.scene, &mut b);
@@ -860,18 +927,13 @@ impl Strategy for Hierarchy {
         History { links: self.links.clone(), threshold_scale: self.coarsened, ..self.history.clone() }
     }
 
-    fn finish(self, _radiosity: &[DVec3], stats: &mut Stats) -> Finished {
-        let t = Instant::now();
-        let (irradiance, radiosity) = if self.h.is_empty() {
-            (vec![DVec3::ZERO; self.leaves.len()], None)
-        } else {
-            let h = self.leaf_gather(&self.b, &self.h);
-            let mut b = vec![DVec3::ZERO; self.tree.nodes.len()];
-            self.radiosity_up(self.tree.root, &h, &mut b);
-            (self.leaf_values(&h), Some(self.leaf_values(&b)))
-        };
-        let direct = self.direct_irradiance();
-        stats.time_leaf_gather_s = t.elapsed().as_secs_f64();
+    fn finish(mut self, _radiosity: &[DVec3], stats: &mut Stats) -> Finished {
+        let [irradiance, radiosity, direct] = self.concluded.take().unwrap_or_else(|| {
+            let none = vec![DVec3::ZERO; self.leaves.len()];
+            [none.clone(), none.clone(), none]
+        });
+        let radiosity = (!self.h.is_empty()).then_some(radiosity);
+        stats.time_leaf_gather_s = self.leaf_gather_time;
         stats.refinement_rounds = self.history.round;
         stats.refined_elements = self.history.splits.len();
         stats.elements = self.leaves.len();
