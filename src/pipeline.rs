@@ -137,10 +137,11 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
     let s = &solution.stats;
     if s.strategy == "hierarchy" {
         log.info(format!(
-            "hierarchy: {} links of {} bytes ({:.1} MB), {} nodes ({} clusters), {} leaf elements; {} links refined after solves, {} refinement round(s)",
+            "hierarchy: {} links of {} bytes ({:.1} MB) and {} hidden pairs kept for the leaf gather, {} nodes ({} clusters), {} leaf elements; {} links refined after solves, {} refinement round(s)",
             s.links,
             s.link_bytes,
             (s.links * s.link_bytes) as f64 / 1e6,
+            s.hidden_links,
             s.nodes,
             s.clusters,
             s.elements,

@@ -6,7 +6,7 @@
 //! Held to what the hierarchy reaches today, as a guard against regressions: the target
 //! (within 6% on blocks) is not met yet. The direct light is right (the final gather's layer is
 //! within 1% of a direct-only Mitsuba render in the mean) and the hierarchy's indirect light too
-//! dark: 6.9% on blocks, means 3 to 5% low.
+//! dark: 6.5% on blocks, means 3 to 4% low.
 
 mod common;
 
@@ -23,8 +23,8 @@ fn office_floor_matches_mitsuba_reference_within_todays_hierarchy() {
     let mask = dim_mask(&reference, 2.0);
     let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
     println!("office floor: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links, {} leaves", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links, solution.leaves().len());
-    // Measured: 6.9% with means 0.950, 0.958 and 0.969 (blocks that see the lamps themselves left
-    // out).
-    assert!(blocks.relative_rmse_all <= 0.075, "relative RMSE {}", blocks.relative_rmse_all);
-    assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.06, "mean ratio {:?}", blocks.mean_ratio);
+    // Measured: 6.5% with means 0.959, 0.966 and 0.974 (blocks that see the lamps themselves left
+    // out); 6.9% with means 0.950 to 0.969 before the leaf gather.
+    assert!(blocks.relative_rmse_all <= 0.07, "relative RMSE {}", blocks.relative_rmse_all);
+    assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.05, "mean ratio {:?}", blocks.mean_ratio);
 }

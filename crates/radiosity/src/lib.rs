@@ -173,6 +173,8 @@ pub struct Stats {
     pub time_form_factors_s: f64,
     pub time_extended_s: f64,
     pub time_solve_s: f64,
+    /// Hierarchy: pairs whose rays were all blocked, kept for the leaf gather.
+    pub hidden_links: usize,
     /// Hierarchy: the leaf gather after the solve (`Hierarchy::leaf_gather`).
     pub time_leaf_gather_s: f64,
     pub time_display_s: f64,

@@ -96,6 +96,11 @@ pub(crate) struct Refiner<'a> {
     /// the share done told to `progress`.
     pub decided: std::cell::Cell<u64>,
     pub branching: std::cell::Cell<f64>,
+    /// Pairs linked whose kept rays were all blocked: they carry nothing, but a leaf below the
+    /// receiver may see the source (`Hierarchy::leaf_shares`). Factor zero, `open` kept.
+    pub hidden: std::cell::RefCell<Vec<Link>>,
+    /// Hidden pairs kept before this refinement (they count against the budget too).
+    pub hidden_elsewhere: usize,
 }
 
 pub(crate) fn luminance(v: DVec3) -> f64 {
@@ -190,6 +195,8 @@ impl Refiner<'_> {
                     let kept = kept.unwrap_or_else(|| probe.transfer(tree, mesh, p, q, Some(1), Some(&t)));
                     if kept.seen > 0.0 {
                         out.push(Link { receiver: p, source: q, factor: kept.seen as f32, open: t.open as f32, visibility: kept.clear as f32, spread: t.spread as f32, children: kept.children });
+                    } else if tree.nodes[p as usize].child_count > 0 || tree.splittable(mesh, p) {
+                        self.hidden.borrow_mut().push(Link { receiver: p, source: q, factor: 0.0, open: t.open as f32, visibility: 0.0, spread: t.spread as f32, children: [0; 8] });
                     }
                 }
                 let pending = wave.len() - start - chunk.len() + next.len();
@@ -217,7 +224,8 @@ impl Refiner<'_> {
     /// Whether the hierarchy with `pending` links more than those kept elsewhere would pass
     /// the memory budget with one split more (four nodes, elements and links).
     pub fn over_budget(&self, tree: &Tree, mesh: &Mesh, pending: usize) -> bool {
-        self.budget.is_some_and(|b| super::footprint(self.links_elsewhere.get() + pending + 4, tree.nodes.len() + 4, mesh.elements.len() + 4) > b)
+        let links = self.links_elsewhere.get() + self.hidden_elsewhere + self.hidden.borrow().len() + pending + 4;
+        self.budget.is_some_and(|b| super::footprint(links, tree.nodes.len() + 4, mesh.elements.len() + 4) > b)
     }
 
     /// Records a link left coarse by the budget, which carries `power`.
@@ -385,9 +393,11 @@ impl Probe<'_> {
 
     /// The visible factor from `q` at leaf `p`, whose unoccluded factor is `open`, by rays of
     /// the leaf gather's own draw, and where they fell on the source (see [`Link::children`]).
+    /// Not kept in the link cache (there are many, and they are seeded by geometry, so
+    /// computing them again gives the same).
     pub fn leaf_transfer(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, open: f64) -> (f64, [u8; 8]) {
         let known = Transfer { open, seen: open, clear: 1.0, spread: 0.0, children: [0; 8] };
-        let t = self.transfer(tree, mesh, p, q, Some(LEAF_GATHER_DRAW), Some(&known));
+        let t = self.estimate(tree, mesh, p, q, Some(LEAF_GATHER_DRAW), Some(&known));
         (t.seen, t.children)
     }
 

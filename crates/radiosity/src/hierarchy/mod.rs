@@ -96,19 +96,31 @@ pub struct Hierarchy {
     /// counts as solving).
     extended_time: f64,
     extended_in_gather: f64,
+    /// Per node, its range of `hidden` (sorted by receiver at the end, [`Hierarchy::conclude`]).
+    hidden_ranges: Vec<(u32, u32)>,
     /// Transfers of an earlier solve of this geometry, and this solve's (`--form-factor-cache`).
     link_cache: Option<Arc<LinkCache>>,
+    /// Pairs whose kept rays were all blocked, for the leaf gather (factor zero).
+    hidden: Vec<Link>,
     leaf_gather_time: f64,
     /// Per leaf, once refinement has stopped: irradiance and radiosity after the leaf gather,
     /// and the direct share of the irradiance ([`Hierarchy::conclude`]).
     concluded: Option<[Vec<DVec3>; 3]>,
 }
 
+/// A hidden pair's source is left out of a leaf's gather where it can give no more than this
+/// share of the leaf's irradiance: they are many (11 M on the office floor, of which 3% prove
+/// visible from some leaf), so the bar is higher than [`LEAF_GATHER_SHARE`]; 0.002 instead of
+/// 0.01 made the office 0.1 points better in a third more time.
+const HIDDEN_SHARE: f64 = 0.01;
+
 /// What a leaf gets from a link above it in the leaf gather ([`Hierarchy::leaf_shares`]):
 /// its own factor, and where its visible rays fell on the source.
 struct LeafShare {
     leaf: u32,
+    /// The link in `links` (its mean taken out), or `NONE` for a hidden pair's.
     link: u32,
+    source: u32,
     factor: f64,
     bins: [u8; 8],
 }
@@ -169,7 +181,7 @@ impl Hierarchy {
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
         let leaves = mesh.leaves();
-        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, link_cache: None, leaf_gather_time: 0.0, concluded: None }
+        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, hidden_ranges: Vec::new(), link_cache: None, hidden: Vec::new(), leaf_gather_time: 0.0, concluded: None }
     }
 
     fn refiner<'a>(&self, inputs: &Inputs<'a>) -> Refiner<'a> {
@@ -184,6 +196,8 @@ impl Hierarchy {
             progress: inputs.progress,
             decided: std::cell::Cell::new(0),
             branching: std::cell::Cell::new(1.0),
+            hidden: Default::default(),
+            hidden_elsewhere: self.hidden.len(),
         }
     }
 
@@ -191,6 +205,7 @@ impl Hierarchy {
     fn tally(&mut self, refiner: &Refiner) {
         self.stopped += refiner.stopped.get();
         self.stopped_power += refiner.stopped_power.get();
+        self.hidden.append(&mut refiner.hidden.borrow_mut());
     }
 
     /// Splits receivers whose links together may carry too much power wrongly, though each
@@ -575,6 +590,16 @@ impl Hierarchy {
             return;
         }
         let t = Instant::now();
+        self.hidden.sort_by_key(|l| (l.receiver, l.source));
+        self.hidden_ranges = vec![(0, 0); self.tree.nodes.len()];
+        let mut k = 0;
+        while k < self.hidden.len() {
+            let (r, start) = (self.hidden[k].receiver, k);
+            while k < self.hidden.len() && self.hidden[k].receiver == r {
+                k += 1;
+            }
+            self.hidden_ranges[r as usize] = (start as u32, k as u32);
+        }
         let probe = self.refiner(inputs).probe;
         let shares = self.leaf_shares(&probe);
         let h = self.leaf_gather(&shares, &self.b, &self.h);
@@ -600,15 +625,19 @@ impl Hierarchy {
     /// times the link's visible share, and each leaf below a partly occluded link casts rays
     /// of its own, as Lischinski, Tampieri & Greenberg (1993) gather over the links at the
     /// final resolution; a leaf skips a link that can change its irradiance by no more than
-    /// [`LEAF_GATHER_SHARE`] of it. Not kept: links whose rays were all blocked (a leaf that
-    /// would see their source gets nothing from it; keeping them took seven times the links
-    /// on the office). What the corrections would emit again is second order and not fed back.
+    /// [`LEAF_GATHER_SHARE`] of it. Pairs whose kept rays were all blocked carry nothing and are
+    /// not links; they are kept aside (`hidden`) for this, since a leaf below the receiver may
+    /// see the source over what hid it from the rest (the top of a book's side, above a
+    /// shorter neighbour): each leaf below casts rays of its own where the source could give
+    /// it more than [`HIDDEN_SHARE`]. What the corrections would emit again is second order
+    /// and not fed back.
     fn leaf_shares(&self, probe: &links::Probe) -> Vec<Vec<LeafShare>> {
         let receivers: Vec<u32> = (0..self.tree.nodes.len() as u32)
             .filter(|&n| {
                 let node = &self.tree.nodes[n as usize];
                 let (s, e) = self.ranges[n as usize];
-                !node.is_cluster() && node.child_count > 0 && e > s
+                let (hs, he) = self.hidden_ranges.get(n as usize).copied().unwrap_or((0, 0));
+                !node.is_cluster() && node.child_count > 0 && (e > s || he > hs)
             })
             .collect();
         receivers.par_iter().map(|&a| self.leaf_shares_below(probe, a)).collect()
@@ -653,7 +682,32 @@ impl Hierarchy {
                 } else {
                     (0.0, [0; 8])
                 };
-                out.push(LeafShare { leaf: n, link: s + k as u32, factor, bins });
+                out.push(LeafShare { leaf: n, link: s + k as u32, source: l.source, factor, bins });
+            }
+        }
+        // Hidden pairs: what a leaf sees of the source, where that can matter.
+        let (s, e) = self.hidden_ranges.get(a as usize).copied().unwrap_or((0, 0));
+        for l in &self.hidden[s as usize..e as usize] {
+            let source = links::Source::new(&self.tree, &self.mesh, l.source);
+            let q = &self.tree.nodes[l.source as usize];
+            let b = luminance(self.b[l.source as usize]);
+            for &n in &below {
+                // A bound first (the source as a disc no nearer than the nodes' spheres allow),
+                // then the factor, then rays.
+                let p = &self.tree.nodes[n as usize];
+                let gap = ((q.centre - p.centre).length() - p.radius - q.radius).max(0.0);
+                let most = (q.area / (std::f64::consts::PI * gap * gap)).min(1.0);
+                if b * most <= HIDDEN_SHARE * luminance(self.h[n as usize]) {
+                    continue;
+                }
+                let (here, _) = links::unoccluded(&self.tree, &self.mesh, n, &source);
+                if !(here > 0.0) || b * here <= HIDDEN_SHARE * luminance(self.h[n as usize]) {
+                    continue;
+                }
+                let (factor, bins) = probe.leaf_transfer(&self.tree, &self.mesh, n, l.source, here);
+                if factor > 0.0 {
+                    out.push(LeafShare { leaf: n, link: NONE, source: l.source, factor, bins });
+                }
             }
         }
         out
@@ -665,8 +719,11 @@ impl Hierarchy {
     fn leaf_gather(&self, shares: &[Vec<LeafShare>], b: &[DVec3], h: &[DVec3]) -> Vec<DVec3> {
         let mut out = h.to_vec();
         for s in shares.iter().flatten() {
-            let l = &self.links[s.link as usize];
-            out[s.leaf as usize] += self.binned_radiosity(l.source, &s.bins, b) * s.factor - self.seen_radiosity(l, b) * l.factor as f64;
+            out[s.leaf as usize] += self.binned_radiosity(s.source, &s.bins, b) * s.factor;
+            if s.link != NONE {
+                let l = &self.links[s.link as usize];
+                out[s.leaf as usize] -= self.seen_radiosity(l, b) * l.factor as f64;
+            }
         }
         for v in &mut out {
             *v = v.max(DVec3::ZERO);
@@ -703,7 +760,7 @@ impl Strategy for Hierarchy {
         if !(history.threshold_scale >= 1.0 && history.threshold_scale.is_finite()) {
             return bad("the checkpoint's link threshold is out of range".into());
         }
-        self.links = history.links.clone();
+        (self.hidden, self.links) = history.links.iter().partition(|l| l.factor == 0.0);
         self.history = History { splits: history.splits.clone(), round: history.round, links: Vec::new(), threshold_scale: history.threshold_scale };
         self.epsilon *= history.threshold_scale;
         self.coarsened = history.threshold_scale;
@@ -924,7 +981,8 @@ impl Strategy for Hierarchy {
     }
 
     fn history(&self) -> History {
-        History { links: self.links.clone(), threshold_scale: self.coarsened, ..self.history.clone() }
+        // The hidden pairs go with the links, factor zero, so a resumed solve has them too.
+        History { links: self.links.iter().chain(&self.hidden).copied().collect(), threshold_scale: self.coarsened, ..self.history.clone() }
     }
 
     fn finish(mut self, _radiosity: &[DVec3], stats: &mut Stats) -> Finished {
@@ -945,7 +1003,8 @@ impl Strategy for Hierarchy {
         stats.budget_stopped_links = self.stopped;
         stats.threshold_raised = self.coarsened;
         stats.budget_stopped_power = if self.power > 0.0 { self.stopped_power / self.power } else { 0.0 };
-        stats.footprint_bytes = footprint(self.links.len(), self.tree.nodes.len(), self.mesh.elements.len());
+        stats.footprint_bytes = footprint(self.links.len() + self.hidden.len(), self.tree.nodes.len(), self.mesh.elements.len());
+        stats.hidden_links = self.hidden.len();
         stats.time_form_factors_s = self.link_time;
         stats.time_extended_s = self.extended_time;
         stats.time_solve_s = (stats.time_solve_s - self.extended_in_gather).max(0.0);
