@@ -3,10 +3,10 @@
 //! solved hierarchically by default and rendered with the final gather, against its Mitsuba 3
 //! reference (reference/office-floor.exr, two runs combined, 4x4-block noise in its JSON).
 //!
-//! Held to what the hierarchy reaches today, as a guard against regressions: the target
-//! (within 6% on blocks) is not met yet. The direct light is right (the final gather's layer is
-//! within 1% of a direct-only Mitsuba render in the mean) and the hierarchy's indirect light too
-//! dark: 6.5% on blocks, means 3 to 4% low.
+//! The target is within 6% on blocks: measured 5.5%, means 1.4 to 2.7% low (7.0% and 3
+//! to 5% before the leaf gather). The direct light is right (the final gather's layer is within
+//! 1% of a direct-only Mitsuba render in the mean) and what is left is in the hierarchy's
+//! indirect light.
 
 mod common;
 
@@ -15,7 +15,7 @@ use radray_image::metrics::{compare, dim_mask};
 use radray_trace::RenderSettings;
 
 #[test]
-fn office_floor_matches_mitsuba_reference_within_todays_hierarchy() {
+fn office_floor_matches_mitsuba_reference_within_six_percent() {
     let scene = radray_scene::load(&common::repo_path("scenes/office-floor.glb")).expect("scenes/office-floor.glb");
     let reference = radray_image::exr_io::read_layer(&common::repo_path("reference/office-floor.exr"), "").expect("reference/office-floor.exr");
     let (frame, solution) = common::render(&scene, &radray_radiosity::Settings::default(), 256, 256, &RenderSettings::default());
@@ -23,8 +23,8 @@ fn office_floor_matches_mitsuba_reference_within_todays_hierarchy() {
     let mask = dim_mask(&reference, 2.0);
     let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
     println!("office floor: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links, {} leaves", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links, solution.leaves().len());
-    // Measured: 6.5% with means 0.959, 0.966 and 0.974 (blocks that see the lamps themselves left
-    // out); 6.9% with means 0.950 to 0.969 before the leaf gather.
-    assert!(blocks.relative_rmse_all <= 0.07, "relative RMSE {}", blocks.relative_rmse_all);
-    assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.05, "mean ratio {:?}", blocks.mean_ratio);
+    // Measured: 5.5% with means 0.973, 0.979 and 0.986 (blocks that see the lamps themselves left
+    // out).
+    assert!(blocks.relative_rmse_all <= 0.06, "relative RMSE {}", blocks.relative_rmse_all);
+    assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.035, "mean ratio {:?}", blocks.mean_ratio);
 }

@@ -4,8 +4,8 @@
 //! reference/office-last_room.exr, 8192 spp each). One solve serves the three views, as a
 //! walk-through does.
 //!
-//! The target is within 5% on blocks with the channel means within 2%; measured 3.6%,
-//! 2.5% and 1.7% on the three views, means within 1.1% (4.9%, 4.2% and 2.8% before the leaf
+//! The target is within 5% on blocks with the channel means within 2%; measured 3.1%,
+//! 2.5% and 1.7% on the three views, means within 1% (4.9%, 4.2% and 2.8% before the leaf
 //! gather). Each view is held a little above its figure, as a guard against regressions. With the final gather (what `radray render` does
 //! after a hierarchical solve) the direct light is exact (its layer matches a direct-only
 //! Mitsuba render within 0.03% in the mean), and what is left is in the hierarchy's indirect
@@ -19,10 +19,10 @@ use radray_trace::RenderSettings;
 
 /// Each view: its camera, its reference, and the guards on blocks (today's figure with a
 /// margin) and on channel means (the 2%).
-const VIEWS: [(&str, &str, f32, f32); 3] = [("corner", "reference/office.exr", 0.04, 0.02), ("along", "reference/office-along.exr", 0.03, 0.02), ("last_room", "reference/office-last_room.exr", 0.021, 0.02)];
+const VIEWS: [(&str, &str, f32, f32); 3] = [("corner", "reference/office.exr", 0.036, 0.02), ("along", "reference/office-along.exr", 0.03, 0.02), ("last_room", "reference/office-last_room.exr", 0.021, 0.02)];
 
 #[test]
-fn office_matches_mitsuba_references_within_todays_hierarchy() {
+fn office_matches_mitsuba_references_within_five_percent() {
     let scene = radray_scene::load(&common::repo_path("scenes/office.glb")).expect("scenes/office.glb");
     let settings = radray_radiosity::Settings::default();
     let (solution, accel) = common::solve(&scene, &settings);

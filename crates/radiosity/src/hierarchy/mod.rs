@@ -108,6 +108,21 @@ pub struct Hierarchy {
     concluded: Option<[Vec<DVec3>; 3]>,
 }
 
+/// Sorts `links` by receiver (then source) and returns each of the `nodes` nodes' range of them.
+fn by_receiver(links: &mut [Link], nodes: usize) -> Vec<(u32, u32)> {
+    links.sort_by_key(|l| (l.receiver, l.source));
+    let mut ranges = vec![(0, 0); nodes];
+    let mut k = 0;
+    while k < links.len() {
+        let (r, start) = (links[k].receiver, k);
+        while k < links.len() && links[k].receiver == r {
+            k += 1;
+        }
+        ranges[r as usize] = (start as u32, k as u32);
+    }
+    ranges
+}
+
 /// A hidden pair's source is left out of a leaf's gather where it can give no more than this
 /// share of the leaf's irradiance: they are many (11 M on the office floor, of which 3% prove
 /// visible from some leaf), so the bar is higher than [`LEAF_GATHER_SHARE`]; 0.002 instead of
@@ -334,17 +349,7 @@ impl Hierarchy {
 
     /// Sorts the links by receiver and indexes them.
     fn index_links(&mut self) {
-        self.links.sort_by_key(|l| (l.receiver, l.source));
-        self.ranges = vec![(0, 0); self.tree.nodes.len()];
-        let mut k = 0;
-        while k < self.links.len() {
-            let r = self.links[k].receiver;
-            let start = k;
-            while k < self.links.len() && self.links[k].receiver == r {
-                k += 1;
-            }
-            self.ranges[r as usize] = (start as u32, k as u32);
-        }
+        self.ranges = by_receiver(&mut self.links, self.tree.nodes.len());
         self.leaves = self.mesh.leaves();
     }
 
@@ -590,16 +595,7 @@ impl Hierarchy {
             return;
         }
         let t = Instant::now();
-        self.hidden.sort_by_key(|l| (l.receiver, l.source));
-        self.hidden_ranges = vec![(0, 0); self.tree.nodes.len()];
-        let mut k = 0;
-        while k < self.hidden.len() {
-            let (r, start) = (self.hidden[k].receiver, k);
-            while k < self.hidden.len() && self.hidden[k].receiver == r {
-                k += 1;
-            }
-            self.hidden_ranges[r as usize] = (start as u32, k as u32);
-        }
+        self.hidden_ranges = by_receiver(&mut self.hidden, self.tree.nodes.len());
         let probe = self.refiner(inputs).probe;
         let shares = self.leaf_shares(&probe);
         let h = self.leaf_gather(&shares, &self.b, &self.h);
