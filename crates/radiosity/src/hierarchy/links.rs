@@ -96,9 +96,9 @@ pub(crate) struct Refiner<'a> {
     /// the share done told to `progress`.
     pub decided: std::cell::Cell<u64>,
     pub branching: std::cell::Cell<f64>,
-    /// Pairs linked whose kept rays were all blocked: they carry nothing, but a leaf below the
-    /// receiver may see the source (`Hierarchy::leaf_shares`). Factor zero, `open` kept.
-    pub hidden: std::cell::RefCell<Vec<Link>>,
+    /// Pairs (receiver, source) whose kept rays were all blocked: they carry nothing, but a
+    /// leaf below the receiver may see the source (`Hierarchy::leaf_shares`).
+    pub hidden: std::cell::RefCell<Vec<(u32, u32)>>,
     /// Hidden pairs kept before this refinement (they count against the budget too).
     pub hidden_elsewhere: usize,
 }
@@ -196,7 +196,7 @@ impl Refiner<'_> {
                     if kept.seen > 0.0 {
                         out.push(Link { receiver: p, source: q, factor: kept.seen as f32, open: t.open as f32, visibility: kept.clear as f32, spread: t.spread as f32, children: kept.children });
                     } else if tree.nodes[p as usize].child_count > 0 || tree.splittable(mesh, p) {
-                        self.hidden.borrow_mut().push(Link { receiver: p, source: q, factor: 0.0, open: t.open as f32, visibility: 0.0, spread: t.spread as f32, children: [0; 8] });
+                        self.hidden.borrow_mut().push((p, q));
                     }
                 }
                 let pending = wave.len() - start - chunk.len() + next.len();
@@ -224,7 +224,8 @@ impl Refiner<'_> {
     /// Whether the hierarchy with `pending` links more than those kept elsewhere would pass
     /// the memory budget with one split more (four nodes, elements and links).
     pub fn over_budget(&self, tree: &Tree, mesh: &Mesh, pending: usize) -> bool {
-        let links = self.links_elsewhere.get() + self.hidden_elsewhere + self.hidden.borrow().len() + pending + 4;
+        // A hidden pair takes a quarter of a link's bytes.
+        let links = self.links_elsewhere.get() + (self.hidden_elsewhere + self.hidden.borrow().len()) / 4 + pending + 4;
         self.budget.is_some_and(|b| super::footprint(links, tree.nodes.len() + 4, mesh.elements.len() + 4) > b)
     }
 

@@ -101,21 +101,22 @@ pub struct Hierarchy {
     /// Transfers of an earlier solve of this geometry, and this solve's (`--form-factor-cache`).
     link_cache: Option<Arc<LinkCache>>,
     /// Pairs whose kept rays were all blocked, for the leaf gather (factor zero).
-    hidden: Vec<Link>,
+    hidden: Vec<(u32, u32)>,
     leaf_gather_time: f64,
     /// Per leaf, once refinement has stopped: irradiance and radiosity after the leaf gather,
     /// and the direct share of the irradiance ([`Hierarchy::conclude`]).
     concluded: Option<[Vec<DVec3>; 3]>,
 }
 
-/// Sorts `links` by receiver (then source) and returns each of the `nodes` nodes' range of them.
-fn by_receiver(links: &mut [Link], nodes: usize) -> Vec<(u32, u32)> {
-    links.sort_by_key(|l| (l.receiver, l.source));
+/// Sorts `links` by `pair` (receiver, source) and returns each of the `nodes` nodes' range of
+/// them as a receiver.
+fn by_receiver<T>(links: &mut [T], nodes: usize, pair: impl Fn(&T) -> (u32, u32)) -> Vec<(u32, u32)> {
+    links.sort_by_key(&pair);
     let mut ranges = vec![(0, 0); nodes];
     let mut k = 0;
     while k < links.len() {
-        let (r, start) = (links[k].receiver, k);
-        while k < links.len() && links[k].receiver == r {
+        let (r, start) = (pair(&links[k]).0, k);
+        while k < links.len() && pair(&links[k]).0 == r {
             k += 1;
         }
         ranges[r as usize] = (start as u32, k as u32);
@@ -349,7 +350,7 @@ impl Hierarchy {
 
     /// Sorts the links by receiver and indexes them.
     fn index_links(&mut self) {
-        self.ranges = by_receiver(&mut self.links, self.tree.nodes.len());
+        self.ranges = by_receiver(&mut self.links, self.tree.nodes.len(), |l| (l.receiver, l.source));
         self.leaves = self.mesh.leaves();
     }
 
@@ -595,7 +596,7 @@ impl Hierarchy {
             return;
         }
         let t = Instant::now();
-        self.hidden_ranges = by_receiver(&mut self.hidden, self.tree.nodes.len());
+        self.hidden_ranges = by_receiver(&mut self.hidden, self.tree.nodes.len(), |&(r, q)| (r, q));
         let probe = self.refiner(inputs).probe;
         let shares = self.leaf_shares(&probe);
         let h = self.leaf_gather(&shares, &self.b, &self.h);
@@ -683,10 +684,10 @@ impl Hierarchy {
         }
         // Hidden pairs: what a leaf sees of the source, where that can matter.
         let (s, e) = self.hidden_ranges.get(a as usize).copied().unwrap_or((0, 0));
-        for l in &self.hidden[s as usize..e as usize] {
-            let source = links::Source::new(&self.tree, &self.mesh, l.source);
-            let q = &self.tree.nodes[l.source as usize];
-            let b = luminance(self.b[l.source as usize]);
+        for &(_, q_id) in &self.hidden[s as usize..e as usize] {
+            let source = links::Source::new(&self.tree, &self.mesh, q_id);
+            let q = &self.tree.nodes[q_id as usize];
+            let b = luminance(self.b[q_id as usize]);
             for &n in &below {
                 // A bound first (the source as a disc no nearer than the nodes' spheres allow),
                 // then the factor, then rays.
@@ -700,9 +701,9 @@ impl Hierarchy {
                 if !(here > 0.0) || b * here <= HIDDEN_SHARE * luminance(self.h[n as usize]) {
                     continue;
                 }
-                let (factor, bins) = probe.leaf_transfer(&self.tree, &self.mesh, n, l.source, here);
+                let (factor, bins) = probe.leaf_transfer(&self.tree, &self.mesh, n, q_id, here);
                 if factor > 0.0 {
-                    out.push(LeafShare { leaf: n, link: NONE, source: l.source, factor, bins });
+                    out.push(LeafShare { leaf: n, link: NONE, source: q_id, factor, bins });
                 }
             }
         }
@@ -756,7 +757,9 @@ impl Strategy for Hierarchy {
         if !(history.threshold_scale >= 1.0 && history.threshold_scale.is_finite()) {
             return bad("the checkpoint's link threshold is out of range".into());
         }
-        (self.hidden, self.links) = history.links.iter().partition(|l| l.factor == 0.0);
+        let (hidden, links): (Vec<Link>, Vec<Link>) = history.links.iter().partition(|l| l.factor == 0.0);
+        self.hidden = hidden.iter().map(|l| (l.receiver, l.source)).collect();
+        self.links = links;
         self.history = History { splits: history.splits.clone(), round: history.round, links: Vec::new(), threshold_scale: history.threshold_scale };
         self.epsilon *= history.threshold_scale;
         self.coarsened = history.threshold_scale;
@@ -978,7 +981,8 @@ impl Strategy for Hierarchy {
 
     fn history(&self) -> History {
         // The hidden pairs go with the links, factor zero, so a resumed solve has them too.
-        History { links: self.links.iter().chain(&self.hidden).copied().collect(), threshold_scale: self.coarsened, ..self.history.clone() }
+        let hidden = self.hidden.iter().map(|&(receiver, source)| Link { receiver, source, factor: 0.0, open: 0.0, visibility: 0.0, spread: 0.0, children: [0; 8] });
+        History { links: self.links.iter().copied().chain(hidden).collect(), threshold_scale: self.coarsened, ..self.history.clone() }
     }
 
     fn finish(mut self, _radiosity: &[DVec3], stats: &mut Stats) -> Finished {
@@ -999,7 +1003,7 @@ impl Strategy for Hierarchy {
         stats.budget_stopped_links = self.stopped;
         stats.threshold_raised = self.coarsened;
         stats.budget_stopped_power = if self.power > 0.0 { self.stopped_power / self.power } else { 0.0 };
-        stats.footprint_bytes = footprint(self.links.len() + self.hidden.len(), self.tree.nodes.len(), self.mesh.elements.len());
+        stats.footprint_bytes = footprint(self.links.len() + self.hidden.len() / 4, self.tree.nodes.len(), self.mesh.elements.len());
         stats.hidden_links = self.hidden.len();
         stats.time_form_factors_s = self.link_time;
         stats.time_extended_s = self.extended_time;
