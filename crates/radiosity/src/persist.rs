@@ -14,8 +14,9 @@
 //! count u32 and per leaf radiosity, irradiance and direct irradiance as 9 f64; a checkpoint
 //! adds round u32, sweeps done u64, an unshot flag u8 with, if set, 3 f64 per patch count u32
 //! entries, then the hierarchy's links (count u32, each receiver u32, source u32, factor,
-//! unoccluded factor, visibility and spread f32, then the 8 bytes of its visible shares over the source's
-//! grandchildren; none for patch and element) and its threshold scale f64. Every file (the
+//! unoccluded factor, visibility and spread f32, then the 8 bytes of its visible shares over
+//! the source's grandchildren; none for patch and element; the hidden pairs as links of factor
+//! zero) and its threshold scale f64. Every file (the
 //! form-factor cache too) ends in the CRC-32C of all the bytes before it, u32: any damaged byte
 //! is refused before anything is read ([`seal`], [`unseal`]).
 

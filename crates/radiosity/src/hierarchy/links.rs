@@ -34,7 +34,7 @@ use radray_scene::Scene;
 use super::tree::{Tree, NONE};
 use crate::formfactor::point_polygon_form_factor;
 use crate::mesh::Mesh;
-use crate::persist::TransferKey;
+use crate::persist::{Transfer, TransferKey};
 use crate::quadrature::element_seed;
 use crate::visibility::{pass_skipping, Panes};
 
@@ -106,13 +106,6 @@ pub(crate) struct Refiner<'a> {
 pub(crate) fn luminance(v: DVec3) -> f64 {
     0.2126 * v.x + 0.7152 * v.y + 0.0722 * v.z
 }
-
-/// What one transfer estimate found: the unoccluded factor and the visible one, `clear` the
-/// share of the kernel-weighted rays that no opaque surface blocked (panes attenuate `seen` but
-/// do not make a link partly occluded), `spread` the largest minus the smallest factor at the
-/// receiver's quadrature points, `children` the visible kernel weight per bin of the source
-/// (see [`Link::children`]).
-use crate::persist::Transfer;
 
 /// The transfers of an earlier solve of the same geometry, by node pair (see
 /// [`crate::persist::FormFactorCache`]), and those this solve uses, to be saved.
@@ -224,8 +217,7 @@ impl Refiner<'_> {
     /// Whether the hierarchy with `pending` links more than those kept elsewhere would pass
     /// the memory budget with one split more (four nodes, elements and links).
     pub fn over_budget(&self, tree: &Tree, mesh: &Mesh, pending: usize) -> bool {
-        // A hidden pair takes a quarter of a link's bytes.
-        let links = self.links_elsewhere.get() + (self.hidden_elsewhere + self.hidden.borrow().len()) / 4 + pending + 4;
+        let links = super::link_equivalents(self.links_elsewhere.get() + pending + 4, self.hidden_elsewhere + self.hidden.borrow().len());
         self.budget.is_some_and(|b| super::footprint(links, tree.nodes.len() + 4, mesh.elements.len() + 4) > b)
     }
 
@@ -503,7 +495,6 @@ impl Probe<'_> {
     }
 }
 
-/// The bins' weights in 4 bits each, scaled so the largest is 15 (see [`Link::children`]).
 /// What a receiver point sees of a source node unoccluded: an element's polygon (Lambert's
 /// contour integral), or a cluster's representatives (disc factors, both cosines clamped).
 pub(crate) struct Source<'a> {
@@ -575,6 +566,7 @@ pub(crate) fn unoccluded(tree: &Tree, mesh: &Mesh, p: u32, source: &Source) -> (
     (open, hi - lo)
 }
 
+/// The bins' weights in 4 bits each, scaled so the largest is 15 (see [`Link::children`]).
 fn quantize(c: [f64; 16]) -> [u8; 8] {
     let top = c.iter().copied().fold(0.0, f64::max);
     let mut out = [0u8; 8];

@@ -108,6 +108,12 @@ pub struct Hierarchy {
     concluded: Option<[Vec<DVec3>; 3]>,
 }
 
+/// Links and hidden pairs counted as links for [`footprint`]: a hidden pair (receiver and source,
+/// 8 bytes) takes a quarter of a link's bytes.
+pub(crate) fn link_equivalents(links: usize, hidden: usize) -> usize {
+    links + hidden / 4
+}
+
 /// Sorts `links` by `pair` (receiver, source) and returns each of the `nodes` nodes' range of
 /// them as a receiver.
 fn by_receiver<T>(links: &mut [T], nodes: usize, pair: impl Fn(&T) -> (u32, u32)) -> Vec<(u32, u32)> {
@@ -173,13 +179,13 @@ impl Hierarchy {
         Ok(Hierarchy::from_parts(mesh, tree, inputs))
     }
 
-    /// The strategy over the coarsest `mesh` and its `tree`, before any link.
     /// Reuses and fills `cache`'s transfers (see [`LinkCache`]).
     pub(crate) fn with_link_cache(mut self, cache: Arc<LinkCache>) -> Hierarchy {
         self.link_cache = Some(cache);
         self
     }
 
+    /// The strategy over the coarsest `mesh` and its `tree`, before any link.
     fn from_parts(mesh: Mesh, tree: Tree, inputs: &Inputs) -> Hierarchy {
         let settings = inputs.settings;
         // Kept to start again from under a memory budget (one element per polygon: small).
@@ -200,10 +206,15 @@ impl Hierarchy {
         Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, hidden_ranges: Vec::new(), link_cache: None, hidden: Vec::new(), leaf_gather_time: 0.0, concluded: None }
     }
 
+    /// What deciding a pair and estimating a transfer read.
+    fn probe<'a>(&self, inputs: &Inputs<'a>) -> links::Probe<'a> {
+        links::Probe { accel: inputs.accel, epsilon: self.epsilon, ambient: self.ambient, rays: inputs.settings.hierarchy.visibility_rays, panes: &inputs.plan.panes, cache: self.link_cache.clone() }
+    }
+
     fn refiner<'a>(&self, inputs: &Inputs<'a>) -> Refiner<'a> {
         Refiner {
             scene: inputs.scene,
-            probe: links::Probe { accel: inputs.accel, epsilon: self.epsilon, ambient: self.ambient, rays: inputs.settings.hierarchy.visibility_rays, panes: &inputs.plan.panes, cache: self.link_cache.clone() },
+            probe: self.probe(inputs),
             budget: inputs.settings.hierarchy.memory_budget,
             links_elsewhere: std::cell::Cell::new(self.links.len()),
             stopped: std::cell::Cell::new(0),
@@ -597,7 +608,7 @@ impl Hierarchy {
         }
         let t = Instant::now();
         self.hidden_ranges = by_receiver(&mut self.hidden, self.tree.nodes.len(), |&(r, q)| (r, q));
-        let probe = self.refiner(inputs).probe;
+        let probe = self.probe(inputs);
         let shares = self.leaf_shares(&probe);
         let h = self.leaf_gather(&shares, &self.b, &self.h);
         let mut b = vec![DVec3::ZERO; self.tree.nodes.len()];
@@ -986,11 +997,11 @@ impl Strategy for Hierarchy {
     }
 
     fn finish(mut self, _radiosity: &[DVec3], stats: &mut Stats) -> Finished {
-        let [irradiance, radiosity, direct] = self.concluded.take().unwrap_or_else(|| {
-            let none = vec![DVec3::ZERO; self.leaves.len()];
-            [none.clone(), none.clone(), none]
-        });
-        let radiosity = (!self.h.is_empty()).then_some(radiosity);
+        // Nothing concluded only where nothing was solved (no tree).
+        let (irradiance, radiosity, direct) = match self.concluded.take() {
+            Some([irradiance, radiosity, direct]) => (irradiance, Some(radiosity), direct),
+            None => (vec![DVec3::ZERO; self.leaves.len()], None, vec![DVec3::ZERO; self.leaves.len()]),
+        };
         stats.time_leaf_gather_s = self.leaf_gather_time;
         stats.refinement_rounds = self.history.round;
         stats.refined_elements = self.history.splits.len();
@@ -1003,7 +1014,7 @@ impl Strategy for Hierarchy {
         stats.budget_stopped_links = self.stopped;
         stats.threshold_raised = self.coarsened;
         stats.budget_stopped_power = if self.power > 0.0 { self.stopped_power / self.power } else { 0.0 };
-        stats.footprint_bytes = footprint(self.links.len() + self.hidden.len() / 4, self.tree.nodes.len(), self.mesh.elements.len());
+        stats.footprint_bytes = footprint(link_equivalents(self.links.len(), self.hidden.len()), self.tree.nodes.len(), self.mesh.elements.len());
         stats.hidden_links = self.hidden.len();
         stats.time_form_factors_s = self.link_time;
         stats.time_extended_s = self.extended_time;
