@@ -227,6 +227,12 @@ impl ExrCompression {
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Switch {
+    On,
+    Off,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum FinalGather {
     On,
     Off,
@@ -353,6 +359,11 @@ pub struct SolveOptions {
     /// there and the solve finishes, saying what it cost [half the memory available at start].
     #[arg(long, value_parser = parse_bytes, value_name = "SIZE")]
     pub memory_budget: Option<u64>,
+    /// Hierarchy: test the links' visibility rays against shafts (Haines & Wallace) handed
+    /// down to the pairs a link is refined into, instead of the whole BVH. The same result;
+    /// slower on every scene measured (README, "How it scales") [off].
+    #[arg(long, value_enum, value_name = "on|off")]
+    pub link_shafts: Option<Switch>,
     /// Seed of every random number both passes draw: another seed gives an independent estimate
     /// of their Monte Carlo parts (ray-cast extended form factors, visibility, pixel samples),
     /// so their noise can be measured; the same seed always gives the same image.
@@ -463,6 +474,7 @@ impl SolveOptions {
         }
         s.hierarchy.link_threshold = self.link_threshold.unwrap_or(s.hierarchy.link_threshold);
         s.hierarchy.visibility_rays = self.link_rays.unwrap_or(s.hierarchy.visibility_rays);
+        s.hierarchy.shafts = self.link_shafts.map_or(s.hierarchy.shafts, |v| v == Switch::On);
         s.hierarchy.memory_budget = self.memory_budget.or_else(default_memory_budget);
         s.seed = self.seed;
         s.validate()?;

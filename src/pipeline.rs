@@ -150,6 +150,17 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
         ));
         let budget = settings.hierarchy.memory_budget.map_or("no memory budget".to_string(), |b| format!("of a memory budget of {} MiB", b >> 20));
         log.info(format!("hierarchy memory: about {} MiB {budget}", s.footprint_bytes >> 20));
+        let [built, listed, candidates, empty] = s.shafts;
+        if built > 0 {
+            let share = |n: usize| 100.0 * n as f64 / built as f64;
+            log.info(format!(
+                "shafts: {built} built for pairs' rays, {:.0}% empty (no ray cast), {:.0}% listed ({:.1} candidate triangles on average, tested directly or handed to the pairs they are refined into), {:.0}% too full to list (traced through the BVH)",
+                share(empty),
+                share(listed - empty),
+                if listed > 0 { candidates as f64 / listed as f64 } else { 0.0 },
+                share(built - listed)
+            ));
+        }
         if s.threshold_raised > 1.0 {
             log.warn(format!(
                 "the links fit the memory budget only at {} times --link-threshold ({:e}): refined evenly to that threshold, each link may carry that much more power wrongly (a larger --memory-budget refines further)",

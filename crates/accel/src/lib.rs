@@ -193,18 +193,23 @@ impl Accel {
     /// Whether the open segment from `from` to `to` hits one of `candidates` (sorted ids): a
     /// shaft's short candidate list is tested directly, a long one through the BVH.
     pub fn occluded_among(&self, from: Vec3, to: Vec3, candidates: &[u32]) -> bool {
+        self.occluded_among_but(from, to, candidates, |_| true)
+    }
+
+    /// [`Accel::occluded_among`] over the candidates for which `consider` is true.
+    pub fn occluded_among_but(&self, from: Vec3, to: Vec3, candidates: &[u32], consider: impl Fn(u32) -> bool) -> bool {
         if candidates.is_empty() {
             return false;
         }
         if candidates.len() > 24 {
-            return self.occluded(from, to, |t| candidates.binary_search(&t).is_ok());
+            return self.occluded(from, to, |t| consider(t) && candidates.binary_search(&t).is_ok());
         }
         // The exact test's ray is set up only once a candidate's plane separates the ends: most
         // segments of a shaft pass every candidate's plane on one side.
         let (a, b) = (self.to_local(from), self.to_local(to));
         let mut seg = None;
         for &c in candidates {
-            if !self.straddles(a, b, c) {
+            if !self.straddles(a, b, c) || !consider(c) {
                 continue;
             }
             let seg = match &seg {
@@ -288,9 +293,38 @@ impl Accel {
         found.then(|| Hit { triangle: self.ordered_ids[hit.primitive_id as usize], t: hit.t / self.scale, barycentric: best_bary })
     }
 
+    /// Calls `f` with the id of every triangle in the BVH's leaves whose world-space boxes
+    /// `(min, max)` `keep` accepts (a region's test of boxes: whatever might hold a part of
+    /// it), until `f` returns false. Inner boxes `keep` rejects are not entered.
+    pub fn triangles_where(&self, keep: impl Fn(Vec3, Vec3) -> bool, mut f: impl FnMut(u32) -> bool) {
+        let nodes = &self.bvh2.nodes;
+        if nodes.is_empty() {
+            return;
+        }
+        let world = |a: &Aabb| (Vec3::from(a.min) / self.scale + self.origin, Vec3::from(a.max) / self.scale + self.origin);
+        let mut stack = vec![0u32];
+        while let Some(i) = stack.pop() {
+            let node = &nodes[i as usize];
+            let (lo, hi) = world(node.aabb());
+            if !keep(lo, hi) {
+                continue;
+            }
+            if node.is_leaf() {
+                for k in node.first_index..node.first_index + node.prim_count {
+                    if !f(self.bvh2.primitive_indices[k as usize]) {
+                        return;
+                    }
+                }
+            } else {
+                stack.push(node.first_index + 1);
+                stack.push(node.first_index);
+            }
+        }
+    }
+
     /// Calls `f` with the id of every triangle whose bounding box overlaps the world-space box
-    /// `(min, max)` (a superset of the triangles that intersect it).
-    pub fn overlapping(&self, min: Vec3, max: Vec3, mut f: impl FnMut(u32)) {
+    /// `(min, max)` (a superset of the triangles that intersect it), until `f` returns false.
+    pub fn overlapping(&self, min: Vec3, max: Vec3, mut f: impl FnMut(u32) -> bool) {
         if self.tris.is_empty() {
             return;
         }
@@ -301,8 +335,8 @@ impl Accel {
                 let id = bvh.primitive_indices[k as usize];
                 let t = &self.tris[id as usize];
                 let tb = Aabb::from_points(t);
-                if tb.intersect_aabb(&query) {
-                    f(id);
+                if tb.intersect_aabb(&query) && !f(id) {
+                    return false;
                 }
             }
             true

@@ -175,6 +175,10 @@ pub struct Stats {
     pub time_solve_s: f64,
     /// Hierarchy: pairs whose rays were all blocked, kept for the leaf gather.
     pub hidden_links: usize,
+    /// Hierarchy: the links' shafts built (refinement's pairs and the leaf gather's), those
+    /// listed (at most `SHAFT_LIST_MAX` candidates), their candidates together, and those
+    /// empty (no ray cast).
+    pub shafts: [usize; 4],
     /// Hierarchy: the leaf gather after the solve (`Hierarchy::leaf_gather`).
     pub time_leaf_gather_s: f64,
     pub time_display_s: f64,

@@ -55,6 +55,10 @@ pub struct HierarchySettings {
     /// Bytes the hierarchy's links, nodes and elements may take: refinement stops there and
     /// the solve finishes on the links it has (`None`: no bound).
     pub memory_budget: Option<u64>,
+    /// Whether links' rays are tested against shafts (Haines & Wallace 1991) rather than the
+    /// whole BVH: the same visibility, and slower on every scene measured (see
+    /// `visibility::LinkShaft`).
+    pub shafts: bool,
 }
 
 /// Whether rows of sampled form factors are scaled to sum to 1.
@@ -136,7 +140,7 @@ impl Settings {
             refine: RefineSettings { threshold: p.threshold, min_element_size: p.min_element, max_rounds: p.rounds },
             renormalize: Renormalize::Auto,
             extended: ExtendedSettings { rays: p.rays, ..ExtendedSettings::default() },
-            hierarchy: HierarchySettings { mode: HierarchyMode::Auto, link_threshold: p.link_threshold, visibility_rays: p.link_rays, memory_budget: None },
+            hierarchy: HierarchySettings { mode: HierarchyMode::Auto, link_threshold: p.link_threshold, visibility_rays: p.link_rays, memory_budget: None, shafts: false },
             seed: 0,
         }
     }

@@ -232,3 +232,24 @@ fn the_hierarchy_meets_howells_plates() {
     // Measured: 0.36% at worst (the 1 x 1 plates 3 apart).
     assert!(worst < 0.01, "worst relative error {worst}");
 }
+
+/// Shafts (`--link-shafts on`) only cull what cannot block a link's rays, so the solution is
+/// the one the whole BVH gives, bit for bit: a furnished room (books pressed together, a
+/// desk's legs) and a room lit through a pane (rays that pass panes by their shaft's list).
+#[test]
+fn shafts_change_no_visibility() {
+    let spec = radray_scenegen::office::OfficeSpec { rooms_x: 1, rooms_z: 1, shelves_per_room: 1, books_per_shelf: 60, desks_per_room: 1, round_tables: false, plants_per_room: 0, specular: false };
+    for (name, builder) in [("furnished room", radray_scenegen::office::office_with(spec)), ("window room", radray_scenegen::scenes::window_room())] {
+        let scene = load(&builder);
+        let accel = accel(&scene);
+        let mut with = hierarchical();
+        with.hierarchy.shafts = true;
+        let (a, b) = (radray_radiosity::solve(&scene, &accel, &hierarchical(), &NoProgress).unwrap(), radray_radiosity::solve(&scene, &accel, &with, &NoProgress).unwrap());
+        let [built, listed, candidates, empty] = b.stats.shafts;
+        println!("{name}: {built} shafts, {listed} listed ({candidates} candidates), {empty} empty");
+        assert!(listed > empty && empty > 0, "{name}: the shafts should be listed, some empty, to test anything");
+        assert_eq!(a.stats.shafts[0], 0, "{name}: shafts off builds none");
+        assert_eq!(a.leaves(), b.leaves(), "{name}");
+        assert!(a.radiosity().iter().zip(b.radiosity()).all(|(x, y)| x == y), "{name}: shafts changed the solution");
+    }
+}

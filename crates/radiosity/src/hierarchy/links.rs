@@ -14,9 +14,13 @@
 //! the source; to a cluster it is the sum over the cluster's representative polygons of each
 //! one's disc form factor per unit area with both cosines clamped, times the area it stands for
 //! (representatives are drawn by area, [`super::tree`]). Visibility
-//! is a few rays from the receiver's points to points of the source (Haines & Wallace's
-//! shafts are future work), never through the receiver's or the source's own polygon, each
-//! passing T'(theta) of the panes it crosses (window links); a link
+//! is a few rays from the receiver's points to points of the source, never through the
+//! receiver's or the source's own polygon, each passing T'(theta) of the panes it crosses
+//! (window links). They are traced through the whole BVH, or with `--link-shafts on` tested
+//! against the pair's shaft (Haines & Wallace 1991, [`LinkShaft`]), whose candidates are
+//! handed down to the pairs a link is refined into: the same visibility bit for bit, but
+//! slower on every scene measured, since a pair casts only a few rays and most shafts in a
+//! furnished room hold too many triangles to list (91% on the office). A link
 //! keeps the share seen by a second, independent draw of them, since the first decided whether
 //! to refine it. Those rays also record which of the source's grandchildren they reached, and
 //! the gather weighs the source's radiosity by them ([`Link::children`]).
@@ -36,7 +40,7 @@ use crate::formfactor::point_polygon_form_factor;
 use crate::mesh::Mesh;
 use crate::persist::{Transfer, TransferKey};
 use crate::quadrature::element_seed;
-use crate::visibility::{pass_skipping, Panes};
+use crate::visibility::{pass_among, LinkShaft, Panes};
 
 /// One link: light from `source` received at `receiver` (a surface node) as `factor` times the
 /// source's radiosity (panes crossed included, by their T'(theta)); `open` is the factor
@@ -141,7 +145,7 @@ impl Refiner<'_> {
     #[allow(clippy::too_many_arguments)] // the tree and mesh it grows, and the two outputs
     pub fn refine(&self, tree: &mut Tree, mesh: &mut Mesh, p: u32, q: u32, b: &[DVec3], splits: &mut Vec<u32>, out: &mut Vec<Link>) {
         let probe = &self.probe;
-        let mut wave = vec![(p, q)];
+        let mut wave: Vec<(u32, u32, Shaft)> = vec![(p, q, None)];
         while !wave.is_empty() {
             let mut next = Vec::new();
             // Decided a chunk at a time, so the decisions held stay small whatever the wave.
@@ -150,13 +154,13 @@ impl Refiner<'_> {
                 let made_before = next.len();
                 let steps: Vec<Step> = {
                     let (tree, mesh) = (&*tree, &*mesh);
-                    chunk.par_iter().map(|&(p, q)| probe.decide(tree, mesh, p, q, b)).collect()
+                    chunk.par_iter().map(|(p, q, shaft)| probe.decide(tree, mesh, *p, *q, b, shaft.as_deref())).collect()
                 };
-                for (k, (&(p, q), step)) in chunk.iter().zip(steps).enumerate() {
+                for (k, (&(p, q, ref handed), step)) in chunk.iter().zip(steps).enumerate() {
                     let i = start + k;
-                    let Step::Link { transfer, mut refine, contains, split, bound, kept } = step else {
+                    let Step::Link { transfer, mut refine, contains, split, bound, kept, shaft } = step else {
                         if let Step::ReceiverCluster = step {
-                            next.extend(tree.nodes[p as usize].children().iter().map(|&c| (c, q)));
+                            next.extend(tree.nodes[p as usize].children().iter().map(|&c| (c, q, handed.clone())));
                         }
                         continue;
                     };
@@ -171,11 +175,11 @@ impl Refiner<'_> {
                     if refine {
                         match split {
                             Split::Source => {
-                                next.extend(split_source(tree, mesh, self.scene, q, splits).into_iter().map(|c| (p, c)));
+                                next.extend(split_source(tree, mesh, self.scene, q, splits).into_iter().map(|c| (p, c, shaft.clone())));
                                 continue;
                             }
                             Split::Receiver => {
-                                next.extend(tree.split(mesh, self.scene, p, splits).into_iter().map(|c| (c, q)));
+                                next.extend(tree.split(mesh, self.scene, p, splits).into_iter().map(|c| (c, q, shaft.clone())));
                                 continue;
                             }
                             Split::Neither => {}
@@ -185,7 +189,7 @@ impl Refiner<'_> {
                     if t.open <= 0.0 {
                         continue;
                     }
-                    let kept = kept.unwrap_or_else(|| probe.transfer(tree, mesh, p, q, Some(1), Some(&t)));
+                    let kept = kept.unwrap_or_else(|| probe.transfer(tree, mesh, p, q, Some(1), Some(&t), shaft.as_deref()));
                     if kept.seen > 0.0 {
                         out.push(Link { receiver: p, source: q, factor: kept.seen as f32, open: t.open as f32, visibility: kept.clear as f32, spread: t.spread as f32, children: kept.children });
                     } else if tree.nodes[p as usize].child_count > 0 || tree.splittable(mesh, p) {
@@ -264,6 +268,22 @@ impl Refiner<'_> {
 /// Pairs of a wave decided together (see [`Refiner::refine`]).
 const WAVE_CHUNK: usize = 4096;
 
+/// A pair's shaft: the complete list of triangles that may block its rays, shared with the
+/// pairs it is refined into; `None` where it was too long to list ([`SHAFT_LIST_MAX`]).
+///
+/// [`SHAFT_LIST_MAX`]: crate::visibility::SHAFT_LIST_MAX
+type Shaft = Option<Arc<[u32]>>;
+
+/// How the shafts of links fared: built, listed (and their candidates together), and empty
+/// (the pair casts no ray).
+#[derive(Default, Debug)]
+pub(crate) struct ShaftStats {
+    pub built: AtomicUsize,
+    pub listed: AtomicUsize,
+    pub candidates: AtomicUsize,
+    pub empty: AtomicUsize,
+}
+
 /// What refinement reads to decide a pair: shared by the threads deciding a wave.
 #[derive(Clone)]
 pub(crate) struct Probe<'a> {
@@ -278,6 +298,9 @@ pub(crate) struct Probe<'a> {
     pub panes: &'a Panes,
     /// Transfers of an earlier solve to reuse, and this one's to keep (`--form-factor-cache`).
     pub cache: Option<Arc<LinkCache>>,
+    /// Whether rays are tested against shafts (`--link-shafts`), and counts of those built.
+    pub use_shafts: bool,
+    pub shafts: Arc<ShaftStats>,
 }
 
 /// What refinement decided for one pair, against the tree as it stood.
@@ -290,12 +313,14 @@ enum Step {
     /// Refined by `split` if `refine` (unless the memory budget stops it, when the link carries
     /// at most `bound`), else linked by `kept`'s rays (drawn already where the pair was not
     /// to be refined).
-    Link { transfer: Option<Transfer>, refine: bool, contains: bool, split: Split, bound: f64, kept: Option<Transfer> },
+    Link { transfer: Option<Transfer>, refine: bool, contains: bool, split: Split, bound: f64, kept: Option<Transfer>, shaft: Shaft },
 }
 
 impl Probe<'_> {
-    /// Decides pair `p` <- `q`, reading the tree and mesh only.
-    fn decide(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, b: &[DVec3]) -> Step {
+    /// Decides pair `p` <- `q`, reading the tree and mesh only; `within` is the shaft of the
+    /// pair it was refined from, if listed.
+    #[allow(clippy::too_many_arguments)]
+    fn decide(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, b: &[DVec3], within: Option<&[u32]>) -> Step {
         let (pn, qn) = (&tree.nodes[p as usize], &tree.nodes[q as usize]);
         // Receivers are elements: a cluster receiving is split into its children.
         if pn.is_cluster() {
@@ -317,11 +342,16 @@ impl Probe<'_> {
         }
         let contains = qn.is_cluster() && is_ancestor(tree, q, p);
         // The unoccluded factor first: rays are drawn only where they decide something.
-        let t = if contains { None } else { Some(self.transfer(tree, mesh, p, q, None, None)) };
+        let t = if contains { None } else { Some(self.transfer(tree, mesh, p, q, None, None, None)) };
         let open = t.as_ref().map_or(f64::INFINITY, |t| t.open);
         if open <= 0.0 && !qn.is_cluster() {
             return Step::Skip;
         }
+        // Its shaft, for its rays and its children's shafts (a cluster holding the receiver has
+        // every triangle it holds in its shaft). Without a list handed down, only a near pair
+        // asks the BVH for one: a far pair's shaft is long, and in a furnished room full (on
+        // the office, asking for every pair took the links from 60 s to 73 s).
+        let shaft: Shaft = if !self.use_shafts || contains || (within.is_none() && !near_pair(pn, qn)) { None } else { self.shaft(tree, mesh, p, q, within).map(Arc::from) };
         let source_b = b.get(q as usize).map_or(0.0, |v| luminance(*v)).max(luminance(qn.emission)).max(self.ambient);
         // A cluster's factor is estimated from a few representatives, which can miss the
         // part of a large polygon in front of the receiver: its error is bounded by the
@@ -335,7 +365,7 @@ impl Probe<'_> {
         // Above the threshold the link is refined and below its partial share it is kept,
         // whatever is occluded: the first draw of rays is needed only in between.
         let partial = match &t {
-            Some(t) if error > PARTIAL_SHARE * self.epsilon && error <= self.epsilon => self.transfer(tree, mesh, p, q, Some(0), Some(t)).clear < 1.0 - 1e-9,
+            Some(t) if error > PARTIAL_SHARE * self.epsilon && error <= self.epsilon => self.transfer(tree, mesh, p, q, Some(0), Some(t), shaft.as_deref()).clear < 1.0 - 1e-9,
             _ => false,
         };
         // A cluster is no source for a receiver within its bounding sphere, however little
@@ -353,20 +383,56 @@ impl Probe<'_> {
         // and refining further where they saw one, so the links they leave err high where
         // they stopped and would not average out (+1.7% on the furnished furnace).
         let kept = match &t {
-            Some(t) if t.open > 0.0 && matches!(split, Split::Neither) => Some(self.transfer(tree, mesh, p, q, Some(1), Some(t))),
+            Some(t) if t.open > 0.0 && matches!(split, Split::Neither) => Some(self.transfer(tree, mesh, p, q, Some(1), Some(t), shaft.as_deref())),
             _ => None,
         };
-        Step::Link { transfer: t, refine, contains, split, bound, kept }
+        Step::Link { transfer: t, refine, contains, split, bound, kept, shaft }
+    }
+
+    /// The triangles that may block rays between surface node `p` and node `q` (see
+    /// [`LinkShaft`]), from `within` (the shaft of a pair holding this one) or the BVH; `None`
+    /// where there are more than [`SHAFT_LIST_MAX`].
+    ///
+    /// [`SHAFT_LIST_MAX`]: crate::visibility::SHAFT_LIST_MAX
+    pub fn shaft(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, within: Option<&[u32]>) -> Option<Vec<u32>> {
+        let (pn, qn) = (&tree.nodes[p as usize], &tree.nodes[q as usize]);
+        let corners = |n: &super::tree::Node| {
+            let el = &mesh.elements[n.element as usize];
+            mesh.rect_corners(el.polygon, el.rect)
+        };
+        let a = corners(pn);
+        let (b, face): (Vec<DVec3>, _) = if qn.is_cluster() {
+            let r = DVec3::splat(qn.radius);
+            ((0..8).map(|k| qn.centre + r * DVec3::new([-1.0, 1.0][k & 1], [-1.0, 1.0][k >> 1 & 1], [-1.0, 1.0][k >> 2])).collect(), None)
+        } else {
+            let c = corners(qn);
+            (c.to_vec(), Some((qn.normal, c[0])))
+        };
+        // The rays leave the surfaces 1e-6 of the scene off them ([`Probe::estimate`]).
+        let shaft = LinkShaft::new(&a, &b, [Some((pn.normal, a[0])), face], 1e-6 * mesh.diagonal);
+        let list = shaft.candidates(self.accel, within);
+        let stats = &self.shafts;
+        stats.built.fetch_add(1, Ordering::Relaxed);
+        if let Some(l) = &list {
+            stats.listed.fetch_add(1, Ordering::Relaxed);
+            stats.candidates.fetch_add(l.len(), Ordering::Relaxed);
+            if l.is_empty() {
+                stats.empty.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        list
     }
 
     /// The form factor from surface node `p` to node `q`, unoccluded and seen. The unoccluded
     /// factor is a fixed 3x3 (6x6 for near pairs) midpoint quadrature over the receiver (not
     /// jittered: refinement decides on this estimate, and a random one would keep the links it
     /// underestimates), or `known`'s; the visible share is from `rays` x `rays` jittered rays of
-    /// draw `draw` (with none, no rays: `seen` is the unoccluded factor).
-    fn transfer(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, draw: Option<u64>, known: Option<&Transfer>) -> Transfer {
+    /// draw `draw` (with none, no rays: `seen` is the unoccluded factor), tested against the
+    /// pair's `shaft` where it is listed.
+    #[allow(clippy::too_many_arguments)]
+    fn transfer(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, draw: Option<u64>, known: Option<&Transfer>, shaft: Option<&[u32]>) -> Transfer {
         let Some(cache) = &self.cache else {
-            return self.estimate(tree, mesh, p, q, draw, known);
+            return self.estimate(tree, mesh, p, q, draw, known, shaft);
         };
         let (a, b) = (node_key(tree, mesh, p), node_key(tree, mesh, q));
         let key = ([a[0], a[1], a[2], a[3], a[4], b[0], b[1], b[2], b[3], b[4]], draw.map_or(0, |d| d as u8 + 1));
@@ -377,7 +443,7 @@ impl Probe<'_> {
             }
             None => {
                 cache.misses.fetch_add(1, Ordering::Relaxed);
-                self.estimate(tree, mesh, p, q, draw, known)
+                self.estimate(tree, mesh, p, q, draw, known, shaft)
             }
         };
         cache.used.lock().expect("the link cache").insert(key, t);
@@ -385,18 +451,20 @@ impl Probe<'_> {
     }
 
     /// The visible factor from `q` at leaf `p`, whose unoccluded factor is `open`, by rays of
-    /// the leaf gather's own draw, and where they fell on the source (see [`Link::children`]).
-    /// Not kept in the link cache (there are many, and they are seeded by geometry, so
-    /// computing them again gives the same).
-    pub fn leaf_transfer(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, open: f64) -> (f64, [u8; 8]) {
+    /// the leaf gather's own draw, and where they fell on the source (see [`Link::children`]),
+    /// tested against `shaft` (a pair's holding this one) where it is listed. Not kept in the
+    /// link cache (there are many, and they are seeded by geometry, so computing them again
+    /// gives the same).
+    pub fn leaf_transfer(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, open: f64, shaft: Option<&[u32]>) -> (f64, [u8; 8]) {
         let known = Transfer { open, seen: open, clear: 1.0, spread: 0.0, children: [0; 8] };
-        let t = self.estimate(tree, mesh, p, q, Some(LEAF_GATHER_DRAW), Some(&known));
+        let t = self.estimate(tree, mesh, p, q, Some(LEAF_GATHER_DRAW), Some(&known), shaft);
         (t.seen, t.children)
     }
 
     /// [`Probe::transfer`] computed. Its rays are seeded by the two nodes' geometry, so a
     /// transfer from the cache is the one computing it again would give.
-    fn estimate(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, draw: Option<u64>, known: Option<&Transfer>) -> Transfer {
+    #[allow(clippy::too_many_arguments)]
+    fn estimate(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, draw: Option<u64>, known: Option<&Transfer>, shaft: Option<&[u32]>) -> Transfer {
         let pn = &tree.nodes[p as usize];
         let qn = &tree.nodes[q as usize];
         let pe = &mesh.elements[pn.element as usize];
@@ -482,7 +550,7 @@ impl Probe<'_> {
                 let from = x + pn.normal * eps;
                 let to = y + tpoly.normal * eps;
                 weight += k;
-                let pass = pass_skipping(self.accel, self.panes, |t| own.contains(&t) || theirs.contains(&t), from, to);
+                let pass = pass_among(self.accel, self.panes, shaft, |t| own.contains(&t) || theirs.contains(&t), from, to);
                 if pass > 0.0 {
                     through += k * pass;
                     clear += k;
@@ -542,6 +610,12 @@ impl<'a> Source<'a> {
     }
 }
 
+/// Whether two nodes are closer than their sizes: pairs whose factor varies most over the
+/// receiver, and whose shafts may hold few triangles.
+fn near_pair(p: &super::tree::Node, q: &super::tree::Node) -> bool {
+    (q.centre - p.centre).length() < 2.0 * (p.radius + q.radius)
+}
+
 /// The unoccluded form factor from `source` to surface node `p`, and its spread (largest less
 /// smallest) over `p`: a fixed 3x3 midpoint quadrature over the receiver, 6x6 for near pairs
 /// (closer than their sizes), which vary most across it.
@@ -550,8 +624,7 @@ pub(crate) fn unoccluded(tree: &Tree, mesh: &Mesh, p: u32, source: &Source) -> (
     let pe = &mesh.elements[pn.element as usize];
     let ppoly = &mesh.polygons[pe.polygon as usize];
     let [u0, v0, u1, v1] = mesh.uv_rect(pe.polygon, pe.rect);
-    let near = (source.node.centre - pn.centre).length() < 2.0 * (pn.radius + source.node.radius);
-    let m = if near { 6 } else { 3 };
+    let m = if near_pair(pn, source.node) { 6 } else { 3 };
     let mut shares = [0.0f64; 16];
     let (mut open, mut lo, mut hi) = (0.0, f64::INFINITY, 0.0f64);
     for j in 0..m {

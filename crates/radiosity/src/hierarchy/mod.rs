@@ -103,6 +103,8 @@ pub struct Hierarchy {
     /// Pairs whose kept rays were all blocked, for the leaf gather (factor zero).
     hidden: Vec<(u32, u32)>,
     leaf_gather_time: f64,
+    /// Counts of the links' shafts (refinement's and the leaf gather's).
+    shafts: Arc<links::ShaftStats>,
     /// Per leaf, once refinement has stopped: irradiance and radiosity after the leaf gather,
     /// and the direct share of the irradiance ([`Hierarchy::conclude`]).
     concluded: Option<[Vec<DVec3>; 3]>,
@@ -203,12 +205,12 @@ impl Hierarchy {
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
         let leaves = mesh.leaves();
-        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, hidden_ranges: Vec::new(), link_cache: None, hidden: Vec::new(), leaf_gather_time: 0.0, concluded: None }
+        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, hidden_ranges: Vec::new(), link_cache: None, hidden: Vec::new(), leaf_gather_time: 0.0, shafts: Default::default(), concluded: None }
     }
 
     /// What deciding a pair and estimating a transfer read.
     fn probe<'a>(&self, inputs: &Inputs<'a>) -> links::Probe<'a> {
-        links::Probe { accel: inputs.accel, epsilon: self.epsilon, ambient: self.ambient, rays: inputs.settings.hierarchy.visibility_rays, panes: &inputs.plan.panes, cache: self.link_cache.clone() }
+        links::Probe { accel: inputs.accel, epsilon: self.epsilon, ambient: self.ambient, rays: inputs.settings.hierarchy.visibility_rays, panes: &inputs.plan.panes, cache: self.link_cache.clone(), use_shafts: inputs.settings.hierarchy.shafts, shafts: self.shafts.clone() }
     }
 
     fn refiner<'a>(&self, inputs: &Inputs<'a>) -> Refiner<'a> {
@@ -677,6 +679,8 @@ impl Hierarchy {
             // partly occluded, all of what the link carries and what its occluders hide.
             let bound = if partial { seen * (open + spread) } else { seen * spread * l.factor as f64 / open };
             let source = links::Source::new(&self.tree, &self.mesh, l.source);
+            // The link's shaft, built for the first leaf that casts rays.
+            let mut shaft = None;
             for &n in &below {
                 if bound <= LEAF_GATHER_SHARE * luminance(self.h[n as usize]) {
                     continue;
@@ -686,7 +690,8 @@ impl Hierarchy {
                     (here * l.factor as f64 / open, l.children)
                 } else if here > 0.0 {
                     // What the leaf itself sees of the source: rays of its own.
-                    probe.leaf_transfer(&self.tree, &self.mesh, n, l.source, here)
+                    let shaft = shaft.get_or_insert_with(|| probe.use_shafts.then(|| probe.shaft(&self.tree, &self.mesh, a, l.source, None)).flatten());
+                    probe.leaf_transfer(&self.tree, &self.mesh, n, l.source, here, shaft.as_deref())
                 } else {
                     (0.0, [0; 8])
                 };
@@ -699,6 +704,7 @@ impl Hierarchy {
             let source = links::Source::new(&self.tree, &self.mesh, q_id);
             let q = &self.tree.nodes[q_id as usize];
             let b = luminance(self.b[q_id as usize]);
+            let mut shaft = None;
             for &n in &below {
                 // A bound first (the source as a disc no nearer than the nodes' spheres allow),
                 // then the factor, then rays.
@@ -712,7 +718,8 @@ impl Hierarchy {
                 if !(here > 0.0) || b * here <= HIDDEN_SHARE * luminance(self.h[n as usize]) {
                     continue;
                 }
-                let (factor, bins) = probe.leaf_transfer(&self.tree, &self.mesh, n, q_id, here);
+                let shaft = shaft.get_or_insert_with(|| probe.use_shafts.then(|| probe.shaft(&self.tree, &self.mesh, a, q_id, None)).flatten());
+                let (factor, bins) = probe.leaf_transfer(&self.tree, &self.mesh, n, q_id, here, shaft.as_deref());
                 if factor > 0.0 {
                     out.push(LeafShare { leaf: n, link: NONE, source: q_id, factor, bins });
                 }
@@ -1016,6 +1023,11 @@ impl Strategy for Hierarchy {
         stats.budget_stopped_power = if self.power > 0.0 { self.stopped_power / self.power } else { 0.0 };
         stats.footprint_bytes = footprint(link_equivalents(self.links.len(), self.hidden.len()), self.tree.nodes.len(), self.mesh.elements.len());
         stats.hidden_links = self.hidden.len();
+        {
+            use std::sync::atomic::Ordering::Relaxed;
+            let s = &self.shafts;
+            stats.shafts = [s.built.load(Relaxed), s.listed.load(Relaxed), s.candidates.load(Relaxed), s.empty.load(Relaxed)];
+        }
         stats.time_form_factors_s = self.link_time;
         stats.time_extended_s = self.extended_time;
         stats.time_solve_s = (stats.time_solve_s - self.extended_in_gather).max(0.0);
