@@ -283,7 +283,7 @@ fn choose_strategy(scene: &Scene, settings: &Settings) -> (bool, String) {
         HierarchyMode::Off => (false, "strategy: patch and element (--hierarchy off)".into()),
         HierarchyMode::On => (true, format!("strategy: hierarchical radiosity with clustering (--hierarchy on; link threshold {} of the emitted power, {}x{} visibility rays per link)", h.link_threshold, h.visibility_rays, h.visibility_rays)),
         HierarchyMode::Auto if n >= AUTO_HIERARCHY_TRIANGLES => (true, format!("strategy: hierarchical radiosity with clustering ({n} triangles, at least {AUTO_HIERARCHY_TRIANGLES}; link threshold {} of the emitted power)", h.link_threshold)),
-        HierarchyMode::Auto => (false, format!("strategy: patch and element ({n} triangles, under the {AUTO_HIERARCHY_TRIANGLES} where the hierarchy pays)")),
+        HierarchyMode::Auto => (false, format!("strategy: patch and element ({n} triangles, under the {AUTO_HIERARCHY_TRIANGLES} from which the hierarchy is used: on small scenes patch and element is as accurate or more, and fast enough)")),
     }
 }
 

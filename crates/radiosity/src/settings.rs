@@ -31,16 +31,19 @@ pub struct Settings {
 /// Which strategy solves pass one.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum HierarchyMode {
-    /// The hierarchy above [`AUTO_HIERARCHY_TRIANGLES`] input triangles, where the scene is
-    /// diffuse; patch and element otherwise.
+    /// The hierarchy from [`AUTO_HIERARCHY_TRIANGLES`] input triangles; patch and element
+    /// below.
     Auto,
     On,
     Off,
 }
 
-/// Scenes of at least this many triangles are solved hierarchically under `--hierarchy auto`
-/// (where they are diffuse): below it patch-and-element is as fast or faster (see the README's
-/// scaling table).
+/// Scenes of at least this many triangles are solved hierarchically under `--hierarchy auto`.
+/// Below it patch and element is kept for its accuracy, in seconds either way: the hierarchy is
+/// faster at every size measured (2.6 times at 1.5k triangles, the README's scaling table), but
+/// on small scenes patch and element is as accurate or more (the plain box 3.1% on blocks
+/// against 3.2%, the mirror box 3.4% against 4.2%, the translucent screen 1.3% against 2.8%),
+/// and from 3.8k triangles on its time grows past a minute.
 pub const AUTO_HIERARCHY_TRIANGLES: usize = 5000;
 
 /// How the hierarchy refines.
