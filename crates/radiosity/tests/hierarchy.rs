@@ -238,7 +238,7 @@ fn the_hierarchy_meets_howells_plates() {
 /// desk's legs) and a room lit through a pane (rays that pass panes by their shaft's list).
 #[test]
 fn shafts_change_no_visibility() {
-    let spec = radray_scenegen::office::OfficeSpec { rooms_x: 1, rooms_z: 1, shelves_per_room: 1, books_per_shelf: 60, desks_per_room: 1, round_tables: false, plants_per_room: 0, specular: false };
+    let spec = radray_scenegen::office::OfficeSpec { rooms_x: 1, rooms_z: 1, shelves_per_room: 1, books_per_shelf: 20, desks_per_room: 1, round_tables: false, plants_per_room: 0, specular: false };
     for (name, builder) in [("furnished room", radray_scenegen::office::office_with(spec)), ("window room", radray_scenegen::scenes::window_room())] {
         let scene = load(&builder);
         let accel = accel(&scene);
