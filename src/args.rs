@@ -361,7 +361,7 @@ pub struct SolveOptions {
     pub memory_budget: Option<u64>,
     /// Hierarchy: test the links' visibility rays against shafts (Haines & Wallace) handed
     /// down to the pairs a link is refined into, instead of the whole BVH. The same result;
-    /// slower on every scene measured (README, "How it scales") [off].
+    /// slower on every scene measured (README, "Large scenes") [off].
     #[arg(long, value_enum, value_name = "on|off")]
     pub link_shafts: Option<Switch>,
     /// Seed of every random number both passes draw: another seed gives an independent estimate
