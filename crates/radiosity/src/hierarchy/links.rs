@@ -145,22 +145,28 @@ impl Refiner<'_> {
     #[allow(clippy::too_many_arguments)] // the tree and mesh it grows, and the two outputs
     pub fn refine(&self, tree: &mut Tree, mesh: &mut Mesh, p: u32, q: u32, b: &[DVec3], splits: &mut Vec<u32>, out: &mut Vec<Link>) {
         let probe = &self.probe;
-        let mut wave: Vec<(u32, u32, Shaft)> = vec![(p, q, None)];
+        // The pairs of a wave, and with `--link-shafts on` their shafts beside them (kept
+        // apart so a wave of millions of pairs costs 8 bytes a pair without them).
+        let mut wave = vec![(p, q)];
+        let mut wave_shafts: Vec<Shaft> = if probe.use_shafts { vec![None] } else { Vec::new() };
         while !wave.is_empty() {
             let mut next = Vec::new();
+            let mut next_shafts: Vec<Shaft> = Vec::new();
+            let handed = |i: usize| wave_shafts.get(i).cloned().flatten();
             // Decided a chunk at a time, so the decisions held stay small whatever the wave.
             for start in (0..wave.len()).step_by(WAVE_CHUNK) {
                 let chunk = &wave[start..wave.len().min(start + WAVE_CHUNK)];
                 let made_before = next.len();
                 let steps: Vec<Step> = {
                     let (tree, mesh) = (&*tree, &*mesh);
-                    chunk.par_iter().map(|(p, q, shaft)| probe.decide(tree, mesh, *p, *q, b, shaft.as_deref())).collect()
+                    let within: Vec<Shaft> = (start..start + chunk.len()).map(handed).collect();
+                    chunk.par_iter().zip(&within).map(|(&(p, q), shaft)| probe.decide(tree, mesh, p, q, b, shaft.as_deref())).collect()
                 };
-                for (k, (&(p, q, ref handed), step)) in chunk.iter().zip(steps).enumerate() {
+                for (k, (&(p, q), step)) in chunk.iter().zip(steps).enumerate() {
                     let i = start + k;
                     let Step::Link { transfer, mut refine, contains, split, bound, kept, shaft } = step else {
                         if let Step::ReceiverCluster = step {
-                            next.extend(tree.nodes[p as usize].children().iter().map(|&c| (c, q, handed.clone())));
+                            hand_down(&mut next, &mut next_shafts, probe.use_shafts, tree.nodes[p as usize].children().iter().map(|&c| (c, q)), &handed(i));
                         }
                         continue;
                     };
@@ -175,11 +181,11 @@ impl Refiner<'_> {
                     if refine {
                         match split {
                             Split::Source => {
-                                next.extend(split_source(tree, mesh, self.scene, q, splits).into_iter().map(|c| (p, c, shaft.clone())));
+                                hand_down(&mut next, &mut next_shafts, probe.use_shafts, split_source(tree, mesh, self.scene, q, splits).into_iter().map(|c| (p, c)), &shaft);
                                 continue;
                             }
                             Split::Receiver => {
-                                next.extend(tree.split(mesh, self.scene, p, splits).into_iter().map(|c| (c, q, shaft.clone())));
+                                hand_down(&mut next, &mut next_shafts, probe.use_shafts, tree.split(mesh, self.scene, p, splits).into_iter().map(|c| (c, q)), &shaft);
                                 continue;
                             }
                             Split::Neither => {}
@@ -203,6 +209,7 @@ impl Refiner<'_> {
                 self.progress.status_share(&format!("{} links, {} nodes, {pending} pairs to decide", self.links_elsewhere.get() + out.len(), tree.nodes.len()), self.share_decided(pending));
             }
             wave = next;
+            wave_shafts = next_shafts;
         }
     }
 
@@ -263,6 +270,17 @@ impl Refiner<'_> {
         (error > epsilon || (partial && error > PARTIAL_SHARE * epsilon)) && (tree.splittable(mesh, l.receiver) || tree.splittable(mesh, l.source))
     }
 
+}
+
+/// Appends the pairs a pair is refined into to the next wave, and with shafts on the shaft
+/// they are handed to the shafts beside it.
+fn hand_down(next: &mut Vec<(u32, u32)>, next_shafts: &mut Vec<Shaft>, use_shafts: bool, pairs: impl IntoIterator<Item = (u32, u32)>, shaft: &Shaft) {
+    let before = next.len();
+    next.extend(pairs);
+    if use_shafts {
+        next_shafts.resize(next.len(), None);
+        next_shafts[before..].fill(shaft.clone());
+    }
 }
 
 /// Pairs of a wave decided together (see [`Refiner::refine`]).
@@ -351,7 +369,7 @@ impl Probe<'_> {
         // every triangle it holds in its shaft). Without a list handed down, only a near pair
         // asks the BVH for one: a far pair's shaft is long, and in a furnished room full (on
         // the office, asking for every pair took the links from 60 s to 73 s).
-        let shaft: Shaft = if !self.use_shafts || contains || (within.is_none() && !near_pair(pn, qn)) { None } else { self.shaft(tree, mesh, p, q, within).map(Arc::from) };
+        let shaft: Shaft = if contains || (within.is_none() && !near_pair(pn, qn)) { None } else { self.shaft(tree, mesh, p, q, within).map(Arc::from) };
         let source_b = b.get(q as usize).map_or(0.0, |v| luminance(*v)).max(luminance(qn.emission)).max(self.ambient);
         // A cluster's factor is estimated from a few representatives, which can miss the
         // part of a large polygon in front of the receiver: its error is bounded by the
@@ -391,10 +409,13 @@ impl Probe<'_> {
 
     /// The triangles that may block rays between surface node `p` and node `q` (see
     /// [`LinkShaft`]), from `within` (the shaft of a pair holding this one) or the BVH; `None`
-    /// where there are more than [`SHAFT_LIST_MAX`].
+    /// where there are more than [`SHAFT_LIST_MAX`], and without `--link-shafts on`.
     ///
     /// [`SHAFT_LIST_MAX`]: crate::visibility::SHAFT_LIST_MAX
     pub fn shaft(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32, within: Option<&[u32]>) -> Option<Vec<u32>> {
+        if !self.use_shafts {
+            return None;
+        }
         let (pn, qn) = (&tree.nodes[p as usize], &tree.nodes[q as usize]);
         let corners = |n: &super::tree::Node| {
             let el = &mesh.elements[n.element as usize];

@@ -690,7 +690,7 @@ impl Hierarchy {
                     (here * l.factor as f64 / open, l.children)
                 } else if here > 0.0 {
                     // What the leaf itself sees of the source: rays of its own.
-                    let shaft = shaft.get_or_insert_with(|| probe.use_shafts.then(|| probe.shaft(&self.tree, &self.mesh, a, l.source, None)).flatten());
+                    let shaft = shaft.get_or_insert_with(|| probe.shaft(&self.tree, &self.mesh, a, l.source, None));
                     probe.leaf_transfer(&self.tree, &self.mesh, n, l.source, here, shaft.as_deref())
                 } else {
                     (0.0, [0; 8])
@@ -718,7 +718,7 @@ impl Hierarchy {
                 if !(here > 0.0) || b * here <= HIDDEN_SHARE * luminance(self.h[n as usize]) {
                     continue;
                 }
-                let shaft = shaft.get_or_insert_with(|| probe.use_shafts.then(|| probe.shaft(&self.tree, &self.mesh, a, q_id, None)).flatten());
+                let shaft = shaft.get_or_insert_with(|| probe.shaft(&self.tree, &self.mesh, a, q_id, None));
                 let (factor, bins) = probe.leaf_transfer(&self.tree, &self.mesh, n, q_id, here, shaft.as_deref());
                 if factor > 0.0 {
                     out.push(LeafShare { leaf: n, link: NONE, source: q_id, factor, bins });
