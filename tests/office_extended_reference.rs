@@ -15,7 +15,7 @@ use radray_image::metrics::compare;
 use radray_trace::RenderSettings;
 
 #[test]
-#[ignore = "about 5 minutes on 2 cores, which CI's 20 cannot spare: cargo test --release --test office_extended_reference -- --ignored"]
+#[ignore = "about 2 minutes on 2 cores, more than CI's 20 minutes can spare beside the rest: cargo test --release --test office_extended_reference -- --ignored"]
 fn office_with_every_extended_effect_matches_mitsuba_reference() {
     let scene = radray_scene::load(&common::repo_path("scenes/office-extended.glb")).expect("scenes/office-extended.glb");
     let reference = radray_image::exr_io::read_layer(&common::repo_path("reference/office-extended.exr"), "").expect("reference/office-extended.exr");

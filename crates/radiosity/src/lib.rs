@@ -159,6 +159,9 @@ pub struct Stats {
     pub window_pairs: u64,
     /// (receiver point, chain, patch) triples seen through mirrors: the virtual patches used.
     pub virtual_pairs: u64,
+    /// (receiver element, chain, cluster) triples seen through mirrors as one lumped virtual
+    /// cluster (the hierarchy).
+    pub virtual_clusters: u64,
     /// Unfolded visibility rays of the mirror images.
     pub image_rays: u64,
     /// Ray-cast extended form-factor paths.

@@ -253,3 +253,40 @@ fn shafts_change_no_visibility() {
         assert!(a.radiosity().iter().zip(b.radiosity()).all(|(x, y)| x == y), "{name}: shafts changed the solution");
     }
 }
+
+/// Issue 13: a mirror shows a receiver a grid of small lamps it cannot see directly; the
+/// hierarchy lumps the lamps' clusters seen through the mirror into single virtual sources
+/// where the links' oracle finds them small enough, patch and element sums every lamp's exact
+/// clipped image. The receiver's light (all of it through the mirror) agrees within 2%, and
+/// the hierarchy did lump.
+#[test]
+fn clusters_seen_in_a_mirror_are_lumped_and_match_every_polygon_seen_there() {
+    let mut b = GltfBuilder::new();
+    let mirror = b.material(MaterialDef::mirror("mirror", [0.9; 3]));
+    let lamp = b.material(MaterialDef::emitter("lamp", [0.0; 3], [4.0, 3.0, 2.0]));
+    let white = b.material(MaterialDef::diffuse("white", [0.5; 3]));
+    b.quads("mirror", &[facing([[-0.8, -0.6, 0.0], [0.4, -0.6, 0.0], [0.4, 0.6, 0.0], [-0.8, 0.6, 0.0]], [0.0, 0.0, 1.0])], Some(mirror));
+    // 8 x 8 lamps of 6 cm at z = 3 facing the mirror, behind the receiver's plane.
+    let mut lamps = Vec::new();
+    for i in 0..8 {
+        for j in 0..8 {
+            let (x, y) = (0.68 + 0.08 * i as f32, -0.32 + 0.08 * j as f32);
+            lamps.push(facing([[x, y, 3.0], [x + 0.06, y, 3.0], [x + 0.06, y + 0.06, 3.0], [x, y + 0.06, 3.0]], [0.0, 0.0, 0.0]));
+        }
+    }
+    b.quads("lamps", &lamps, Some(lamp));
+    b.quads("receiver", &[facing([[-1.25, -0.25, 2.0], [-0.75, -0.25, 2.0], [-0.75, 0.25, 2.0], [-1.25, 0.25, 2.0]], [0.0, 0.0, 0.0])], Some(white));
+    let scene = load(&b);
+    let accel = accel(&scene);
+    let hierarchy = radray_radiosity::solve(&scene, &accel, &hierarchical(), &NoProgress).unwrap();
+    let mut pe = Settings::default();
+    pe.hierarchy.mode = HierarchyMode::Off;
+    pe.solve.tolerance = 1e-5;
+    let patches = radray_radiosity::solve(&scene, &accel, &pe, &NoProgress).unwrap();
+    assert_eq!((hierarchy.stats.strategy.as_str(), patches.stats.strategy.as_str()), ("hierarchy", "patch-element"));
+    let (h, p) = (mean_on(&scene, &hierarchy, "receiver"), mean_on(&scene, &patches, "receiver"));
+    assert!(p > 5e-3, "the receiver is lit through the mirror: {p}");
+    assert!((h / p - 1.0).abs() < 0.02, "hierarchy {h}, patch and element {p}");
+    assert!(hierarchy.stats.virtual_clusters > 0, "no cluster was lumped ({} virtual patches)", hierarchy.stats.virtual_pairs);
+    eprintln!("receiver through the mirror: hierarchy {h:.5}, patch and element {p:.5} ({:+.2}%); {} lumped virtual clusters, {} virtual patches", (h / p - 1.0) * 100.0, hierarchy.stats.virtual_clusters, hierarchy.stats.virtual_pairs);
+}

@@ -68,9 +68,19 @@ pub(super) fn add(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u3
         .collect();
     // The patches whose virtual images may lie in some point's pyramid, by the chain's sphere
     // tree; each is then tested point by point as before.
+    // With rows by node, clusters seen small enough are lumped as the walk meets them, and
+    // the polygons below those it opens are the candidates.
     let mut candidates = Vec::new();
-    for planes in &pyramids {
-        sources.query(planes, &mut candidates);
+    match cx.nodes {
+        Some(nodes) => {
+            let image = Image { chain, refl: &refl, pyramids: &pyramids, colour };
+            walk(cx, nodes, e, n, recv, (centre, radius), &image, sources, &mut candidates, acc);
+        }
+        None => {
+            for planes in &pyramids {
+                sources.query(planes, &mut candidates);
+            }
+        }
     }
     candidates.sort_unstable();
     candidates.dedup();
@@ -104,9 +114,152 @@ pub(super) fn add(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u3
             total += w * f * vis;
         }
         if total > 0.0 {
-            let source = cx.patch_elements.map_or(j, |p| p[j as usize]);
+            let source = match cx.nodes {
+                Some(nodes) => match nodes.patch_node.get(j as usize) {
+                    Some(&q) if q != u32::MAX => q,
+                    _ => continue,
+                },
+                None => j,
+            };
             *acc.entry(source).or_insert(DVec3::ZERO) += colour * total;
         }
+    }
+}
+
+/// A chain of reflectors as a receiver element sees through it: its reflectors, the pyramids
+/// of its receiver points (and centre, last) through the first aperture, and the colour of
+/// the chain.
+struct Image<'a> {
+    chain: &'a [u32],
+    refl: &'a [&'a Reflector],
+    pyramids: &'a [Vec<(DVec3, f64)>],
+    colour: DVec3,
+}
+
+impl Image<'_> {
+    /// Point `p` of the real scene as the receiver sees it through the chain.
+    fn point(&self, mut p: DVec3) -> DVec3 {
+        for r in self.refl.iter().rev() {
+            p = reflect_point(p, r.corners[0], r.normal);
+        }
+        p
+    }
+
+    fn direction(&self, mut v: DVec3) -> DVec3 {
+        for r in self.refl.iter().rev() {
+            v -= 2.0 * r.normal.dot(v) * r.normal;
+        }
+        v
+    }
+}
+
+/// A virtual cluster is lumped where it may carry wrongly no more than the link threshold and
+/// lies wholly inside every receiver point's view through the aperture, or no more than this
+/// share of it where the aperture's edge may cut it (its rays then find what the edge hides,
+/// as a partly occluded link's find its occluders: [`crate::hierarchy`]'s partial share).
+const STRADDLING_SHARE: f64 = 1.0 / 16.0;
+
+/// Walks the cluster tree of `nodes` as seen through `image` from receiver element `e` (of
+/// normal `n`, points `recv`, bounding sphere `bound`): a cluster behind the chain's last
+/// reflector or outside every point's pyramid is dropped, one small enough as seen (by the
+/// links' oracle: reflectance times radiosity times the solid angle of its sphere times the
+/// receiver's area, [`STRADDLING_SHARE`]) is lumped into `acc` as one source, the others are
+/// opened; the polygons reached are appended to `candidates` (indices into `sources`).
+#[allow(clippy::too_many_arguments)]
+fn walk(cx: &Ctx, nodes: &super::NodeSources, e: u32, n: DVec3, recv: &[(DVec3, f64)], bound: (DVec3, f64), image: &Image, sources: &ChainSources, candidates: &mut Vec<u32>, acc: &mut BTreeMap<u32, DVec3>) {
+    let mesh = cx.mesh;
+    if nodes.root == u32::MAX {
+        return;
+    }
+    let last = image.refl[image.refl.len() - 1];
+    let el = &mesh.elements[e as usize];
+    let weight = crate::hierarchy::luminance(el.reflectance.as_dvec3() + mesh.polygons[el.polygon as usize].transmittance.as_dvec3()).max(1e-3) * el.area * crate::hierarchy::luminance(image.colour);
+    let mut stack = vec![nodes.root];
+    while let Some(q) = stack.pop() {
+        let node = &nodes.nodes[q as usize];
+        let (c, r) = (node.centre, node.radius);
+        if last.normal.dot(c - last.corners[0]) < -r {
+            continue;
+        }
+        let vc = image.point(c);
+        let outside = |planes: &Vec<(DVec3, f64)>| planes.iter().any(|&(pn, d)| pn.dot(vc) - d < -r);
+        if image.pyramids.iter().all(outside) {
+            continue;
+        }
+        match &node.kind {
+            super::SourceKind::Below => {}
+            super::SourceKind::Polygon(j) => {
+                if let Some(&k) = sources.by_patch.get(*j as usize).filter(|&&k| k != u32::MAX) {
+                    candidates.push(k);
+                }
+            }
+            super::SourceKind::Cluster { children, members } => {
+                let d = (vc - bound.0).length() - bound.1;
+                let error = if d > r { weight * node.radiosity * (r / d).powi(2) } else { f64::INFINITY };
+                let inside = image.refl.len() == 1 && image.pyramids.iter().all(|planes| planes.iter().all(|&(pn, dd)| pn.dot(vc) - dd >= r));
+                let threshold = if inside { nodes.epsilon } else { STRADDLING_SHARE * nodes.epsilon };
+                if error <= threshold {
+                    lump(cx, e, n, recv, image, q, members, acc);
+                } else {
+                    stack.extend(children.iter().copied());
+                }
+            }
+        }
+    }
+}
+
+/// Adds cluster `q` (representatives `members`) seen through `image` from receiver element `e`
+/// as one source: at each receiver point, the representatives' disc factors in the virtual
+/// space (both cosines clamped, each standing for its share of the cluster's area, as a link's
+/// to a cluster), times the pass of one unfolded ray to a point of a representative drawn by
+/// its share (zero where the ray misses an aperture or is blocked).
+#[allow(clippy::too_many_arguments)]
+fn lump(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], image: &Image, q: u32, members: &[super::Member], acc: &mut BTreeMap<u32, DVec3>) {
+    let mesh = cx.mesh;
+    cx.counters.virtual_clusters.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let last = image.refl[image.refl.len() - 1];
+    let mut rng = radray_optics::Rng::new(element_seed(mesh, e), (q as u64) << 8 ^ image.chain[0] as u64, 0x5EED_0C1A ^ (cx.draw << 40) ^ (image.chain.len() as u64) << 32);
+    let mut shares = vec![0.0f64; members.len()];
+    let mut total = 0.0;
+    for &(x, w) in recv {
+        let mut f = 0.0;
+        for (share, m) in shares.iter_mut().zip(members) {
+            *share = 0.0;
+            // Only what lies in front of the last reflector and faces it is seen through it.
+            if last.normal.dot(m.centre - last.corners[0]) <= 0.0 || m.normal.dot(last.corners[0] - m.centre) <= 0.0 {
+                continue;
+            }
+            let d = image.point(m.centre) - x;
+            let r2 = d.length_squared();
+            let (cr, cs) = (n.dot(d), -image.direction(m.normal).dot(d));
+            if cr > 0.0 && cs > 0.0 && r2 > 0.0 {
+                *share = m.stands_for * cr * cs / (r2 * (std::f64::consts::PI * r2 + m.area));
+                f += *share;
+            }
+        }
+        if f <= 0.0 {
+            continue;
+        }
+        let mut pick = rng.next_f64() * f;
+        let mut chosen = members.len() - 1;
+        for (k, s) in shares.iter().enumerate() {
+            if pick < *s {
+                chosen = k;
+                break;
+            }
+            pick -= s;
+        }
+        let m = &members[chosen];
+        let target = &mesh.elements[m.element as usize];
+        let [s0, t0, s1, t1] = mesh.uv_rect(target.polygon, target.rect);
+        let (u, v) = (rng.next_f64(), rng.next_f64());
+        let y = mesh.polygons[target.polygon as usize].point(s0 + u * (s1 - s0), t0 + v * (t1 - t0));
+        if let Some(pass) = unfold(cx, e, x, y, None, target.polygon, image.chain, image.refl) {
+            total += w * f * pass;
+        }
+    }
+    if total > 0.0 {
+        *acc.entry(q).or_insert(DVec3::ZERO) += image.colour * total;
     }
 }
 
@@ -114,11 +267,11 @@ pub(super) fn add(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u3
 /// every reflector's aperture and get through (times R'(theta) at panes, T' through panes).
 #[allow(clippy::too_many_arguments)]
 fn unfolded_visibility(cx: &Ctx, e: u32, k: u32, x: DVec3, n: DVec3, j: u32, nv: DVec3, chain: &[u32], refl: &[&Reflector], points: &mut Vec<(DVec3, f64)>) -> f64 {
-    let Ctx { plan, mesh, accel, legs, counters, source_samples, .. } = *cx;
+    let Ctx { mesh, source_samples, .. } = *cx;
     for samples in [source_samples.max(1), 4] {
         source_points_into(mesh, j, samples, element_seed(mesh, e), k ^ 0x8000_0000, points);
         let (mut seen, mut total) = (0.0, 0.0);
-        'sample: for &(y, area) in points.iter() {
+        for &(y, area) in points.iter() {
             // The virtual image of y.
             let mut yv = y;
             for r in refl.iter().rev() {
@@ -128,52 +281,8 @@ fn unfolded_visibility(cx: &Ctx, e: u32, k: u32, x: DVec3, n: DVec3, j: u32, nv:
             if weight <= 0.0 {
                 continue;
             }
-            // Unfold: cross each reflector in turn.
-            let (mut o, mut target) = (x, yv);
-            let mut pass = 1.0;
-            let mut hits = Vec::with_capacity(refl.len());
-            for r in refl {
-                let d = target - o;
-                let denom = r.normal.dot(d);
-                if denom.abs() <= 1e-300 {
-                    continue 'sample;
-                }
-                let t = r.normal.dot(r.corners[0] - o) / denom;
-                if !(t > 0.0 && t < 1.0) {
-                    continue 'sample;
-                }
-                let p = o + d * t;
-                if !inside(p, &r.corners, r.normal) {
-                    continue 'sample;
-                }
-                if let Some(ior) = r.pane_ior {
-                    pass *= thin_slab((denom / d.length()) as f32, ior).0 as f64;
-                }
-                hits.push(p);
-                target = reflect_point(target, r.corners[0], r.normal);
-                o = p;
-            }
+            let Some(pass) = unfold(cx, e, x, y, Some(j), mesh.patches[j as usize].polygon, chain, refl) else { continue };
             total += weight;
-            counters.image_rays.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            // The legs: receiver patch -> first reflector, reflector -> reflector, last
-            // reflector -> source patch, each tested only against its shaft.
-            let receiver_patch = mesh.elements[e as usize].patch;
-            let last = chain.len() - 1;
-            let mut from = x;
-            let triangles = |polygon: u32| mesh.polygons[polygon as usize].triangles;
-            let reflector = |k: usize| triangles(refl[k].polygon);
-            for (leg, &p) in hits.iter().chain(std::iter::once(&y)).enumerate() {
-                let (shaft, a, b) = match leg {
-                    0 => (legs.patch_reflector.get(&(receiver_patch, chain[0])), triangles(mesh.elements[e as usize].polygon), reflector(0)),
-                    l if l > last => (legs.patch_reflector.get(&(j, chain[last])), triangles(mesh.patches[j as usize].polygon), reflector(last)),
-                    l => (legs.reflector_pair.get(&(chain[l - 1].min(chain[l]), chain[l - 1].max(chain[l]))), reflector(l - 1), reflector(l)),
-                };
-                pass *= legs.pass(plan, accel, shaft, [a[0], a[1], b[0], b[1]], from, p);
-                if pass <= 0.0 {
-                    break;
-                }
-                from = p;
-            }
             seen += weight * pass;
         }
         if total > 0.0 {
@@ -181,6 +290,65 @@ fn unfolded_visibility(cx: &Ctx, e: u32, k: u32, x: DVec3, n: DVec3, j: u32, nv:
         }
     }
     0.0
+}
+
+/// The path from receiver point `x` (of element `e`) to source point `y` (of patch `j` where
+/// rows are by patch, of polygon `target`), unfolded through `refl`: none where it misses an
+/// aperture, else what gets through (R'(theta) at panes, T' through panes, the opaque
+/// surfaces on its straight legs).
+#[allow(clippy::too_many_arguments)]
+fn unfold(cx: &Ctx, e: u32, x: DVec3, y: DVec3, j: Option<u32>, target: u32, chain: &[u32], refl: &[&Reflector]) -> Option<f64> {
+    let Ctx { plan, mesh, accel, legs, counters, .. } = *cx;
+    let mut yv = y;
+    for r in refl.iter().rev() {
+        yv = reflect_point(yv, r.corners[0], r.normal);
+    }
+    // Unfold: cross each reflector in turn.
+    let (mut o, mut aim) = (x, yv);
+    let mut pass = 1.0;
+    let mut hits = Vec::with_capacity(refl.len());
+    for r in refl {
+        let d = aim - o;
+        let denom = r.normal.dot(d);
+        if denom.abs() <= 1e-300 {
+            return None;
+        }
+        let t = r.normal.dot(r.corners[0] - o) / denom;
+        if !(t > 0.0 && t < 1.0) {
+            return None;
+        }
+        let p = o + d * t;
+        if !inside(p, &r.corners, r.normal) {
+            return None;
+        }
+        if let Some(ior) = r.pane_ior {
+            pass *= thin_slab((denom / d.length()) as f32, ior).0 as f64;
+        }
+        hits.push(p);
+        aim = reflect_point(aim, r.corners[0], r.normal);
+        o = p;
+    }
+    counters.image_rays.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    // The legs: receiver patch -> first reflector, reflector -> reflector, last
+    // reflector -> source patch, each tested only against its shaft.
+    let receiver_patch = mesh.elements[e as usize].patch;
+    let last = chain.len() - 1;
+    let mut from = x;
+    let triangles = |polygon: u32| mesh.polygons[polygon as usize].triangles;
+    let reflector = |k: usize| triangles(refl[k].polygon);
+    for (leg, &p) in hits.iter().chain(std::iter::once(&y)).enumerate() {
+        let (shaft, a, b) = match leg {
+            0 => (legs.patch_reflector.get(&(receiver_patch, chain[0])), triangles(mesh.elements[e as usize].polygon), reflector(0)),
+            l if l > last => (j.and_then(|j| legs.patch_reflector.get(&(j, chain[last]))), triangles(target), reflector(last)),
+            l => (legs.reflector_pair.get(&(chain[l - 1].min(chain[l]), chain[l - 1].max(chain[l]))), reflector(l - 1), reflector(l)),
+        };
+        pass *= legs.pass(plan, accel, shaft, [a[0], a[1], b[0], b[1]], from, p);
+        if pass <= 0.0 {
+            return Some(0.0);
+        }
+        from = p;
+    }
+    Some(pass)
 }
 
 pub(super) fn reflect_point(p: DVec3, o: DVec3, n: DVec3) -> DVec3 {
@@ -287,6 +455,9 @@ struct SphereNode {
 /// building, most are in other rooms.
 pub(super) struct ChainSources {
     patches: Vec<VirtualPatch>,
+    /// Per patch of the mesh, its index in `patches`, or `u32::MAX` where the chain cannot
+    /// show it.
+    by_patch: Vec<u32>,
     nodes: Vec<SphereNode>,
     /// Patch indices in tree order.
     order: Vec<u32>,
@@ -330,7 +501,11 @@ impl ChainSources {
             let radius = poly.iter().map(|p| (*p - centre).length()).fold(0.0, f64::max);
             patches.push(VirtualPatch { j, poly, nv, centre, radius });
         }
-        let mut sources = ChainSources { order: (0..patches.len() as u32).collect(), patches, nodes: Vec::new() };
+        let mut by_patch = vec![u32::MAX; mesh.patches.len()];
+        for (k, p) in patches.iter().enumerate() {
+            by_patch[p.j as usize] = k as u32;
+        }
+        let mut sources = ChainSources { order: (0..patches.len() as u32).collect(), patches, by_patch, nodes: Vec::new() };
         if !sources.patches.is_empty() {
             let n = sources.order.len();
             sources.build(0, n);

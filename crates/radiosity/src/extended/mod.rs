@@ -12,7 +12,11 @@
 //!   each source patch reflected through a chain of up to `mirror_depth` reflectors; the
 //!   virtual patch is clipped to the pyramid from the receiver point through each aperture and
 //!   its exact (contour-integral) form factor is scaled by the share of unfolded visibility rays
-//!   that get through, times R' at panes, times the mirrors' colours;
+//!   that get through, times R' at panes, times the mirrors' colours. For the hierarchy the
+//!   sources are its nodes ([`NodeSources`]): its cluster tree is walked as the chain reflects
+//!   it, and a virtual cluster the links' oracle finds small enough as seen is one source
+//!   (its representatives' disc factors, one unfolded ray per receiver point), so a receiver
+//!   far from a mirror does not clip every polygon of the room it shows;
 //! - **glass, glossy metals and curved mirrors** (and planar mirrors with
 //!   `MirrorMethod::RayCast`): ray-cast extended form factors. From each receiver point, rays
 //!   uniform in the cone of the object's bounding sphere that hit the object first are followed
@@ -56,7 +60,7 @@ use mirror_images::{ChainSources, Legs};
 pub use plan::{Plan, RayObject, Reflector, MAX_CHAINS};
 
 /// An element's extended form factors: (source patch, RGB factor), the specular colours folded
-/// in; or, from [`compute_rows_by_element`], (source element, RGB factor).
+/// in; or, from [`compute_rows_by_node`], (source node, RGB factor).
 pub type ExtRow = Vec<(u32, Vec3)>;
 
 /// How planar mirrors are carried.
@@ -99,6 +103,9 @@ pub struct ExtendedCounters {
     /// (receiver point, chain, source patch) triples whose virtual patch is seen through the
     /// chain's apertures.
     pub virtual_pairs: std::sync::atomic::AtomicU64,
+    /// (receiver element, chain, cluster) triples whose virtual cluster is lumped into one
+    /// source (rows by node only).
+    pub virtual_clusters: std::sync::atomic::AtomicU64,
     /// Unfolded visibility rays of the mirror images.
     pub image_rays: std::sync::atomic::AtomicU64,
     /// Ray-cast extended form-factor paths started (rays towards the objects).
@@ -119,10 +126,10 @@ struct Ctx<'a> {
     counters: &'a ExtendedCounters,
     receiver_samples: u32,
     source_samples: u32,
-    /// Where rows are by source element ([`compute_rows_by_element`]): per patch, its element
-    /// (the mesh's coarsest, a patch and an element per polygon), for the mirror images' whole
-    /// virtual patches; ray-cast paths give the leaf they reach.
-    patch_elements: Option<&'a [u32]>,
+    /// Where rows are by source node ([`compute_rows_by_node`]): the hierarchy's nodes, for
+    /// the mirror images' whole virtual patches and lumped clusters, and the leaf a ray-cast
+    /// path reaches.
+    nodes: Option<&'a NodeSources>,
     /// Mixed into the receiver points' and rays' seeds: another draw of the same rows.
     draw: u64,
 }
@@ -133,31 +140,71 @@ pub fn compute_rows(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elem
     rows_over(plan, scene, mesh, accel, elements, receiver_samples, source_samples, counters, progress, None, 0)
 }
 
-/// [`compute_rows`] with sources by element id, for the hierarchy: a ray-cast path's source is
-/// the leaf it reaches (the floor's caustic under a glass sphere, not the floor's mean), a
-/// mirror image's the element of its patch (`mesh` is the coarsest, a patch and an element per
-/// polygon). `draw` 0 gives the rows [`compute_rows`] would; another, an independent estimate of
-/// them (to decide by, where deciding on the kept estimate would keep the ones it
-/// underestimates).
+/// [`compute_rows`] with sources by the hierarchy's node ids, for the hierarchy: a ray-cast
+/// path's source is the node of the leaf it reaches (the floor's caustic under a glass sphere,
+/// not the floor's mean), a mirror image's the root of its polygon (`mesh` is the coarsest, a
+/// patch and an element per polygon) or a cluster it is lumped into ([`NodeSources`]). `draw`
+/// 0 gives the kept rows; another, an independent estimate of them (to decide by, where
+/// deciding on the kept estimate would keep the ones it underestimates).
 #[allow(clippy::too_many_arguments)]
-pub fn compute_rows_by_element(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress, draw: u64) -> Vec<ExtRow> {
-    let mut patch_elements = vec![u32::MAX; mesh.patches.len()];
-    for (e, el) in mesh.elements.iter().enumerate() {
-        if el.level == 0 && patch_elements[el.patch as usize] == u32::MAX {
-            patch_elements[el.patch as usize] = e as u32;
-        }
-    }
-    rows_over(plan, scene, mesh, accel, elements, receiver_samples, source_samples, counters, progress, Some(&patch_elements), draw)
+pub fn compute_rows_by_node(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress, nodes: &NodeSources, draw: u64) -> Vec<ExtRow> {
+    rows_over(plan, scene, mesh, accel, elements, receiver_samples, source_samples, counters, progress, Some(nodes), draw)
+}
+
+/// The hierarchy's nodes as the sources of extended rows: per element its node, and the
+/// cluster tree above the polygons' roots, whose clusters a receiver may see through a chain of
+/// mirrors as one lumped virtual cluster where the same oracle as the links' finds it fine
+/// enough (Hanrahan, Salzman & Aupperle's links, to the reflected hierarchy).
+pub struct NodeSources {
+    /// Per element id, its node, or `u32::MAX`.
+    pub node_of_element: Vec<u32>,
+    /// Per patch of the coarsest mesh (a polygon), its root node, or `u32::MAX`.
+    pub patch_node: Vec<u32>,
+    /// Per node id: what it is as a source (clusters and polygons' roots; nothing below them).
+    pub nodes: Vec<SourceNode>,
+    /// The cluster tree's root, or `u32::MAX`.
+    pub root: u32,
+    /// Power a lumped cluster may carry wrongly, as a link may (W, luminance).
+    pub epsilon: f64,
+}
+
+/// A node as a source of mirror images.
+pub struct SourceNode {
+    /// Bounding sphere.
+    pub centre: DVec3,
+    pub radius: f64,
+    /// The radiosity (luminance) the oracle takes it to have.
+    pub radiosity: f64,
+    pub kind: SourceKind,
+}
+
+pub enum SourceKind {
+    /// Below a polygon's root: never met in a walk down the cluster tree.
+    Below,
+    /// A polygon's root: the coarsest mesh's patch of that polygon.
+    Polygon(u32),
+    /// A cluster: its children's node ids and its representatives.
+    Cluster { children: Vec<u32>, members: Vec<Member> },
+}
+
+/// A cluster's representative polygon root: its element, centre, normal and area, and the
+/// area (m^2) of the cluster it stands for.
+pub struct Member {
+    pub element: u32,
+    pub centre: DVec3,
+    pub normal: DVec3,
+    pub area: f64,
+    pub stands_for: f64,
 }
 
 #[allow(clippy::too_many_arguments)]
-fn rows_over(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress, patch_elements: Option<&[u32]>, draw: u64) -> Vec<ExtRow> {
+fn rows_over(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress, nodes: Option<&NodeSources>, draw: u64) -> Vec<ExtRow> {
     if !plan.has_extended() {
         return vec![ExtRow::new(); elements.len()];
     }
-    let legs = if patch_elements.is_some() { Legs::none() } else { Legs::new(plan, mesh, accel) };
+    let legs = if nodes.is_some() { Legs::none() } else { Legs::new(plan, mesh, accel) };
     let chain_sources: Vec<ChainSources> = plan.chains.par_iter().map(|c| ChainSources::new(plan, mesh, c)).collect();
-    let cx = Ctx { plan, scene, mesh, accel, legs: &legs, chain_sources: &chain_sources, counters, receiver_samples, source_samples, patch_elements, draw };
+    let cx = Ctx { plan, scene, mesh, accel, legs: &legs, chain_sources: &chain_sources, counters, receiver_samples, source_samples, nodes, draw };
     progress.start("extended form factors", elements.len() as u64);
     let rows = elements
         .par_iter()

@@ -71,7 +71,7 @@ pub(super) fn add(cx: &Ctx, poly: &crate::mesh::Polygon, x: DVec3, n: DVec3, w: 
 }
 
 /// Follows a ray from its first (specular) hit through reflections and refractions to the
-/// first diffuse surface: that surface's patch (or leaf element, for rows by element), the
+/// first diffuse surface: that surface's patch (or its leaf's node, for rows by node), the
 /// colour the path picked up, and whether it
 /// met a real (not relay) ray-cast object on the way.
 fn follow(cx: &Ctx, mut origin: Vec3, mut dir: Vec3, mut hit: radray_accel::Hit, rng: &mut Rng) -> Option<(u32, Vec3, bool)> {
@@ -97,7 +97,11 @@ fn follow(cx: &Ctx, mut origin: Vec3, mut dir: Vec3, mut hit: radray_accel::Hit,
         if !material.kind.is_specular() {
             let poly = mesh.polygon_of(hit.triangle, face)?;
             let leaf = mesh.leaf_at(poly, mesh.polygons[poly as usize].uv_of(point.as_dvec3()));
-            return Some((if cx.patch_elements.is_some() { leaf } else { mesh.elements[leaf as usize].patch }, colour, met));
+            let source = match cx.nodes {
+                Some(nodes) => *nodes.node_of_element.get(leaf as usize).filter(|&&n| n != u32::MAX)?,
+                None => mesh.elements[leaf as usize].patch,
+            };
+            return Some((source, colour, met));
         }
         let u = Vec2::new(rng.next_f64() as f32, rng.next_f64() as f32);
         let (new_dir, weight, spends_depth) = scatter_shaded(material, face, dir, nf, tri.shading_normal(hit.barycentric, nf)).pick(u)?;

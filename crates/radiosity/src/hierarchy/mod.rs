@@ -13,8 +13,9 @@
 //! [`Hierarchy::twin_irradiance`], its faces' quadtrees kept alike by
 //! [`Hierarchy::match_twins`]), light through panes (T'(theta) in every link ray, [`links`])
 //! and the specular paths (mirror images, the panes' reflection, ray-cast paths through glass
-//! and metal): extended rows on the leaves, by source element ([`Hierarchy::update_extended`],
-//! [`Hierarchy::refine_extended`]).
+//! and metal): extended rows on the leaves, by source node ([`Hierarchy::update_extended`],
+//! [`Hierarchy::refine_extended`]), where a cluster seen through a mirror small enough by the
+//! links' oracle is one lumped virtual source ([`Hierarchy::node_sources`]).
 
 mod links;
 mod tree;
@@ -31,7 +32,8 @@ use crate::strategy::{Finished, History, Inputs, Strategy};
 use crate::{Error, Stats};
 pub use links::Link;
 pub(crate) use links::LinkCache;
-use links::{luminance, Refiner};
+pub(crate) use links::luminance;
+use links::Refiner;
 use tree::{Tree, NONE};
 
 /// Bytes a link takes: itself, and its copy while links are re-sorted and refined.
@@ -88,7 +90,7 @@ pub struct Hierarchy {
     /// in a scene without translucency).
     twins: Vec<u32>,
     /// Per node, a leaf's extended row (mirror images, ray-cast paths through glass and metal)
-    /// by source element ([`Hierarchy::update_extended`]; empty where
+    /// by source node ([`Hierarchy::update_extended`]; empty where
     /// the plan has no extended effect).
     extended: Vec<Option<crate::extended::ExtRow>>,
     extended_counters: crate::extended::ExtendedCounters,
@@ -331,12 +333,16 @@ impl Hierarchy {
             return 0;
         }
         let mut count = 0;
+        // After the first level only the new leaves are decided: the others' second draw and
+        // the radiosity it is weighed by are those that kept them already.
+        let mut new_from = 0;
         for _ in 0..=crate::mesh::MAX_LEVEL {
-            self.update_extended(inputs);
+            self.update_extended(inputs, b);
             // Leaves whose row is empty see no mirror, pane or object at all (a fact of
             // geometry, not of the draw's luck): no second draw for them.
-            let leaves: Vec<u32> = (0..self.extended.len() as u32).filter(|&n| self.extended[n as usize].as_ref().is_some_and(|r| !r.is_empty()) && self.tree.splittable(&self.mesh, n)).collect();
-            let probe = self.extended_rows(inputs, &leaves, 1);
+            let leaves: Vec<u32> = (new_from..self.extended.len() as u32).filter(|&n| self.extended[n as usize].as_ref().is_some_and(|r| !r.is_empty()) && self.tree.splittable(&self.mesh, n)).collect();
+            new_from = self.tree.nodes.len() as u32;
+            let probe = self.extended_rows(inputs, &leaves, 1, b);
             let over: Vec<u32> = leaves
                 .iter()
                 .zip(&probe)
@@ -492,7 +498,7 @@ impl Hierarchy {
     /// them from nodes split since: light through mirrors, panes' reflection, glass and metal
     /// reaches leaves only, and the push must not hand a parent's row down on top of its
     /// children's.
-    fn update_extended(&mut self, inputs: &Inputs) {
+    fn update_extended(&mut self, inputs: &Inputs, b: &[DVec3]) {
         if !inputs.plan.has_extended() {
             return;
         }
@@ -509,20 +515,58 @@ impl Hierarchy {
         if missing.is_empty() {
             return;
         }
-        let rows = self.extended_rows(inputs, &missing, 0);
+        let rows = self.extended_rows(inputs, &missing, 0, b);
         for (n, row) in missing.into_iter().zip(rows) {
             self.extended[n as usize] = Some(row);
         }
     }
 
-    /// Draw `draw` of the extended rows of leaves `nodes` (0: the rows kept), timed.
-    fn extended_rows(&mut self, inputs: &Inputs, nodes: &[u32], draw: u64) -> Vec<crate::extended::ExtRow> {
+    /// Draw `draw` of the extended rows of leaves `nodes` (0: the rows kept), timed; `b` is the
+    /// radiosity per node known so far (empty before the first solve), for the oracle that
+    /// lumps clusters seen through mirrors.
+    fn extended_rows(&mut self, inputs: &Inputs, nodes: &[u32], draw: u64, b: &[DVec3]) -> Vec<crate::extended::ExtRow> {
         let t = Instant::now();
         let elements: Vec<u32> = nodes.iter().map(|&n| self.tree.nodes[n as usize].element).collect();
         let f = &inputs.settings.formfactor;
-        let rows = crate::extended::compute_rows_by_element(inputs.plan, inputs.scene, &self.mesh, inputs.accel, &elements, f.receiver_samples, f.source_samples, &self.extended_counters, inputs.progress, draw);
+        let sources = self.node_sources(b);
+        let rows = crate::extended::compute_rows_by_node(inputs.plan, inputs.scene, &self.mesh, inputs.accel, &elements, f.receiver_samples, f.source_samples, &self.extended_counters, inputs.progress, &sources, draw);
         self.extended_time += t.elapsed().as_secs_f64();
         rows
+    }
+
+    /// The tree as the extended rows' sources: clusters with their representatives, the
+    /// polygons' roots, and the radiosity the oracle takes each to have (as a link's source:
+    /// its own in `b`, at least its emission and the ambient estimate).
+    fn node_sources(&self, b: &[DVec3]) -> crate::extended::NodeSources {
+        use crate::extended::{Member, SourceKind, SourceNode};
+        let mut patch_node = vec![NONE; self.mesh.patches.len()];
+        let nodes = self
+            .tree
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(k, node)| {
+                let kind = if node.is_cluster() {
+                    let members = self.tree.samples[k]
+                        .iter()
+                        .map(|&(m, stands_for)| {
+                            let mn = &self.tree.nodes[m as usize];
+                            Member { element: mn.element, centre: mn.centre, normal: mn.normal, area: mn.area, stands_for }
+                        })
+                        .collect();
+                    SourceKind::Cluster { children: node.children().to_vec(), members }
+                } else if self.mesh.elements[node.element as usize].level == 0 {
+                    let patch = self.mesh.elements[node.element as usize].patch;
+                    patch_node[patch as usize] = k as u32;
+                    SourceKind::Polygon(patch)
+                } else {
+                    SourceKind::Below
+                };
+                let radiosity = b.get(k).map_or(0.0, |v| luminance(*v)).max(luminance(node.emission)).max(self.ambient);
+                SourceNode { centre: node.centre, radius: node.radius, radiosity, kind }
+            })
+            .collect();
+        crate::extended::NodeSources { node_of_element: self.tree.node_of_element.clone(), patch_node, nodes, root: self.tree.root, epsilon: self.epsilon }
     }
 
     /// The irradiance leaf `n` gathers over its extended row from per-node radiosity `b`.
@@ -533,9 +577,9 @@ impl Hierarchy {
         }
     }
 
-    /// The irradiance over extended row `row` (by source element) from per-node radiosity `b`.
+    /// The irradiance over extended row `row` (by source node) from per-node radiosity `b`.
     fn row_irradiance(&self, row: &crate::extended::ExtRow, b: &[DVec3]) -> DVec3 {
-        row.iter().map(|&(e, f)| f.as_dvec3() * self.tree.node_of_element.get(e as usize).filter(|&&q| q != NONE).map_or(DVec3::ZERO, |&q| b[q as usize])).sum()
+        row.iter().map(|&(q, f)| f.as_dvec3() * b[q as usize]).sum()
     }
 
     /// What every node gathers over its links from per-node radiosity `b`.
@@ -834,7 +878,9 @@ impl Strategy for Hierarchy {
         self.tree.measure_split_exposure(&self.mesh, inputs.accel, &inputs.plan.panes, EXPOSURE_RAYS);
         self.find_twins();
         let before = self.extended_time;
-        self.update_extended(inputs);
+        let known = std::mem::take(&mut self.b);
+        self.update_extended(inputs, &known);
+        self.b = known;
         self.extended_in_gather += self.extended_time - before;
         let nodes = self.tree.nodes.len();
         let mut b = vec![DVec3::ZERO; nodes];
@@ -1034,6 +1080,7 @@ impl Strategy for Hierarchy {
         {
             use std::sync::atomic::Ordering::Relaxed;
             stats.virtual_pairs = self.extended_counters.virtual_pairs.load(Relaxed);
+            stats.virtual_clusters = self.extended_counters.virtual_clusters.load(Relaxed);
             stats.image_rays = self.extended_counters.image_rays.load(Relaxed);
             stats.ray_cast_paths = self.extended_counters.ray_cast_paths.load(Relaxed);
         }
