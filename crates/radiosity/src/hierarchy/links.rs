@@ -524,7 +524,9 @@ impl Probe<'_> {
             for i in 0..n {
                 let x = at((i as f64 + rng.next_f64()) / n as f64, (j as f64 + rng.next_f64()) / n as f64);
                 let f = factor_at(x, &mut shares);
-                let (u, w) = (rng.next_f64(), rng.next_f64());
+                // The source's strata too, one ray each ((i, j) -> (i + j mod n, i) is one to
+                // one): four rays reach four quadrants of it, not four draws that may share one.
+                let (u, w) = ((((i + j) % n) as f64 + rng.next_f64()) / n as f64, (i as f64 + rng.next_f64()) / n as f64);
                 let mut chosen_rep = NONE;
                 let target_element = match q_poly {
                     Some(_) => qn.element,
