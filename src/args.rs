@@ -292,7 +292,7 @@ pub struct SolveOptions {
     pub element_size: Option<f64>,
     #[arg(long, help = preset_help("Adaptive subdivision stops at this element size, relative to the diagonal", "--min-element-size"))]
     pub min_element_size: Option<f64>,
-    #[arg(long, help = preset_help("Split an element whose radiosity or irradiance differs from a neighbour's by more than this fraction of the scene's mean; 0 turns adaptive subdivision off", "--refine-threshold"))]
+    #[arg(long, help = preset_help("Split an element whose radiosity or irradiance differs from a neighbour's by more than this fraction of the scene's mean (the hierarchy: a leaf whose radiosity differs by 3 times it); 0 turns adaptive subdivision off", "--refine-threshold"))]
     pub refine_threshold: Option<f64>,
     #[arg(long, help = preset_help("Rounds of adaptive subdivision at most", "--refine-rounds"))]
     pub refine_rounds: Option<u32>,

@@ -261,16 +261,15 @@ fn cornell_glossy_in_the_hierarchy_matches_mitsuba_reference() {
 }
 
 /// Issue 13: the translucent screen solved by the hierarchy (its two faces coupled by tau, the
-/// dark face split wherever the lit one is). Issue 13's target, within 1 percentage point of
-/// patch and element's 1.3%, is not met at the default link threshold: 3.1% (in 0.4 times
-/// patch and element's time); at --link-threshold 2e-5, in the same time as patch and element,
-/// 1.8%. What is left is the hierarchy's own error in any room (leaves along the room's
-/// corners 10 to 20% bright, links' visibility noise), not the coupling: the furnace with a
-/// translucent panel is uniform (`crates/radiosity/tests/translucent.rs`).
+/// dark face split wherever the lit one is), held to the issue's target: within 1 percentage
+/// point of patch and element's 1.32%. Measured 1.36% (in less time than patch and element).
+/// It was 2.8% until the leaves were split where their indirect radiosity differs from a
+/// neighbour's (`Hierarchy::refine_gradients`): the screen's dark face, bright under the lamp
+/// and dim at its edges, rippled 8% between leaves the links' oracle found fine.
 #[test]
 fn translucent_screen_in_the_hierarchy_matches_mitsuba_reference() {
     let m = measure_specular_with(&radray_scenegen::scenes::translucent_screen(), "translucent-screen.glb", "reference/translucent-screen.exr", &hierarchy_on());
-    assert!(m.diffuse_rmse <= 0.035, "radiosity relative RMSE on diffuse first hits {}", m.diffuse_rmse);
+    assert!(m.diffuse_rmse <= 0.0232, "radiosity relative RMSE on diffuse first hits {}", m.diffuse_rmse);
     m.assert_diffuse();
 }
 

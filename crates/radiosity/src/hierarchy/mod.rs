@@ -162,6 +162,13 @@ const LEAF_GATHER_SPREAD: f64 = 0.05;
 /// factor's spread) is above this share of the leaf's irradiance.
 const LEAF_GATHER_SHARE: f64 = 2e-4;
 
+/// Leaves split where their radiosity differs from a neighbour's by this many times the
+/// adaptive threshold ([`Hierarchy::refine_gradients`]). Measured on the translucent screen
+/// against Mitsuba (patch and element 1.32% in 1.20 s): without it 2.44% in 1.0 s; at 1 times,
+/// 1.18% in 1.9 s; at 3, 1.64% in 1.0 s. The office: 3.13% in 38 s without it, 3.07% in 47 s
+/// at 1 times, 3.04% in 46 s at 3.
+const GRADIENT_SCALE: f64 = 3.0;
+
 /// The link threshold is raised at most this many times (doubling) to fit the budget.
 const MAX_COARSENINGS: u32 = 12;
 
@@ -364,6 +371,52 @@ impl Hierarchy {
             self.history.splits.extend(splits);
             count += over.len();
         }
+        count
+    }
+
+    /// Splits the leaves whose indirect radiosity differs from a neighbour's by more than
+    /// [`GRADIENT_SCALE`] times the adaptive threshold (`--refine-threshold`, as patch and
+    /// element's adaptive subdivision does, [`crate::adaptive`]): the links' oracle bounds the
+    /// power a link may carry wrongly, not how a steep but well carried gradient looks between
+    /// leaves (a translucent screen's face, bright under the lamp behind it and dim at its
+    /// edges, rippled 8% on 4x4 blocks), and the leaf gather retakes each varying link's factor
+    /// at the new leaves. Indirect, since the final gather takes the direct light again per
+    /// pixel; radiosity, since a dark surface's irradiance edges do not show. Decided on the
+    /// solve's values, before the links are refined. Returns how many were split.
+    fn refine_gradients(&mut self, inputs: &Inputs, refiner: &Refiner, b: &mut Vec<DVec3>) -> usize {
+        if b.len() < self.tree.nodes.len() {
+            return 0;
+        }
+        let nodes: Vec<u32> = (0..self.tree.nodes.len() as u32).filter(|&n| self.tree.nodes[n as usize].child_count == 0 && !self.tree.nodes[n as usize].is_cluster()).collect();
+        let leaves: Vec<u32> = nodes.iter().map(|&n| self.tree.nodes[n as usize].element).collect();
+        // The light the final gather leaves to pass one: all but the emission and the direct
+        // light reflected, which it takes again per pixel. A translucent face's light from
+        // the lamp behind it stays (no shadow ray from its dark side reaches the lamp).
+        let direct = self.pushed(&self.emission());
+        let radiosity: Vec<DVec3> = nodes
+            .iter()
+            .map(|&n| {
+                let node = &self.tree.nodes[n as usize];
+                (b[n as usize] - node.emission - node.reflectance * direct[n as usize]).max(DVec3::ZERO)
+            })
+            .collect();
+        let settings = crate::adaptive::RefineSettings { threshold: GRADIENT_SCALE * inputs.settings.refine.threshold, ..inputs.settings.refine };
+        let chosen = crate::adaptive::select(&self.mesh, &leaves, &radiosity, &radiosity, &settings);
+        let mut splits = Vec::new();
+        let mut count = 0;
+        for e in chosen {
+            // Within the memory budget, as the links' splits are.
+            if refiner.over_budget(&self.tree, &self.mesh, 0) {
+                break;
+            }
+            let n = self.tree.node_of_element[e as usize];
+            if n != NONE && self.tree.splittable(&self.mesh, n) {
+                self.tree.split(&mut self.mesh, inputs.scene, n, &mut splits);
+                count += 1;
+            }
+        }
+        self.tree.inherit(b);
+        self.history.splits.extend(splits);
         count
     }
 
@@ -957,7 +1010,9 @@ impl Strategy for Hierarchy {
         }
         let t = Instant::now();
         let refiner = self.refiner(inputs);
-        let b = std::mem::take(&mut self.b);
+        let mut b = std::mem::take(&mut self.b);
+        // First, while the solve's values still match the tree.
+        let gradient_splits = self.refine_gradients(inputs, &refiner, &mut b);
         let old = std::mem::take(&mut self.links);
         let (mut keep, mut redo) = (Vec::with_capacity(old.len()), Vec::new());
         for l in old {
@@ -977,7 +1032,6 @@ impl Strategy for Hierarchy {
         }
         let refined = !redo.is_empty();
         // Radiosity of nodes created now: their parent's.
-        let mut b = b;
         if refined {
             self.refined_links += redo.len();
             let mut splits = Vec::new();
@@ -1015,7 +1069,7 @@ impl Strategy for Hierarchy {
         let extended_splits = self.refine_extended(inputs, &mut b);
         let extended = self.extended_time - before;
         self.tally(&refiner);
-        if !refined && extended_splits == 0 {
+        if !refined && extended_splits == 0 && gradient_splits == 0 {
             // The links past the budget were put back out of order: the gathers that finish
             // the solve (direct light, the leaf gather) read them by receiver.
             self.index_links();
