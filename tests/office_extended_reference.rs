@@ -41,9 +41,9 @@ fn office_with_every_extended_effect_matches_mitsuba_reference() {
         let dir = common::scratch("office_extended");
         radray_image::png::write(&dir.join("radray.png"), &frame.combined, 1.0).unwrap();
     }
-    // Issue 13's target is 8% on blocks: measured 6.9%, means 0.979, 0.984 and 0.989, the
-    // emitters' pixels 1.0002 (the reference's own noise is 0.76%; 8.3% before the hierarchy's
-    // leaf gather). Much of what is left is grain: the final gather's shadow rays to the sky
+    // Issue 13's target is 8% on blocks: measured 5.2%, means 0.978, 0.984 and 0.991, the
+    // emitters' pixels 0.9997 (the reference's own noise is 0.76%; 8.3% before the hierarchy's
+    // leaf gather, 6.9% before its gradient splits). Much of what is left is grain: the final gather's shadow rays to the sky
     // mostly hit the wall around the window (the sky is sampled by its area, not through the
     // opening), which leaves the ceiling and the floor grainy.
     assert!(blocks.relative_rmse_all <= 0.08, "relative RMSE {}", blocks.relative_rmse_all);

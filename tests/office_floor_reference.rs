@@ -3,7 +3,7 @@
 //! solved hierarchically by default and rendered with the final gather, against its Mitsuba 3
 //! reference (reference/office-floor.exr, two runs combined, 4x4-block noise in its JSON).
 //!
-//! The target is within 6% on blocks: measured 5.5%, means 1.4 to 2.7% low (7.0% and 3
+//! The target is within 6% on blocks: measured 5.3%, means 1.6 to 2.9% low (7.0% and 3
 //! to 5% before the leaf gather). The direct light is right (the final gather's layer is within
 //! 1% of a direct-only Mitsuba render in the mean) and what is left is in the hierarchy's
 //! indirect light.
@@ -23,7 +23,7 @@ fn office_floor_matches_mitsuba_reference_within_six_percent() {
     let mask = dim_mask(&reference, 2.0);
     let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
     println!("office floor: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links, {} leaves", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links, solution.leaves().len());
-    // Measured: 5.5% with means 0.973, 0.979 and 0.986 (blocks that see the lamps themselves left
+    // Measured: 5.3% with means 0.971, 0.977 and 0.984 (blocks that see the lamps themselves left
     // out).
     assert!(blocks.relative_rmse_all <= 0.06, "relative RMSE {}", blocks.relative_rmse_all);
     assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.035, "mean ratio {:?}", blocks.mean_ratio);

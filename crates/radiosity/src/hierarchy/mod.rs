@@ -162,11 +162,13 @@ const LEAF_GATHER_SPREAD: f64 = 0.05;
 /// factor's spread) is above this share of the leaf's irradiance.
 const LEAF_GATHER_SHARE: f64 = 2e-4;
 
-/// Leaves split where their radiosity differs from a neighbour's by this many times the
-/// adaptive threshold ([`Hierarchy::refine_gradients`]). Measured on the translucent screen
-/// against Mitsuba (patch and element 1.32% in 1.20 s): without it 2.44% in 1.0 s; at 1 times,
-/// 1.18% in 1.9 s; at 3, 1.64% in 1.0 s. The office: 3.13% in 38 s without it, 3.07% in 47 s
-/// at 1 times, 3.04% in 46 s at 3.
+/// Leaves split where their indirect radiosity differs from a neighbour's by this many times
+/// the adaptive threshold ([`Hierarchy::refine_gradients`]). Measured on the translucent screen
+/// against Mitsuba (patch and element 1.32% in 1.6 s): without it 2.44% in 1.0 s; at 3 times,
+/// 1.36% in 1.3 s; at 4.5, 1.92%; at 6, 2.48%. On the office at 3 it costs no time that
+/// shows (38 to 40 s); on the office floor 13% more leaves and time. Splitting on the whole
+/// radiosity instead (direct light included, which the final gather takes again per pixel)
+/// cost the office 20% and the floor 45%.
 const GRADIENT_SCALE: f64 = 3.0;
 
 /// The link threshold is raised at most this many times (doubling) to fit the budget.
