@@ -67,9 +67,9 @@ pub(super) fn add(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u3
         })
         .collect();
     // The patches whose virtual images may lie in some point's pyramid, by the chain's sphere
-    // tree; each is then tested point by point as before.
-    // With rows by node, clusters seen small enough are lumped as the walk meets them, and
-    // the polygons below those it opens are the candidates.
+    // tree, or with rows by node by walking the cluster tree, which lumps the clusters seen
+    // small enough and opens the others down to polygons; each patch is then tested point by
+    // point as before.
     let mut candidates = Vec::new();
     match cx.nodes {
         Some(nodes) => {
@@ -218,7 +218,8 @@ fn lump(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], image: &Image, q: u32
     let mesh = cx.mesh;
     cx.counters.virtual_clusters.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let last = image.refl[image.refl.len() - 1];
-    let mut rng = radray_optics::Rng::new(element_seed(mesh, e), (q as u64) << 8 ^ image.chain[0] as u64, 0x5EED_0C1A ^ (cx.draw << 40) ^ (image.chain.len() as u64) << 32);
+    let chain_seed = image.chain.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &r| (h ^ r as u64).wrapping_mul(0x0100_0000_01b3));
+    let mut rng = radray_optics::Rng::new(element_seed(mesh, e), (q as u64) << 32 ^ chain_seed, 0x5EED_0C1A ^ (cx.draw << 40));
     let mut shares = vec![0.0f64; members.len()];
     let mut total = 0.0;
     for &(x, w) in recv {
