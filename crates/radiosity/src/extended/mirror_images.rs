@@ -138,11 +138,8 @@ struct Image<'a> {
 
 impl Image<'_> {
     /// Point `p` of the real scene as the receiver sees it through the chain.
-    fn point(&self, mut p: DVec3) -> DVec3 {
-        for r in self.refl.iter().rev() {
-            p = reflect_point(p, r.corners[0], r.normal);
-        }
-        p
+    fn point(&self, p: DVec3) -> DVec3 {
+        image_of(p, self.refl)
     }
 
     fn direction(&self, mut v: DVec3) -> DVec3 {
@@ -255,7 +252,7 @@ fn lump(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], image: &Image, q: u32
         let [s0, t0, s1, t1] = mesh.uv_rect(target.polygon, target.rect);
         let (u, v) = (rng.next_f64(), rng.next_f64());
         let y = mesh.polygons[target.polygon as usize].point(s0 + u * (s1 - s0), t0 + v * (t1 - t0));
-        if let Some(pass) = unfold(cx, e, x, y, None, target.polygon, image.chain, image.refl) {
+        if let Some(pass) = unfold(cx, e, x, (y, image.point(y)), None, target.polygon, image.chain, image.refl) {
             total += w * f * pass;
         }
     }
@@ -273,16 +270,12 @@ fn unfolded_visibility(cx: &Ctx, e: u32, k: u32, x: DVec3, n: DVec3, j: u32, nv:
         source_points_into(mesh, j, samples, element_seed(mesh, e), k ^ 0x8000_0000, points);
         let (mut seen, mut total) = (0.0, 0.0);
         for &(y, area) in points.iter() {
-            // The virtual image of y.
-            let mut yv = y;
-            for r in refl.iter().rev() {
-                yv = reflect_point(yv, r.corners[0], r.normal);
-            }
+            let yv = image_of(y, refl);
             let weight = kernel(x, n, yv, nv).0 * area;
             if weight <= 0.0 {
                 continue;
             }
-            let Some(pass) = unfold(cx, e, x, y, Some(j), mesh.patches[j as usize].polygon, chain, refl) else { continue };
+            let Some(pass) = unfold(cx, e, x, (y, yv), Some(j), mesh.patches[j as usize].polygon, chain, refl) else { continue };
             total += weight;
             seen += weight * pass;
         }
@@ -294,16 +287,12 @@ fn unfolded_visibility(cx: &Ctx, e: u32, k: u32, x: DVec3, n: DVec3, j: u32, nv:
 }
 
 /// The path from receiver point `x` (of element `e`) to source point `y` (of patch `j` where
-/// rows are by patch, of polygon `target`), unfolded through `refl`: none where it misses an
-/// aperture, else what gets through (R'(theta) at panes, T' through panes, the opaque
-/// surfaces on its straight legs).
+/// rows are by patch, of polygon `target`; `yv` its image through `refl`), unfolded through
+/// `refl`: none where it misses an aperture, else what gets through (R'(theta) at panes, T'
+/// through panes, the opaque surfaces on its straight legs).
 #[allow(clippy::too_many_arguments)]
-fn unfold(cx: &Ctx, e: u32, x: DVec3, y: DVec3, j: Option<u32>, target: u32, chain: &[u32], refl: &[&Reflector]) -> Option<f64> {
+fn unfold(cx: &Ctx, e: u32, x: DVec3, (y, yv): (DVec3, DVec3), j: Option<u32>, target: u32, chain: &[u32], refl: &[&Reflector]) -> Option<f64> {
     let Ctx { plan, mesh, accel, legs, counters, .. } = *cx;
-    let mut yv = y;
-    for r in refl.iter().rev() {
-        yv = reflect_point(yv, r.corners[0], r.normal);
-    }
     // Unfold: cross each reflector in turn.
     let (mut o, mut aim) = (x, yv);
     let mut pass = 1.0;
@@ -350,6 +339,15 @@ fn unfold(cx: &Ctx, e: u32, x: DVec3, y: DVec3, j: Option<u32>, target: u32, cha
         from = p;
     }
     Some(pass)
+}
+
+/// Point `p` of the real scene as seen through the chain `refl` (its image in the last
+/// reflector, then in the one before, and so on).
+fn image_of(mut p: DVec3, refl: &[&Reflector]) -> DVec3 {
+    for r in refl.iter().rev() {
+        p = reflect_point(p, r.corners[0], r.normal);
+    }
+    p
 }
 
 pub(super) fn reflect_point(p: DVec3, o: DVec3, n: DVec3) -> DVec3 {
@@ -472,12 +470,6 @@ impl ChainSources {
         let eps = mesh.diagonal * 1e-9;
         let refl: Vec<&Reflector> = chain.iter().map(|&r| &plan.reflectors[r as usize]).collect();
         let last = refl[refl.len() - 1];
-        let to_virtual = |mut p: DVec3| {
-            for r in refl.iter().rev() {
-                p = reflect_point(p, r.corners[0], r.normal);
-            }
-            p
-        };
         let mut patches = Vec::new();
         for j in 0..mesh.patches.len() as u32 {
             let patch = &mesh.patches[j as usize];
@@ -490,7 +482,7 @@ impl ChainSources {
             if !in_front(&patch.corners, last.corners[0], last.normal, eps) || !in_front(&last.corners, patch.corners[0], pj.normal, eps) {
                 continue;
             }
-            let poly: Vec<DVec3> = patch_polygon(&patch.corners).iter().map(|&c| to_virtual(c)).collect();
+            let poly: Vec<DVec3> = patch_polygon(&patch.corners).iter().map(|&c| image_of(c, &refl)).collect();
             let nv = {
                 let mut v = pj.normal;
                 for r in refl.iter().rev() {

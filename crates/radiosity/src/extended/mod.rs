@@ -129,7 +129,7 @@ struct Ctx<'a> {
     /// Where rows are by source node ([`compute_rows_by_node`]): the hierarchy's nodes, for
     /// the mirror images' whole virtual patches and lumped clusters, and the leaf a ray-cast
     /// path reaches.
-    nodes: Option<&'a NodeSources>,
+    nodes: Option<&'a NodeSources<'a>>,
     /// Mixed into the receiver points' and rays' seeds: another draw of the same rows.
     draw: u64,
 }
@@ -155,9 +155,9 @@ pub fn compute_rows_by_node(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Acc
 /// cluster tree above the polygons' roots, whose clusters a receiver may see through a chain of
 /// mirrors as one lumped virtual cluster where the same oracle as the links' finds it fine
 /// enough (Hanrahan, Salzman & Aupperle's links, to the reflected hierarchy).
-pub struct NodeSources {
+pub struct NodeSources<'a> {
     /// Per element id, its node, or `u32::MAX`.
-    pub node_of_element: Vec<u32>,
+    pub node_of_element: &'a [u32],
     /// Per patch of the coarsest mesh (a polygon), its root node, or `u32::MAX`.
     pub patch_node: Vec<u32>,
     /// Per node id: what it is as a source (clusters and polygons' roots; nothing below them).

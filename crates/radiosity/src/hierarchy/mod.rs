@@ -389,11 +389,12 @@ impl Hierarchy {
         if b.len() < self.tree.nodes.len() {
             return 0;
         }
-        let nodes: Vec<u32> = (0..self.tree.nodes.len() as u32).filter(|&n| self.tree.nodes[n as usize].child_count == 0 && !self.tree.nodes[n as usize].is_cluster()).collect();
-        let leaves: Vec<u32> = nodes.iter().map(|&n| self.tree.nodes[n as usize].element).collect();
         // The light the final gather leaves to pass one: all but the emission and the direct
         // light reflected, which it takes again per pixel. A translucent face's light from
         // the lamp behind it stays (no shadow ray from its dark side reaches the lamp).
+        // Leaves in node order, the tree's (the mesh's leaves include specular polygons').
+        let nodes: Vec<u32> = (0..self.tree.nodes.len() as u32).filter(|&n| self.tree.nodes[n as usize].child_count == 0 && !self.tree.nodes[n as usize].is_cluster()).collect();
+        let leaves: Vec<u32> = nodes.iter().map(|&n| self.tree.nodes[n as usize].element).collect();
         let direct = self.pushed(&self.emission());
         let radiosity: Vec<DVec3> = nodes
             .iter()
@@ -592,7 +593,7 @@ impl Hierarchy {
     /// The tree as the extended rows' sources: clusters with their representatives, the
     /// polygons' roots, and the radiosity the oracle takes each to have (as a link's source:
     /// its own in `b`, at least its emission and the ambient estimate).
-    fn node_sources(&self, b: &[DVec3]) -> crate::extended::NodeSources {
+    fn node_sources(&self, b: &[DVec3]) -> crate::extended::NodeSources<'_> {
         use crate::extended::{Member, SourceKind, SourceNode};
         let mut patch_node = vec![NONE; self.mesh.patches.len()];
         let nodes = self
@@ -621,7 +622,7 @@ impl Hierarchy {
                 SourceNode { centre: node.centre, radius: node.radius, radiosity, kind }
             })
             .collect();
-        crate::extended::NodeSources { node_of_element: self.tree.node_of_element.clone(), patch_node, nodes, root: self.tree.root, epsilon: self.epsilon }
+        crate::extended::NodeSources { node_of_element: &self.tree.node_of_element, patch_node, nodes, root: self.tree.root, epsilon: self.epsilon }
     }
 
     /// The irradiance leaf `n` gathers over its extended row from per-node radiosity `b`.
