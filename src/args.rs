@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use radray_radiosity::extended::MirrorMethod;
+use radray_radiosity::extended::{CausticMethod, MirrorMethod};
 use radray_radiosity::formfactor::Method;
 use radray_radiosity::solve::Solver;
 use radray_radiosity::{HierarchyMode, Quality, Renormalize, Settings};
@@ -30,6 +30,7 @@ pub const KNOBS: &[Knob] = &[
     Knob { flag: "--hemicube-resolution", value: |q| Settings::preset(q).formfactor.hemicube_resolution.to_string() },
     Knob { flag: "--tolerance", value: |q| format!("{:e}", Settings::preset(q).solve.tolerance) },
     Knob { flag: "--extended-rays", value: |q| Settings::preset(q).extended.rays.to_string() },
+    Knob { flag: "--photons", value: |q| Settings::preset(q).extended.photons.to_string() },
     Knob { flag: "--link-threshold", value: |q| format!("{:e}", Settings::preset(q).hierarchy.link_threshold) },
     Knob { flag: "--link-rays", value: |q| Settings::preset(q).hierarchy.visibility_rays.to_string() },
     Knob { flag: "--spp", value: |q| RenderSettings::preset(q).samples.pow(2).to_string() },
@@ -265,6 +266,13 @@ pub enum MirrorMethodArg {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+pub enum CausticsArg {
+    Auto,
+    Shoot,
+    Gather,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 pub enum RenormalizeArg {
     Auto,
     On,
@@ -341,6 +349,14 @@ pub struct SolveOptions {
     pub mirror_depth: Option<u32>,
     #[arg(long, help = preset_help("Ray-cast extended form-factor rays per receiver point per object", "--extended-rays"))]
     pub extended_rays: Option<u32>,
+    /// How light from the emitters through glass, curved mirrors and glossy metals (caustics)
+    /// reaches diffuse surfaces in pass one: shot from the emitters as particles into the
+    /// elements, gathered by the receivers' ray-cast rays, or auto (shot from emitters an
+    /// object sees under 1 sr, gathered from larger ones) [auto].
+    #[arg(long, value_enum)]
+    pub caustics: Option<CausticsArg>,
+    #[arg(long, help = preset_help("Particles shot from the emitters for the caustics, in all (shared by each beam's power)", "--photons"))]
+    pub photons: Option<u32>,
     /// Keep form factors in FILE and reuse them: they depend only on geometry, so a re-solve after
     /// changing only lights' emission or surfaces' diffuse colours skips computing them (with the
     /// hierarchy: the links' transfers, by node geometry, where the same pairs are decided).
@@ -465,6 +481,14 @@ impl SolveOptions {
         }
         x.mirror_depth = self.mirror_depth.unwrap_or(x.mirror_depth);
         x.rays = self.extended_rays.unwrap_or(x.rays);
+        if let Some(c) = self.caustics {
+            x.caustics = match c {
+                CausticsArg::Auto => CausticMethod::Auto,
+                CausticsArg::Shoot => CausticMethod::Shoot,
+                CausticsArg::Gather => CausticMethod::Gather,
+            };
+        }
+        x.photons = self.photons.unwrap_or(x.photons);
         if let Some(h) = self.hierarchy {
             s.hierarchy.mode = match h {
                 HierarchyArg::Auto => HierarchyMode::Auto,

@@ -196,12 +196,13 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
     }
     if !s.plan.is_empty() && (s.window_pairs + s.virtual_pairs + s.ray_cast_paths) > 0 {
         log.info(format!(
-            "extended: {} window pairs (visibility through panes), {} virtual patches{} seen through mirrors ({:.1} M unfolded rays), {:.1} M ray-cast paths",
+            "extended: {} window pairs (visibility through panes), {} virtual patches{} seen through mirrors ({:.1} M unfolded rays), {:.1} M ray-cast paths{}",
             s.window_pairs,
             s.virtual_pairs,
             if s.virtual_clusters > 0 { format!(" and {} lumped virtual clusters", s.virtual_clusters) } else { String::new() },
             s.image_rays as f64 / 1e6,
-            s.ray_cast_paths as f64 / 1e6
+            s.ray_cast_paths as f64 / 1e6,
+            if s.caustic_particles > 0 { format!("; caustics: {:.2} M particles shot, {:.2} M landed, {:.3} s", s.caustic_particles as f64 / 1e6, s.caustic_landed as f64 / 1e6, s.time_caustics_s) } else { String::new() }
         ));
     }
     let interactions = if hierarchical { "links" } else { "form factors" };

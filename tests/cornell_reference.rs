@@ -157,8 +157,9 @@ fn cornell_mirror_glass_matches_mitsuba_reference() {
     m.assert_combined();
     m.assert_diffuse();
     // Issue 14: every block but those showing the light counts, caustics included: within 8%
-    // (measured 7.3%); the caustics' summed radiance within 5% (0.991); the light, seen
-    // directly, in the mirror and through the sphere, within 3% (0.998).
+    // (measured 4.9% with the caustic shot from the light, 7.3% gathered); the caustics' summed
+    // radiance within 5% (0.964; gathered 0.991); the light, seen directly, in the mirror and
+    // through the sphere, within 3% (0.998).
     assert!(m.combined_rmse <= 0.08, "combined relative RMSE {}", m.combined_rmse);
     let caustic = m.caustic_ratio.expect("the sphere makes a caustic");
     assert!((caustic - Vec3::ONE).abs().max_element() <= 0.05, "the caustic's summed radiance {caustic:?}");
@@ -181,19 +182,20 @@ fn cornell_mirror_box_matches_mitsuba_reference() {
 /// frustum gather through its lobe in pass two (with light sampling, weighed by multiple
 /// importance), ray-cast rows through it in pass one.
 ///
-/// Issue 14's target, 10% (measured 8.8%; 10.6% before light sampling, when the panel
-/// sparkled), means within 3%. Pass one's share is short of it, and guarded at today's
-/// figures (diffuse first hits 8.8%, means 3.8 to 4.8% low): the light the panel throws onto
-/// the walls and floor (a glossy caustic) reaches them at half its strength, since rays cast
-/// from a receiver through the lobe rarely find the small light (shooting it from the light is
-/// the cure).
+/// Issue 14's target, 10% (measured 4.2%; 8.8% with the glossy caustic gathered, 10.6% before
+/// light sampling, when the panel sparkled), means within 3%. The light the panel throws onto
+/// the walls and floor (a glossy caustic) is shot from the light through the lobe: gathered by
+/// rays cast from a receiver through the lobe, which rarely find the small light, it arrived
+/// at half its strength (diffuse first hits 8.8%, means 3.8 to 4.8% low; now 4.1%, 1.4 to
+/// 2.4% low).
 #[test]
 fn cornell_glossy_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::cornell_glossy(), "cornell-glossy.glb", "reference/cornell-glossy.exr");
     m.assert_combined();
     assert!((m.bright_ratio - Vec3::ONE).abs().max_element() <= 0.03, "the light, seen directly and in the panel {:?}", m.bright_ratio);
-    assert!(m.diffuse_rmse <= 0.095, "radiosity relative RMSE on diffuse first hits {}", m.diffuse_rmse);
-    assert!((m.diffuse_means - Vec3::ONE).abs().max_element() <= 0.055, "diffuse means {:?}", m.diffuse_means);
+    assert!(m.combined_rmse <= 0.06, "combined relative RMSE {}", m.combined_rmse);
+    assert!(m.diffuse_rmse <= 0.06, "radiosity relative RMSE on diffuse first hits {}", m.diffuse_rmse);
+    assert!((m.diffuse_means - Vec3::ONE).abs().max_element() <= 0.03, "diffuse means {:?}", m.diffuse_means);
 }
 
 /// Issues 3 and 4: a room lit only through a thin pane, the pane's own pixels included (the sky
@@ -228,8 +230,9 @@ fn window_room_in_the_hierarchy_matches_mitsuba_reference() {
 }
 
 /// Issue 13: the Cornell box with a mirror and a glass sphere solved by the hierarchy: mirror
-/// images and ray-cast rows gathered into its leaves. Within 1 percentage point of patch and
-/// element's 7.3% (measured 7.2%); the caustic's summed radiance 0.95 (patch and element 0.99).
+/// images and ray-cast rows gathered into its leaves, the caustic shot into them. Within 1
+/// percentage point of patch and element's (measured 3.7% against 4.9%); the caustic's summed
+/// radiance 0.98 (patch and element 0.96).
 #[test]
 fn cornell_mirror_glass_in_the_hierarchy_matches_mitsuba_reference() {
     let m = measure_specular_with(&radray_scenegen::scenes::cornell_mirror_glass(), "cornell-mirror-glass.glb", "reference/cornell-mirror-glass.exr", &hierarchy_on());
@@ -252,12 +255,12 @@ fn cornell_mirror_box_in_the_hierarchy_matches_mitsuba_reference() {
 }
 
 /// Issue 13: the rough metal panel solved by the hierarchy: within 1 percentage point of patch
-/// and element's 8.8% (measured 9.6%).
+/// and element's (measured 3.0% against 4.2%, the glossy caustic shot into its leaves).
 #[test]
 fn cornell_glossy_in_the_hierarchy_matches_mitsuba_reference() {
     let m = measure_specular_with(&radray_scenegen::scenes::cornell_glossy(), "cornell-glossy.glb", "reference/cornell-glossy.exr", &hierarchy_on());
     m.assert_combined();
-    assert!(m.combined_rmse <= 0.098, "combined relative RMSE {}", m.combined_rmse);
+    assert!(m.combined_rmse <= 0.05, "combined relative RMSE {}", m.combined_rmse);
 }
 
 /// Issue 13: the translucent screen solved by the hierarchy (its two faces coupled by tau, the

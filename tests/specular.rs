@@ -321,13 +321,14 @@ fn glossy_metal_in_the_furnace_keeps_almost_everything() {
     // Pixels are noisy since the lobe also samples the emitters (every wall is one here): the
     // brightest pixel reached 2.085 at 9 samples, 2.050 at 36, the metal's mean staying at
     // 1.989 (noise, not energy made), so the bound is on 2x2 blocks: the brightest, 2.040 with
-    // light sampling or without it and at any sample count, is pass one's, near the plate.
+    // light sampling or without it and at any sample count, is pass one's, near the plate
+    // (2.052 since each ray-cast ray leaves from a point of its own, the mean 1.988).
     let blocks = frame.combined.downsample(2);
     let max = blocks.pixels.iter().map(|p| p.x).fold(0.0f32, f32::max);
     println!("{} metal pixels, mean {mean:.4}; brightest 2x2 block {max:.4}", metal_pixels.len());
     assert!(metal_pixels.len() > 100);
     assert!(mean > 1.85 && mean < 2.0, "{mean}");
-    assert!(max < 2.05, "{max}");
+    assert!(max < 2.06, "{max}");
 }
 
 /// Issue 4: the layers written to EXR read back, through the exr crate, under their

@@ -27,4 +27,4 @@ pub mod scatter;
 pub use dielectric::{fresnel_dielectric, reflect, refract, thin_slab};
 pub use ggx::{ggx_cos_weighted, ggx_pdf, sample_ggx};
 pub use sampling::{frame, stratified, Rng};
-pub use scatter::{scatter, scatter_shaded, Scatter};
+pub use scatter::{sample_shaded, scatter, scatter_shaded, Scatter, Transport};

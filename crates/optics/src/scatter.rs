@@ -10,7 +10,12 @@
 //! - glass's front face looks out of it: entering, the relative index is 1 / ior;
 //! - a pane reflects R' and passes T' straight on, for either face;
 //! - total internal reflection loses nothing and does not branch, so it does not spend a path's
-//!   depth (light trapped in faceted glass bounces many times); callers cap all events apart.
+//!   depth (light trapped in faceted glass bounces many times); callers cap all events apart;
+//! - what a branch carries depends on which way the light is followed ([`Transport`], Veach
+//!   1996): radiance gathered from a receiver or the camera is scaled by `(n_here / n_there)^2`
+//!   where it is refracted, and power shot from an emitter is not, but is corrected for the
+//!   shading normal (the adjoint of a shaded BSDF is not the BSDF), so shot and gathered light
+//!   agree.
 
 use glam::{Vec2, Vec3};
 use radray_scene::{Face, Material, MaterialKind};
@@ -30,8 +35,10 @@ pub enum Scatter {
     Glossy { normal: Vec3, wo: Vec3, alpha: f32, colour: Vec3 },
     /// Reflected into `reflected` with weight `reflectance`, transmitted into `transmitted` with
     /// weight `transmittance` (the two sum to 1): Fresnel at glass, R' and T' at a pane (which
-    /// passes light straight on).
-    Split { reflected: Vec3, transmitted: Vec3, reflectance: f32, transmittance: f32 },
+    /// passes light straight on). `eta` is the index of refraction on the ray's side over the
+    /// other side's (1 at a pane): radiance transmitted is scaled by its square
+    /// ([`Scatter::radiance_transmitted`]).
+    Split { reflected: Vec3, transmitted: Vec3, reflectance: f32, transmittance: f32, eta: f32 },
     /// Total internal reflection into `dir`: lossless, and it spends no depth.
     TotalInternal { dir: Vec3 },
 }
@@ -45,14 +52,14 @@ pub fn scatter(material: &Material, face: Face, dir: Vec3, n: Vec3) -> Scatter {
         MaterialKind::GlossyMetal { roughness } => Scatter::Glossy { normal: n, wo: -dir, alpha: roughness * roughness, colour: material.base_color },
         MaterialKind::ThinWindow { ior } => {
             let (r, t) = thin_slab(dir.dot(n), ior);
-            Scatter::Split { reflected: reflect(dir, n), transmitted: dir, reflectance: r, transmittance: t }
+            Scatter::Split { reflected: reflect(dir, n), transmitted: dir, reflectance: r, transmittance: t, eta: 1.0 }
         }
         MaterialKind::Glass { ior } => {
             // The front face looks out of the glass.
             let eta = if face == Face::Front { 1.0 / ior } else { ior };
             let f = fresnel_dielectric(-dir.dot(n), 1.0 / eta);
             match refract(dir, n, eta).filter(|_| f < 1.0) {
-                Some(t) => Scatter::Split { reflected: reflect(dir, n), transmitted: t, reflectance: f, transmittance: 1.0 - f },
+                Some(t) => Scatter::Split { reflected: reflect(dir, n), transmitted: t, reflectance: f, transmittance: 1.0 - f, eta },
                 None => Scatter::TotalInternal { dir: reflect(dir, n) },
             }
         }
@@ -73,8 +80,14 @@ pub fn scatter(material: &Material, face: Face, dir: Vec3, n: Vec3) -> Scatter {
 /// geometric normal instead. So no path crosses a surface the wrong way, and energy is
 /// conserved: each event still splits its weight into branches that sum to one.
 pub fn scatter_shaded(material: &Material, face: Face, dir: Vec3, geometric: Vec3, shading: Vec3) -> Scatter {
+    shaded_event(material, face, dir, geometric, shading).0
+}
+
+/// [`scatter_shaded`]'s event and the normal it followed (`geometric` where the rule fell back
+/// to it).
+fn shaded_event(material: &Material, face: Face, dir: Vec3, geometric: Vec3, shading: Vec3) -> (Scatter, Vec3) {
     if shading == geometric || dir.dot(shading) >= 0.0 {
-        return scatter(material, face, dir, geometric);
+        return (scatter(material, face, dir, geometric), geometric);
     }
     let event = scatter(material, face, dir, shading);
     let above = |d: Vec3| d.dot(geometric) > 0.0;
@@ -84,10 +97,41 @@ pub fn scatter_shaded(material: &Material, face: Face, dir: Vec3, geometric: Vec
         Scatter::Split { reflected, transmitted, .. } => above(reflected) && !above(transmitted),
     };
     if right_side {
-        event
+        (event, shading)
     } else {
-        scatter(material, face, dir, geometric)
+        (scatter(material, face, dir, geometric), geometric)
     }
+}
+
+/// Which way light is followed through a specular event (Veach 1996, ch. 5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Transport {
+    /// A ray from a receiver or the camera gathering radiance: a refraction scales it by
+    /// `(n_ray_side / n_other_side)^2`, since radiance over n^2 is what is conserved.
+    Radiance,
+    /// A particle shot from an emitter carrying power: no n^2 (power is conserved across the
+    /// interface), but the shading normal's adjoint correction `|wi.ns| |wo.ng| / (|wi.ng|
+    /// |wo.ns|)` (wi back along the arriving particle, wo where it goes), without which light
+    /// shot through a smooth-shaded sphere would differ from light gathered through it.
+    Power,
+}
+
+/// One branch of the event at a surface with shading normal `shading` (see [`scatter_shaded`]),
+/// drawn from `u` with probability equal to its weight: its direction, what it carries for
+/// `transport` and whether it spends a bounce of the path's depth. Pass one's paths, gathered
+/// from receivers and shot from emitters, both draw here.
+pub fn sample_shaded(material: &Material, face: Face, dir: Vec3, geometric: Vec3, shading: Vec3, u: Vec2, transport: Transport) -> Option<(Vec3, Vec3, bool)> {
+    let (event, normal) = shaded_event(material, face, dir, geometric, shading);
+    let (out, weight, spends) = event.pick(u)?;
+    Some(match transport {
+        Transport::Radiance => (out, weight * event.radiance_transmitted(out), spends),
+        Transport::Power => {
+            let (wi, ng, ns) = (-dir, geometric, normal);
+            let denominator = wi.dot(ng).abs() * out.dot(ns).abs();
+            let correction = if ns == ng || denominator <= 0.0 { 1.0 } else { wi.dot(ns).abs() * out.dot(ng).abs() / denominator };
+            (out, weight * correction, spends)
+        }
+    })
 }
 
 impl Scatter {
@@ -100,8 +144,19 @@ impl Scatter {
         }
     }
 
+    /// The factor radiance gathered along `out` takes on: `eta^2` where `out` is a split's
+    /// refracted direction, else 1 (across a closed object in air the two refractions' factors
+    /// cancel; they matter where a path ends inside glass, a lamp in a glass shade).
+    pub fn radiance_transmitted(&self, out: Vec3) -> f32 {
+        match *self {
+            Scatter::Split { transmitted, eta, .. } if out == transmitted => eta * eta,
+            _ => 1.0,
+        }
+    }
+
     /// One branch chosen with probability equal to its weight (pass one's Russian roulette):
-    /// its direction, the colour it carries and whether it spends a bounce of the path's depth.
+    /// its direction, the colour it carries (the n^2 factors of [`Transport`] aside) and
+    /// whether it spends a bounce of the path's depth.
     pub fn pick(&self, u: Vec2) -> Option<(Vec3, Vec3, bool)> {
         match *self {
             Scatter::Absorbed => None,
@@ -164,7 +219,7 @@ mod tests {
         assert_eq!(scatter_shaded(&mirror, Face::Front, grazing, Vec3::Y, tilted), scatter(&mirror, Face::Front, grazing, Vec3::Y));
         // Glass: refracted about the shading normal, reflected and transmitted weights summing
         // to one, the transmitted ray going in.
-        let Scatter::Split { transmitted, reflectance, transmittance, reflected } = scatter_shaded(&glass, Face::Front, down, Vec3::Y, tilted) else { panic!() };
+        let Scatter::Split { transmitted, reflectance, transmittance, reflected, .. } = scatter_shaded(&glass, Face::Front, down, Vec3::Y, tilted) else { panic!() };
         assert!((reflectance + transmittance - 1.0).abs() < 1e-6);
         assert!(transmitted.y < 0.0 && reflected.y > 0.0);
         assert!((transmitted - refract(down, tilted, 1.0 / 1.5).unwrap()).length() < 1e-6);
@@ -176,7 +231,7 @@ mod tests {
     fn a_pane_reflects_r_prime_and_passes_the_rest_straight_on() {
         let pane = material(MaterialKind::ThinWindow { ior: 1.5 }, false);
         let d = Vec3::new(0.6, -0.8, 0.0);
-        let Scatter::Split { reflected, transmitted, reflectance, transmittance } = scatter(&pane, Face::Back, d, Vec3::Y) else { panic!() };
+        let Scatter::Split { reflected, transmitted, reflectance, transmittance, .. } = scatter(&pane, Face::Back, d, Vec3::Y) else { panic!() };
         assert_eq!(transmitted, d);
         assert!((reflected - Vec3::new(0.6, 0.8, 0.0)).length() < 1e-6);
         assert!((reflectance - thin_slab(0.8, 1.5).0).abs() < 1e-7);

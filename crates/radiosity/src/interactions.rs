@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use radray_accel::Accel;
 use radray_scene::Scene;
 
+use crate::extended::caustics::Caustics;
 use crate::extended::{self, ExtRow, ExtendedCounters, Plan};
 use crate::formfactor::{self, Counters, FormFactorSettings, HemicubeTables, Row};
 use crate::mesh::Mesh;
@@ -22,6 +23,8 @@ pub struct Interactions {
     pub form_factors: Vec<Row>,
     /// Extended rows, by element id; empty where the plan has no extended effect.
     pub extended: Vec<ExtRow>,
+    /// The caustic irradiance shot into each leaf, by element id (empty where none is shot).
+    pub caustic: Vec<glam::DVec3>,
     pub counters: Counters,
     pub extended_counters: ExtendedCounters,
     pub form_factor_time: Duration,
@@ -36,6 +39,7 @@ pub struct RowSettings<'a> {
     pub formfactor: FormFactorSettings,
     pub renormalize: bool,
     pub hemicube: Option<&'a HemicubeTables>,
+    pub caustics: &'a Caustics,
     pub progress: &'a dyn Progress,
 }
 
@@ -45,6 +49,10 @@ impl Interactions {
     pub fn grow(&mut self, rs: &RowSettings, mesh: &Mesh, elements: &[u32], cache: Option<&mut FormFactorCache>) {
         self.grow_form_factors(rs, mesh, elements, cache);
         self.grow_extended(rs, mesh, elements);
+        // The same particles, binned into the leaves as they now are.
+        if rs.caustics.landed() > 0 {
+            self.caustic = rs.caustics.irradiance(mesh);
+        }
     }
 
     fn grow_form_factors(&mut self, rs: &RowSettings, mesh: &Mesh, elements: &[u32], cache: Option<&mut FormFactorCache>) {
@@ -82,7 +90,7 @@ impl Interactions {
             return;
         }
         let t = Instant::now();
-        self.extended.resize(mesh.elements.len(), ExtRow::new());
+        self.extended.resize(mesh.elements.len(), ExtRow::default());
         let rows = extended::compute_rows(rs.plan, rs.scene, mesh, rs.accel, elements, rs.formfactor.receiver_samples, rs.formfactor.source_samples, &self.extended_counters, rs.progress);
         for (&e, row) in elements.iter().zip(rows) {
             self.extended[e as usize] = row;
@@ -95,13 +103,13 @@ impl Interactions {
         for &e in elements {
             self.form_factors[e as usize] = Row::new();
             if let Some(r) = self.extended.get_mut(e as usize) {
-                r.clear();
+                *r = ExtRow::default();
             }
         }
     }
 
     /// The linear system of `leaves` over these rows.
     pub fn system<'a>(&'a self, mesh: &'a Mesh, leaves: &'a [u32]) -> System<'a> {
-        System::new(mesh, leaves, &self.form_factors, &self.extended)
+        System::new(mesh, leaves, &self.form_factors, &self.extended, &self.caustic)
     }
 }

@@ -166,6 +166,11 @@ pub struct Stats {
     pub image_rays: u64,
     /// Ray-cast extended form-factor paths.
     pub ray_cast_paths: u64,
+    /// Particles shot from the emitters for the caustics, and those that landed on a diffuse
+    /// face through an object.
+    pub caustic_particles: u64,
+    pub caustic_landed: u64,
+    pub time_caustics_s: f64,
     /// What pass one simulated and why, one line per effect (see [`extended::Plan`]).
     pub plan: Vec<String>,
     pub renormalized: bool,
@@ -318,7 +323,8 @@ pub fn solve_with(scene: &Scene, accel: &Accel, settings: &Settings, progress: &
 /// strategy.
 pub fn solve_prepared(prepared: Prepared, scene: &Scene, accel: &Accel, settings: &Settings, run: Run) -> Result<RadiositySolution, Error> {
     let Prepared { mesh, plan, hierarchical, started, .. } = prepared;
-    let inputs = Inputs { scene, accel, settings, plan: &plan, progress: run.progress };
+    let caustics = extended::caustics::Caustics::shoot(&plan, scene, &mesh, accel, settings.seed, run.progress);
+    let inputs = Inputs { scene, accel, settings, plan: &plan, caustics: &caustics, progress: run.progress };
     if hierarchical {
         let mut settings = *settings;
         settings.sizes = MeshSizes::COARSEST;
@@ -347,7 +353,7 @@ pub fn solve_prepared(prepared: Prepared, scene: &Scene, accel: &Accel, settings
 /// until refinement stops, checkpointing when asked; then display.
 fn drive<S: Strategy>(mut strategy: S, inputs: &Inputs, control: &dyn Control, resume: Option<persist::Saved>, started: Instant) -> Result<RadiositySolution, Error> {
     let label = strategy.label();
-    let mut stats = Stats { plan: inputs.plan.lines.clone(), strategy: label.into(), ..Stats::default() };
+    let mut stats = Stats { plan: inputs.plan.lines.clone(), strategy: label.into(), caustic_particles: inputs.caustics.shot, caustic_landed: inputs.caustics.landed() as u64, time_caustics_s: inputs.caustics.seconds, ..Stats::default() };
     let scene_fp = persist::scene_fingerprint(inputs.scene);
     let settings_fp = persist::settings_fingerprint(inputs.settings);
     // The state each round starts from: a checkpoint's, or emission (round 0), or the parents'
@@ -362,7 +368,7 @@ fn drive<S: Strategy>(mut strategy: S, inputs: &Inputs, control: &dyn Control, r
     }
     let mesh = strategy.mesh();
     (stats.polygons, stats.merged_quads, stats.patches) = (mesh.polygons.len(), mesh.merged_quads, mesh.patches.len());
-    stats.time_mesh_s = started.elapsed().as_secs_f64();
+    stats.time_mesh_s = started.elapsed().as_secs_f64() - inputs.caustics.seconds;
 
     let last_round = inputs.settings.refine.max_rounds;
     inputs.progress.round(round, last_round);

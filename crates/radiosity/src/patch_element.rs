@@ -96,7 +96,7 @@ impl<'c> PatchElement<'c> {
 
     /// Computes the rows of `elements`.
     fn grow(&mut self, inputs: &Inputs, elements: &[u32]) {
-        let rs = RowSettings { scene: inputs.scene, accel: inputs.accel, plan: inputs.plan, formfactor: inputs.settings.formfactor, renormalize: self.renormalize, hemicube: self.tables.as_ref(), progress: inputs.progress };
+        let rs = RowSettings { scene: inputs.scene, accel: inputs.accel, plan: inputs.plan, formfactor: inputs.settings.formfactor, renormalize: self.renormalize, hemicube: self.tables.as_ref(), caustics: inputs.caustics, progress: inputs.progress };
         self.rows.grow(&rs, &self.mesh, elements, self.cache.as_deref_mut());
     }
 }
@@ -171,7 +171,7 @@ impl Strategy for PatchElement<'_> {
         stats.refinement_rounds = self.history.round;
         stats.refined_elements = self.refined_elements;
         stats.renormalized = self.renormalize;
-        stats.extended_entries = self.leaves.iter().map(|&e| rows.extended.get(e as usize).map_or(0, Vec::len)).sum();
+        stats.extended_entries = self.leaves.iter().map(|&e| rows.extended.get(e as usize).map_or(0, |r| r.sources.len())).sum();
         stats.time_extended_s = rows.extended_time.as_secs_f64();
         stats.virtual_pairs = rows.extended_counters.virtual_pairs.load(Relaxed);
         stats.image_rays = rows.extended_counters.image_rays.load(Relaxed);

@@ -43,26 +43,36 @@ pub fn receiver_points(mesh: &Mesh, e: u32, n: u32, salt: u64) -> Vec<(DVec3, f6
 }
 
 /// Source quadrature of patch `j` for receiver point `k` of the element whose
-/// [`element_seed`] is `seed`: points and their areas (summing to the patch's area), written
-/// into `out`.
-pub fn source_points_into(mesh: &Mesh, j: u32, n: u32, seed: u64, k: u32, out: &mut Vec<(DVec3, f64)>) {
+/// [`element_seed`] is `seed`: `n` x `n` points and their areas (summing to the patch's area),
+/// written into `out`.
+///
+/// With `receivers` x `receivers` receiver points (`k` row-major among them), the patch is cut
+/// into `(n receivers)^2` strata and receiver point (i, j) takes the strata offset by
+/// `((i + j) mod receivers, i)` within each of its `n` x `n` cells: together the receiver points
+/// put one ray in every stratum (a Latin square of offsets), so an element's visibility of a
+/// partly hidden patch is measured across the whole patch, not at four independent points.
+pub fn source_points_into(mesh: &Mesh, j: u32, n: u32, receivers: u32, seed: u64, k: u32, out: &mut Vec<(DVec3, f64)>) {
     let patch = &mesh.patches[j as usize];
     let poly = &mesh.polygons[patch.polygon as usize];
     let [u0, v0, u1, v1] = mesh.uv_rect(patch.polygon, patch.rect);
     let mut rng = Rng::new(seed, ((j as u64) << 8) ^ k as u64, 0x5EED_0002);
     out.clear();
+    let m = receivers.max(1);
+    let (i, jj) = (k % m, (k / m) % m);
+    let offset = [((i + jj) % m) as f64, i as f64];
+    let inv = 1.0 / (n * m) as f64;
+    let stratum = |s: u32, axis: usize, r: f64| ((s * m) as f64 + offset[axis] + r) * inv;
     if n == 1 {
         // One point carries the whole area: no Jacobian to weigh it by (the common case, run
         // for every receiver point of every occluded pair).
-        let (a, b) = (rng.next_f64(), rng.next_f64());
+        let (a, b) = (stratum(0, 0, rng.next_f64()), stratum(0, 1, rng.next_f64()));
         out.push((poly.point(u0 + a * (u1 - u0), v0 + b * (v1 - v0)), patch.area));
         return;
     }
-    let inv = 1.0 / n as f64;
     let mut total = 0.0;
     for sj in 0..n {
         for si in 0..n {
-            let (a, b) = ((si as f64 + rng.next_f64()) * inv, (sj as f64 + rng.next_f64()) * inv);
+            let (a, b) = (stratum(si, 0, rng.next_f64()), stratum(sj, 1, rng.next_f64()));
             let (u, v) = (u0 + a * (u1 - u0), v0 + b * (v1 - v0));
             let w = poly.jacobian(u, v);
             total += w;

@@ -106,6 +106,7 @@ struct Preset {
     hemicube: u32,
     tolerance: f64,
     rays: u32,
+    photons: u32,
     link_threshold: f64,
     link_rays: u32,
 }
@@ -113,17 +114,17 @@ struct Preset {
 impl Settings {
     /// The draft preset: about a second for a room, to check layout, camera and lights.
     pub fn draft() -> Settings {
-        Settings::from_preset(Preset { patch: 0.2, element: 0.06, min_element: 0.012, threshold: 0.3, rounds: 1, receiver: 2, source: 1, hemicube: 32, tolerance: 1e-2, rays: 8, link_threshold: 2e-4, link_rays: 2 })
+        Settings::from_preset(Preset { patch: 0.2, element: 0.06, min_element: 0.012, threshold: 0.3, rounds: 1, receiver: 2, source: 1, hemicube: 32, tolerance: 1e-2, rays: 8, photons: 250_000, link_threshold: 2e-4, link_rays: 2 })
     }
 
     /// The medium preset (the default): lighting decisions, smooth and noise-free.
     pub fn medium() -> Settings {
-        Settings::from_preset(Preset { patch: 0.1, element: 0.025, min_element: 0.004, threshold: 0.15, rounds: 3, receiver: 2, source: 1, hemicube: 64, tolerance: 1e-3, rays: 16, link_threshold: 8e-5, link_rays: 2 })
+        Settings::from_preset(Preset { patch: 0.1, element: 0.025, min_element: 0.004, threshold: 0.15, rounds: 3, receiver: 2, source: 1, hemicube: 64, tolerance: 1e-3, rays: 16, photons: 1_000_000, link_threshold: 8e-5, link_rays: 2 })
     }
 
     /// The high preset: final stills.
     pub fn high() -> Settings {
-        Settings::from_preset(Preset { patch: 0.08, element: 0.02, min_element: 0.003, threshold: 0.1, rounds: 4, receiver: 3, source: 2, hemicube: 128, tolerance: 1e-4, rays: 32, link_threshold: 2e-5, link_rays: 3 })
+        Settings::from_preset(Preset { patch: 0.08, element: 0.02, min_element: 0.003, threshold: 0.1, rounds: 4, receiver: 3, source: 2, hemicube: 128, tolerance: 1e-4, rays: 32, photons: 4_000_000, link_threshold: 2e-5, link_rays: 3 })
     }
 
     /// The pass-one settings of a quality preset.
@@ -142,7 +143,7 @@ impl Settings {
             solve: SolveSettings { solver: solve::Solver::GaussSeidel, tolerance: p.tolerance, max_iterations: 500, ambient: true },
             refine: RefineSettings { threshold: p.threshold, min_element_size: p.min_element, max_rounds: p.rounds },
             renormalize: Renormalize::Auto,
-            extended: ExtendedSettings { rays: p.rays, ..ExtendedSettings::default() },
+            extended: ExtendedSettings { rays: p.rays, photons: p.photons, ..ExtendedSettings::default() },
             hierarchy: HierarchySettings { mode: HierarchyMode::Auto, link_threshold: p.link_threshold, visibility_rays: p.link_rays, memory_budget: None, shafts: false },
             seed: 0,
         }
@@ -167,6 +168,9 @@ impl Settings {
         }
         if x.rays == 0 || x.rays > 4096 {
             return bad(format!("--extended-rays {} must be between 1 and 4096", x.rays));
+        }
+        if x.photons > 1_000_000_000 {
+            return bad(format!("--photons {} must be at most 1000000000", x.photons));
         }
         for (name, v) in [("--patch-size", self.sizes.patch), ("--element-size", self.sizes.element), ("--min-element-size", self.refine.min_element_size)] {
             if !(v.is_finite() && v > 0.0 && v <= 1.0) {

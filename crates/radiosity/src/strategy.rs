@@ -28,6 +28,8 @@ pub struct Inputs<'a> {
     pub accel: &'a Accel,
     pub settings: &'a Settings,
     pub plan: &'a Plan,
+    /// The caustics shot from the emitters (none where the plan shoots none).
+    pub caustics: &'a crate::extended::caustics::Caustics,
     pub progress: &'a dyn Progress,
 }
 

@@ -29,7 +29,7 @@ fn a_gather_through_the_seam_meets_the_furnace_identity() {
     settings.solve.tolerance = 1e-6;
     let prepared = Prepared::new(&scene, &settings).unwrap();
     let plan = prepared.plan.clone();
-    let inputs = Inputs { scene: &scene, accel: &accel, settings: &settings, plan: &plan, progress: &NoProgress };
+    let inputs = Inputs { scene: &scene, accel: &accel, settings: &settings, plan: &plan, caustics: &Default::default(), progress: &NoProgress };
     let (mut strategy, b) = gathered(prepared, &inputs);
     let expected = std::f64::consts::PI * 2.0;
     let worst = b.iter().map(|v| (v.max_element() / expected - 1.0).abs().max((v.min_element() / expected - 1.0).abs())).fold(0.0, f64::max);
@@ -47,7 +47,7 @@ fn refinement_through_the_seam_grows_the_leaves_and_regathers_from_the_parents()
     settings.refine.max_rounds = 1;
     let prepared = Prepared::new(&scene, &settings).unwrap();
     let plan = prepared.plan.clone();
-    let inputs = Inputs { scene: &scene, accel: &accel, settings: &settings, plan: &plan, progress: &NoProgress };
+    let inputs = Inputs { scene: &scene, accel: &accel, settings: &settings, plan: &plan, caustics: &Default::default(), progress: &NoProgress };
     let (mut strategy, b) = gathered(prepared, &inputs);
     let before = strategy.leaves().len();
     let solution = radray_radiosity::solve::Solution { radiosity: b, iterations: 0, error_estimate: 0.0, converged: true, interrupted: false };

@@ -441,7 +441,7 @@ impl<'a> Tracer<'a> {
                 }
                 sum / rays as f32
             }
-            Scatter::Split { reflected, transmitted, reflectance, transmittance } => branch(reflected, reflectance, 1.0, None, rng) + branch(transmitted, transmittance, 1.0, None, rng),
+            Scatter::Split { reflected, transmitted, reflectance, transmittance, .. } => branch(reflected, reflectance, 1.0, None, rng) + branch(transmitted, transmittance, 1.0, None, rng) * event.radiance_transmitted(transmitted),
             // Lossless and unbranched: the depth is not spent, the event cap still counts.
             Scatter::TotalInternal { dir: d } => self.radiance(off(d), d, tri, Depth { events: depth.events + 1, ..depth }, weight, shading, rng),
             Scatter::Absorbed => Vec3::ZERO,

@@ -267,7 +267,7 @@ fn lump(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], image: &Image, q: u32
 fn unfolded_visibility(cx: &Ctx, e: u32, k: u32, x: DVec3, n: DVec3, j: u32, nv: DVec3, chain: &[u32], refl: &[&Reflector], points: &mut Vec<(DVec3, f64)>) -> f64 {
     let Ctx { mesh, source_samples, .. } = *cx;
     for samples in [source_samples.max(1), 4] {
-        source_points_into(mesh, j, samples, element_seed(mesh, e), k ^ 0x8000_0000, points);
+        source_points_into(mesh, j, samples, 1, element_seed(mesh, e), k ^ 0x8000_0000, points);
         let (mut seen, mut total) = (0.0, 0.0);
         for &(y, area) in points.iter() {
             let yv = image_of(y, refl);

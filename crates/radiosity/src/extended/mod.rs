@@ -41,6 +41,7 @@
 //! and `ray_cast.rs` (paths through glass, glossy metals and curved mirrors). Visibility itself,
 //! panes' T' included, is [`crate::visibility`]'s.
 
+pub mod caustics;
 mod mirror_images;
 pub mod plan;
 mod ray_cast;
@@ -59,9 +60,23 @@ use crate::quadrature::{element_seed, receiver_points};
 use mirror_images::{ChainSources, Legs};
 pub use plan::{Plan, RayObject, Reflector, MAX_CHAINS};
 
-/// An element's extended form factors: (source patch, RGB factor), the specular colours folded
-/// in; or, from [`compute_rows_by_node`], (source node, RGB factor).
-pub type ExtRow = Vec<(u32, Vec3)>;
+/// An element's extended form factors.
+#[derive(Clone, Debug, Default)]
+pub struct ExtRow {
+    /// (source patch, RGB factor), the specular colours folded in; or, from
+    /// [`compute_rows_by_node`], (source node, RGB factor).
+    pub sources: Vec<(u32, Vec3)>,
+    /// The irradiance the row's ray-cast paths take from the emission of emitters whose
+    /// caustics are shot ([`caustics`]): those emitters' light through the objects is the
+    /// particles', so the solve takes this off what the row gathers.
+    pub shot_emission: Vec3,
+}
+
+impl ExtRow {
+    pub fn is_empty(&self) -> bool {
+        self.sources.is_empty() && self.shot_emission == Vec3::ZERO
+    }
+}
 
 /// How planar mirrors are carried.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -71,6 +86,20 @@ pub enum MirrorMethod {
     Image,
     /// Ray-cast extended form factors, as for curved surfaces (for comparison).
     RayCast,
+}
+
+/// How light from the emitters through glass, curved mirrors and glossy metals reaches diffuse
+/// surfaces (the caustics).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CausticMethod {
+    /// Shot from emitters a ray-cast object sees small (under [`plan::SHOOT_BELOW_SR`]),
+    /// gathered by the receivers' rays from the others.
+    Auto,
+    /// Shot from every emitter.
+    Shoot,
+    /// Gathered by the receivers' rays alone (as before shooting existed, for comparison).
+    Gather,
 }
 
 /// What the extended first pass may simulate; each effect runs only where the scene calls for it.
@@ -89,11 +118,15 @@ pub struct ExtendedSettings {
     pub rays: u32,
     /// Specular events at most along a ray-cast path.
     pub max_depth: u32,
+    /// How caustics are carried.
+    pub caustics: CausticMethod,
+    /// Particles shot from the emitters for the caustics, about, in all.
+    pub photons: u32,
 }
 
 impl Default for ExtendedSettings {
     fn default() -> Self {
-        ExtendedSettings { translucency: true, windows: true, mirror_images: true, ray_cast: true, mirror_method: MirrorMethod::Image, mirror_depth: 2, energy_threshold: 1e-3, rays: 16, max_depth: 8 }
+        ExtendedSettings { translucency: true, windows: true, mirror_images: true, ray_cast: true, mirror_method: MirrorMethod::Image, mirror_depth: 2, energy_threshold: 1e-3, rays: 16, max_depth: 8, caustics: CausticMethod::Auto, photons: 1_000_000 }
     }
 }
 
@@ -200,7 +233,7 @@ pub struct Member {
 #[allow(clippy::too_many_arguments)]
 fn rows_over(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress, nodes: Option<&NodeSources>, draw: u64) -> Vec<ExtRow> {
     if !plan.has_extended() {
-        return vec![ExtRow::new(); elements.len()];
+        return vec![ExtRow::default(); elements.len()];
     }
     let legs = if nodes.is_some() { Legs::none() } else { Legs::new(plan, mesh, accel) };
     let chain_sources: Vec<ChainSources> = plan.chains.par_iter().map(|c| ChainSources::new(plan, mesh, c)).collect();
@@ -225,23 +258,32 @@ fn element_row(cx: &Ctx, e: u32) -> ExtRow {
     let el = &mesh.elements[e as usize];
     let poly = &mesh.polygons[el.polygon as usize];
     if poly.specular {
-        return ExtRow::new();
+        return ExtRow::default();
     }
     let n = poly.normal;
     let salt = SALT_EXTENDED ^ (cx.draw << 40);
     let recv = receiver_points(mesh, e, receiver_samples, salt);
     let mut acc: BTreeMap<u32, DVec3> = BTreeMap::new();
+    let mut shot = DVec3::ZERO;
     let mut points = Vec::new();
     for (chain, sources) in plan.chains.iter().zip(cx.chain_sources) {
         mirror_images::add(cx, e, n, &recv, chain, sources, &mut points, &mut acc);
     }
     if !plan.objects.is_empty() {
+        // The receiver points' strata (row-major, as `receiver_points` draws them), each
+        // weighed as its point is; every ray-cast ray leaves from a point of its own in one.
         let mut rng = Rng::new(element_seed(mesh, e), 0, salt);
-        for &(x, w) in recv.iter() {
+        let m = receiver_samples.max(1);
+        let [u0, v0, u1, v1] = mesh.uv_rect(el.polygon, el.rect);
+        let (du, dv) = ((u1 - u0) / m as f64, (v1 - v0) / m as f64);
+        for (k, &(_, w)) in recv.iter().enumerate() {
+            let (i, j) = ((k as u32 % m) as f64, (k as u32 / m) as f64);
+            let cell = [u0 + i * du, v0 + j * dv, u0 + (i + 1.0) * du, v0 + (j + 1.0) * dv];
             for (o, object) in plan.objects.iter().enumerate() {
-                ray_cast::add(cx, poly, x, n, w, o as u32, object, &mut rng, &mut acc);
+                ray_cast::add(cx, poly, cell, n, w, o as u32, object, &mut rng, &mut acc, &mut shot);
             }
         }
     }
-    acc.into_iter().filter(|(_, f)| f.max_element() > 0.0 && f.is_finite()).map(|(j, f)| (j, f.as_vec3())).collect()
+    let sources = acc.into_iter().filter(|(_, f)| f.max_element() > 0.0 && f.is_finite()).map(|(j, f)| (j, f.as_vec3())).collect();
+    ExtRow { sources, shot_emission: if shot.is_finite() { shot.as_vec3() } else { Vec3::ZERO } }
 }

@@ -59,7 +59,18 @@ pub struct Plan {
     pub settings: ExtendedSettings,
     /// Whether the scene has any specular surface (rows are then never renormalised).
     pub any_specular: bool,
+    /// Per surface: an emitter whose light through the ray-cast objects is shot from it
+    /// ([`super::caustics`]) rather than gathered by the receivers' rays.
+    pub shot: Vec<bool>,
 }
+
+/// An emitter seen by every ray-cast object under less than this solid angle (sr) has its
+/// caustics shot (with `--caustics auto`): a receiver's rays through an object find it too
+/// rarely (a 16-ray cone through a glass sphere, behind which a lamp fills 0.03 sr, hits it a
+/// few times in a thousand). Above it (a sky filling a window as seen from the sphere) the
+/// receivers' rays find it often, and their estimate is smooth where particles would be spread
+/// thin.
+pub const SHOOT_BELOW_SR: f64 = 1.0;
 
 /// The most mirror-image chains pass one will follow.
 pub const MAX_CHAINS: usize = 4096;
@@ -218,6 +229,8 @@ impl Plan {
                 plan.objects.push(RayObject { surface: s, name: scene.surfaces[s as usize].name.clone(), centre, radius, relay, targets });
             }
         }
+        plan.shot = vec![false; scene.surfaces.len()];
+        let caustic_line = caustics_line(&mut plan, scene);
         plan.lines.push(if plan.objects.is_empty() {
             if ray_surfaces.is_empty() {
                 "ray-cast extended form factors: off (no glass, glossy metal or curved mirror)".into()
@@ -235,7 +248,13 @@ impl Plan {
                 settings.max_depth
             )
         });
+        plan.lines.extend(caustic_line);
         plan
+    }
+
+    /// Whether surface `s` is an emitter whose caustics are shot.
+    pub fn shoots(&self, s: u32) -> bool {
+        self.shot.get(s as usize).copied().unwrap_or(false)
     }
 
     /// What pass one will simulate and how, one indented line each after a `plan:` heading: the
@@ -277,6 +296,64 @@ impl Plan {
     pub fn has_windows(&self) -> bool {
         self.panes.any
     }
+}
+
+/// Decides which emitters' caustics are shot (`plan.shot`), and says so: `None` where there is
+/// no ray-cast object or no emitter.
+fn caustics_line(plan: &mut Plan, scene: &Scene) -> Option<String> {
+    use super::CausticMethod;
+    let real: Vec<&RayObject> = plan.objects.iter().filter(|o| !o.relay).collect();
+    if real.is_empty() {
+        return None;
+    }
+    // Per emitter surface, the largest solid angle it fills as seen from an object's centre
+    // (each triangle's projected area over the squared distance, at least the object's radius).
+    let mut solid = vec![None::<f64>; scene.surfaces.len()];
+    for t in &scene.triangles {
+        if !scene.material_of(t).is_emitter() {
+            continue;
+        }
+        let cross = t.cross().as_dvec3();
+        let centroid = (t.positions[0] + t.positions[1] + t.positions[2]).as_dvec3() / 3.0;
+        let seen = real
+            .iter()
+            .map(|o| {
+                let to = o.centre - centroid;
+                let d2 = to.length_squared().max(o.radius * o.radius);
+                (0.5 * cross.dot(to).max(0.0) / d2.sqrt() / d2).min(2.0 * std::f64::consts::PI)
+            })
+            .fold(0.0, f64::max);
+        *solid[t.surface as usize].get_or_insert(0.0) += seen;
+    }
+    let (mut shot, mut gathered) = (Vec::new(), Vec::new());
+    for (s, sr) in solid.iter().enumerate() {
+        let Some(sr) = *sr else { continue };
+        let name = &scene.surfaces[s].name;
+        let shoot = match plan.settings.caustics {
+            CausticMethod::Shoot => true,
+            CausticMethod::Gather => false,
+            CausticMethod::Auto => sr < SHOOT_BELOW_SR,
+        };
+        plan.shot[s] = shoot && plan.settings.photons > 0;
+        if plan.shot[s] {
+            shot.push(format!("{name} ({sr:.3} sr)"));
+        } else {
+            gathered.push(format!("{name} ({sr:.3} sr)"));
+        }
+    }
+    if shot.is_empty() && gathered.is_empty() {
+        return None;
+    }
+    let why = match plan.settings.caustics {
+        CausticMethod::Auto => format!("; emitters seen under {SHOOT_BELOW_SR} sr from an object are shot"),
+        CausticMethod::Shoot => " (--caustics shoot)".into(),
+        CausticMethod::Gather => " (--caustics gather)".into(),
+    };
+    Some(match (shot.is_empty(), gathered.is_empty()) {
+        (false, true) => format!("caustics: shot from {} ({} particles){why}", shot.join(", "), plan.settings.photons),
+        (true, false) => format!("caustics: gathered by the receivers' rays from {}{why}", gathered.join(", ")),
+        _ => format!("caustics: shot from {} ({} particles), gathered by the receivers' rays from {}{why}", shot.join(", "), plan.settings.photons, gathered.join(", ")),
+    })
 }
 
 /// The chains of reflectors a receiver may look through, breadth first: each reflector faces

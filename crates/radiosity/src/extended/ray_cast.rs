@@ -9,45 +9,54 @@
 use std::collections::BTreeMap;
 
 use glam::{DVec3, Vec2, Vec3};
+use radray_accel::Accel;
 use radray_optics::sampling::{cosine_hemisphere, uniform_cone};
-use radray_optics::{scatter_shaded, Rng};
+use radray_optics::{sample_shaded, Rng, Transport};
+use radray_scene::Scene;
 
-use super::{Ctx, RayObject};
-use crate::mesh::Face;
+use super::{Ctx, Plan, RayObject};
+use crate::mesh::{Face, Mesh};
 
-/// Adds what rays from receiver point `x` (quadrature weight `w`) through ray-cast object
-/// `object` reach to `acc`.
+/// Adds what rays from the receiver stratum `cell` (a rectangle of `poly`'s (u, v), of
+/// quadrature weight `w`) through ray-cast object `object` reach to `acc`, and to `shot` the
+/// irradiance they take from the emission of emitters whose light through the objects is shot
+/// instead ([`super::caustics`]). Each ray leaves from a point of its own in the stratum: what a
+/// receiver sees through a lens (the floor's caustic, magnified in a glass sphere seen from the
+/// ceiling) changes fast across it, and rays from one point each left the ceiling 1.6% apart
+/// between seeds whatever their number.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn add(cx: &Ctx, poly: &crate::mesh::Polygon, x: DVec3, n: DVec3, w: f64, o: u32, object: &RayObject, rng: &mut Rng, acc: &mut BTreeMap<u32, DVec3>) {
-    let Ctx { plan, accel, counters, .. } = *cx;
+pub(super) fn add(cx: &Ctx, poly: &crate::mesh::Polygon, cell: [f64; 4], n: DVec3, w: f64, o: u32, object: &RayObject, rng: &mut Rng, acc: &mut BTreeMap<u32, DVec3>, shot: &mut DVec3) {
+    let Ctx { plan, scene, mesh, accel, counters, .. } = *cx;
     let rays = plan.settings.rays.max(1);
     let own = poly.triangles;
-    // The cones to sample: one per target sphere in front of x; inside one, the hemisphere.
-    let cones: Vec<(DVec3, f64)> = object
-        .targets
-        .iter()
-        .filter(|&&(c, r)| n.dot(c - x) > -r)
-        .map(|&(c, r)| {
-            let d = (c - x).length();
-            if d > r {
-                ((c - x) / d, (1.0 - (r / d).powi(2)).max(0.0).sqrt())
-            } else {
-                (n, -2.0)
-            }
-        })
-        .collect();
-    let hemisphere = cones.iter().any(|c| c.1 < -1.0);
-    let cones = if hemisphere { vec![(n, -2.0)] } else { cones };
-    for (k, &(axis, cos_max)) in cones.iter().enumerate() {
-        counters.ray_cast_paths.fetch_add(rays as u64, std::sync::atomic::Ordering::Relaxed);
-        let solid = 2.0 * std::f64::consts::PI * (1.0 - cos_max);
-        for r in 0..rays {
-            let (u1, u2) = ((r as f64 + rng.next_f64()) / rays as f64, rng.next_f64());
+    let [u0, v0, u1, v1] = cell;
+    for r in 0..rays {
+        let x = poly.point(u0 + (u1 - u0) * rng.next_f64(), v0 + (v1 - v0) * rng.next_f64());
+        // The cones to sample: one per target sphere in front of x; inside one, the hemisphere.
+        let cones: Vec<(DVec3, f64)> = object
+            .targets
+            .iter()
+            .filter(|&&(c, r)| n.dot(c - x) > -r)
+            .map(|&(c, r)| {
+                let d = (c - x).length();
+                if d > r {
+                    ((c - x) / d, (1.0 - (r / d).powi(2)).max(0.0).sqrt())
+                } else {
+                    (n, -2.0)
+                }
+            })
+            .collect();
+        let hemisphere = cones.iter().any(|c| c.1 < -1.0);
+        let cones = if hemisphere { vec![(n, -2.0)] } else { cones };
+        counters.ray_cast_paths.fetch_add(cones.len() as u64, std::sync::atomic::Ordering::Relaxed);
+        for (k, &(axis, cos_max)) in cones.iter().enumerate() {
+            let solid = 2.0 * std::f64::consts::PI * (1.0 - cos_max);
+            let (s1, s2) = ((r as f64 + rng.next_f64()) / rays as f64, rng.next_f64());
             let (dir, weight) = if hemisphere {
                 // Cosine-weighted hemisphere: each ray carries 1 / rays of the form factor.
-                (cosine_hemisphere(axis, u1, u2), 1.0 / rays as f64)
+                (cosine_hemisphere(axis, s1, s2), 1.0 / rays as f64)
             } else {
-                let d = uniform_cone(axis, cos_max, u1, u2);
+                let d = uniform_cone(axis, cos_max, s1, s2);
                 let c = n.dot(d);
                 // Where cones overlap, a direction belongs to the first that holds it, so the
                 // union is counted once.
@@ -61,21 +70,49 @@ pub(super) fn add(cx: &Ctx, poly: &crate::mesh::Polygon, x: DVec3, n: DVec3, w: 
             if plan.object_of_surface[cx.scene.triangles[hit.triangle as usize].surface as usize] != o {
                 continue;
             }
-            match follow(cx, origin, dir.as_vec3(), hit, rng) {
-                // A relay's path counts only if it met a real object: the rest are the images'.
-                Some((j, colour, met)) if met || !object.relay => *acc.entry(j).or_insert(DVec3::ZERO) += colour.as_dvec3() * (w * weight),
-                _ => {}
+            let Some(end) = follow(plan, scene, mesh, accel, origin, dir.as_vec3(), hit, rng, Transport::Radiance) else { continue };
+            // A relay's path counts only if it met a real object: the rest are the images'.
+            if !(end.met || !object.relay) {
+                continue;
+            }
+            let Some(j) = source_of(cx, end.polygon, end.point) else { continue };
+            let f = end.colour.as_dvec3() * (w * weight);
+            *acc.entry(j).or_insert(DVec3::ZERO) += f;
+            let p = &mesh.polygons[end.polygon as usize];
+            if plan.shoots(p.surface) {
+                *shot += f * p.emission.as_dvec3();
             }
         }
     }
 }
 
-/// Follows a ray from its first (specular) hit through reflections and refractions to the
-/// first diffuse surface: that surface's patch (or its leaf's node, for rows by node), the
-/// colour the path picked up, and whether it
-/// met a real (not relay) ray-cast object on the way.
-fn follow(cx: &Ctx, mut origin: Vec3, mut dir: Vec3, mut hit: radray_accel::Hit, rng: &mut Rng) -> Option<(u32, Vec3, bool)> {
-    let Ctx { plan, scene, mesh, accel, .. } = *cx;
+/// The source a ray-cast path that reached `polygon` at `point` gathers from: the patch there,
+/// or for rows by node, the node of the leaf there.
+fn source_of(cx: &Ctx, polygon: u32, point: Vec3) -> Option<u32> {
+    let mesh = cx.mesh;
+    let leaf = mesh.leaf_at(polygon, mesh.polygons[polygon as usize].uv_of(point.as_dvec3()));
+    match cx.nodes {
+        Some(nodes) => nodes.node_of_element.get(leaf as usize).copied().filter(|&n| n != u32::MAX),
+        None => Some(mesh.elements[leaf as usize].patch),
+    }
+}
+
+/// Where a specular path ended: the diffuse polygon (the face met) and point, what the path
+/// carries there (the colours met, as `transport` weighs them) and whether it met a real (not
+/// relay) ray-cast object on the way.
+pub(super) struct PathEnd {
+    pub polygon: u32,
+    pub point: Vec3,
+    pub colour: Vec3,
+    pub met: bool,
+}
+
+/// Follows a ray from its first (specular) hit through reflections and refractions, one branch
+/// by Russian roulette at each event ([`sample_shaded`]), to the first diffuse surface. Both
+/// directions of pass one's specular paths walk here: gathering radiance from a receiver
+/// (`Transport::Radiance`) and shooting power from an emitter (`Transport::Power`).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn follow(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, mut origin: Vec3, mut dir: Vec3, mut hit: radray_accel::Hit, rng: &mut Rng, transport: Transport) -> Option<PathEnd> {
     let eps = mesh.diagonal as f32 * 1e-5;
     let mut colour = Vec3::ONE;
     let mut met = false;
@@ -95,18 +132,13 @@ fn follow(cx: &Ctx, mut origin: Vec3, mut dir: Vec3, mut hit: radray_accel::Hit,
         let nf = if face == Face::Front { ng } else { -ng };
         let point = origin + dir * hit.t;
         if !material.kind.is_specular() {
-            let poly = mesh.polygon_of(hit.triangle, face)?;
-            let leaf = mesh.leaf_at(poly, mesh.polygons[poly as usize].uv_of(point.as_dvec3()));
-            let source = match cx.nodes {
-                Some(nodes) => *nodes.node_of_element.get(leaf as usize).filter(|&&n| n != u32::MAX)?,
-                None => mesh.elements[leaf as usize].patch,
-            };
-            return Some((source, colour, met));
+            let polygon = mesh.polygon_of(hit.triangle, face)?;
+            return Some(PathEnd { polygon, point, colour, met });
         }
         let u = Vec2::new(rng.next_f64() as f32, rng.next_f64() as f32);
-        let (new_dir, weight, spends_depth) = scatter_shaded(material, face, dir, nf, tri.shading_normal(hit.barycentric, nf)).pick(u)?;
+        let (new_dir, weight, spends_depth) = sample_shaded(material, face, dir, nf, tri.shading_normal(hit.barycentric, nf), u, transport)?;
         colour *= weight;
-        if colour.max_element() <= 0.0 {
+        if colour.max_element() <= 0.0 || !colour.is_finite() {
             return None;
         }
         bounces += spends_depth as u32;

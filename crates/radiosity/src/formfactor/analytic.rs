@@ -161,6 +161,9 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
     row
 }
 
+/// Source points per axis, at least, for each receiver point's visibility of an emitter's patch.
+pub const EMITTER_SOURCE_SAMPLES: u32 = 4;
+
 /// The kernel-weighted share of visibility rays from `x` that reach patch `j` unblocked (panes
 /// passing T'(theta) of each).
 ///
@@ -171,9 +174,15 @@ pub(super) fn row(ctx: &Context, e: u32, patch_i: u32, shafts: &mut [Option<Shaf
 /// most that sliver's tiny form factor and never a leak.
 #[allow(clippy::too_many_arguments)]
 fn visible_fraction(ctx: &Context, shaft: &Shaft, candidates: &[u32], x: DVec3, n: DVec3, j: u32, nj: DVec3, seed: u64, k: u32, points: &mut Vec<(DVec3, f64)>) -> f64 {
-    for samples in [ctx.settings.source_samples, 8.max(ctx.settings.source_samples * 2)] {
+    // An emitter's patch is sampled more finely: its light is most of what reaches a receiver,
+    // and four rays a pair left the floor's penumbrae 15% apart between seeds, which the walls
+    // saw again through a glass sphere; emitters are a few patches of a room, so this costs
+    // little.
+    let emits = ctx.mesh.polygons[ctx.mesh.patches[j as usize].polygon as usize].emission.max_element() > 0.0;
+    let base = if emits { ctx.settings.source_samples.max(EMITTER_SOURCE_SAMPLES) } else { ctx.settings.source_samples };
+    for (samples, receivers) in [(base, ctx.settings.receiver_samples), (8.max(base * 2), 1)] {
         let (mut seen, mut total) = (0.0, 0.0);
-        source_points_into(ctx.mesh, j, samples, seed, k, points);
+        source_points_into(ctx.mesh, j, samples, receivers, seed, k, points);
         for &(y, area) in points.iter() {
             let weight = kernel(x, n, y, nj).0 * area;
             if weight <= 0.0 {

@@ -93,6 +93,9 @@ pub struct Hierarchy {
     /// by source node ([`Hierarchy::update_extended`]; empty where
     /// the plan has no extended effect).
     extended: Vec<Option<crate::extended::ExtRow>>,
+    /// Per node, the caustic irradiance shot into it (leaves only; [`crate::extended::caustics`]),
+    /// binned again whenever the leaves change.
+    caustic: Vec<DVec3>,
     extended_counters: crate::extended::ExtendedCounters,
     /// Seconds spent on extended rows, and the part of it inside gathers (which the driver
     /// counts as solving).
@@ -216,7 +219,7 @@ impl Hierarchy {
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
         let leaves = mesh.leaves();
-        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, hidden_ranges: Vec::new(), link_cache: None, hidden: Vec::new(), leaf_gather_time: 0.0, shafts: Default::default(), concluded: None }
+        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), caustic: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, hidden_ranges: Vec::new(), link_cache: None, hidden: Vec::new(), leaf_gather_time: 0.0, shafts: Default::default(), concluded: None }
     }
 
     /// What deciding a pair and estimating a transfer read.
@@ -349,7 +352,7 @@ impl Hierarchy {
             self.update_extended(inputs, b);
             // Leaves whose row is empty see no mirror, pane or object at all (a fact of
             // geometry, not of the draw's luck): no second draw for them.
-            let leaves: Vec<u32> = (new_from..self.extended.len() as u32).filter(|&n| self.extended[n as usize].as_ref().is_some_and(|r| !r.is_empty()) && self.tree.splittable(&self.mesh, n)).collect();
+            let leaves: Vec<u32> = (new_from..self.extended.len() as u32).filter(|&n| (self.extended[n as usize].as_ref().is_some_and(|r| !r.is_empty()) || self.caustic_at(n) != DVec3::ZERO) && self.tree.splittable(&self.mesh, n)).collect();
             new_from = self.tree.nodes.len() as u32;
             let probe = self.extended_rows(inputs, &leaves, 1, b);
             let over: Vec<u32> = leaves
@@ -357,7 +360,9 @@ impl Hierarchy {
                 .zip(&probe)
                 .filter(|&(&n, row)| {
                     let node = &self.tree.nodes[n as usize];
-                    let power = luminance(node.scattering()) * luminance(self.row_irradiance(row, b)) * node.area;
+                    // The caustic's particles are not drawn again by a split, so the kept ones
+                    // decide for them without bias.
+                    let power = luminance(node.scattering()) * luminance(self.row_irradiance(row, b) + self.caustic_at(n)) * node.area;
                     power > self.epsilon
                 })
                 .map(|(&n, _)| n)
@@ -559,6 +564,7 @@ impl Hierarchy {
             return;
         }
         self.extended.resize(self.tree.nodes.len(), None);
+        self.bin_caustics(inputs);
         let mut missing = Vec::new();
         for (k, node) in self.tree.nodes.iter().enumerate() {
             let leaf = !node.is_cluster() && node.child_count == 0;
@@ -625,17 +631,39 @@ impl Hierarchy {
         crate::extended::NodeSources { node_of_element: &self.tree.node_of_element, patch_node, nodes, root: self.tree.root, epsilon: self.epsilon }
     }
 
-    /// The irradiance leaf `n` gathers over its extended row from per-node radiosity `b`.
-    fn extended_irradiance(&self, n: u32, b: &[DVec3]) -> DVec3 {
-        match self.extended.get(n as usize) {
-            Some(Some(row)) => self.row_irradiance(row, b),
-            _ => DVec3::ZERO,
+    /// The caustic particles binned into the current leaves.
+    fn bin_caustics(&mut self, inputs: &Inputs) {
+        if inputs.caustics.landed() == 0 {
+            return;
+        }
+        let by_element = inputs.caustics.irradiance(&self.mesh);
+        self.caustic = vec![DVec3::ZERO; self.tree.nodes.len()];
+        for (k, node) in self.tree.nodes.iter().enumerate() {
+            if !node.is_cluster() && node.child_count == 0 {
+                self.caustic[k] = by_element[node.element as usize];
+            }
         }
     }
 
-    /// The irradiance over extended row `row` (by source node) from per-node radiosity `b`.
+    /// The caustic irradiance of leaf `n` (zero elsewhere).
+    fn caustic_at(&self, n: u32) -> DVec3 {
+        self.caustic.get(n as usize).copied().unwrap_or(DVec3::ZERO)
+    }
+
+    /// The irradiance leaf `n` gathers over its extended row from per-node radiosity `b`, and
+    /// the caustic shot into it.
+    fn extended_irradiance(&self, n: u32, b: &[DVec3]) -> DVec3 {
+        let row = match self.extended.get(n as usize) {
+            Some(Some(row)) => self.row_irradiance(row, b),
+            _ => DVec3::ZERO,
+        };
+        row + self.caustic_at(n)
+    }
+
+    /// The irradiance over extended row `row` (by source node) from per-node radiosity `b`,
+    /// less the emission of shot emitters it reaches (the particles carry that).
     fn row_irradiance(&self, row: &crate::extended::ExtRow, b: &[DVec3]) -> DVec3 {
-        row.iter().map(|&(q, f)| f.as_dvec3() * b[q as usize]).sum()
+        row.sources.iter().map(|&(q, f)| f.as_dvec3() * b[q as usize]).sum::<DVec3>() - row.shot_emission.as_dvec3()
     }
 
     /// What every node gathers over its links from per-node radiosity `b`.

@@ -57,7 +57,7 @@ pub(super) fn solve(sys: &System) -> Result<Solution, crate::Error> {
             }
             a[e * n + e] += 1.0;
         }
-        let mut x: Vec<f64> = sys.emission.iter().map(|v| v[c]).collect();
+        let mut x: Vec<f64> = sys.initial().iter().map(|v| v[c]).collect();
         lu_solve(&mut a, &mut x, n).map_err(|_| crate::Error::Singular)?;
         for e in 0..n {
             out[e][c] = x[e];

@@ -70,6 +70,10 @@ pub struct System<'a> {
     /// centre, which receives what this one transmits; `u32::MAX` otherwise.
     pub twin: Vec<u32>,
     pub emission: Vec<DVec3>,
+    /// Irradiance per leaf that no element's radiosity in the rows brings: the caustics shot
+    /// from the emitters, less the emission of those emitters that the extended rows' ray-cast
+    /// paths reach (which the particles carry instead); constant through the solve.
+    pub shot: Vec<DVec3>,
     pub area: Vec<f64>,
     /// For each leaf position: its patch.
     pub patch_of: Vec<u32>,
@@ -104,7 +108,10 @@ pub struct Solution {
 }
 
 impl<'a> System<'a> {
-    pub fn new(mesh: &'a Mesh, leaves: &'a [u32], rows: &'a [Row], extended: &'a [ExtRow]) -> System<'a> {
+    /// The system of `leaves` over form-factor rows `rows` and extended rows `extended`, and
+    /// `caustic` the irradiance shot into each element (all three by element id; `caustic` may
+    /// be empty).
+    pub fn new(mesh: &'a Mesh, leaves: &'a [u32], rows: &'a [Row], extended: &'a [ExtRow], caustic: &[DVec3]) -> System<'a> {
         let el = |e: u32| &mesh.elements[e as usize];
         let mut patch_area = vec![0.0; mesh.patches.len()];
         for &e in leaves {
@@ -138,6 +145,10 @@ impl<'a> System<'a> {
             twin,
             reflectance: leaves.iter().map(|&e| el(e).reflectance.as_dvec3()).collect(),
             emission: leaves.iter().map(|&e| el(e).emission.as_dvec3()).collect(),
+            shot: leaves
+                .iter()
+                .map(|&e| caustic.get(e as usize).copied().unwrap_or(DVec3::ZERO) - extended.get(e as usize).map_or(DVec3::ZERO, |r| r.shot_emission.as_dvec3()))
+                .collect(),
             area: leaves.iter().map(|&e| el(e).area).collect(),
             patch_of: leaves.iter().map(|&e| el(e).patch).collect(),
             patch_area,
@@ -151,14 +162,26 @@ impl<'a> System<'a> {
 
     /// The extended form-factor row of the leaf at position `k` (empty if none).
     pub fn extended_row(&self, k: usize) -> &[(u32, glam::Vec3)] {
-        self.extended.get(self.leaves[k] as usize).map_or(&[], |r| r.as_slice())
+        self.extended.get(self.leaves[k] as usize).map_or(&[], |r| r.sources.as_slice())
     }
 
     /// The irradiance the leaf at position `k` gathers from patch radiosities `pb`:
-    /// sum_j F_kj B_j, extended form factors included.
+    /// sum_j F_kj B_j, extended form factors and the shot irradiance included.
     pub fn gather(&self, k: usize, pb: &[DVec3]) -> DVec3 {
         let direct: DVec3 = self.row(k).iter().map(|&(j, f)| pb[j as usize] * f as f64).sum();
-        direct + self.extended_row(k).iter().map(|&(j, f)| pb[j as usize] * f.as_dvec3()).sum::<DVec3>()
+        direct + self.extended_row(k).iter().map(|&(j, f)| pb[j as usize] * f.as_dvec3()).sum::<DVec3>() + self.shot[k]
+    }
+
+    /// The radiosity of each leaf before any element's light is gathered: `E + rho S + tau
+    /// S_twin`, S the shot irradiance (the emission where nothing is shot).
+    pub fn initial(&self) -> Vec<DVec3> {
+        (0..self.leaves.len())
+            .map(|k| {
+                let t = self.twin[k];
+                let through = if t != u32::MAX { self.transmittance[k] * self.shot[t as usize] } else { DVec3::ZERO };
+                self.emission[k] + self.reflectance[k] * self.shot[k] + through
+            })
+            .collect()
     }
 
     /// Patch radiosities from leaf radiosities (area-weighted means).

@@ -26,7 +26,7 @@ pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Start, hook: 
             behind[k as usize].push(t as u32);
         }
     }
-    let mut b = start.radiosity.map(<[DVec3]>::to_vec).unwrap_or_else(|| sys.emission.clone());
+    let mut b = start.radiosity.map(<[DVec3]>::to_vec).unwrap_or_else(|| sys.initial());
     let mut unshot = start.unshot.map(<[DVec3]>::to_vec).unwrap_or_else(|| sys.patch_radiosity(&b));
     let power = |u: &DVec3, a: f64| u.abs().element_sum() * a;
     let gain = sys.bounce_gain();

@@ -1,0 +1,214 @@
+//! Caustics shot from the emitters: light that leaves an emitter, is focused by glass, a curved
+//! mirror or a glossy metal and lands on a diffuse surface (L S+ D in Heckbert's notation). A
+//! receiver's rays through a small glass sphere rarely find a small lamp behind it, so that light
+//! is traced the other way, as Sillion & Puech's extended form factors can be (1989), or as
+//! photons splatted into elements: particles leave each emitter that [`Plan::shoots`] towards the
+//! bounding spheres of the ray-cast objects (stratified over the emitter's area and the sphere's
+//! cone of directions), are followed through the specular events carrying power
+//! ([`Transport::Power`]: the shading normals' adjoint correction, no n^2 at refractions), and
+//! where one lands on a diffuse face its power is kept with its place ([`Caustics`]). Each leaf's
+//! caustic irradiance is the power landed in it over its area, so refinement that splits an
+//! element (where the caustic's edge is) re-bins the same particles: nothing is drawn again.
+//!
+//! The receivers' ray-cast rows still carry what reaches them through the objects from
+//! everything else, and the reflected part of a shot emitter's radiosity; the emission of shot
+//! emitters they reach is subtracted ([`super::ExtRow::shot_emission`]), so each path is counted
+//! by exactly one of the two.
+
+use glam::{DVec3, Vec3};
+use radray_accel::Accel;
+use radray_optics::sampling::{cosine_hemisphere, uniform_cone};
+use radray_optics::{Rng, Transport};
+use radray_scene::Scene;
+use rayon::prelude::*;
+
+use super::ray_cast::follow;
+use super::Plan;
+use crate::mesh::Mesh;
+
+/// Where a particle landed: the diffuse polygon (the face it met), the lattice cell there and the
+/// power it brought (W).
+#[derive(Clone, Copy, Debug)]
+struct Landing {
+    polygon: u32,
+    cell: [u32; 2],
+    power: Vec3,
+}
+
+/// The particles shot for a solve, by where they landed.
+#[derive(Debug, Default)]
+pub struct Caustics {
+    landings: Vec<Landing>,
+    /// Particles shot, and seconds it took.
+    pub shot: u64,
+    pub seconds: f64,
+}
+
+/// Each (emitter triangle, object, target sphere) gets at least this many particles, so a beam
+/// whose power the estimate below undervalues is still sampled.
+const MIN_BEAM: u32 = 64;
+
+/// A batch of particles: from one emitter triangle towards one target sphere of one object.
+struct Beam {
+    triangle: u32,
+    object: u32,
+    target: u32,
+    count: u32,
+}
+
+impl Caustics {
+    /// Shoots `plan.settings.photons` particles (about; by the power of each beam) from the
+    /// emitters the plan shoots, seeded by `seed`.
+    pub fn shoot(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, seed: u64, progress: &dyn crate::Progress) -> Caustics {
+        let t = std::time::Instant::now();
+        let beams = beams(plan, scene);
+        if beams.is_empty() {
+            return Caustics::default();
+        }
+        let total: u64 = beams.iter().map(|b| b.count as u64).sum();
+        progress.start("caustic particles", total);
+        let landings: Vec<Vec<Landing>> = beams
+            .par_iter()
+            .map(|b| {
+                let out = shoot_beam(plan, scene, mesh, accel, b, seed);
+                progress.advance(b.count as u64);
+                out
+            })
+            .collect();
+        progress.finish();
+        Caustics { landings: landings.concat(), shot: total, seconds: t.elapsed().as_secs_f64() }
+    }
+
+    /// Particles that landed.
+    pub fn landed(&self) -> usize {
+        self.landings.len()
+    }
+
+    /// The caustic irradiance (W/m^2) of every leaf of `mesh`, by element id: the power landed
+    /// in it over its area (zero for the others).
+    pub fn irradiance(&self, mesh: &Mesh) -> Vec<DVec3> {
+        let mut power = vec![DVec3::ZERO; mesh.elements.len()];
+        for l in &self.landings {
+            if let Some(e) = mesh.leaf_at_lattice(l.polygon, l.cell[0] as i64, l.cell[1] as i64) {
+                power[e as usize] += l.power.as_dvec3();
+            }
+        }
+        for (p, el) in power.iter_mut().zip(&mesh.elements) {
+            *p = if el.area > 0.0 { *p / el.area } else { DVec3::ZERO };
+        }
+        power
+    }
+}
+
+/// The beams, with particles shared out by each one's estimated power (radiance times area
+/// times the projected solid angle of its cone from the triangle's centroid).
+fn beams(plan: &Plan, scene: &Scene) -> Vec<Beam> {
+    let mut beams = Vec::new();
+    let mut power = Vec::new();
+    for (t, tri) in scene.triangles.iter().enumerate() {
+        if !plan.shoots(tri.surface) {
+            continue;
+        }
+        let m = scene.material_of(tri);
+        let cross = tri.cross().as_dvec3();
+        let (area, n) = (0.5 * cross.length(), cross.normalize_or_zero());
+        let centroid = (tri.positions[0] + tri.positions[1] + tri.positions[2]).as_dvec3() / 3.0;
+        let radiance = m.emission.max_element() as f64;
+        for (o, object) in plan.objects.iter().enumerate() {
+            for (k, &(c, r)) in object.targets.iter().enumerate() {
+                let to = c - centroid;
+                let d = to.length();
+                let projected = if d <= r {
+                    std::f64::consts::PI
+                } else {
+                    let solid = 2.0 * std::f64::consts::PI * (1.0 - (1.0 - (r / d).powi(2)).max(0.0).sqrt());
+                    solid * (n.dot(to) / d + r / d).clamp(0.0, 1.0)
+                };
+                if projected > 0.0 && radiance > 0.0 {
+                    beams.push(Beam { triangle: t as u32, object: o as u32, target: k as u32, count: 0 });
+                    power.push(radiance * area * projected);
+                }
+            }
+        }
+    }
+    let sum: f64 = power.iter().sum();
+    for (b, p) in beams.iter_mut().zip(&power) {
+        b.count = ((plan.settings.photons as f64 * p / sum).ceil() as u32).max(MIN_BEAM);
+    }
+    beams
+}
+
+/// The generalised golden ratio of four dimensions (the real root of x^5 = x + 1): its inverse
+/// powers step a Kronecker sequence that fills the 4D unit cube evenly (Roberts 2018's R4), for
+/// a particle's point on the emitter and direction in the cone.
+const PHI4: f64 = 1.167_303_978_261_418_7;
+
+/// The particles of one beam that landed.
+fn shoot_beam(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, beam: &Beam, seed: u64) -> Vec<Landing> {
+    let tri = &scene.triangles[beam.triangle as usize];
+    let object = &plan.objects[beam.object as usize];
+    let radiance = scene.material_of(tri).emission.as_dvec3();
+    let [a, b, c] = tri.positions.map(|p| p.as_dvec3());
+    let cross = (b - a).cross(c - a);
+    let (area, n) = (0.5 * cross.length(), cross.normalize_or_zero());
+    let mut rng = Rng::new(beam.triangle as u64 ^ seed.wrapping_mul(0x9E37_79B9_7F4A_7C15), ((beam.object as u64) << 32) | beam.target as u64, 0xCA05_71C5);
+    let alpha: [f64; 4] = std::array::from_fn(|i| PHI4.powi(-(i as i32 + 1)).fract());
+    let shift: [f64; 4] = std::array::from_fn(|_| rng.next_f64());
+    let count = beam.count as f64;
+    let mut out = Vec::new();
+    for k in 0..beam.count {
+        let u: [f64; 4] = std::array::from_fn(|i| (shift[i] + (k as f64 + 0.5) * alpha[i]).fract());
+        let s = u[0].sqrt();
+        let y = a * (1.0 - s) + b * (s * (1.0 - u[1])) + c * (s * u[1]);
+        // The object's cones from y, as a receiver point's (`ray_cast::add`): the ones in
+        // front; inside a sphere, the hemisphere, sampled by the first target's beam alone.
+        let cone = |(c, r): (DVec3, f64)| -> Option<(DVec3, f64)> {
+            let d = (c - y).length();
+            if n.dot(c - y) <= -r {
+                None
+            } else if d > r {
+                Some(((c - y) / d, (1.0 - (r / d).powi(2)).max(0.0).sqrt()))
+            } else {
+                Some((n, -2.0))
+            }
+        };
+        let cones: Vec<Option<(DVec3, f64)>> = object.targets.iter().map(|&t| cone(t)).collect();
+        let (dir, power) = if cones.iter().flatten().any(|c| c.1 < -1.0) {
+            if beam.target != 0 {
+                continue;
+            }
+            // Cosine-weighted: each particle carries pi L A / count.
+            (cosine_hemisphere(n, u[2], u[3]), radiance * (std::f64::consts::PI * area / count))
+        } else {
+            let Some((axis, cos_max)) = cones[beam.target as usize] else { continue };
+            let d = uniform_cone(axis, cos_max, u[2], u[3]);
+            let cos = n.dot(d);
+            // Where cones overlap, a direction belongs to the first that holds it.
+            if cos <= 0.0 || cones[..beam.target as usize].iter().flatten().any(|&(ax, cm)| d.dot(ax) >= cm) {
+                continue;
+            }
+            let solid = 2.0 * std::f64::consts::PI * (1.0 - cos_max);
+            (d, radiance * (cos * solid * area / count))
+        };
+        let origin = y.as_vec3();
+        let own = beam.triangle;
+        let Some(hit) = accel.intersect(origin, dir.as_vec3(), f32::INFINITY, |t| t != own) else { continue };
+        if plan.object_of_surface[scene.triangles[hit.triangle as usize].surface as usize] != beam.object {
+            continue;
+        }
+        let Some(end) = follow(plan, scene, mesh, accel, origin, dir.as_vec3(), hit, &mut rng, Transport::Power) else { continue };
+        // Through a relay alone, the light is the mirror images'.
+        if !(end.met || !object.relay) {
+            continue;
+        }
+        let p = &mesh.polygons[end.polygon as usize];
+        let uv = p.uv_of(end.point.as_dvec3());
+        let [lu, lv] = p.lattice();
+        let cell = |x: f64, l: u32| ((x * l as f64) as i64).clamp(0, l as i64 - 1) as u32;
+        let power = end.colour.as_dvec3() * power;
+        if power.is_finite() && power.max_element() > 0.0 {
+            out.push(Landing { polygon: end.polygon, cell: [cell(uv.x, lu), cell(uv.y, lv)], power: power.as_vec3() });
+        }
+    }
+    out
+}

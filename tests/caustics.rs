@@ -1,0 +1,150 @@
+//! Caustics shot from the emitters (`--caustics`, `radray_radiosity::extended::caustics`): light
+//! shot through glass agrees with light gathered through it, a lamp inside glass included (the
+//! n^2 of radiance at refractions), and the walls beside a glass sphere and a mirror are quieter
+//! between seeds for it.
+
+mod common;
+
+use glam::DVec2;
+use radray_radiosity::extended::CausticMethod;
+use radray_radiosity::{RadiositySolution, Settings};
+use radray_scene::Scene;
+use radray_scenegen::scenes::{inward_cube_faces, sphere_normals, uv_sphere};
+use radray_scenegen::MaterialDef;
+
+fn luminance(v: glam::Vec3) -> f64 {
+    (0.2126 * v.x + 0.7152 * v.y + 0.0722 * v.z) as f64
+}
+
+fn surface(scene: &Scene, name: &str) -> u32 {
+    scene.surfaces.iter().position(|s| s.name == name).expect("the surface") as u32
+}
+
+/// The radiosity (luminance) of surface `name`'s elements at an `n` x `n` grid of each of its
+/// front polygons' (u, v) parameters, in [0.05, 0.95] of each axis.
+fn samples(scene: &Scene, solution: &RadiositySolution, name: &str, n: usize) -> Vec<f64> {
+    let s = surface(scene, name);
+    let mesh = solution.mesh();
+    let mut out = Vec::new();
+    for (p, poly) in mesh.polygons.iter().enumerate().filter(|(_, p)| p.surface == s && p.face == radray_scene::Face::Front) {
+        let _ = poly;
+        for j in 0..n {
+            for i in 0..n {
+                let uv = DVec2::new(0.05 + 0.9 * (i as f64 + 0.5) / n as f64, 0.05 + 0.9 * (j as f64 + 0.5) / n as f64);
+                out.push(luminance(solution.at_uv(p as u32, uv, false).radiosity));
+            }
+        }
+    }
+    out
+}
+
+/// The median and the RMS of the relative differences of `a` against `b`.
+fn differences(a: &[f64], b: &[f64]) -> (f64, f64) {
+    let mut rel: Vec<f64> = a.iter().zip(b).map(|(x, y)| ((x - y) / (0.5 * (x + y))).abs()).collect();
+    let rms = (rel.iter().map(|r| r * r).sum::<f64>() / rel.len() as f64).sqrt();
+    rel.sort_by(f64::total_cmp);
+    (rel[rel.len() / 2], rms)
+}
+
+/// The power (W, luminance) surface `name`'s elements reflect and emit.
+fn power(scene: &Scene, solution: &RadiositySolution, name: &str) -> f64 {
+    let s = surface(scene, name);
+    let mesh = solution.mesh();
+    solution.leaves().iter().zip(solution.radiosity()).filter(|(&e, _)| mesh.polygons[mesh.elements[e as usize].polygon as usize].surface == s).map(|(&e, b)| luminance(*b) * mesh.elements[e as usize].area).sum()
+}
+
+/// Measured on the mirror-and-glass box at the default settings (patch and element, refinement
+/// on), elements sampled at 24 x 24 points of each polygon, seeds 0 and 1: red wall median
+/// 0.41%, RMS 1.19%; back wall 0.41%, 1.01%; ceiling 0.93%, 1.68%; the ceiling with the caustics
+/// gathered instead, 4.7% RMS. Before shooting and the emitters' finer visibility the walls
+/// were 3.3% RMS (median 0.5%), the ceiling 1.75%. The remaining RMS is the visibility of
+/// patches partly hidden behind the block and the sphere, one ray a receiver point at this
+/// preset (`--quality high`: see the README).
+#[test]
+fn walls_beside_glass_and_a_mirror_are_quiet_between_seeds() {
+    let scene = common::scene_from(&radray_scenegen::scenes::cornell_mirror_glass(), "cornell-mirror-glass.glb");
+    let solve = |seed: u64, caustics: CausticMethod| {
+        let mut s = Settings { seed, ..Settings::default() };
+        s.extended.caustics = caustics;
+        common::solve(&scene, &s).0
+    };
+    let (a, b) = (solve(0, CausticMethod::Auto), solve(1, CausticMethod::Auto));
+    for wall in ["red_wall", "back_wall", "ceiling"] {
+        let (median, rms) = differences(&samples(&scene, &a, wall, 24), &samples(&scene, &b, wall, 24));
+        println!("{wall}: seeds 0 and 1 differ by {:.2}% (median), {:.2}% RMS", 100.0 * median, 100.0 * rms);
+        assert!(median < 0.01 && rms < 0.02, "{wall}: {median} median, {rms} RMS between seeds");
+    }
+    let (ga, gb) = (solve(0, CausticMethod::Gather), solve(1, CausticMethod::Gather));
+    let (_, shot) = differences(&samples(&scene, &a, "ceiling", 24), &samples(&scene, &b, "ceiling", 24));
+    let (_, gathered) = differences(&samples(&scene, &ga, "ceiling", 24), &samples(&scene, &gb, "ceiling", 24));
+    println!("ceiling: {:.2}% RMS with the caustics shot, {:.2}% gathered", 100.0 * shot, 100.0 * gathered);
+    assert!(shot < 0.6 * gathered, "shooting quiets the ceiling the sphere throws the light onto: {shot} against {gathered}");
+}
+
+/// Draft-sized meshes, refinement off: the two ways of carrying the caustic compared on the
+/// same elements.
+fn settings(caustics: CausticMethod, rays: u32) -> Settings {
+    let mut s = Settings::draft();
+    s.refine.max_rounds = 0;
+    s.extended.caustics = caustics;
+    s.extended.rays = rays;
+    s.extended.photons = 2_000_000;
+    s
+}
+
+/// What the ray-cast objects add to the power of surface `name` (against the same solve with
+/// ray casting off), shot and gathered.
+fn shot_and_gathered(scene: &Scene, name: &str) -> (f64, f64) {
+    let none = power(scene, &common::solve(scene, &Settings { extended: radray_radiosity::extended::ExtendedSettings { ray_cast: false, ..settings(CausticMethod::Auto, 1).extended }, ..settings(CausticMethod::Auto, 1) }).0, name);
+    let shot = power(scene, &common::solve(scene, &settings(CausticMethod::Shoot, 8)).0, name) - none;
+    let gathered = power(scene, &common::solve(scene, &settings(CausticMethod::Gather, 512)).0, name) - none;
+    (shot, gathered)
+}
+
+/// The light through the box's glass sphere (its caustic, the light it reflects, the room seen
+/// through it) shot from the lamp and gathered by the floor's rays agree: the sphere is smooth
+/// (shading normals), so the particles' adjoint correction is in play; a coarse sphere's bends
+/// its normals far from its faces, where the correction matters. Measured, shot against
+/// gathered (512 rays a receiver point): the box's sphere, floor +0.23%, ceiling +0.05%; an
+/// 8 x 4 sphere, floor -1.60%, ceiling -0.10% (without the correction the floor is +5.0%).
+#[test]
+fn light_shot_through_a_smooth_glass_sphere_is_the_light_gathered_through_it() {
+    let scene = common::scene_from(&radray_scenegen::scenes::cornell_mirror_glass(), "cornell-mirror-glass.glb");
+    for name in ["floor", "ceiling"] {
+        let (shot, gathered) = shot_and_gathered(&scene, name);
+        println!("{name}: the sphere adds {shot:.5} W shot, {gathered:.5} W gathered ({:+.2}%)", 100.0 * (shot / gathered - 1.0));
+        assert!(gathered > 0.0 && (shot / gathered - 1.0).abs() < 0.03, "{name}: {shot} shot against {gathered} gathered");
+    }
+    // A coarse sphere (8 x 4 faces) with shading normals: its normals bend far from its faces.
+    let mut b = radray_scenegen::scenes::cornell();
+    let glass = b.material(MaterialDef::glass("glass", 1.5));
+    let (positions, indices) = uv_sphere([0.186, 0.3, 0.169], 0.1, 8, 4);
+    let normals = sphere_normals([0.186, 0.3, 0.169], &positions);
+    b.mesh_with_normals("coarse_sphere", positions, normals, indices, Some(glass));
+    let scene = common::scene_from(&b, "coarse-sphere.glb");
+    for name in ["floor", "ceiling"] {
+        let (shot, gathered) = shot_and_gathered(&scene, name);
+        println!("{name}: the sphere adds {shot:.5} W shot, {gathered:.5} W gathered ({:+.2}%)", 100.0 * (shot / gathered - 1.0));
+        assert!(gathered > 0.0 && (shot / gathered - 1.0).abs() < 0.03, "{name}: {shot} shot against {gathered} gathered");
+    }
+}
+
+/// A lamp inside a glass cube hung in the box (a lamp in a glass shade): its light reaches the
+/// room only through the glass, shot from it or gathered by the room's rays, which agree only
+/// with radiance scaled by n^2 at each refraction (without, the gathered light is 2.25 times
+/// the shot). Measured: -0.01% (without the n^2: -33%).
+#[test]
+fn a_lamp_inside_glass_lights_the_room_alike_shot_and_gathered() {
+    let mut b = radray_scenegen::scenes::cornell();
+    let glass = b.material(MaterialDef::glass("shade_glass", 1.5));
+    let lamp = b.material(MaterialDef::emitter("bulb", [0.0; 3], [20.0, 20.0, 20.0]));
+    let at = [0.28f32, 0.42, 0.2];
+    let cube: Vec<[[f32; 3]; 4]> = inward_cube_faces(0.05).iter().map(|f| [f[3], f[2], f[1], f[0]]).map(|q| q.map(|p| [p[0] + at[0], p[1] + at[1], p[2] + at[2]])).collect();
+    b.quads("shade", &cube, Some(glass));
+    let h = 0.02;
+    b.quads("bulb", &[[[at[0] - h, at[1], at[2] - h], [at[0] + h, at[1], at[2] - h], [at[0] + h, at[1], at[2] + h], [at[0] - h, at[1], at[2] + h]]], Some(lamp));
+    let scene = common::scene_from(&b, "glass-shade.glb");
+    let (shot, gathered) = shot_and_gathered(&scene, "floor");
+    println!("floor: the lamp in glass adds {shot:.5} W shot, {gathered:.5} W gathered ({:+.2}%)", 100.0 * (shot / gathered - 1.0));
+    assert!(gathered > 0.0 && (shot / gathered - 1.0).abs() < 0.03, "{shot} shot against {gathered} gathered");
+}
