@@ -263,6 +263,8 @@ def main():
     ap.add_argument("--max-depth", type=int, default=-1, help="path length cap (-1 unbounded; 2 gives emitters and direct light only, to study the two separately)")
     ap.add_argument("--curve", help="instead: write CSV of error against time at --curve-spp sample counts, measured against OUTPUT (an existing reference)")
     ap.add_argument("--curve-spp", default="1,4,16,64,256,1024")
+    ap.add_argument("--ptracer-spp", type=int, default=0, help="also trace this many particles a pixel from the emitters (Mitsuba's ptracer) and take them for the pixels whose every camera sample first meets a non-specular surface: a caustic seen on a diffuse surface converges there without the path tracer's fireflies")
+    ap.add_argument("--path-image", help="with --ptracer-spp: take the path-traced pixels from this earlier render of the same scene (its JSON beside it) instead of tracing them again")
     args = ap.parse_args()
 
     if args.variant.startswith("llvm") and "DRJIT_LIBLLVM_PATH" not in os.environ:
@@ -276,25 +278,28 @@ def main():
     doc, binary = read_glb(args.scene)
     if args.curve:
         return error_curve(args, doc, binary)
+    ptracer = None
     with tempfile.TemporaryDirectory() as workdir:
-        scene = mi.load_dict(build_scene_dict(doc, binary, workdir, args.width, args.height, args.max_depth, args.camera))
-        start = time.time()
+        scene_dict = build_scene_dict(doc, binary, workdir, args.width, args.height, args.max_depth, args.camera)
         per_pass = args.spp // args.passes
-        accum = None
-        halves = [None, None]
-        for p in range(args.passes):
-            img = np.array(mi.render(scene, spp=per_pass, seed=args.seed * 1000 + p), dtype=np.float64)
-            accum = img if accum is None else accum + img
-            halves[p % 2] = img if halves[p % 2] is None else halves[p % 2] + img
-            print(f"pass {p + 1}/{args.passes}: {time.time() - start:.0f} s", flush=True)
-        elapsed = time.time() - start
-    image = (accum / args.passes).astype(np.float32)
-    # The noise of the average on 4x4 blocks: half the relative difference of its two independent
-    # halves (even and odd passes), with directly seen emitters left out as the tests do.
-    noise = None
-    if args.passes >= 2 and args.passes % 2 == 0:
-        a, b = halves[0] / (args.passes // 2), halves[1] / (args.passes // 2)
-        noise = relative_rmse(a, b) / 2.0
+        start = time.time()
+        if args.path_image:
+            image, elapsed, noise, spp = reuse_path_image(mi, args.path_image)
+            per_pass, args.passes = spp, 1
+        else:
+            image, halves = render_passes(mi, mi.load_dict(scene_dict), per_pass, args.passes, args.seed, "path")
+            elapsed = time.time() - start
+            # The noise of the average on 4x4 blocks: half the relative difference of its two
+            # independent halves (even and odd passes), directly seen emitters left out as the
+            # tests do.
+            noise = None
+            if args.passes >= 2 and args.passes % 2 == 0:
+                noise = relative_rmse(halves[0], halves[1]) / 2.0
+        if args.ptracer_spp > 0:
+            t = time.time()
+            image, ptracer = with_particles(mi, scene_dict, image, args)
+            ptracer["seconds"] = round(time.time() - t, 2)
+    image = image.astype(np.float32)
     tmp = args.output + ".tmp.exr"
     mi.Bitmap(image, pixel_format=mi.Bitmap.PixelFormat.RGB).write(tmp)
     os.replace(tmp, args.output)
@@ -313,23 +318,87 @@ def main():
         "mean_rgb": [float(c) for c in image.reshape(-1, 3).mean(axis=0)],
         "noise_4x4_relative_rmse": None if noise is None else round(float(noise), 5),
     }
+    if args.path_image:
+        meta["path_image"] = os.path.basename(args.path_image)
+    if ptracer is not None:
+        meta["ptracer"] = ptracer
     with open(os.path.splitext(args.output)[0] + ".json", "w") as f:
         json.dump(meta, f, indent=2)
     print(json.dumps(meta))
 
 
-def relative_rmse(test, reference, threshold=2.0, block=4):  # block=1: per pixel
+def render_passes(mi, scene, per_pass, passes, seed, what):
+    """`passes` renders of `per_pass` samples: their mean and the means of the even and odd ones."""
+    start = time.time()
+    accum, halves = None, [None, None]
+    for p in range(passes):
+        img = np.array(mi.render(scene, spp=per_pass, seed=seed * 1000 + p), dtype=np.float64)
+        accum = img if accum is None else accum + img
+        halves[p % 2] = img if halves[p % 2] is None else halves[p % 2] + img
+        print(f"{what} pass {p + 1}/{passes}: {time.time() - start:.0f} s", flush=True)
+    halves = [h / max(passes // 2, 1) if h is not None else None for h in halves]
+    return accum / passes, halves
+
+
+def reuse_path_image(mi, path):
+    """An earlier path-traced render: its pixels, seconds, noise and sample count (its JSON)."""
+    meta = json.load(open(os.path.splitext(path)[0] + ".json"))
+    image = np.array(mi.Bitmap(path), dtype=np.float64)[..., :3]
+    return image, meta["seconds"], meta.get("noise_4x4_relative_rmse"), meta["spp"]
+
+
+def with_particles(mi, scene_dict, image, args):
+    """Replaces the pixels of `image` whose every camera sample first meets a non-specular
+    surface by Mitsuba's particle tracer's (`ptracer`: light paths from the emitters, each
+    vertex connected to the camera). For those pixels it estimates the same light as the path
+    tracer, caustics included, but finds a caustic by following the light into it rather than
+    by a camera path's chance hit on a small lamp through the glass, so it carries no fireflies.
+    Pixels that see a mirror, glass or metal anywhere in them keep the path tracer's value (a
+    particle cannot reach the camera through a specular surface). Which pixels: a render in
+    which the specular surfaces emit 1 and nothing else emits or reflects, 256 samples a pixel,
+    is exactly zero."""
+    specular = ("dielectric", "thindielectric", "conductor", "roughconductor")
+    mask_dict = {"type": "scene", "sensor": scene_dict["sensor"], "integrator": {"type": "path", "max_depth": 1}}
+    black = {"type": "diffuse", "reflectance": rgb([0.0] * 3)}
+    for name, shape in scene_dict.items():
+        if not isinstance(shape, dict) or shape.get("type") != "ply":
+            continue
+        inner = shape["bsdf"]["bsdf"] if shape["bsdf"]["type"] == "twosided" else shape["bsdf"]
+        masked = {k: v for k, v in shape.items() if k not in ("bsdf", "emitter")}
+        masked["bsdf"] = black
+        if inner["type"] in specular:
+            masked["emitter"] = {"type": "area", "radiance": rgb([1.0] * 3)}
+        mask_dict[name] = masked
+    coverage = np.array(mi.render(mi.load_dict(mask_dict), spp=256, seed=args.seed), dtype=np.float64).max(axis=2)
+    diffuse_first = coverage == 0.0
+    particles = dict(scene_dict)
+    particles["integrator"] = {"type": "ptracer", "max_depth": args.max_depth}
+    passes = max(2, args.passes)
+    traced, halves = render_passes(mi, mi.load_dict(particles), args.ptracer_spp // passes, passes, args.seed + 7, "ptracer")
+    out = image.copy()
+    out[diffuse_first] = traced[diffuse_first]
+    noise = relative_rmse(halves[0], halves[1]) / 2.0
+    meta = {"spp": args.ptracer_spp // passes * passes, "pixels": int(diffuse_first.sum()), "noise_4x4_relative_rmse": round(float(noise), 5), "mean_rgb_where_taken": [float(c) for c in traced[diffuse_first].mean(axis=0)], "path_mean_rgb_where_taken": [float(c) for c in image[diffuse_first].mean(axis=0)]}
+    return out, meta
+
+
+def relative_rmse(test, reference, threshold=2.0, block=4, exclude=None):  # block=1: per pixel
     """radray's metric: RMSE over the reference's mean on block x block averages, leaving out
-    blocks with a pixel near (3x3) a reference value above `threshold` (directly seen emitters),
-    exactly as radray_image::metrics::dim_mask and compare do."""
-    bright = reference.max(axis=2) > threshold
-    near = np.zeros_like(bright)
-    h, w = bright.shape
-    for dy in (-1, 0, 1):
-        for dx in (-1, 0, 1):
-            shifted = np.zeros_like(bright)
-            shifted[max(0, -dy):h - max(0, dy), max(0, -dx):w - max(0, dx)] = bright[max(0, dy):h - max(0, -dy), max(0, dx):w - max(0, -dx)]
-            near |= shifted
+    blocks with a pixel in `exclude` (the pixels that show an emitter, by geometry: see
+    `emitter_mask`), or where it is not given, near (3x3) a reference value above `threshold`
+    (directly seen emitters, as radray_image::metrics::dim_mask does)."""
+    if exclude is not None:
+        near = exclude
+    else:
+        bright = reference.max(axis=2) > threshold
+        near = np.zeros_like(bright)
+        h, w = bright.shape
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                shifted = np.zeros_like(bright)
+                shifted[max(0, -dy):h - max(0, dy), max(0, -dx):w - max(0, dx)] = bright[max(0, dy):h - max(0, -dy), max(0, dx):w - max(0, -dx)]
+                near |= shifted
+    h, w = near.shape
     bh, bw = h // block, w // block
     def blocks(a):
         return a[:bh * block, :bw * block].reshape(bh, block, bw, block, -1).mean(axis=(1, 3))
@@ -338,18 +407,42 @@ def relative_rmse(test, reference, threshold=2.0, block=4):  # block=1: per pixe
     return float(np.sqrt(((t - r) ** 2).mean()) / r.mean())
 
 
+def emitter_mask(mi, scene_dict, spp=256):
+    """The pixels whose camera paths meet an emitter, directly or through mirrors, panes, glass
+    and metals, as radray's tests leave them out (`Frame::emitter_seen`, by geometry): a render in
+    which the emitters emit 1, the specular surfaces keep their BSDFs and the diffuse ones are
+    black, lit anywhere. A sample's branch above 10% of it counts in radray; here any sample does
+    (a mean cannot tell a weak branch from a partly covered pixel)."""
+    specular = ("dielectric", "thindielectric", "conductor", "roughconductor")
+    black = {"type": "diffuse", "reflectance": rgb([0.0] * 3)}
+    masked = {"type": "scene", "sensor": scene_dict["sensor"], "integrator": {"type": "path", "max_depth": -1}}
+    for name, shape in scene_dict.items():
+        if not isinstance(shape, dict) or shape.get("type") != "ply":
+            continue
+        inner = shape["bsdf"]["bsdf"] if shape["bsdf"]["type"] == "twosided" else shape["bsdf"]
+        m = {k: v for k, v in shape.items() if k not in ("bsdf", "emitter")}
+        m["bsdf"] = shape["bsdf"] if inner["type"] in specular else black
+        if "emitter" in shape:
+            m["emitter"] = {"type": "area", "radiance": rgb([1.0] * 3)}
+        masked[name] = m
+    seen = np.array(mi.render(mi.load_dict(masked), spp=spp, seed=1), dtype=np.float64).max(axis=2)
+    return seen > 0.1 / spp
+
+
 def error_curve(args, doc, binary):
     import mitsuba as mi
     reference = np.array(mi.Bitmap(args.output), dtype=np.float64)[:, :, :3]
     rows = []
     with tempfile.TemporaryDirectory() as workdir:
-        scene = mi.load_dict(build_scene_dict(doc, binary, workdir, reference.shape[1], reference.shape[0], camera_name=args.camera))
+        scene_dict = build_scene_dict(doc, binary, workdir, reference.shape[1], reference.shape[0], camera_name=args.camera)
+        exclude = emitter_mask(mi, scene_dict)
+        scene = mi.load_dict(scene_dict)
         np.array(mi.render(scene, spp=1, seed=999))  # JIT warm-up, not timed
         for spp in [int(s) for s in args.curve_spp.split(",")]:
             start = time.time()
             img = np.array(mi.render(scene, spp=spp, seed=1000 + spp), dtype=np.float64)
             seconds = time.time() - start
-            rows.append((spp, seconds, relative_rmse(img, reference), relative_rmse(img, reference, block=1)))
+            rows.append((spp, seconds, relative_rmse(img, reference, exclude=exclude), relative_rmse(img, reference, block=1, exclude=exclude)))
             print(f"spp {spp}: {seconds:.3f} s, relative RMSE {rows[-1][2]:.4f} (per pixel {rows[-1][3]:.4f})", flush=True)
     with open(args.curve, "w") as f:
         f.write("spp,seconds,relative_rmse,relative_rmse_pixel\n")

@@ -64,10 +64,6 @@ pub fn configurations() -> Vec<Config> {
     out
 }
 
-/// Radiance above which a reference pixel is taken to be a directly seen emitter (above every
-/// diffuse surface of the scenes studied; the Cornell box's brightest wall pixel is 1.7).
-pub const EMITTER_THRESHOLD: f32 = 2.0;
-
 /// What one configuration cost and how far it is from the reference.
 pub struct Measurement {
     pub name: String,
@@ -105,12 +101,14 @@ pub fn measure(scene: &Scene, reference: &radray_image::Image, config: &Config) 
     let seconds_trace = t.elapsed().as_secs_f64();
     let seconds_total = start.elapsed().as_secs_f64();
     let image = &frame.combined;
-    let mask = radray_image::metrics::dim_mask(reference, EMITTER_THRESHOLD);
+    // Every pixel but those whose camera path first meets an emitter (directly, in a mirror or
+    // through glass), chosen by geometry, not by brightness: caustics and highlights count.
+    let mask: Vec<bool> = frame.emitter_seen.iter().map(|e| !e).collect();
     let blocks = radray_image::metrics::compare(image, reference, 4, Some(&mask)).map_err(anyhow::Error::msg)?;
     let whole = radray_image::metrics::compare(image, reference, 1, None).map_err(anyhow::Error::msg)?;
     let pixels = radray_image::metrics::compare(image, reference, 1, Some(&mask)).map_err(anyhow::Error::msg)?;
-    let sum = |img: &radray_image::Image| -> Vec3 { img.pixels.iter().zip(&frame.emitter).filter(|(_, e)| **e).map(|(p, _)| *p).sum() };
-    let emitter_error = if frame.emitter.iter().any(|e| *e) { (sum(image) / sum(reference) - Vec3::ONE).abs().max_element() } else { 0.0 };
+    let sum = |img: &radray_image::Image| -> Vec3 { img.pixels.iter().zip(&frame.emitter_seen).filter(|(_, e)| **e).map(|(p, _)| *p).sum() };
+    let emitter_error = if frame.emitter_seen.iter().any(|e| *e) { (sum(image) / sum(reference) - Vec3::ONE).abs().max_element() } else { 0.0 };
     let s = &solution.stats;
     // A configuration asking for the hierarchy on a scene it cannot solve (specular or
     // translucent surfaces) was solved by patch and element, and says so.

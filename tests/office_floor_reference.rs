@@ -11,7 +11,7 @@
 mod common;
 
 use glam::Vec3;
-use radray_image::metrics::{compare, dim_mask};
+use radray_image::metrics::compare;
 use radray_trace::RenderSettings;
 
 #[test]
@@ -20,11 +20,26 @@ fn office_floor_matches_mitsuba_reference_within_six_percent() {
     let reference = radray_image::exr_io::read_layer(&common::repo_path("reference/office-floor.exr"), "").expect("reference/office-floor.exr");
     let (frame, solution) = common::render(&scene, &radray_radiosity::Settings::default(), 256, 256, &RenderSettings::default());
     assert_eq!(solution.stats.strategy, "hierarchy");
-    let mask = dim_mask(&reference, 2.0);
+    // Every block but those holding a pixel whose camera path meets a lamp (chosen by
+    // geometry, not brightness); those pixels are judged by their summed radiance.
+    let mask: Vec<bool> = frame.emitter_seen.iter().map(|e| !e).collect();
+    let lamps = emitter_ratio(&frame, &reference);
+    println!("office floor: the lamps' pixels' summed radiance ratio {lamps:?}");
+    assert!((lamps - Vec3::ONE).abs().max_element() <= 0.03, "the lamps {lamps:?}");
     let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
     println!("office floor: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links, {} leaves", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links, solution.leaves().len());
     // Measured: 5.3% with means 0.971, 0.977 and 0.984 (blocks that see the lamps themselves left
     // out).
     assert!(blocks.relative_rmse_all <= 0.06, "relative RMSE {}", blocks.relative_rmse_all);
     assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.035, "mean ratio {:?}", blocks.mean_ratio);
+}
+
+/// The summed radiance of the pixels that show a lamp, against the reference's (1 where none
+/// does).
+fn emitter_ratio(frame: &radray_trace::Frame, reference: &radray_image::Image) -> Vec3 {
+    if !frame.emitter_seen.iter().any(|e| *e) {
+        return Vec3::ONE;
+    }
+    let sum = |img: &radray_image::Image| -> Vec3 { img.pixels.iter().zip(&frame.emitter_seen).filter(|(_, e)| **e).map(|(p, _)| *p).sum() };
+    sum(&frame.combined) / sum(reference)
 }

@@ -14,7 +14,7 @@
 mod common;
 
 use glam::Vec3;
-use radray_image::metrics::{compare, difference_image, dim_mask};
+use radray_image::metrics::{compare, difference_image};
 use radray_trace::RenderSettings;
 
 /// Each view: its camera, its reference, and the guards on blocks (today's figure with a
@@ -34,11 +34,15 @@ fn office_matches_mitsuba_references_within_five_percent() {
         let view = radray_trace::View::new(camera, 256, 256);
         let render = |final_gather: bool| radray_trace::render(&scene, &accel, &solution, &view, &RenderSettings { final_gather, ..RenderSettings::default() }, &radray_radiosity::NoProgress);
         let (frame, without) = (render(true), render(false));
-        let mask = dim_mask(&reference, 2.0);
+        // Every block but those holding a pixel whose camera path meets a lamp (chosen by
+        // geometry, not brightness); those pixels are judged by their summed radiance.
+        let mask: Vec<bool> = frame.emitter_seen.iter().map(|e| !e).collect();
+        let lamps = emitter_ratio(&frame, &reference);
         let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
         let plain = compare(&without.combined, &reference, 4, Some(&mask)).unwrap();
         println!("office '{name}' with the final gather: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links);
-        println!("office '{name}' without it: relative RMSE {:.4}, mean ratio {:?}", plain.relative_rmse_all, plain.mean_ratio);
+        println!("office '{name}' without it: relative RMSE {:.4}, mean ratio {:?}; the lamps' pixels' summed radiance ratio {lamps:?}", plain.relative_rmse_all, plain.mean_ratio);
+        assert!((lamps - Vec3::ONE).abs().max_element() <= 0.03, "office '{name}': the lamps {lamps:?}");
         assert!(blocks.relative_rmse_all < plain.relative_rmse_all, "the final gather must make the office's '{name}' view better, not worse");
         if blocks.relative_rmse_all > max_blocks || (blocks.mean_ratio - Vec3::ONE).abs().max_element() > max_mean {
             let dir = common::scratch(&format!("office_reference_failure_{name}"));
@@ -49,4 +53,14 @@ fn office_matches_mitsuba_references_within_five_percent() {
         }
     }
     assert!(failed.is_empty(), "the office differs from its references beyond tolerance: {}", failed.join("; "));
+}
+
+/// The summed radiance of the pixels that show a lamp, against the reference's (1 where none
+/// does).
+fn emitter_ratio(frame: &radray_trace::Frame, reference: &radray_image::Image) -> Vec3 {
+    if !frame.emitter_seen.iter().any(|e| *e) {
+        return Vec3::ONE;
+    }
+    let sum = |img: &radray_image::Image| -> Vec3 { img.pixels.iter().zip(&frame.emitter_seen).filter(|(_, e)| **e).map(|(p, _)| *p).sum() };
+    sum(&frame.combined) / sum(reference)
 }

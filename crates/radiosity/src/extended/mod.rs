@@ -31,10 +31,13 @@
 //!
 //! Paths pass one carries (Heckbert's notation): L (D | S)* D, where each S run is a chain of
 //! mirror images and window transmissions of at most `mirror_depth` reflections, or a ray-cast
-//! chain meeting a ray-cast object. Paths it drops (documented limits): an image chain longer
-//! than the depth, a relay path through two image-class surfaces before an object, ray-cast
-//! paths beyond `max_depth`. Pass two carries only the eye's specular chain, E S* D, reading
-//! this solution where it meets a diffuse surface.
+//! chain meeting a ray-cast object. A ray-cast chain that begins at an emitter the plan shoots
+//! (L S+ D, the caustics) is carried the other way, by particles from the emitter
+//! ([`caustics`]); the rows' ray-cast paths take that emission off what they gather. Paths it
+//! drops (documented limits): an image chain longer than the depth, a relay path through two
+//! image-class surfaces before an object, ray-cast paths beyond `max_depth`. Pass two carries
+//! only the eye's specular chain, E S* D, reading this solution where it meets a diffuse
+//! surface.
 //!
 //! Files, one concept each: [`plan`] (what is simulated and why), [`windows`] (the panes that
 //! visibility passes through), `mirror_images.rs` (virtual patches through planar reflectors)
