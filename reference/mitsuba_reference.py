@@ -408,7 +408,7 @@ def relative_rmse(test, reference, threshold=2.0, block=4, exclude=None):  # blo
 
 
 def emitter_mask(mi, scene_dict, spp=256):
-    """The pixels whose camera paths meet an emitter, directly or through mirrors, panes, glass
+    """The pixels whose camera paths meet an emitter (and their 3x3 edge), directly or through mirrors, panes, glass
     and metals, as radray's tests leave them out (`Frame::emitter_seen`, by geometry): a render in
     which the emitters emit 1, the specular surfaces keep their BSDFs and the diffuse ones are
     black, lit anywhere. A sample's branch above 10% of it counts in radray; here any sample does
@@ -425,8 +425,14 @@ def emitter_mask(mi, scene_dict, spp=256):
         if "emitter" in shape:
             m["emitter"] = {"type": "area", "radiance": rgb([1.0] * 3)}
         masked[name] = m
-    seen = np.array(mi.render(mi.load_dict(masked), spp=spp, seed=1), dtype=np.float64).max(axis=2)
-    return seen > 0.1 / spp
+    seen = np.array(mi.render(mi.load_dict(masked), spp=spp, seed=1), dtype=np.float64).max(axis=2) > 0.1 / spp
+    # And their edge (3x3), as radray's study leaves it out (radray_image::metrics::away_from).
+    near = np.zeros_like(seen)
+    h, w = seen.shape
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            near[max(0, -dy):h - max(0, dy), max(0, -dx):w - max(0, dx)] |= seen[max(0, dy):h - max(0, -dy), max(0, dx):w - max(0, -dx)]
+    return near
 
 
 def error_curve(args, doc, binary):

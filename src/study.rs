@@ -102,8 +102,9 @@ pub fn measure(scene: &Scene, reference: &radray_image::Image, config: &Config) 
     let seconds_total = start.elapsed().as_secs_f64();
     let image = &frame.combined;
     // Every pixel but those whose camera path first meets an emitter (directly, in a mirror or
-    // through glass), chosen by geometry, not by brightness: caustics and highlights count.
-    let mask: Vec<bool> = frame.emitter_seen.iter().map(|e| !e).collect();
+    // through glass), chosen by geometry, not by brightness, and their edge: caustics and
+    // highlights count.
+    let mask = radray_image::metrics::away_from(&frame.emitter_seen, image.width, image.height);
     let blocks = radray_image::metrics::compare(image, reference, 4, Some(&mask)).map_err(anyhow::Error::msg)?;
     let whole = radray_image::metrics::compare(image, reference, 1, None).map_err(anyhow::Error::msg)?;
     let pixels = radray_image::metrics::compare(image, reference, 1, Some(&mask)).map_err(anyhow::Error::msg)?;

@@ -57,9 +57,11 @@ fn power(scene: &Scene, solution: &RadiositySolution, name: &str) -> f64 {
 /// on), elements sampled at 24 x 24 points of each polygon, seeds 0 and 1: red wall median
 /// 0.41%, RMS 1.19%; back wall 0.41%, 1.01%; ceiling 0.93%, 1.68%; the ceiling with the caustics
 /// gathered instead, 4.7% RMS. Before shooting and the emitters' finer visibility the walls
-/// were 3.3% RMS (median 0.5%), the ceiling 1.75%. The remaining RMS is the visibility of
-/// patches partly hidden behind the block and the sphere, one ray a receiver point at this
-/// preset (`--quality high`: see the README).
+/// were 3.3% RMS (median 0.5%), the ceiling 1.75%. The remaining RMS is mostly the visibility
+/// of patches partly hidden behind the block and the sphere, one ray a receiver point at this
+/// preset: at `--quality high` (3x3 receiver points, 2x2 source points, 32 rays, 4 M
+/// particles) the red wall is 0.13% median, 0.56% RMS; the back wall 0.13%, 0.43%; the ceiling
+/// 0.33%, 0.68% (by hand, 2 minutes, so not a test).
 #[test]
 fn walls_beside_glass_and_a_mirror_are_quiet_between_seeds() {
     let scene = common::scene_from(&radray_scenegen::scenes::cornell_mirror_glass(), "cornell-mirror-glass.glb");

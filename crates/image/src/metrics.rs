@@ -127,14 +127,20 @@ pub fn flip_mean(test: &Image, reference: &Image, exposure: f32) -> Result<f32, 
 /// renderers measured against it are measured alike (reference/mitsuba_reference.py --curve
 /// uses the same rule).
 pub fn dim_mask(reference: &Image, threshold: f32) -> Vec<bool> {
-    let (w, h) = (reference.width, reference.height);
     let bright: Vec<bool> = reference.pixels.iter().map(|p| p.max_element() > threshold).collect();
+    away_from(&bright, reference.width, reference.height)
+}
+
+/// Pixels to compare: those of a `w` x `h` image with no `marked` pixel in their 3x3
+/// neighbourhood (the pixels that show an emitter, chosen by geometry, and their edge: how much
+/// of an edge pixel the light covers differs between two renderers' samples).
+pub fn away_from(marked: &[bool], w: usize, h: usize) -> Vec<bool> {
     (0..w * h)
         .map(|i| {
             let (x, y) = ((i % w) as i64, (i / w) as i64);
             !(-1..=1).any(|dy| (-1..=1).any(|dx| {
                 let (nx, ny) = (x + dx, y + dy);
-                nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64 && bright[(ny as usize) * w + nx as usize]
+                nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64 && marked[(ny as usize) * w + nx as usize]
             }))
         })
         .collect()
