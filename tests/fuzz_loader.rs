@@ -105,6 +105,9 @@ fn check(bytes: &[u8], what: &str) -> bool {
         let mut s = radray_radiosity::Settings::default();
         s.sizes = radray_radiosity::mesh::MeshSizes { patch: 0.3, element: 0.15 };
         s.refine.threshold = 0.0;
+        // Few caustic particles: what is tested is that every path through the code stays
+        // finite, not the caustic's noise.
+        s.extended.photons = 2_000;
         let accel = common::accel_for(&scene);
         match radray_radiosity::solve(&scene, &accel, &s, &radray_radiosity::NoProgress) {
             Ok(sol) => assert!(sol.radiosity().iter().all(|b| b.is_finite()), "non-finite radiosity"),

@@ -413,6 +413,11 @@ pub fn form_factor_key(scene: &Scene, settings: &Settings, renormalize: bool) ->
         h.bytes(format!("{:?}", m.kind).as_bytes());
     }
     h.bytes(format!("{:?}{:?}{renormalize}{}{}", settings.sizes, settings.formfactor, settings.extended.windows, settings.extended.translucency).as_bytes());
+    // How visibility is sampled (rows of another scheme are estimates of the same factors, but
+    // not the ones this radray computes): receiver points on a Latin square of the source's
+    // strata, emitters' patches 4x4 a point. Which surfaces emit is left out, so that a re-solve
+    // with other lights reuses the rows (those of a new emitter keep their coarser sampling).
+    h.bytes(b"visibility: latin strata, emitters 4x4");
     h.0
 }
 
