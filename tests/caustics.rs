@@ -50,7 +50,9 @@ fn differences(a: &[f64], b: &[f64]) -> (f64, f64) {
 fn power(scene: &Scene, solution: &RadiositySolution, name: &str) -> f64 {
     let s = surface(scene, name);
     let mesh = solution.mesh();
-    solution.leaves().iter().zip(solution.radiosity()).filter(|(&e, _)| mesh.polygons[mesh.elements[e as usize].polygon as usize].surface == s).map(|(&e, b)| luminance(*b) * mesh.elements[e as usize].area).sum()
+    // The solution's values are by element id.
+    let b = solution.radiosity();
+    solution.leaves().iter().filter(|&&e| mesh.polygons[mesh.elements[e as usize].polygon as usize].surface == s).map(|&e| luminance(b[e as usize]) * mesh.elements[e as usize].area).sum()
 }
 
 /// Measured on the mirror-and-glass box at the default settings (patch and element, refinement

@@ -25,6 +25,9 @@ pub struct Interactions {
     pub extended: Vec<ExtRow>,
     /// The caustic irradiance shot into each leaf, by element id (empty where none is shot).
     pub caustic: Vec<glam::DVec3>,
+    /// The punctual lights' direct irradiance of each leaf, by element id (empty without
+    /// lights).
+    pub punctual: Vec<glam::DVec3>,
     pub counters: Counters,
     pub extended_counters: ExtendedCounters,
     pub form_factor_time: Duration,
@@ -52,6 +55,13 @@ impl Interactions {
         // The same particles, binned into the leaves as they now are.
         if rs.caustics.landed() > 0 {
             self.caustic = rs.caustics.irradiance(mesh);
+        }
+        if !rs.scene.lights.is_empty() {
+            let h = crate::punctual::irradiance(rs.scene, mesh, rs.accel, &rs.plan.panes, elements, rs.formfactor.receiver_samples);
+            self.punctual.resize(mesh.elements.len(), glam::DVec3::ZERO);
+            for (&e, v) in elements.iter().zip(h) {
+                self.punctual[e as usize] = v;
+            }
         }
     }
 
@@ -110,6 +120,6 @@ impl Interactions {
 
     /// The linear system of `leaves` over these rows.
     pub fn system<'a>(&'a self, mesh: &'a Mesh, leaves: &'a [u32]) -> System<'a> {
-        System::new(mesh, leaves, &self.form_factors, &self.extended, &self.caustic)
+        System::new(mesh, leaves, &self.form_factors, &self.extended, &self.caustic, &self.punctual)
     }
 }

@@ -29,6 +29,7 @@ pub(crate) mod interactions;
 pub mod mesh;
 pub mod patch_element;
 pub mod persist;
+pub mod punctual;
 pub(crate) mod quadrature;
 pub mod report;
 mod settings;

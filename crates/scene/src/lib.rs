@@ -10,12 +10,14 @@
 mod camera;
 mod diagnose;
 mod error;
+mod light;
 mod load;
 mod material;
 mod texture;
 
 pub use camera::Camera;
 pub use error::{Error, ErrorKind};
+pub use light::{Light, LightKind};
 pub use load::{load, load_slice};
 pub use material::{Material, MaterialKind};
 pub use texture::Texture;
@@ -89,6 +91,8 @@ pub struct Scene {
     pub textures: Vec<Texture>,
     /// Every perspective camera of the default scene, in traversal order; the first is the view.
     pub cameras: Vec<Camera>,
+    /// The punctual lights (`KHR_lights_punctual`) placed by the default scene's nodes.
+    pub lights: Vec<Light>,
     /// What was ignored or changed while loading, one line each, in the order found.
     pub warnings: Vec<String>,
 }

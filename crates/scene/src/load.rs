@@ -15,6 +15,7 @@ pub const MAX_TRIANGLES: u64 = 20_000_000;
 /// Extensions a file may list in `extensionsRequired`.
 const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_emissive_strength",
+    "KHR_lights_punctual",
     "KHR_materials_ior",
     "KHR_materials_transmission",
     "KHR_materials_volume",
@@ -67,9 +68,6 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
     if doc.extensions_used().any(|e| e == "KHR_texture_transform") {
         warnings.push("KHR_texture_transform is ignored; textures are applied untransformed".into());
     }
-    if doc.extensions_used().any(|e| e == "KHR_lights_punctual") {
-        warnings.push("KHR_lights_punctual lights are ignored; only emissive surfaces light the scene".into());
-    }
 
     let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {
         Some(s) => s.nodes().collect(),
@@ -121,6 +119,10 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
                     }
                 }
             }
+        }
+        if let Some(light) = node.light() {
+            let name = node.name().map(str::to_string).unwrap_or_else(|| node_what.clone());
+            scene.lights.push(light_from(&light, name, world, &located(&format!("{node_what} (extensions.KHR_lights_punctual.lights[{}])", light.index())))?);
         }
         if let Some(mesh) = node.mesh() {
             let flip = Mat3::from_mat4(world).determinant() < 0.0;
@@ -252,10 +254,48 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
     scene.warnings.extend(topology);
     if scene.triangles.is_empty() {
         scene.warnings.push("the scene holds no triangles".into());
-    } else if !scene.has_emitters() {
+    } else if !scene.has_emitters() && scene.lights.is_empty() {
         scene.warnings.push("the scene has no emitter; it renders black".into());
     }
     Ok(scene)
+}
+
+/// A punctual light placed by world transform `world`, checked: intensity and colour finite and
+/// not negative, a spot's cones ordered within pi/2, a direction where one is needed (a node
+/// scaled to zero has none), so that no NaN reaches either pass. `what` names the file and node.
+fn light_from(light: &gltf::khr_lights_punctual::Light, name: String, world: Mat4, what: &str) -> Result<crate::Light, Error> {
+    use gltf::khr_lights_punctual::Kind;
+    let bad = |m: String| Err(Error::new(ErrorKind::Invalid, what.to_string(), format!("light '{name}': {m}")));
+    let colour = Vec3::from(light.color());
+    let intensity = light.intensity();
+    if !(intensity.is_finite() && intensity >= 0.0) {
+        return bad(format!("intensity {intensity} must be finite and not negative"));
+    }
+    if !(colour.is_finite() && colour.min_element() >= 0.0) {
+        return bad(format!("color {colour:?} must be finite and not negative"));
+    }
+    let kind = match light.kind() {
+        Kind::Point => crate::LightKind::Point,
+        Kind::Directional => crate::LightKind::Directional,
+        Kind::Spot { inner_cone_angle, outer_cone_angle } => {
+            let (inner, outer) = (inner_cone_angle, outer_cone_angle);
+            if !(inner.is_finite() && outer.is_finite() && inner >= 0.0 && inner < outer && outer <= std::f32::consts::FRAC_PI_2) {
+                return bad(format!("spot cone angles inner {inner}, outer {outer}: the specification asks 0 <= inner < outer <= pi/2"));
+            }
+            crate::LightKind::Spot { inner, outer }
+        }
+    };
+    let range = light.range();
+    if let Some(r) = range.filter(|r| !(r.is_finite() && *r > 0.0)) {
+        return bad(format!("range {r} must be positive"));
+    }
+    let position = world.transform_point3(Vec3::ZERO);
+    let axis = world.transform_vector3(-Vec3::Z);
+    let direction = axis.normalize_or_zero();
+    if kind != crate::LightKind::Point && !(axis.length() > 1e-12 && direction.is_finite() && direction != Vec3::ZERO) {
+        return bad("its node's transform scales its direction to nothing (a zero scale)".into());
+    }
+    Ok(crate::Light { name, kind, intensity: colour * intensity, position, direction, range })
 }
 
 /// A triangle whose area is zero, or so small against its longest edge that its normal means

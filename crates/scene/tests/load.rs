@@ -171,18 +171,17 @@ fn energy_creating_reflectance_is_clamped_with_a_warning() {
 
 #[test]
 fn what_is_ignored_is_said() {
-    // No material, no emitter, a degenerate triangle, an orthographic camera, punctual lights.
+    // No material, no emitter, a degenerate triangle, an orthographic camera.
     let mut b = GltfBuilder::new();
     b.mesh("q", vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [2.0, 0.0, 0.0]], vec![0, 1, 2, 0, 1, 3], None);
     let bytes = edited(&b, |d| {
         d["cameras"] = json!([{"type": "orthographic", "orthographic": {"xmag": 1.0, "ymag": 1.0, "znear": 0.1, "zfar": 10.0}}]);
         d["nodes"].as_array_mut().unwrap().push(json!({"camera": 0}));
         d["scenes"][0]["nodes"] = json!([0, 1]);
-        d["extensionsUsed"] = json!(["KHR_lights_punctual"]);
     });
     let scene = load_slice(&bytes, "odd.glb", None).unwrap();
     let all = scene.warnings.join("\n");
-    for needle in ["no material", "degenerate", "orthographic", "KHR_lights_punctual", "no emitter"] {
+    for needle in ["no material", "degenerate", "orthographic", "no emitter"] {
         assert!(all.contains(needle), "missing '{needle}' in:\n{all}");
     }
     assert_eq!(scene.triangles.len(), 1);

@@ -101,6 +101,21 @@ pub struct CameraDef {
     pub aspect_ratio: f32,
 }
 
+/// A punctual light (`KHR_lights_punctual`): `kind` is `point`, `spot` or `directional`;
+/// `direction` is where it shines (spots and directional lights; the node's -Z is turned to it).
+#[derive(Clone, Debug)]
+pub struct LightDef {
+    pub name: String,
+    pub kind: &'static str,
+    pub color: [f32; 3],
+    pub intensity: f32,
+    pub position: [f32; 3],
+    pub direction: [f32; 3],
+    /// Spot cone half-angles (radians), inner and outer.
+    pub cones: (f32, f32),
+    pub range: Option<f32>,
+}
+
 struct MeshDef {
     name: String,
     positions: Vec<[f32; 3]>,
@@ -129,6 +144,7 @@ pub struct GltfBuilder {
     materials: Vec<MaterialDef>,
     meshes: Vec<MeshDef>,
     cameras: Vec<CameraDef>,
+    lights: Vec<LightDef>,
 }
 
 impl GltfBuilder {
@@ -168,6 +184,10 @@ impl GltfBuilder {
             indices.extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
         }
         self.mesh(name, positions, indices, material);
+    }
+
+    pub fn light(&mut self, light: LightDef) {
+        self.lights.push(light);
     }
 
     pub fn camera(&mut self, camera: CameraDef) {
@@ -217,7 +237,21 @@ impl GltfBuilder {
             cameras.push(json!({"name": cam.name, "type": "perspective", "perspective": {"yfov": cam.yfov, "aspectRatio": cam.aspect_ratio, "znear": 0.001}}));
             nodes.push(json!({"name": cam.name, "camera": i, "translation": cam.position, "rotation": look_rotation(cam.forward, cam.up)}));
         }
-        let mut extensions_used: Vec<String> = Vec::new();
+        let mut lights = Vec::new();
+        for (i, l) in self.lights.iter().enumerate() {
+            let mut light = json!({"name": l.name, "type": l.kind, "color": l.color, "intensity": l.intensity});
+            if l.kind == "spot" {
+                light["spot"] = json!({"innerConeAngle": l.cones.0, "outerConeAngle": l.cones.1});
+            }
+            if let Some(r) = l.range {
+                light["range"] = json!(r);
+            }
+            lights.push(light);
+            // The node's -Z along the direction: a camera's look rotation does just that.
+            let up = if l.direction[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+            nodes.push(json!({"name": l.name, "translation": l.position, "rotation": look_rotation(l.direction, up), "extensions": {"KHR_lights_punctual": {"light": i}}}));
+        }
+        let mut extensions_used: Vec<String> = if lights.is_empty() { Vec::new() } else { vec!["KHR_lights_punctual".to_string()] };
         let mut images = Vec::new();
         let materials: Vec<Value> = self
             .materials
@@ -282,6 +316,9 @@ impl GltfBuilder {
         if !images.is_empty() {
             doc["textures"] = json!((0..images.len()).map(|i| json!({"source": i})).collect::<Vec<_>>());
             doc["images"] = json!(images);
+        }
+        if !lights.is_empty() {
+            doc["extensions"] = json!({"KHR_lights_punctual": {"lights": lights}});
         }
         if !extensions_used.is_empty() {
             doc["extensionsUsed"] = json!(extensions_used);

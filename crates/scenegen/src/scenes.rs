@@ -13,6 +13,7 @@ pub fn all() -> Vec<(&'static str, GltfBuilder)> {
         ("cornell-mirror-glass.glb", cornell_mirror_glass()),
         ("cornell-mirror-box.glb", cornell_mirror_box()),
         ("cornell-glossy.glb", cornell_glossy()),
+        ("cornell-punctual.glb", cornell_punctual()),
         ("window-room.glb", window_room()),
         ("specular-furnace.glb", specular_furnace()),
         ("glass-furnace.glb", glass_furnace()),
@@ -84,6 +85,21 @@ pub fn cornell_mirror_box() -> GltfBuilder {
     b
 }
 
+/// The Cornell box lit by punctual lights (`KHR_lights_punctual`) instead of its ceiling light:
+/// a point light under the ceiling (intensity (0.06, 0.042, 0.014) W/sr: the area light's power)
+/// and a spot from the front left corner aimed at the tall block (inner 15, outer 25 degrees),
+/// whose shadows are sharp.
+pub fn cornell_punctual() -> GltfBuilder {
+    let mut b = cornell_shell_lit(false);
+    let white = 0;
+    short_block(&mut b, white);
+    tall_block(&mut b, white);
+    b.light(crate::LightDef { name: "bulb".into(), kind: "point", color: [1.0, 0.7, 0.24], intensity: 0.06, position: [0.278, 0.50, 0.28], direction: [0.0, -1.0, 0.0], cones: (0.0, 0.0), range: None });
+    b.light(crate::LightDef { name: "spot".into(), kind: "spot", color: [0.6, 0.8, 1.0], intensity: 0.3, position: [0.52, 0.45, 0.05], direction: [-0.15, -0.3, 0.3], cones: (15f32.to_radians(), 25f32.to_radians()), range: None });
+    cornell_camera(&mut b);
+    b
+}
+
 /// The Cornell box of [`cornell`] with a rough metal panel (GGX, roughness 0.45, so alpha 0.2;
 /// reflectance 0.9) hung where [`cornell_mirror_glass`]'s mirror is: a glossy reflector beside
 /// diffuse walls, carried by ray casting through its lobe in pass one and the frustum gather in
@@ -147,6 +163,12 @@ pub fn uv_sphere(centre: [f32; 3], radius: f32, segments: u32, rings: u32) -> (V
 
 /// The Cornell box's walls, floor, ceiling and light; material 0 is its white.
 fn cornell_shell() -> GltfBuilder {
+    cornell_shell_lit(true)
+}
+
+/// The Cornell box's walls, with its ceiling light emitting or (`lit` false) a plain white
+/// panel closing the ceiling.
+fn cornell_shell_lit(lit: bool) -> GltfBuilder {
     let mut b = GltfBuilder::new();
     let white = b.material(MaterialDef::diffuse("white", [0.725, 0.71, 0.68]));
     let red = b.material(MaterialDef::diffuse("red", [0.63, 0.065, 0.05]));
@@ -169,7 +191,12 @@ fn cornell_shell() -> GltfBuilder {
         }
     }
     b.quads("ceiling", &ceiling, Some(white));
-    b.quads("light", &[mm([[343.0, y, 227.0], [343.0, y, 332.0], [213.0, y, 332.0], [213.0, y, 227.0]])], Some(light));
+    let panel = [mm([[343.0, y, 227.0], [343.0, y, 332.0], [213.0, y, 332.0], [213.0, y, 227.0]])];
+    if lit {
+        b.quads("light", &panel, Some(light));
+    } else {
+        b.quads("ceiling_panel", &panel, Some(white));
+    }
     b.quads("back_wall", &[mm([[549.6, 0.0, 559.2], [0.0, 0.0, 559.2], [0.0, 548.8, 559.2], [556.0, 548.8, 559.2]])], Some(white));
     b.quads("green_wall", &[mm([[0.0, 0.0, 559.2], [0.0, 0.0, 0.0], [0.0, 548.8, 0.0], [0.0, 548.8, 559.2]])], Some(green));
     b.quads("red_wall", &[mm([[552.8, 0.0, 0.0], [549.6, 0.0, 559.2], [556.0, 548.8, 559.2], [556.0, 548.8, 0.0]])], Some(red));

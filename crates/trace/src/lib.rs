@@ -339,7 +339,8 @@ impl<'a> Tracer<'a> {
                         // E + rho (H_direct + H_indirect): the direct irradiance by shadow rays here.
                         Some(indirect) => {
                             let rays = ((self.settings.direct_rays as f32 * share).ceil() as u32).clamp(1, self.settings.direct_rays.max(1));
-                            let h = self.emitters.irradiance(self.scene, self.accel, s.point + s.normal * self.eps, s.normal, s.hit.triangle, rays, rng);
+                            let x = s.point + s.normal * self.eps;
+                            let h = self.emitters.irradiance(self.scene, self.accel, x, s.normal, s.hit.triangle, rays, rng) + lights::punctual(self.scene, self.accel, x, s.normal, s.hit.triangle);
                             let direct = p.reflectance * detail * h / PI;
                             Shade { radiance: (p.emission * detail + p.reflectance * detail * indirect) / PI + direct, direct }
                         }
@@ -354,7 +355,9 @@ impl<'a> Tracer<'a> {
                     return Shade { radiance: emitted, direct: Vec3::ZERO };
                 }
                 let albedo = self.solution.surface(s.hit.triangle, s.point, s.face, false).map_or(Vec3::ZERO, |p| p.reflectance);
-                let radiance = emitted + albedo / PI * self.emitters.irradiance(self.scene, self.accel, s.point + s.normal * self.eps, s.normal, s.hit.triangle, 1, rng);
+                let x = s.point + s.normal * self.eps;
+                let h = self.emitters.irradiance(self.scene, self.accel, x, s.normal, s.hit.triangle, 1, rng) + lights::punctual(self.scene, self.accel, x, s.normal, s.hit.triangle);
+                let radiance = emitted + albedo / PI * h;
                 Shade { radiance, direct: Vec3::ZERO }
             }
         }

@@ -280,6 +280,24 @@ impl Emitters {
     }
 }
 
+/// The irradiance the punctual lights give `point` (unit normal `normal`, on triangle `skip`):
+/// each light's by ../shared/SCENES.md ([`radray_scene::Light::irradiance_at`]) times what one
+/// shadow ray to it lets through (panes pass T'(theta)). Exact, so a point light's shadow is as
+/// sharp as the pixels.
+pub fn punctual(scene: &Scene, accel: &Accel, point: Vec3, normal: Vec3, skip: u32) -> Vec3 {
+    let far = 4.0 * scene.diagonal().max(1e-6);
+    scene
+        .lights
+        .iter()
+        .filter_map(|l| {
+            let (towards, r, e) = l.irradiance_at(point, normal)?;
+            let y = point + towards * r.min(far);
+            let through = transmittance(scene, accel, point, y, skip, u32::MAX);
+            Some(e * through)
+        })
+        .sum()
+}
+
 /// The point at `u` of the unit square mapped uniformly onto triangle `tri`.
 fn point_on(tri: &radray_scene::Triangle, u: glam::Vec2) -> Vec3 {
     let su = u.x.sqrt();

@@ -249,6 +249,15 @@ impl Plan {
             )
         });
         plan.lines.extend(caustic_line);
+        if !scene.lights.is_empty() {
+            let count = |k: fn(&radray_scene::LightKind) -> bool| scene.lights.iter().filter(|l| k(&l.kind)).count();
+            plan.lines.push(format!(
+                "punctual lights: {} point, {} spot, {} directional: their direct light per pixel in pass two (the final gather's shadow rays), and per element in pass one's direct share, which the solve reflects on; not yet carried: their light by way of mirrors and through glass",
+                count(|k| matches!(k, radray_scene::LightKind::Point)),
+                count(|k| matches!(k, radray_scene::LightKind::Spot { .. })),
+                count(|k| matches!(k, radray_scene::LightKind::Directional))
+            ));
+        }
         plan
     }
 

@@ -96,6 +96,9 @@ pub struct Hierarchy {
     /// Per node, the caustic irradiance shot into it (leaves only; [`crate::extended::caustics`]),
     /// binned again whenever the leaves change.
     caustic: Vec<DVec3>,
+    /// Per node, the punctual lights' direct irradiance (leaves only; [`crate::punctual`]), and
+    /// whether it is known (computed for new leaves at each gather).
+    punctual: Vec<Option<DVec3>>,
     extended_counters: crate::extended::ExtendedCounters,
     /// Seconds spent on extended rows, and the part of it inside gathers (which the driver
     /// counts as solving).
@@ -215,11 +218,13 @@ impl Hierarchy {
             area += n.area;
             rho += luminance(n.scattering()) * n.area;
         }
+        // Punctual lights' power counts as the emitters' does (an upper bound: a spot's cone).
+        power += luminance(crate::punctual::power(inputs.scene));
         let mean_rho = if area > 0.0 { (rho / area).min(0.99) } else { 0.0 };
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
         let leaves = mesh.leaves();
-        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), caustic: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, hidden_ranges: Vec::new(), link_cache: None, hidden: Vec::new(), leaf_gather_time: 0.0, shafts: Default::default(), concluded: None }
+        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), caustic: Vec::new(), punctual: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, hidden_ranges: Vec::new(), link_cache: None, hidden: Vec::new(), leaf_gather_time: 0.0, shafts: Default::default(), concluded: None }
     }
 
     /// What deciding a pair and estimating a transfer read.
@@ -405,7 +410,8 @@ impl Hierarchy {
             .iter()
             .map(|&n| {
                 let node = &self.tree.nodes[n as usize];
-                (b[n as usize] - node.emission - node.reflectance * direct[n as usize]).max(DVec3::ZERO)
+                let punctual = self.punctual.get(n as usize).copied().flatten().unwrap_or(DVec3::ZERO);
+                (b[n as usize] - node.emission - node.reflectance * (direct[n as usize] + punctual)).max(DVec3::ZERO)
             })
             .collect();
         let settings = crate::adaptive::RefineSettings { threshold: GRADIENT_SCALE * inputs.settings.refine.threshold, ..inputs.settings.refine };
@@ -552,7 +558,32 @@ impl Hierarchy {
         for (n, g) in gathered.iter_mut().enumerate().take(self.extended.len()) {
             *g += self.extended_irradiance(n as u32, b);
         }
+        for (g, p) in gathered.iter_mut().zip(&self.punctual) {
+            *g += p.unwrap_or(DVec3::ZERO);
+        }
         gathered
+    }
+
+    /// The punctual lights' direct irradiance of the leaves that have none yet (and none for
+    /// nodes split since).
+    fn update_punctual(&mut self, inputs: &Inputs) {
+        if inputs.scene.lights.is_empty() {
+            return;
+        }
+        self.punctual.resize(self.tree.nodes.len(), None);
+        let mut missing = Vec::new();
+        for (k, node) in self.tree.nodes.iter().enumerate() {
+            if node.is_cluster() || node.child_count > 0 {
+                self.punctual[k] = None;
+            } else if self.punctual[k].is_none() {
+                missing.push(k as u32);
+            }
+        }
+        let elements: Vec<u32> = missing.iter().map(|&n| self.tree.nodes[n as usize].element).collect();
+        let h = crate::punctual::irradiance(inputs.scene, &self.mesh, inputs.accel, &inputs.plan.panes, &elements, inputs.settings.formfactor.receiver_samples);
+        for (n, v) in missing.into_iter().zip(h) {
+            self.punctual[n as usize] = Some(v);
+        }
     }
 
     /// Gives every leaf its extended row (computed for the leaves that have none) and takes
@@ -744,7 +775,11 @@ impl Hierarchy {
         let mut b = vec![DVec3::ZERO; self.tree.nodes.len()];
         self.radiosity_up(self.tree.root, &h, &mut b);
         let e = self.emission();
-        let direct = self.leaf_gather(&shares, &e, &self.pushed(&e));
+        let mut direct = self.leaf_gather(&shares, &e, &self.pushed(&e));
+        // The punctual lights' direct light is the final gather's too.
+        for (d, p) in direct.iter_mut().zip(&self.punctual) {
+            *d += p.unwrap_or(DVec3::ZERO);
+        }
         self.concluded = Some([self.leaf_values(&h), self.leaf_values(&b), self.leaf_values(&direct)]);
         self.leaf_gather_time += t.elapsed().as_secs_f64();
     }
@@ -961,6 +996,7 @@ impl Strategy for Hierarchy {
     fn gather(&mut self, inputs: &Inputs, start: Start, hook: StepHook) -> Result<Solution, Error> {
         self.tree.measure_split_exposure(&self.mesh, inputs.accel, &inputs.plan.panes, EXPOSURE_RAYS);
         self.find_twins();
+        self.update_punctual(inputs);
         let before = self.extended_time;
         let known = std::mem::take(&mut self.b);
         self.update_extended(inputs, &known);

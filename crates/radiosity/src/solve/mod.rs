@@ -72,8 +72,11 @@ pub struct System<'a> {
     pub emission: Vec<DVec3>,
     /// Irradiance per leaf that no element's radiosity in the rows brings: the caustics shot
     /// from the emitters, less the emission of those emitters that the extended rows' ray-cast
-    /// paths reach (which the particles carry instead); constant through the solve.
+    /// paths reach (which the particles carry instead), and the punctual lights' direct light;
+    /// constant through the solve.
     pub shot: Vec<DVec3>,
+    /// The punctual lights' share of `shot`, per leaf (part of the direct share).
+    pub punctual: Vec<DVec3>,
     pub area: Vec<f64>,
     /// For each leaf position: its patch.
     pub patch_of: Vec<u32>,
@@ -109,9 +112,10 @@ pub struct Solution {
 
 impl<'a> System<'a> {
     /// The system of `leaves` over form-factor rows `rows` and extended rows `extended`, and
-    /// `caustic` the irradiance shot into each element (all three by element id; `caustic` may
-    /// be empty).
-    pub fn new(mesh: &'a Mesh, leaves: &'a [u32], rows: &'a [Row], extended: &'a [ExtRow], caustic: &[DVec3]) -> System<'a> {
+    /// `caustic` the irradiance shot into each element, `punctual` the punctual lights' (all by
+    /// element id; the last two may be empty).
+    pub fn new(mesh: &'a Mesh, leaves: &'a [u32], rows: &'a [Row], extended: &'a [ExtRow], caustic: &[DVec3], punctual: &[DVec3]) -> System<'a> {
+        let at = |v: &[DVec3], e: u32| v.get(e as usize).copied().unwrap_or(DVec3::ZERO);
         let el = |e: u32| &mesh.elements[e as usize];
         let mut patch_area = vec![0.0; mesh.patches.len()];
         for &e in leaves {
@@ -145,10 +149,8 @@ impl<'a> System<'a> {
             twin,
             reflectance: leaves.iter().map(|&e| el(e).reflectance.as_dvec3()).collect(),
             emission: leaves.iter().map(|&e| el(e).emission.as_dvec3()).collect(),
-            shot: leaves
-                .iter()
-                .map(|&e| caustic.get(e as usize).copied().unwrap_or(DVec3::ZERO) - extended.get(e as usize).map_or(DVec3::ZERO, |r| r.shot_emission.as_dvec3()))
-                .collect(),
+            shot: leaves.iter().map(|&e| at(caustic, e) + at(punctual, e) - extended.get(e as usize).map_or(DVec3::ZERO, |r| r.shot_emission.as_dvec3())).collect(),
+            punctual: leaves.iter().map(|&e| at(punctual, e)).collect(),
             area: leaves.iter().map(|&e| el(e).area).collect(),
             patch_of: leaves.iter().map(|&e| el(e).patch).collect(),
             patch_area,
@@ -199,10 +201,11 @@ impl<'a> System<'a> {
     }
 
     /// Irradiance of each leaf straight from the emitters through the form-factor rows alone
-    /// (panes' T'(theta) included, mirror images and ray-cast paths not): sum_j F_ej E_j.
+    /// (panes' T'(theta) included, mirror images and ray-cast paths not), sum_j F_ej E_j, and
+    /// from the punctual lights.
     pub fn direct_irradiance(&self) -> Vec<DVec3> {
         let pe = self.patch_radiosity(&self.emission);
-        (0..self.leaves.len()).map(|k| self.row(k).iter().map(|&(j, f)| pe[j as usize] * f as f64).sum()).collect()
+        (0..self.leaves.len()).map(|k| self.row(k).iter().map(|&(j, f)| pe[j as usize] * f as f64).sum::<DVec3>() + self.punctual[k]).collect()
     }
 
     /// Irradiance of each leaf from patch radiosities: H_e = sum_j F_ej B_j.
