@@ -282,10 +282,12 @@ impl Emitters {
 
 /// The irradiance the punctual lights give `point` (unit normal `normal`, on triangle `skip`):
 /// each light's by ../shared/SCENES.md ([`radray_scene::Light::irradiance_at`]) times what one
-/// shadow ray to it lets through (panes pass T'(theta)). Exact, so a point light's shadow is as
-/// sharp as the pixels.
-pub fn punctual(scene: &Scene, accel: &Accel, point: Vec3, normal: Vec3, skip: u32) -> Vec3 {
-    let far = 4.0 * scene.diagonal().max(1e-6);
+/// shadow ray to it lets through (panes pass T'(theta)), a directional light's ray `far` long
+/// (beyond the scene). Exact, so a point light's shadow is as sharp as the pixels.
+pub fn punctual(scene: &Scene, accel: &Accel, point: Vec3, normal: Vec3, skip: u32, far: f32) -> Vec3 {
+    if scene.lights.is_empty() {
+        return Vec3::ZERO;
+    }
     scene
         .lights
         .iter()
