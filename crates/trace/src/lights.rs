@@ -285,9 +285,6 @@ impl Emitters {
 /// shadow ray to it lets through (panes pass T'(theta)), a directional light's ray `far` long
 /// (beyond the scene). Exact, so a point light's shadow is as sharp as the pixels.
 pub fn punctual(scene: &Scene, accel: &Accel, point: Vec3, normal: Vec3, skip: u32, far: f32) -> Vec3 {
-    if scene.lights.is_empty() {
-        return Vec3::ZERO;
-    }
     scene
         .lights
         .iter()

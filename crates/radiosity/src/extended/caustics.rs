@@ -22,7 +22,7 @@ use radray_optics::{Rng, Transport};
 use radray_scene::Scene;
 use rayon::prelude::*;
 
-use super::ray_cast::follow;
+use super::ray_cast::{cones_from, follow};
 use super::Plan;
 use crate::mesh::Mesh;
 
@@ -160,19 +160,9 @@ fn shoot_beam(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, beam: &Bea
         let u: [f64; 4] = std::array::from_fn(|i| (shift[i] + (k as f64 + 0.5) * alpha[i]).fract());
         let s = u[0].sqrt();
         let y = a * (1.0 - s) + b * (s * (1.0 - u[1])) + c * (s * u[1]);
-        // The object's cones from y, as a receiver point's (`ray_cast::add`): the ones in
-        // front; inside a sphere, the hemisphere, sampled by the first target's beam alone.
-        let cone = |(c, r): (DVec3, f64)| -> Option<(DVec3, f64)> {
-            let d = (c - y).length();
-            if n.dot(c - y) <= -r {
-                None
-            } else if d > r {
-                Some(((c - y) / d, (1.0 - (r / d).powi(2)).max(0.0).sqrt()))
-            } else {
-                Some((n, -2.0))
-            }
-        };
-        let cones: Vec<Option<(DVec3, f64)>> = object.targets.iter().map(|&t| cone(t)).collect();
+        // The object's cones from y, as a receiver point's: the ones in front; inside a sphere,
+        // the hemisphere, sampled by the first target's beam alone.
+        let cones = cones_from(y, n, &object.targets);
         let (dir, power) = if cones.iter().flatten().any(|c| c.1 < -1.0) {
             if beam.target != 0 {
                 continue;

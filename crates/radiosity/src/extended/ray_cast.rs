@@ -33,21 +33,9 @@ pub(super) fn add(cx: &Ctx, poly: &crate::mesh::Polygon, cell: [f64; 4], n: DVec
     for r in 0..rays {
         let x = poly.point(u0 + (u1 - u0) * rng.next_f64(), v0 + (v1 - v0) * rng.next_f64());
         // The cones to sample: one per target sphere in front of x; inside one, the hemisphere.
-        let cones: Vec<(DVec3, f64)> = object
-            .targets
-            .iter()
-            .filter(|&&(c, r)| n.dot(c - x) > -r)
-            .map(|&(c, r)| {
-                let d = (c - x).length();
-                if d > r {
-                    ((c - x) / d, (1.0 - (r / d).powi(2)).max(0.0).sqrt())
-                } else {
-                    (n, -2.0)
-                }
-            })
-            .collect();
-        let hemisphere = cones.iter().any(|c| c.1 < -1.0);
-        let cones = if hemisphere { vec![(n, -2.0)] } else { cones };
+        let cones = cones_from(x, n, &object.targets);
+        let hemisphere = cones.iter().flatten().any(|c| c.1 < -1.0);
+        let cones: Vec<(DVec3, f64)> = if hemisphere { vec![(n, -2.0)] } else { cones.into_iter().flatten().collect() };
         counters.ray_cast_paths.fetch_add(cones.len() as u64, std::sync::atomic::Ordering::Relaxed);
         for (k, &(axis, cos_max)) in cones.iter().enumerate() {
             let solid = 2.0 * std::f64::consts::PI * (1.0 - cos_max);
@@ -84,6 +72,26 @@ pub(super) fn add(cx: &Ctx, poly: &crate::mesh::Polygon, cell: [f64; 4], n: DVec
             }
         }
     }
+}
+
+/// The cones of directions from `x` (unit normal `n`) towards each of `targets`' bounding
+/// spheres `(centre, radius)`, as `(axis, cos of the half-angle)`: `None` for a sphere wholly
+/// behind x's plane, and `(n, -2)` for one that holds x (its cone is the hemisphere). Receivers
+/// gathering through an object ([`add`]) and emitters shooting at it (`caustics`) aim alike.
+pub(super) fn cones_from(x: DVec3, n: DVec3, targets: &[(DVec3, f64)]) -> Vec<Option<(DVec3, f64)>> {
+    targets
+        .iter()
+        .map(|&(c, r)| {
+            let d = (c - x).length();
+            if n.dot(c - x) <= -r {
+                None
+            } else if d > r {
+                Some(((c - x) / d, (1.0 - (r / d).powi(2)).max(0.0).sqrt()))
+            } else {
+                Some((n, -2.0))
+            }
+        })
+        .collect()
 }
 
 /// The source a ray-cast path that reached `polygon` at `point` gathers from: the patch there,
