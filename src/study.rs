@@ -108,8 +108,7 @@ pub fn measure(scene: &Scene, reference: &radray_image::Image, config: &Config) 
     let blocks = radray_image::metrics::compare(image, reference, 4, Some(&mask)).map_err(anyhow::Error::msg)?;
     let whole = radray_image::metrics::compare(image, reference, 1, None).map_err(anyhow::Error::msg)?;
     let pixels = radray_image::metrics::compare(image, reference, 1, Some(&mask)).map_err(anyhow::Error::msg)?;
-    let sum = |img: &radray_image::Image| -> Vec3 { img.pixels.iter().zip(&frame.emitter_seen).filter(|(_, e)| **e).map(|(p, _)| *p).sum() };
-    let emitter_error = if frame.emitter_seen.iter().any(|e| *e) { (sum(image) / sum(reference) - Vec3::ONE).abs().max_element() } else { 0.0 };
+    let emitter_error = radray_image::metrics::summed_ratio(image, reference, &frame.emitter_seen).map_or(0.0, |r| (r - Vec3::ONE).abs().max_element());
     let s = &solution.stats;
     // A configuration asking for the hierarchy on a scene it cannot solve (specular or
     // translucent surfaces) was solved by patch and element, and says so.

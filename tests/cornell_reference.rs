@@ -115,8 +115,7 @@ fn measure_specular_with(builder: &radray_scenegen::GltfBuilder, name: &str, ref
     let combined = compare(&frame.combined, &reference, 4, Some(&not_emitter)).unwrap();
     let whole = compare(&frame.combined, &reference, 1, None).unwrap();
     let all = compare(&frame.combined, &reference, 4, None).unwrap();
-    let seen = |img: &radray_image::Image| -> Vec3 { img.pixels.iter().zip(&frame.emitter_seen).filter(|(_, e)| **e).map(|(p, _)| *p).sum() };
-    let bright_ratio = seen(&frame.combined) / seen(&reference);
+    let bright_ratio = common::emitter_ratio(&frame, &reference);
     println!("{name}: every block: relative RMSE {:.4}; the pixels that show an emitter ({}): summed radiance ratio {bright_ratio:?}", all.relative_rmse_all, frame.emitter_seen.iter().filter(|e| **e).count());
     let diffuse_first: Vec<bool> = not_emitter.iter().zip(&frame.specular_hit).map(|(e, s)| *e && !s).collect();
     // Caustics: the diffuse first hits within 3 pixels of one that either image shows brighter
@@ -132,9 +131,8 @@ fn measure_specular_with(builder: &radray_scenegen::GltfBuilder, name: &str, ref
         }))
     };
     let caustic: Vec<bool> = (0..w * h).map(|i| diffuse_first[i] && near_hot(i)).collect();
-    let sum_over = |img: &radray_image::Image, m: &[bool]| -> Vec3 { img.pixels.iter().zip(m).filter(|(_, k)| **k).map(|(p, _)| *p).sum() };
     let caustic_pixels = caustic.iter().filter(|c| **c).count();
-    let caustic_ratio = (caustic_pixels > 0).then(|| sum_over(&frame.combined, &caustic) / sum_over(&reference, &caustic));
+    let caustic_ratio = radray_image::metrics::summed_ratio(&frame.combined, &reference, &caustic);
     println!("{name}: caustic pixels {caustic_pixels}: summed radiance ratio {caustic_ratio:?}");
     let diffuse = compare(&frame.radiosity, &reference, 4, Some(&diffuse_first)).unwrap();
     println!(

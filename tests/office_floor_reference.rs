@@ -23,7 +23,7 @@ fn office_floor_matches_mitsuba_reference_within_six_percent() {
     // Every block but those holding a pixel whose camera path meets a lamp (chosen by
     // geometry, not brightness); those pixels are judged by their summed radiance.
     let mask: Vec<bool> = frame.emitter_seen.iter().map(|e| !e).collect();
-    let lamps = emitter_ratio(&frame, &reference);
+    let lamps = common::emitter_ratio(&frame, &reference);
     println!("office floor: the lamps' pixels' summed radiance ratio {lamps:?}");
     assert!((lamps - Vec3::ONE).abs().max_element() <= 0.03, "the lamps {lamps:?}");
     let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
@@ -32,14 +32,4 @@ fn office_floor_matches_mitsuba_reference_within_six_percent() {
     // out).
     assert!(blocks.relative_rmse_all <= 0.06, "relative RMSE {}", blocks.relative_rmse_all);
     assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.035, "mean ratio {:?}", blocks.mean_ratio);
-}
-
-/// The summed radiance of the pixels that show a lamp, against the reference's (1 where none
-/// does).
-fn emitter_ratio(frame: &radray_trace::Frame, reference: &radray_image::Image) -> Vec3 {
-    if !frame.emitter_seen.iter().any(|e| *e) {
-        return Vec3::ONE;
-    }
-    let sum = |img: &radray_image::Image| -> Vec3 { img.pixels.iter().zip(&frame.emitter_seen).filter(|(_, e)| **e).map(|(p, _)| *p).sum() };
-    sum(&frame.combined) / sum(reference)
 }

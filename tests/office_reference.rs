@@ -37,7 +37,7 @@ fn office_matches_mitsuba_references_within_five_percent() {
         // Every block but those holding a pixel whose camera path meets a lamp (chosen by
         // geometry, not brightness); those pixels are judged by their summed radiance.
         let mask: Vec<bool> = frame.emitter_seen.iter().map(|e| !e).collect();
-        let lamps = emitter_ratio(&frame, &reference);
+        let lamps = common::emitter_ratio(&frame, &reference);
         let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
         let plain = compare(&without.combined, &reference, 4, Some(&mask)).unwrap();
         println!("office '{name}' with the final gather: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links);
@@ -53,14 +53,4 @@ fn office_matches_mitsuba_references_within_five_percent() {
         }
     }
     assert!(failed.is_empty(), "the office differs from its references beyond tolerance: {}", failed.join("; "));
-}
-
-/// The summed radiance of the pixels that show a lamp, against the reference's (1 where none
-/// does).
-fn emitter_ratio(frame: &radray_trace::Frame, reference: &radray_image::Image) -> Vec3 {
-    if !frame.emitter_seen.iter().any(|e| *e) {
-        return Vec3::ONE;
-    }
-    let sum = |img: &radray_image::Image| -> Vec3 { img.pixels.iter().zip(&frame.emitter_seen).filter(|(_, e)| **e).map(|(p, _)| *p).sum() };
-    sum(&frame.combined) / sum(reference)
 }

@@ -42,3 +42,9 @@ pub fn scratch(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
+
+/// The summed radiance of `frame`'s pixels that show an emitter (chosen by geometry:
+/// `Frame::emitter_seen`) against the reference's over the same pixels; 1 where none does.
+pub fn emitter_ratio(frame: &Frame, reference: &radray_image::Image) -> glam::Vec3 {
+    radray_image::metrics::summed_ratio(&frame.combined, reference, &frame.emitter_seen).unwrap_or(glam::Vec3::ONE)
+}

@@ -131,6 +131,17 @@ pub fn dim_mask(reference: &Image, threshold: f32) -> Vec<bool> {
     away_from(&bright, reference.width, reference.height)
 }
 
+/// The summed radiance of `test`'s `pixels` against `reference`'s over the same pixels, per
+/// channel (the pixels that show an emitter, judged by their sum rather than block by block);
+/// `None` where there are none.
+pub fn summed_ratio(test: &Image, reference: &Image, pixels: &[bool]) -> Option<Vec3> {
+    if !pixels.iter().any(|p| *p) {
+        return None;
+    }
+    let sum = |img: &Image| -> Vec3 { img.pixels.iter().zip(pixels).filter(|(_, p)| **p).map(|(v, _)| *v).sum() };
+    Some(sum(test) / sum(reference))
+}
+
 /// Pixels to compare: those of a `w` x `h` image with no `marked` pixel in their 3x3
 /// neighbourhood (the pixels that show an emitter, chosen by geometry, and their edge: how much
 /// of an edge pixel the light covers differs between two renderers' samples).
