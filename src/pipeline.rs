@@ -31,8 +31,7 @@ pub fn load_scene(path: Option<&Path>, log: &Log, warn: bool) -> Result<Scene> {
 }
 
 pub fn accel_for(scene: &Scene) -> radray_accel::Accel {
-    let tris: Vec<[glam::Vec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
-    radray_accel::Accel::new(&tris)
+    radray_radiosity::accel_for(scene)
 }
 
 /// Marks a run stopped by a signal (or the test hook): exit code 130 for SIGINT, 143 for

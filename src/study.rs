@@ -91,7 +91,7 @@ pub struct Measurement {
 pub fn measure(scene: &Scene, reference: &radray_image::Image, config: &Config) -> Result<Measurement> {
     let start = Instant::now();
     let t = Instant::now();
-    let accel = radray_accel::Accel::new(&scene.triangles.iter().map(|t| t.positions).collect::<Vec<_>>());
+    let accel = radray_radiosity::accel_for(scene);
     let seconds_bvh = t.elapsed().as_secs_f64();
     let solution = radray_radiosity::solve_with(scene, &accel, &config.settings, &NoProgress, &NoControl, None, None)?;
     let t = Instant::now();

@@ -15,7 +15,7 @@ pub fn scene_from(builder: &radray_scenegen::GltfBuilder, name: &str) -> Scene {
 }
 
 pub fn accel_for(scene: &Scene) -> Accel {
-    Accel::new(&scene.triangles.iter().map(|t| t.positions).collect::<Vec<_>>())
+    radray_radiosity::accel_for(scene)
 }
 
 pub fn solve(scene: &Scene, settings: &Settings) -> (RadiositySolution, Accel) {
@@ -47,4 +47,13 @@ pub fn scratch(name: &str) -> PathBuf {
 /// `Frame::emitter_seen`) against the reference's over the same pixels; 1 where none does.
 pub fn emitter_ratio(frame: &Frame, reference: &radray_image::Image) -> glam::Vec3 {
     radray_image::metrics::summed_ratio(&frame.combined, reference, &frame.emitter_seen).unwrap_or(glam::Vec3::ONE)
+}
+
+/// The surface the ray through the centre of pixel (x, y) meets first: its name and the point.
+#[allow(dead_code)]
+pub fn first_surface(scene: &Scene, accel: &Accel, view: &View, x: usize, y: usize) -> Option<(String, glam::Vec3)> {
+    let dir = view.direction(x as f32 + 0.5, y as f32 + 0.5);
+    let hit = accel.intersect(view.position, dir, f32::INFINITY, |_| true)?;
+    let tri = &scene.triangles[hit.triangle as usize];
+    Some((scene.surfaces[tri.surface as usize].name.clone(), view.position + dir * hit.t))
 }

@@ -9,6 +9,10 @@
 //! algorithm of Woop, Benthin and Wald (2013), since obvhs's own test lets rays slip through
 //! shared edges. Triangle ids in and out are the caller's (input order), not obvhs's.
 //!
+//! Alpha-masked surfaces (leaves, grilles) are cut here, once for every query of both passes: a
+//! hit on a masked triangle counts only where the cutout test given to [`Accel::with_cutouts`]
+//! says the surface is there.
+//!
 //! Self-intersection is avoided without ray offsets: callers pass a filter that skips the
 //! triangles of the surfaces a ray leaves from and aims at (planar polygons cannot occlude rays
 //! between their own points), so an occluder 1e-6 of the scene away still occludes.
@@ -72,8 +76,15 @@ pub struct Accel {
     planes: Vec<(Vec3A, f32)>,
     origin: Vec3,
     scale: f32,
+    /// Per caller id, whether the triangle is masked (empty: none is).
+    masked: Vec<bool>,
+    /// Whether a masked triangle is there at a hit's barycentric coordinates.
+    cutout: Option<Box<Cutout>>,
     pub stats: BuildStats,
 }
+
+/// The test of a masked triangle: `(id, barycentric)` to whether the surface is there.
+pub type Cutout = dyn Fn(u32, Vec2) -> bool + Send + Sync;
 
 impl Accel {
     /// Builds the BVHs over `triangles` (world space; ids are their indices).
@@ -111,7 +122,25 @@ impl Accel {
             .collect();
         let ordered_ids: Vec<u32> = cwbvh.primitive_indices.clone();
         let ordered = ordered_ids.iter().map(|&i| tris[i as usize]).collect();
-        Accel { cwbvh, bvh2, ordered, ordered_ids, tris, world: triangles.to_vec(), planes, origin, scale, stats: BuildStats { triangles: triangles.len(), build_time } }
+        Accel { cwbvh, bvh2, ordered, ordered_ids, tris, world: triangles.to_vec(), planes, origin, scale, masked: Vec::new(), cutout: None, stats: BuildStats { triangles: triangles.len(), build_time } }
+    }
+
+    /// Cuts holes: triangle `t` with `masked[t]` is hit only where `present(t, barycentric)`.
+    pub fn with_cutouts(mut self, masked: Vec<bool>, present: impl Fn(u32, Vec2) -> bool + Send + Sync + 'static) -> Accel {
+        if masked.iter().any(|&m| m) {
+            self.masked = masked;
+            self.cutout = Some(Box::new(present));
+        }
+        self
+    }
+
+    /// Whether a hit on triangle `id` at barycentric `b` is a hole.
+    #[inline]
+    fn cut(&self, id: u32, b: Vec2) -> bool {
+        match &self.cutout {
+            Some(present) => self.masked.get(id as usize).copied().unwrap_or(false) && !present(id, b),
+            None => false,
+        }
     }
 
     fn to_local(&self, p: Vec3) -> Vec3A {
@@ -127,11 +156,12 @@ impl Accel {
         let (wray, tmin, tmax) = (seg.ray, seg.tmin, seg.tmax);
         let ray = Ray::new(seg.origin, seg.dir, tmin, tmax);
         !self.cwbvh.ray_traverse_miss(ray, |_, i| {
-            if !consider(self.ordered_ids[i]) {
+            let id = self.ordered_ids[i];
+            if !consider(id) {
                 return f32::INFINITY;
             }
             match wray.intersect(&self.ordered[i]) {
-                Some((t, _)) if t > tmin && t < tmax => t,
+                Some((t, b)) if t > tmin && t < tmax && !self.cut(id, b) => t,
                 _ => f32::INFINITY,
             }
         })
@@ -150,7 +180,7 @@ impl Accel {
         let ray = Ray::new(seg.origin, seg.dir, seg.tmin, seg.tmax);
         let mut product = 1.0f32;
         self.cwbvh.ray_traverse_miss(ray, |_, i| match seg.ray.intersect(&self.ordered[i]) {
-            Some((t, _)) if t > seg.tmin && t < seg.tmax => {
+            Some((t, b)) if t > seg.tmin && t < seg.tmax && !self.cut(self.ordered_ids[i], b) => {
                 product *= pass(self.ordered_ids[i], world_dir);
                 if product > 0.0 {
                     f32::INFINITY
@@ -246,7 +276,7 @@ impl Accel {
     /// The watertight test of `seg` against triangle `c`.
     #[inline]
     fn hits(&self, seg: &Segment, c: u32) -> bool {
-        matches!(seg.ray.intersect(&self.tris[c as usize]), Some((t, _)) if t > seg.tmin && t < seg.tmax)
+        matches!(seg.ray.intersect(&self.tris[c as usize]), Some((t, b)) if t > seg.tmin && t < seg.tmax && !self.cut(c, b))
     }
 
     /// The open segment from `from` to `to` in traced coordinates, or `None` if it is empty.
@@ -277,11 +307,12 @@ impl Accel {
         let mut hit = obvhs::ray::RayHit::none();
         let mut best_bary = Vec2::ZERO;
         let found = self.cwbvh.ray_traverse(ray, &mut hit, |r, i| {
-            if !consider(self.ordered_ids[i]) {
+            let id = self.ordered_ids[i];
+            if !consider(id) {
                 return f32::INFINITY;
             }
             match wray.intersect(&self.ordered[i]) {
-                Some((t, bary)) if t > 0.0 && t < r.tmax => {
+                Some((t, bary)) if t > 0.0 && t < r.tmax && !self.cut(id, bary) => {
                     best_bary = bary;
                     t
                 }

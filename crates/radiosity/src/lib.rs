@@ -211,6 +211,18 @@ pub struct Stats {
     pub threshold_raised: f64,
 }
 
+/// The ray queries of `scene`, with the holes of its alpha-masked materials cut: the one
+/// visibility structure both passes trace through, so that a leaf's gaps let light through in
+/// the form factors, the final gather and the camera's rays alike.
+pub fn accel_for(scene: &Scene) -> Accel {
+    let tris: Vec<[glam::Vec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
+    let accel = Accel::new(&tris);
+    match scene.cutouts() {
+        Some(cutouts) => accel.with_cutouts(cutouts.masked(), move |t, b| cutouts.present(t, b)),
+        None => accel,
+    }
+}
+
 /// One warning for each material whose parameters radray reads only in part (a specular
 /// material's texture).
 pub fn unsupported_material_warnings(scene: &Scene) -> Vec<String> {
@@ -223,7 +235,10 @@ pub fn unsupported_material_warnings(scene: &Scene) -> Vec<String> {
         .iter()
         .zip(used)
         .filter(|(m, used)| *used && m.base_color_texture.is_some() && m.kind.is_specular())
-        .map(|(m, _)| format!("material '{}' is {} with a base-colour texture, which specular surfaces do not use; its baseColorFactor alone is the colour", m.name, m.kind.label()))
+        .map(|(m, _)| {
+            let alpha = if m.is_masked() { " (the texture's alpha still cuts its mask)" } else { "" };
+            format!("material '{}' is {} with a base-colour texture, which specular surfaces do not use; its baseColorFactor alone is the colour{alpha}", m.name, m.kind.label())
+        })
         .collect()
 }
 

@@ -294,16 +294,8 @@ impl Mesh {
             for eu in 0..gu {
                 let patch = poly.first_patch + (ev / mv) * nu + eu / mu;
                 let rect = [eu * step, ev * step, (eu + 1) * step, (ev + 1) * step];
-                self.elements.push(Element {
-                    polygon: poly_index,
-                    patch,
-                    rect,
-                    level: 0,
-                    children: None,
-                    area: rect_area(poly, rect),
-                    reflectance: element_reflectance(scene, poly, rect),
-                    emission: poly.emission,
-                });
+                let (reflectance, emission) = element_inputs(scene, poly, rect);
+                self.elements.push(Element { polygon: poly_index, patch, rect, level: 0, children: None, area: rect_area(poly, rect), reflectance, emission });
             }
         }
     }
@@ -318,7 +310,10 @@ impl Mesh {
         let poly = &self.polygons[parent.polygon as usize];
         let children: Vec<Element> = [[u0, v0, um, vm], [um, v0, u1, vm], [u0, vm, um, v1], [um, vm, u1, v1]]
             .into_iter()
-            .map(|rect| Element { rect, level: parent.level + 1, children: None, area: rect_area(poly, rect), reflectance: element_reflectance(scene, poly, rect), ..parent.clone() })
+            .map(|rect| {
+                let (reflectance, emission) = element_inputs(scene, poly, rect);
+                Element { rect, level: parent.level + 1, children: None, area: rect_area(poly, rect), reflectance, emission, ..parent.clone() }
+            })
             .collect();
         self.elements.extend(children);
         self.elements[e as usize].children = Some(first);
@@ -407,13 +402,12 @@ impl Mesh {
     }
 }
 
-/// The texture coordinates at point `p` of a polygon made of `triangles`, if they have any.
-pub fn texture_uv(scene: &Scene, triangles: [u32; 2], p: DVec3) -> Option<Vec2> {
-    let mut best: Option<(f64, Vec2)> = None;
+/// The input triangle of a polygon made of `triangles` that holds point `p` (the one `p` is
+/// most inside of), and `p`'s barycentric weights of its vertices 1 and 2.
+pub fn locate(scene: &Scene, triangles: [u32; 2], p: DVec3) -> Option<(u32, Vec2)> {
+    let mut best: Option<(f64, u32, Vec2)> = None;
     for &t in triangles.iter().filter(|&&t| t != u32::MAX) {
-        let tri = &scene.triangles[t as usize];
-        let uvs = tri.uvs?;
-        let [a, b, c] = tri.positions.map(|q| q.as_dvec3());
+        let [a, b, c] = scene.triangles[t as usize].positions.map(|q| q.as_dvec3());
         let (e1, e2, d) = (b - a, c - a, p - a);
         let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
         let det = d11 * d22 - d12 * d12;
@@ -422,40 +416,48 @@ pub fn texture_uv(scene: &Scene, triangles: [u32; 2], p: DVec3) -> Option<Vec2> 
         }
         let wb = (d22 * d.dot(e1) - d12 * d.dot(e2)) / det;
         let wc = (d11 * d.dot(e2) - d12 * d.dot(e1)) / det;
-        let wa = 1.0 - wb - wc;
-        let inside = wa.min(wb).min(wc);
-        if best.is_none_or(|(score, _)| inside > score) {
-            best = Some((inside, uvs[0] * wa as f32 + uvs[1] * wb as f32 + uvs[2] * wc as f32));
+        let inside = (1.0 - wb - wc).min(wb).min(wc);
+        if best.is_none_or(|(score, _, _)| inside > score) {
+            best = Some((inside, t, Vec2::new(wb as f32, wc as f32)));
         }
     }
-    best.map(|(_, uv)| uv)
+    best.map(|(_, t, b)| (t, b))
 }
 
-/// The mean diffuse reflectance of a lattice rectangle: the face's reflectance, times the mean of
-/// the base-colour texture over a 4x4 grid of points where the material has one.
-fn element_reflectance(scene: &Scene, poly: &Polygon, rect: [u32; 4]) -> Vec3 {
-    let material = scene.material_of(&scene.triangles[poly.triangles[0] as usize]);
-    let Some(texture) = material.base_color_texture.and_then(|i| scene.textures.get(i as usize)) else {
-        return poly.reflectance;
-    };
+/// The mean diffuse reflectance and emitted radiosity of a lattice rectangle: the face's, times
+/// the mean over a grid of points of what varies over the surface (base-colour and emissive
+/// textures, vertex colours), with the points an alpha mask cuts away counted as black, so that
+/// the element's radiosity is its mean over its whole area, holes included. A grid of 4x4
+/// points, 8x8 where a mask cuts.
+fn element_inputs(scene: &Scene, poly: &Polygon, rect: [u32; 4]) -> (Vec3, Vec3) {
+    let tris = poly.triangles.map(|t| scene.triangles.get(t as usize));
+    if !tris.iter().flatten().any(|t| scene.varies_over(t)) {
+        return (poly.reflectance, poly.emission);
+    }
+    let masked = tris.iter().flatten().any(|t| scene.material_of(t).is_masked());
+    let n = if masked { 8 } else { 4 };
     let [lu, lv] = poly.lattice();
     let (u0, v0) = (rect[0] as f64 / lu as f64, rect[1] as f64 / lv as f64);
     let (du, dv) = ((rect[2] - rect[0]) as f64 / lu as f64, (rect[3] - rect[1]) as f64 / lv as f64);
-    let (mut sum, mut weight) = (Vec3::ZERO, 0.0f64);
-    for j in 0..4 {
-        for i in 0..4 {
-            let (u, v) = (u0 + du * (i as f64 + 0.5) / 4.0, v0 + dv * (j as f64 + 0.5) / 4.0);
+    let (mut reflected, mut emitted, mut weight) = (Vec3::ZERO, Vec3::ZERO, 0.0f64);
+    for j in 0..n {
+        for i in 0..n {
+            let (u, v) = (u0 + du * (i as f64 + 0.5) / n as f64, v0 + dv * (j as f64 + 0.5) / n as f64);
+            let Some((t, b)) = locate(scene, poly.triangles, poly.point(u, v)) else { continue };
             let w = poly.jacobian(u, v);
-            if let Some(uv) = texture_uv(scene, poly.triangles, poly.point(u, v)) {
-                sum += texture.sample(uv) * w as f32;
-                weight += w;
+            weight += w;
+            let tri = &scene.triangles[t as usize];
+            if scene.present_at(tri, b) {
+                reflected += scene.base_color_detail(tri, b) * w as f32;
+                emitted += scene.emission_detail(tri, b) * w as f32;
             }
         }
     }
     if weight > 0.0 {
-        (poly.reflectance * sum / weight as f32).min(Vec3::ONE)
+        let w = weight as f32;
+        ((poly.reflectance * reflected / w).min(Vec3::ONE), poly.emission * emitted / w)
     } else {
-        poly.reflectance
+        (poly.reflectance, poly.emission)
     }
 }
 

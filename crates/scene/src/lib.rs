@@ -7,9 +7,11 @@
 //! is an [`Error`] that names the file and the glTF object at fault. The meanings of glTF fields
 //! are those of the scene contract, `../shared/SCENES.md`.
 
+mod accessor;
 mod camera;
 mod diagnose;
 mod error;
+mod inputs;
 mod light;
 mod load;
 mod material;
@@ -17,12 +19,13 @@ mod texture;
 
 pub use camera::Camera;
 pub use error::{Error, ErrorKind};
+pub use inputs::Cutouts;
 pub use light::{Light, LightKind};
 pub use load::{load, load_slice};
-pub use material::{Material, MaterialKind};
-pub use texture::Texture;
+pub use material::{AlphaMode, Material, MaterialKind};
+pub use texture::{Texture, UvTransform};
 
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 
 /// Which face of a surface: the front is the one its counter-clockwise winding faces
 /// (../shared/SCENES.md, "sides").
@@ -37,8 +40,14 @@ pub enum Face {
 #[derive(Clone, Copy, Debug)]
 pub struct Triangle {
     pub positions: [Vec3; 3],
-    /// Texture coordinates of the base-colour texture's set, where the material has one.
+    /// Texture coordinates of the base-colour texture (its `texCoord` set, its transform applied),
+    /// where the material has one.
     pub uvs: Option<[Vec2; 3]>,
+    /// Texture coordinates of the emissive texture, likewise.
+    pub emissive_uvs: Option<[Vec2; 3]>,
+    /// Linear vertex colours (`COLOR_0`; alpha 1 for a VEC3 accessor), where the primitive has
+    /// them: they multiply the base colour and its alpha.
+    pub colors: Option<[Vec4; 3]>,
     /// World-space unit shading normals at the corners (glTF NORMAL), on specular surfaces
     /// whose file gives them; each on the front's side of the triangle.
     pub normals: Option<[Vec3; 3]>,

@@ -5,8 +5,9 @@ use std::path::Path;
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use gltf::mesh::Mode;
 
+use crate::accessor::read_floats;
 use crate::texture::srgb_to_linear;
-use crate::{Camera, Error, ErrorKind, Material, MaterialKind, Scene, Surface, Texture, Triangle};
+use crate::{AlphaMode, Camera, Error, ErrorKind, Material, MaterialKind, Scene, Surface, Texture, Triangle, UvTransform};
 
 /// The most triangles radray loads: beyond this the form factors and the BVH would not fit in
 /// the memory of the machines it runs on, so the file is refused before anything is allocated.
@@ -20,7 +21,14 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_transmission",
     "KHR_materials_volume",
     "KHR_materials_diffuse_transmission",
+    "KHR_materials_unlit",
+    "KHR_texture_transform",
+    "KHR_mesh_quantization",
 ];
+
+/// Extensions whose data radray cannot decode: required, the file is refused; optional, the
+/// uncompressed fallback the file must then carry is read, with a warning.
+const COMPRESSION_EXTENSIONS: &[&str] = &["KHR_draco_mesh_compression", "EXT_meshopt_compression"];
 
 /// Loads a `.gltf` (with its buffers and images beside it) or `.glb` file.
 pub fn load(path: &Path) -> Result<Scene, Error> {
@@ -39,7 +47,7 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
         check_glb_container(bytes, source)?;
     }
     precheck_json(bytes, source)?;
-    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| Error::new(ErrorKind::Parse, source, describe_gltf_error(&e)))?;
+    let gltf = parse(bytes, source)?;
     let doc = &gltf.document;
     check_views(doc, gltf.blob.as_deref(), source)?;
     let buffers = gltf::import_buffers(doc, base_dir, gltf.blob.clone()).map_err(|e| Error::new(import_kind(&e), source, describe_gltf_error(&e)))?;
@@ -65,9 +73,10 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
     if doc.skins().next().is_some() {
         warnings.push("skins are ignored; skinned meshes are rendered in their bind pose".into());
     }
-    if doc.extensions_used().any(|e| e == "KHR_texture_transform") {
-        warnings.push("KHR_texture_transform is ignored; textures are applied untransformed".into());
+    for e in doc.extensions_used().filter(|e| COMPRESSION_EXTENSIONS.contains(e)) {
+        warnings.push(format!("{e} is used but not required: radray cannot decode it and reads the file's uncompressed fallback"));
     }
+    let quantized = doc.extensions_used().any(|e| e == "KHR_mesh_quantization");
 
     let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {
         Some(s) => s.nodes().collect(),
@@ -131,9 +140,6 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
                 if prim.mode() != Mode::Triangles {
                     return Err(err(ErrorKind::Unsupported, &what, format!("primitive mode {:?} is not supported; only triangles (mode 4) are", prim.mode())));
                 }
-                if prim.get(&gltf::Semantic::Colors(0)).is_some() {
-                    warnings.push(format!("{what}: COLOR_0 is ignored; the base colour comes from the material alone"));
-                }
                 if !morph_warned && prim.morph_targets().next().is_some() {
                     warnings.push("morph targets are ignored".into());
                     morph_warned = true;
@@ -142,17 +148,12 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
                 // The gltf crate's readers assume the spec's types (a float index accessor reaches
                 // an `unreachable!`; found by fuzz/), so they are checked first.
                 use gltf::accessor::{DataType, Dimensions};
-                check_accessor(&positions, &[DataType::F32], Dimensions::Vec3, &located(&format!("{what}.attributes.POSITION")))?;
                 if let Some(indices) = prim.indices() {
                     check_accessor(&indices, &[DataType::U8, DataType::U16, DataType::U32], Dimensions::Scalar, &located(&format!("{what}.indices")))?;
                 }
                 for (semantic, acc) in prim.attributes() {
-                    if let gltf::Semantic::TexCoords(set) = semantic {
-                        check_accessor(&acc, &[DataType::F32, DataType::U8, DataType::U16], Dimensions::Vec2, &located(&format!("{what}.attributes.TEXCOORD_{set}")))?;
-                    }
-                    if semantic == gltf::Semantic::Normals {
-                        check_accessor(&acc, &[DataType::F32], Dimensions::Vec3, &located(&format!("{what}.attributes.NORMAL")))?;
-                    }
+                    let name = semantic.to_string();
+                    check_attribute(&semantic, &acc, quantized, &located(&format!("{what}.attributes.{name}")))?;
                 }
                 let count = prim.indices().map(|a| a.count()).unwrap_or(positions.count()) as u64;
                 if count % 3 != 0 {
@@ -171,28 +172,42 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
                     }),
                 };
                 let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.0.as_slice()));
-                let local_positions: Vec<Vec3> = reader.read_positions().ok_or_else(|| err(ErrorKind::Invalid, &what, "POSITION cannot be read".into()))?.map(Vec3::from).collect();
+                let attribute = |semantic: gltf::Semantic| prim.get(&semantic).map(|acc| (acc, located(&format!("{what}.attributes.{}", semantic.to_string()))));
+                let local_positions: Vec<Vec3> = read_floats::<3>(&positions, &buffers, &located(&format!("{what}.attributes.POSITION")))?.into_iter().map(Vec3::from).collect();
                 if let Some(bad) = local_positions.iter().position(|p| !p.is_finite()) {
                     return Err(err(ErrorKind::Invalid, &what, format!("POSITION[{bad}] is not finite ({:?})", local_positions[bad])));
                 }
                 let world_positions: Vec<Vec3> = local_positions.iter().map(|&p| world.transform_point3(p)).collect();
                 let material = &scene.materials[material_index as usize];
-                let uvs: Option<Vec<Vec2>> = match (material.base_color_texture, tex_coord_set(doc, material_index as usize)) {
-                    (Some(_), Some(set)) => match reader.read_tex_coords(set) {
-                        Some(tc) => Some(tc.into_f32().map(Vec2::from).collect()),
+                let [base_slot, emissive_slot] = texture_slots(doc, material_index as usize, &located(&format!("materials[{material_index}]")))?;
+                // Each texture's coordinates: its own set, its own transform applied (an affine
+                // map, so applying it at the vertices is exact).
+                let mut uv_set = |slot: Option<TextureSlot>, used: bool| -> Result<Option<Vec<Vec2>>, Error> {
+                    let Some(slot) = slot.filter(|_| used) else { return Ok(None) };
+                    match attribute(gltf::Semantic::TexCoords(slot.set)) {
+                        Some((acc, name)) => Ok(Some(read_floats::<2>(&acc, &buffers, &name)?.into_iter().map(|uv| slot.transform.apply(Vec2::from(uv))).collect())),
                         None => {
-                            warnings.push(format!("{what} has a textured material but no TEXCOORD_{set}; its texture is not applied"));
-                            None
+                            warnings.push(format!("{what} has a textured material but no TEXCOORD_{}; its texture is not applied", slot.set));
+                            Ok(None)
                         }
-                    },
-                    _ => None,
+                    }
                 };
+                let uvs = uv_set(base_slot, material.base_color_texture.is_some())?;
+                let emissive_uvs = uv_set(emissive_slot, material.emissive_texture.is_some() && !material.unlit)?;
+                let colors: Option<Vec<glam::Vec4>> = match attribute(gltf::Semantic::Colors(0)) {
+                    Some((acc, name)) if acc.dimensions() == gltf::accessor::Dimensions::Vec3 => Some(read_floats::<3>(&acc, &buffers, &name)?.into_iter().map(|c| Vec3::from(c).extend(1.0)).collect()),
+                    Some((acc, name)) => Some(read_floats::<4>(&acc, &buffers, &name)?.into_iter().map(glam::Vec4::from).collect()),
+                    None => None,
+                };
+                if let Some(bad) = colors.as_ref().and_then(|c| c.iter().position(|c| !(c.is_finite() && c.min_element() >= 0.0))) {
+                    return Err(err(ErrorKind::Invalid, &format!("{what}.attributes.COLOR_0"), format!("colour {bad} is negative or not finite")));
+                }
                 // Shading normals where they shade: on specular surfaces (SCENES.md); diffuse
                 // surfaces are shaded by pass one's radiosity.
-                let normals: Option<Vec<Vec3>> = match reader.read_normals().filter(|_| material.kind.is_specular()) {
-                    Some(n) => {
+                let normals: Option<Vec<Vec3>> = match attribute(gltf::Semantic::Normals).filter(|_| material.kind.is_specular()) {
+                    Some((acc, name)) => {
                         let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
-                        Some(n.map(|v| normal_matrix * Vec3::from(v)).collect())
+                        Some(read_floats::<3>(&acc, &buffers, &name)?.into_iter().map(|v| normal_matrix * Vec3::from(v)).collect())
                     }
                     None => None,
                 };
@@ -216,7 +231,15 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
                         idx.swap(1, 2);
                     }
                     let positions = idx.map(|i| world_positions[i]);
-                    let mut t = Triangle { positions, uvs: uvs.as_ref().map(|uv| idx.map(|i| uv.get(i).copied().unwrap_or(Vec2::ZERO))), normals: None, surface };
+                    let corners = |v: &Option<Vec<Vec2>>| v.as_ref().map(|uv| idx.map(|i| uv.get(i).copied().unwrap_or(Vec2::ZERO)));
+                    let mut t = Triangle {
+                        positions,
+                        uvs: corners(&uvs),
+                        emissive_uvs: corners(&emissive_uvs),
+                        colors: colors.as_ref().map(|c| idx.map(|i| c.get(i).copied().unwrap_or(glam::Vec4::ONE))),
+                        normals: None,
+                        surface,
+                    };
                     if is_degenerate(&t) {
                         degenerate += 1;
                         continue;
@@ -325,8 +348,88 @@ fn camera_from(name: String, world: Mat4, yfov: f32, aspect_ratio: Option<f32>) 
     Camera { name, position, right, up, forward, yfov, aspect_ratio }
 }
 
-fn tex_coord_set(doc: &gltf::Document, material: usize) -> Option<u32> {
-    doc.materials().nth(material)?.pbr_metallic_roughness().base_color_texture().map(|t| t.tex_coord())
+/// Where a texture reads its coordinates: the set and the transform (`KHR_texture_transform`,
+/// whose `texCoord` overrides the texture info's).
+#[derive(Clone, Copy, Debug)]
+struct TextureSlot {
+    set: u32,
+    transform: UvTransform,
+}
+
+/// The base-colour and emissive textures' slots of material `index`; `what` names it.
+fn texture_slots(doc: &gltf::Document, index: usize, what: &str) -> Result<[Option<TextureSlot>; 2], Error> {
+    let Some(m) = doc.materials().nth(index) else { return Ok([None, None]) };
+    let slot = |info: Option<gltf::texture::Info>, field: &str| -> Result<Option<TextureSlot>, Error> {
+        let Some(info) = info else { return Ok(None) };
+        let mut slot = TextureSlot { set: info.tex_coord(), transform: UvTransform::IDENTITY };
+        if let Some(ext) = info.extension_value("KHR_texture_transform") {
+            let bad = |m: String| Error::new(ErrorKind::Invalid, format!("{what}.{field}.extensions.KHR_texture_transform"), m);
+            let pair = |key: &str, default: Vec2| -> Result<Vec2, Error> {
+                match ext.get(key) {
+                    None => Ok(default),
+                    Some(v) => match v.as_array().map(|a| a.iter().filter_map(|x| x.as_f64()).collect::<Vec<_>>()) {
+                        Some(a) if a.len() == 2 && a.iter().all(|x| x.is_finite()) => Ok(Vec2::new(a[0] as f32, a[1] as f32)),
+                        _ => Err(bad(format!("{key} {v} must be two finite numbers"))),
+                    },
+                }
+            };
+            let rotation = match ext.get("rotation") {
+                None => 0.0,
+                Some(v) => v.as_f64().filter(|r| r.is_finite()).ok_or_else(|| bad(format!("rotation {v} must be a finite number")))? as f32,
+            };
+            slot.transform = UvTransform { offset: pair("offset", Vec2::ZERO)?, rotation, scale: pair("scale", Vec2::ONE)? };
+            if let Some(set) = ext.get("texCoord") {
+                slot.set = set.as_u64().filter(|s| *s < 256).ok_or_else(|| bad(format!("texCoord {set} must be a small non-negative integer")))? as u32;
+            }
+        }
+        Ok(Some(slot))
+    };
+    Ok([slot(m.pbr_metallic_roughness().base_color_texture(), "pbrMetallicRoughness.baseColorTexture")?, slot(m.emissive_texture(), "emissiveTexture")?])
+}
+
+/// An attribute's accessor must have a type glTF allows for its semantic: floats, the normalized
+/// bytes and shorts core glTF allows (texture coordinates, colours), and where the file uses
+/// `KHR_mesh_quantization` the integer positions, normals and coordinates it adds.
+fn check_attribute(semantic: &gltf::Semantic, acc: &gltf::Accessor, quantized: bool, what: &str) -> Result<(), Error> {
+    use gltf::accessor::{DataType as T, Dimensions as D};
+    use gltf::Semantic as S;
+    let (ty, dims, normalized) = (acc.data_type(), acc.dimensions(), acc.normalized());
+    let (shape_ok, core, quantization): (bool, bool, bool) = match semantic {
+        S::Positions => (dims == D::Vec3, ty == T::F32, matches!(ty, T::I8 | T::U8 | T::I16 | T::U16)),
+        S::Normals => (dims == D::Vec3, ty == T::F32, matches!(ty, T::I8 | T::I16) && normalized),
+        S::TexCoords(_) => (dims == D::Vec2, ty == T::F32 || (matches!(ty, T::U8 | T::U16) && normalized), matches!(ty, T::I8 | T::U8 | T::I16 | T::U16)),
+        S::Colors(_) => (matches!(dims, D::Vec3 | D::Vec4), ty == T::F32 || (matches!(ty, T::U8 | T::U16) && normalized), false),
+        _ => return Ok(()),
+    };
+    let described = format!("accessors[{}] is {dims:?} of {ty:?}{}", acc.index(), if normalized { " (normalized)" } else { "" });
+    if !shape_ok {
+        return Err(Error::new(ErrorKind::Invalid, what, format!("{described}, the wrong shape for {}", semantic.to_string())));
+    }
+    if core || (quantized && quantization) {
+        return Ok(());
+    }
+    let hint = if quantization { "; integer types need KHR_mesh_quantization in extensionsUsed" } else { "" };
+    Err(Error::new(ErrorKind::Invalid, what, format!("{described}, a type glTF does not allow for {}{hint}", semantic.to_string())))
+}
+
+/// The document, validated as the gltf crate validates it, except for `extensionsRequired`:
+/// [`precheck_json`] decides which extensions radray honours (the crate knows fewer).
+fn parse(bytes: &[u8], source: &str) -> Result<gltf::Gltf, Error> {
+    use gltf::json::validation::Validate;
+    let gltf = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| Error::new(ErrorKind::Parse, source, describe_gltf_error(&e)))?;
+    let root = gltf.document.as_json();
+    let mut errors = Vec::new();
+    root.validate(root, gltf::json::Path::new, &mut |path, error| {
+        let path = path();
+        if !path.as_str().starts_with("extensionsRequired") {
+            errors.push((path, error));
+        }
+    });
+    if errors.is_empty() {
+        Ok(gltf)
+    } else {
+        Err(Error::new(ErrorKind::Parse, source, describe_gltf_error(&gltf::Error::Validation(errors))))
+    }
 }
 
 fn read_material(m: &gltf::Material, what: &str, warnings: &mut Vec<String>) -> Result<Material, Error> {
@@ -354,19 +457,27 @@ fn read_material(m: &gltf::Material, what: &str, warnings: &mut Vec<String>) -> 
         return Err(invalid(format!("ior {ior} must be finite and at least 1")));
     }
 
-    // Inputs radray does not use yet are named, never dropped silently.
+    let alpha_mode = match m.alpha_mode() {
+        gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+        gltf::material::AlphaMode::Mask => {
+            let cutoff = m.alpha_cutoff().unwrap_or(0.5);
+            if !(cutoff.is_finite() && cutoff >= 0.0) {
+                return Err(invalid(format!("alphaCutoff {cutoff} must be finite and non-negative")));
+            }
+            AlphaMode::Mask { cutoff }
+        }
+        gltf::material::AlphaMode::Blend => {
+            warnings.push(format!("{what}: alphaMode BLEND is read as MASK with cutoff 0.5 (radray has no partial coverage)"));
+            AlphaMode::Mask { cutoff: 0.5 }
+        }
+    };
+    let unlit = m.extension_value("KHR_materials_unlit").is_some();
+    if unlit && (emissive.iter().any(|&e| e > 0.0) || m.emissive_texture().is_some()) {
+        warnings.push(format!("{what}: KHR_materials_unlit: the surface emits its base colour; its emissiveFactor and emissiveTexture are ignored"));
+    }
+
+    // Inputs radray does not use are named, never dropped silently.
     let mut ignored: Vec<&str> = Vec::new();
-    if m.emissive_texture().is_some() {
-        ignored.push("emissiveTexture (the whole surface emits emissiveFactor)");
-    }
-    match m.alpha_mode() {
-        gltf::material::AlphaMode::Opaque => {}
-        gltf::material::AlphaMode::Mask => ignored.push("alphaMode MASK (the surface is opaque)"),
-        gltf::material::AlphaMode::Blend => ignored.push("alphaMode BLEND (the surface is opaque)"),
-    }
-    if m.extension_value("KHR_materials_unlit").is_some() {
-        ignored.push("KHR_materials_unlit (the surface is lit)");
-    }
     if m.normal_texture().is_some() {
         ignored.push("normalTexture");
     }
@@ -414,6 +525,26 @@ fn read_material(m: &gltf::Material, what: &str, warnings: &mut Vec<String>) -> 
     };
 
     let mut base_color = Vec3::new(base[0], base[1], base[2]);
+    let name = m.name().map(str::to_string).unwrap_or_else(|| what.rsplit(": ").next().unwrap_or(what).to_string());
+    let material = |kind: MaterialKind, base_color: Vec3| Material {
+        name: name.clone(),
+        kind,
+        base_color,
+        base_color_texture: pbr.base_color_texture().map(|t| t.texture().index() as u32),
+        emissive_texture: m.emissive_texture().map(|t| t.texture().index() as u32),
+        emission: Vec3::from(emissive) * strength,
+        unlit: false,
+        base_alpha: base[3],
+        alpha_mode,
+        double_sided: m.double_sided(),
+    };
+    if unlit {
+        // An unlit surface shows its base colour whatever lights it: here, an emitter of that
+        // radiance that reflects nothing (a specular kind stays what the other fields say).
+        let kind = if kind.is_specular() { kind } else { MaterialKind::Diffuse };
+        let reflectance = if kind.is_specular() { base_color.min(Vec3::ONE) } else { Vec3::ZERO };
+        return Ok(Material { emissive_texture: None, emission: base_color, unlit: true, ..material(kind, reflectance) });
+    }
     // Energy: reflected plus diffusely transmitted must not exceed 1 in any channel.
     let transmitted = match kind {
         MaterialKind::Translucent { transmission, color } => color * transmission,
@@ -430,29 +561,16 @@ fn read_material(m: &gltf::Material, what: &str, warnings: &mut Vec<String>) -> 
             let total = base_color * (1.0 - transmission) + color * transmission;
             let scale = Vec3::ONE / total.max(Vec3::ONE);
             base_color *= scale;
-            return Ok(Material {
-                name: m.name().unwrap_or(what).to_string(),
-                kind: MaterialKind::Translucent { transmission, color: color * scale },
-                base_color,
-                base_color_texture: pbr.base_color_texture().map(|t| t.texture().index() as u32),
-                emission: Vec3::from(emissive) * strength,
-                double_sided: m.double_sided(),
-            });
+            return Ok(material(MaterialKind::Translucent { transmission, color: color * scale }, base_color));
         }
     }
-    Ok(Material {
-        name: m.name().map(str::to_string).unwrap_or_else(|| what.rsplit(": ").next().unwrap_or(what).to_string()),
-        kind,
-        base_color,
-        base_color_texture: pbr.base_color_texture().map(|t| t.texture().index() as u32),
-        emission: Vec3::from(emissive) * strength,
-        double_sided: m.double_sided(),
-    })
+    Ok(material(kind, base_color))
 }
 
-/// Decodes the images that base-colour textures use, sRGB to linear; others stay undecoded.
+/// Decodes the images when base-colour or emissive textures use them: colour sRGB to linear,
+/// alpha as it is (glTF's alpha is linear).
 fn read_textures(doc: &gltf::Document, base_dir: Option<&Path>, buffers: &[gltf::buffer::Data], materials: &[Material], source: &str) -> Result<Vec<Texture>, Error> {
-    let used = materials.iter().any(|m| m.base_color_texture.is_some());
+    let used = materials.iter().any(|m| m.base_color_texture.is_some() || m.emissive_texture.is_some());
     if !used {
         return Ok(Vec::new());
     }
@@ -466,7 +584,7 @@ fn read_textures(doc: &gltf::Document, base_dir: Option<&Path>, buffers: &[gltf:
             gltf::image::Format::R8G8B8 => 3,
             gltf::image::Format::R8G8B8A8 => 4,
             other => {
-                return Err(Error::new(ErrorKind::Unsupported, format!("{source}: textures[{}]", t.index()), format!("image format {other:?} is not supported for base colour")));
+                return Err(Error::new(ErrorKind::Unsupported, format!("{source}: textures[{}]", t.index()), format!("image format {other:?} is not supported (8-bit images only)")));
             }
         };
         let texels = img
@@ -481,7 +599,8 @@ fn read_textures(doc: &gltf::Document, base_dir: Option<&Path>, buffers: &[gltf:
                 }
             })
             .collect();
-        textures.push(Texture { width: img.width, height: img.height, texels });
+        let alpha = (channels == 2 || channels == 4).then(|| img.pixels.chunks_exact(channels).map(|px| px[channels - 1] as f32 / 255.0).collect());
+        textures.push(Texture { width: img.width, height: img.height, texels, alpha });
     }
     Ok(textures)
 }
@@ -553,6 +672,13 @@ fn precheck_json(bytes: &[u8], source: &str) -> Result<(), Error> {
     };
     for (i, e) in required.iter().enumerate() {
         let name = e.as_str().unwrap_or("?");
+        if COMPRESSION_EXTENSIONS.contains(&name) {
+            return Err(Error::new(
+                ErrorKind::Unsupported,
+                format!("{source}: extensionsRequired[{i}]"),
+                format!("required extension {name} is not supported: radray cannot decode compressed geometry; export the file without {name}"),
+            ));
+        }
         if !SUPPORTED_EXTENSIONS.contains(&name) {
             return Err(Error::new(
                 ErrorKind::Unsupported,

@@ -10,9 +10,15 @@
 //! | [`MaterialKind::GlossyMetal`] | `metallicFactor` 1 and 0 < `roughnessFactor` < 0.5 | |
 //! | [`MaterialKind::Diffuse`] | anything else | |
 //!
-//! Every kind also reads `baseColorFactor` (default [1, 1, 1, 1]) times `baseColorTexture`,
-//! `emissiveFactor` (default 0) times `KHR_materials_emissive_strength.emissiveStrength`
-//! (default 1), and `doubleSided` (default false).
+//! Every kind also reads `baseColorFactor` (default [1, 1, 1, 1]) times `baseColorTexture` times
+//! the primitive's `COLOR_0`, `emissiveFactor` (default 0) times `emissiveTexture` times
+//! `KHR_materials_emissive_strength.emissiveStrength` (default 1), each texture through its own
+//! `texCoord` set and `KHR_texture_transform`, `alphaMode` with `alphaCutoff` (default 0.5; BLEND
+//! is read as MASK at 0.5, with a warning) and `doubleSided` (default false).
+//!
+//! `KHR_materials_unlit` makes a surface an emitter of its base colour (factor, texture and
+//! `COLOR_0`) as radiance in W/m^2/sr, reflecting nothing: an unlit surface shows its colour
+//! whatever lights it, and in a radiosity solution that is a light of that radiance.
 
 use glam::Vec3;
 
@@ -55,6 +61,16 @@ impl MaterialKind {
     }
 }
 
+/// How a material's alpha is used (glTF `alphaMode`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AlphaMode {
+    /// Alpha is ignored: the surface is whole.
+    Opaque,
+    /// Points whose alpha is below `cutoff` are not there: rays pass them in both passes, and
+    /// they neither reflect nor emit.
+    Mask { cutoff: f32 },
+}
+
 /// A validated material: finite, non-negative, and never reflecting more than it receives.
 #[derive(Clone, Debug)]
 pub struct Material {
@@ -64,8 +80,18 @@ pub struct Material {
     pub base_color: Vec3,
     /// Index into [`crate::Scene::textures`] of the base-colour texture, multiplied into it.
     pub base_color_texture: Option<u32>,
-    /// Emitted radiance of the front face (W/m^2/sr per channel).
+    /// Index into [`crate::Scene::textures`] of the emissive texture, multiplied into `emission`.
+    pub emissive_texture: Option<u32>,
+    /// Emitted radiance of the front face (W/m^2/sr per channel): `emissiveFactor` times the
+    /// strength, before the emissive texture.
     pub emission: Vec3,
+    /// Whether `COLOR_0` (and, for an unlit material, the base-colour texture) multiplies the
+    /// emission too: true only for `KHR_materials_unlit`, whose emission is its base colour.
+    pub unlit: bool,
+    /// `baseColorFactor`'s alpha, times the base-colour texture's and `COLOR_0`'s.
+    pub base_alpha: f32,
+    /// Where the surface is cut away (`alphaMode`).
+    pub alpha_mode: AlphaMode,
     /// Whether the back face reflects too (it never emits).
     pub double_sided: bool,
 }
@@ -78,13 +104,23 @@ impl Material {
             kind: MaterialKind::Diffuse,
             base_color: Vec3::splat(0.8),
             base_color_texture: None,
+            emissive_texture: None,
             emission: Vec3::ZERO,
+            unlit: false,
+            base_alpha: 1.0,
+            alpha_mode: AlphaMode::Opaque,
             double_sided: false,
         }
     }
 
     pub fn is_emitter(&self) -> bool {
         self.emission.max_element() > 0.0
+    }
+
+    /// Whether holes are cut where the alpha is below a cutoff (`alphaMode` MASK, or BLEND read
+    /// as MASK).
+    pub fn is_masked(&self) -> bool {
+        matches!(self.alpha_mode, AlphaMode::Mask { .. })
     }
 
     /// Whether both faces receive light and have their own radiosity: double-sided materials and

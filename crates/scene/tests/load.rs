@@ -311,9 +311,10 @@ fn sparse_accessors_are_read() {
     assert!(e.to_string().contains(".sparse.values") && e.to_string().contains("past the end of bufferViews"), "{e}");
 }
 
-/// Material inputs radray does not use yet are named in a warning, never dropped silently
-/// (issue 16): emissive, normal, occlusion and metallic-roughness textures, alpha modes,
-/// KHR_materials_unlit, KHR_texture_transform and COLOR_0.
+/// Material inputs radray does not use are named in a warning, never dropped silently: normal,
+/// occlusion and metallic-roughness textures; and an unlit material's emissive inputs, which its
+/// base colour replaces. Inputs it does use (emissive textures, alpha modes, unlit, texture
+/// transforms, COLOR_0) are not called ignored.
 #[test]
 fn unused_material_inputs_are_named() {
     let mut b = GltfBuilder::new();
@@ -329,18 +330,17 @@ fn unused_material_inputs_are_named() {
         mat["alphaMode"] = json!("MASK");
         mat["extensions"]["KHR_materials_unlit"] = json!({});
         mat["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] = json!({"KHR_texture_transform": {"scale": [2.0, 2.0]}});
-        let used = doc["extensionsUsed"].as_array().cloned().unwrap_or_default();
-        let mut used: Vec<serde_json::Value> = used;
-        used.push(json!("KHR_materials_unlit"));
-        used.push(json!("KHR_texture_transform"));
-        doc["extensionsUsed"] = json!(used);
+        doc["extensionsUsed"] = json!(["KHR_materials_unlit", "KHR_texture_transform"]);
         let position = doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"].clone();
         doc["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"] = position;
     });
     let scene = load_slice(&bytes, "inputs.glb", None).unwrap();
     let all = scene.warnings.join("\n");
-    for named in ["emissiveTexture (the whole surface emits emissiveFactor)", "alphaMode MASK", "KHR_materials_unlit", "normalTexture", "occlusionTexture", "metallicRoughnessTexture", "KHR_texture_transform is ignored", "COLOR_0 is ignored"] {
+    for named in ["normalTexture", "occlusionTexture", "metallicRoughnessTexture", "emissiveFactor and emissiveTexture are ignored"] {
         assert!(all.contains(named), "{named} not named in: {all}");
+    }
+    for used in ["alphaMode", "KHR_texture_transform", "COLOR_0"] {
+        assert!(!all.contains(used), "{used} is used, yet named in: {all}");
     }
     assert!(all.contains("'panel'"), "the material is named: {all}");
     // A plain scene gets none of these.

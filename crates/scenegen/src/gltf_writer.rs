@@ -23,7 +23,8 @@ pub struct MaterialDef {
     pub texture: Option<TextureDef>,
 }
 
-/// An sRGB RGB8 image to embed as a PNG texture.
+/// An sRGB RGB8 image to embed as a PNG texture; with four bytes a pixel, RGBA8 (alpha linear,
+/// as glTF says).
 #[derive(Clone, Debug)]
 pub struct TextureDef {
     pub width: u32,
@@ -409,7 +410,8 @@ fn normalize(a: [f32; 3]) -> [f32; 3] {
 
 fn encode_png(tex: &TextureDef) -> Vec<u8> {
     let mut out = Vec::new();
-    image::ImageEncoder::write_image(image::codecs::png::PngEncoder::new(&mut out), &tex.rgb, tex.width, tex.height, image::ExtendedColorType::Rgb8)
-        .expect("an RGB8 image of the stated size encodes");
+    let rgba = tex.rgb.len() == 4 * tex.width as usize * tex.height as usize;
+    let colour = if rgba { image::ExtendedColorType::Rgba8 } else { image::ExtendedColorType::Rgb8 };
+    image::ImageEncoder::write_image(image::codecs::png::PngEncoder::new(&mut out), &tex.rgb, tex.width, tex.height, colour).expect("an RGB8 or RGBA8 image of the stated size encodes");
     out
 }

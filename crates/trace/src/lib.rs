@@ -323,6 +323,15 @@ impl<'a> Tracer<'a> {
         Some(SurfaceHit { hit, point: origin + dir * hit.t, normal, shading, face, material: self.scene.material_of(tri) })
     }
 
+    /// The radiance `s` emits back along the ray: its material's emission times the emissive
+    /// texture there, from the front face only.
+    fn emitted(&self, s: &SurfaceHit) -> Vec3 {
+        if s.face != Face::Front || !s.material.is_emitter() {
+            return Vec3::ZERO;
+        }
+        s.material.emission * self.scene.emission_detail(&self.scene.triangles[s.hit.triangle as usize], s.hit.barycentric)
+    }
+
     /// The diffuse part of the radiance leaving `s` back along the ray.
     fn diffuse(&self, s: &SurfaceHit, shading: Shading, rng: &mut Rng) -> Vec3 {
         self.shade(s, shading, 1.0, rng).radiance
@@ -344,7 +353,16 @@ impl<'a> Tracer<'a> {
                             let x = s.point + s.normal * self.eps;
                             let h = self.emitters.irradiance(self.scene, self.accel, x, s.normal, s.hit.triangle, rays, rng) + lights::punctual(self.scene, self.accel, x, s.normal, s.hit.triangle, self.far);
                             let direct = p.reflectance * detail * h / PI;
-                            Shade { radiance: (p.emission * detail + p.reflectance * detail * indirect) / PI + direct, direct }
+                            Shade { radiance: self.emitted(s) + (p.reflectance * detail * indirect) / PI + direct, direct }
+                        }
+                        // The element's reflected light with the texture's detail, and the
+                        // emission as it is here (an emissive texture's detail).
+                        // An emission that varies over the surface is shown as it is here, and
+                        // the element's own reflected light beside it: interpolated corners would
+                        // smear the emission of neighbouring elements into this one.
+                        None if s.face == Face::Front && s.material.is_emitter() && self.scene.varies_over(&self.scene.triangles[s.hit.triangle as usize]) => {
+                            let own = self.solution.surface(s.hit.triangle, s.point, s.face, false).unwrap_or(p);
+                            Shade { radiance: self.emitted(s) + (own.radiosity - own.emission).max(Vec3::ZERO) * detail / PI, direct: Vec3::ZERO }
                         }
                         None => Shade { radiance: p.radiosity * detail / PI, direct: Vec3::ZERO },
                     }
@@ -352,7 +370,7 @@ impl<'a> Tracer<'a> {
                 None => Shade::default(),
             },
             Shading::Direct => {
-                let emitted = if s.face == Face::Front { s.material.emission } else { Vec3::ZERO };
+                let emitted = self.emitted(s);
                 if s.material.kind.is_specular() || (s.face == Face::Back && !s.material.two_faced()) {
                     return Shade { radiance: emitted, direct: Vec3::ZERO };
                 }
@@ -383,7 +401,7 @@ impl<'a> Tracer<'a> {
         let mut radiance = self.shade(&s, shading, depth.share, rng).radiance + self.scatter(&s, dir, depth, weight, shading, false, rng);
         if let (Some(pb), true) = (lobe_pdf, emitter) {
             let pl = self.emitters.pdf(self.scene, origin, s.hit.triangle, s.point);
-            radiance -= s.material.emission * (1.0 - power_heuristic(pb, pl));
+            radiance -= self.emitted(&s) * (1.0 - power_heuristic(pb, pl));
         }
         radiance
     }
@@ -457,7 +475,7 @@ impl<'a> Tracer<'a> {
     /// diffuse, untextured surface): where all of a pixel's corners and its centre see the same
     /// one, the pixel is shaded from its corners (see [`render`]).
     fn plain(&self, s: &SurfaceHit) -> Option<(u32, Face)> {
-        if s.material.kind.is_specular() || s.material.base_color_texture.is_some() {
+        if s.material.kind.is_specular() || self.scene.varies_over(&self.scene.triangles[s.hit.triangle as usize]) {
             return None;
         }
         Some((self.solution.polygon_of(s.hit.triangle, s.face)?, s.face))
@@ -490,13 +508,10 @@ impl<'a> Tracer<'a> {
 /// the texel's reflectance over that mean (../shared/SCENES.md). One where there is no texture.
 fn texture_detail(scene: &Scene, hit: &Hit, surface: &SurfacePoint) -> Vec3 {
     let tri = &scene.triangles[hit.triangle as usize];
-    let material = scene.material_of(tri);
-    let (Some(texture), Some(uvs)) = (material.base_color_texture.and_then(|i| scene.textures.get(i as usize)), tri.uvs) else {
+    if !scene.varies_over(tri) {
         return Vec3::ONE;
-    };
-    let (b1, b2) = (hit.barycentric.x, hit.barycentric.y);
-    let uv = uvs[0] * (1.0 - b1 - b2) + uvs[1] * b1 + uvs[2] * b2;
-    let texel = (surface.base_reflectance * texture.sample(uv)).min(Vec3::ONE);
+    }
+    let texel = (surface.base_reflectance * scene.base_color_detail(tri, hit.barycentric)).min(Vec3::ONE);
     let mean = surface.reflectance;
     Vec3::select(mean.cmpgt(Vec3::ZERO), texel / mean.max(Vec3::splat(f32::MIN_POSITIVE)), Vec3::ONE)
 }

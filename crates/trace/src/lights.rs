@@ -49,7 +49,9 @@ impl Emitters {
         // Groups: greedily, triangles of one surface whose centroids lie within GROUP_REACH of
         // the diagonal of the group's first. Past MAX_EXACT triangles they are sampled by power
         // alone, need no groups or shapes, and the quadratic grouping is skipped.
-        let exact = emitting.len() <= MAX_EXACT;
+        // Emitters whose emission varies over them (an emissive texture, a mask) are sampled, each
+        // ray carrying the emission where it lands: the exact shares assume it constant.
+        let exact = emitting.len() <= MAX_EXACT && !emitting.iter().any(|&i| scene.varies_over(&scene.triangles[i as usize]));
         let (mut triangles, mut group) = (Vec::with_capacity(emitting.len()), Vec::with_capacity(emitting.len()));
         let mut groups = 0;
         if exact {
@@ -121,7 +123,7 @@ impl Emitters {
             return None;
         }
         let dir = (y - point).normalize();
-        Some((dir, pdf, scene.material_of(tri).emission * transmittance(scene, accel, point, y, skip, id)))
+        Some((dir, pdf, emitted_at(scene, tri, u) * transmittance(scene, accel, point, y, skip, id)))
     }
 
     /// The density per unit solid angle with which [`Emitters::sample_direction`] draws the
@@ -155,7 +157,7 @@ impl Emitters {
         if self.triangles.is_empty() || rays == 0 {
             return Vec3::ZERO;
         }
-        if self.groups > MAX_GROUPS || self.triangles.len() > MAX_EXACT {
+        if self.groups > MAX_GROUPS || self.triangles.len() > MAX_EXACT || self.geometry.is_empty() {
             let cumulative = &self.cumulative;
             return self.sampled(scene, accel, point, normal, skip, rays, cumulative, rng, |_, ray, share| ray.radiance * (ray.kernel * ray.through / share as f32));
         }
@@ -276,7 +278,7 @@ impl Emitters {
         }
         let kernel = cos_x * cos_y / r2.max(self.min_r2) * 0.5 * cross.length();
         let through = transmittance(scene, accel, point, y, skip, id);
-        Ray { kernel, through, radiance: scene.material_of(tri).emission }
+        Ray { kernel, through, radiance: emitted_at(scene, tri, u) }
     }
 }
 
@@ -299,9 +301,25 @@ pub fn punctual(scene: &Scene, accel: &Accel, point: Vec3, normal: Vec3, skip: u
 
 /// The point at `u` of the unit square mapped uniformly onto triangle `tri`.
 fn point_on(tri: &radray_scene::Triangle, u: glam::Vec2) -> Vec3 {
-    let su = u.x.sqrt();
     let [a, b, c] = tri.positions;
-    a * (1.0 - su) + b * (su * (1.0 - u.y)) + c * (su * u.y)
+    let w = on_triangle(u);
+    a * (1.0 - w.x - w.y) + b * w.x + c * w.y
+}
+
+/// The barycentric weights (of vertices 1 and 2) of [`point_on`]'s point.
+fn on_triangle(u: glam::Vec2) -> glam::Vec2 {
+    let su = u.x.sqrt();
+    glam::Vec2::new(su * (1.0 - u.y), su * u.y)
+}
+
+/// The radiance emitter triangle `tri` gives off at [`point_on`]'s point: its material's, times
+/// its emissive texture there; nothing where a mask cuts it away.
+fn emitted_at(scene: &Scene, tri: &radray_scene::Triangle, u: glam::Vec2) -> Vec3 {
+    let w = on_triangle(u);
+    if !scene.present_at(tri, w) {
+        return Vec3::ZERO;
+    }
+    scene.material_of(tri).emission * scene.emission_detail(tri, w)
 }
 
 /// The share of light from `y` on emitter `id` that reaches `point` (on triangle `skip`): panes

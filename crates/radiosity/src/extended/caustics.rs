@@ -160,6 +160,12 @@ fn shoot_beam(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, beam: &Bea
         let u: [f64; 4] = std::array::from_fn(|i| (shift[i] + (k as f64 + 0.5) * alpha[i]).fract());
         let s = u[0].sqrt();
         let y = a * (1.0 - s) + b * (s * (1.0 - u[1])) + c * (s * u[1]);
+        // What an emissive texture or a mask makes of the emitter here.
+        let at = glam::Vec2::new((s * (1.0 - u[1])) as f32, (s * u[1]) as f32);
+        if !scene.present_at(tri, at) {
+            continue;
+        }
+        let radiance = radiance * scene.emission_detail(tri, at).as_dvec3();
         // The object's cones from y, as a receiver point's: the ones in front; inside a sphere,
         // the hemisphere, sampled by the first target's beam alone.
         let cones = cones_from(y, n, &object.targets);

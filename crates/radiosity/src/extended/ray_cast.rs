@@ -68,7 +68,8 @@ pub(super) fn add(cx: &Ctx, poly: &crate::mesh::Polygon, cell: [f64; 4], n: DVec
             *acc.entry(j).or_insert(DVec3::ZERO) += f;
             let p = &mesh.polygons[end.polygon as usize];
             if plan.shoots(p.surface) {
-                *shot += f * p.emission.as_dvec3();
+                let detail = crate::mesh::locate(scene, p.triangles, end.point.as_dvec3()).map_or(Vec3::ONE, |(t, b)| scene.emission_detail(&scene.triangles[t as usize], b));
+                *shot += f * (p.emission * detail).as_dvec3();
             }
         }
     }

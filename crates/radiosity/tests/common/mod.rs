@@ -16,7 +16,7 @@ pub fn load(b: &GltfBuilder) -> Scene {
 }
 
 pub fn accel(scene: &Scene) -> Accel {
-    Accel::new(&scene.triangles.iter().map(|t| t.positions).collect::<Vec<_>>())
+    radray_radiosity::accel_for(scene)
 }
 
 /// An emitter quad of radiance 1 and a black receiver quad: the receiver's mean irradiance over pi
