@@ -152,3 +152,89 @@ fn a_lamp_inside_glass_lights_the_room_alike_shot_and_gathered() {
     println!("floor: the lamp in glass adds {shot:.5} W shot, {gathered:.5} W gathered ({:+.2}%)", 100.0 * (shot / gathered - 1.0));
     assert!(gathered > 0.0 && (shot / gathered - 1.0).abs() < 0.03, "{shot} shot against {gathered} gathered");
 }
+
+/// Issue 16: light from a punctual source through glass is shot from the light (a receiver's
+/// rays can never find a point). A point light at the centre of a smooth glass ball leaves it
+/// radially, unbent, whatever the Fresnel bounces inside: the plane below must receive what the
+/// bare light gives it, I cos / r^2, all of it as caustic (the shadow ray meets glass).
+#[test]
+fn a_point_light_inside_a_glass_ball_lights_the_plane_as_the_bare_light_does() {
+    use radray_scenegen::{scenes, GltfBuilder, LightDef};
+    let at = [0.1f32, 0.6, -0.05];
+    let intensity = 3.0;
+    let build = |ball: bool| {
+        let mut b = GltfBuilder::new();
+        let grey = b.material(MaterialDef::diffuse("grey", [0.5; 3]));
+        b.quads("plane", &[[[-1.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 0.0, -1.0], [-1.0, 0.0, -1.0]]], Some(grey));
+        b.light(LightDef { name: "bulb".into(), kind: "point", color: [1.0; 3], intensity, position: at, direction: [0.0, -1.0, 0.0], cones: (0.0, 0.0), range: None });
+        if ball {
+            let glass = b.material(MaterialDef::glass("ball", 1.5));
+            let (p, i) = scenes::uv_sphere(at, 0.08, 24, 12);
+            let n = scenes::sphere_normals(at, &p);
+            b.mesh_with_normals("ball", p, n, i, Some(glass));
+        }
+        common::scene_from(&b, "ball.glb")
+    };
+    let (bare, ball) = (build(false), build(true));
+    let settings = Settings::default();
+    let (solved_bare, _) = common::solve(&bare, &settings);
+    let (solved_ball, _) = common::solve(&ball, &settings);
+    assert!(solved_ball.stats.caustic_landed > 0, "the light is shot");
+    let irradiance = |scene: &Scene, s: &RadiositySolution| -> Vec<(f64, f64)> {
+        let plane = surface(scene, "plane");
+        let mesh = s.mesh();
+        s.leaves().iter().filter(|&&e| mesh.polygons[mesh.elements[e as usize].polygon as usize].surface == plane).map(|&e| (s.irradiance()[e as usize].x as f64, mesh.elements[e as usize].area)).collect()
+    };
+    let (a, b) = (irradiance(&bare, &solved_bare), irradiance(&ball, &solved_ball));
+    let total = |v: &[(f64, f64)]| v.iter().map(|(e, area)| e * area).sum::<f64>();
+    let (pa, pb) = (total(&a), total(&b));
+    // The two meshes differ (the ball's shadow refines the plane differently): compare the
+    // power, and each element's irradiance against the bare light's at its place.
+    println!("plane's irradiance power: bare light {pa:.5} W, through the glass ball {pb:.5} W ({:+.2}%)", 100.0 * (pb / pa - 1.0));
+    assert!((pb / pa - 1.0).abs() < 0.015, "{pb} through glass against {pa} bare");
+    // Each element's power into the 10 x 10 block of the plane its centre is in, against the
+    // block's exact power (a 40 x 40 midpoint rule per block): particles are noisy per element
+    // (the plane refines to thousands where the ball's caustic falls), not over a block.
+    let n = 10usize;
+    let block = |x: f64| (((x + 1.0) / 2.0 * n as f64) as usize).min(n - 1);
+    let plane = surface(&ball, "plane");
+    let mesh = solved_ball.mesh();
+    let mut solved = vec![0.0f64; n * n];
+    for &e in solved_ball.leaves() {
+        let el = &mesh.elements[e as usize];
+        if mesh.polygons[el.polygon as usize].surface != plane {
+            continue;
+        }
+        // The element's power shared out over 8 x 8 points of it (elements straddle blocks).
+        let [c00, c10, c11, c01] = mesh.rect_corners(el.polygon, el.rect);
+        let share = solved_ball.irradiance()[e as usize].x as f64 * el.area / 64.0;
+        for j in 0..8 {
+            for i in 0..8 {
+                let (u, v) = ((i as f64 + 0.5) / 8.0, (j as f64 + 0.5) / 8.0);
+                let c = (c00 * (1.0 - u) + c10 * u) * (1.0 - v) + (c01 * (1.0 - u) + c11 * u) * v;
+                solved[block(c.z) * n + block(c.x)] += share;
+            }
+        }
+    }
+
+    let light = glam::DVec3::from(at.map(|v| v as f64));
+    let (m, cell) = (40usize, 2.0 / n as f64);
+    let rel: Vec<f64> = (0..n * n)
+        .map(|k| {
+            let (bx, bz) = ((k % n) as f64, (k / n) as f64);
+            let mut exact = 0.0;
+            for j in 0..m {
+                for i in 0..m {
+                    let p = glam::DVec3::new(-1.0 + cell * (bx + (i as f64 + 0.5) / m as f64), 0.0, -1.0 + cell * (bz + (j as f64 + 0.5) / m as f64));
+                    let d = light - p;
+                    exact += intensity as f64 * d.y / d.length().powi(3) * (cell * cell) / (m * m) as f64;
+                }
+            }
+            solved[k] / exact - 1.0
+        })
+        .collect();
+    let rms = (rel.iter().map(|r| r * r).sum::<f64>() / rel.len() as f64).sqrt();
+    let worst = rel.iter().fold(0.0f64, |w, r| w.max(r.abs()));
+    println!("{} plane elements; on 10 x 10 blocks: RMS {:.2}%, worst {:.2}% from the integral of I cos / r^2", solved_ball.leaves().len(), 100.0 * rms, 100.0 * worst);
+    assert!(rms < 0.03 && worst < 0.08, "RMS {rms}, worst {worst}");
+}

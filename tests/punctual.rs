@@ -29,6 +29,11 @@ fn point(intensity: f32) -> LightDef {
 /// averaged over a 4x4 grid in the pixel (its box-filtered value), where that is above `floor`
 /// of the brightest.
 fn worst_pixel(b: &GltfBuilder, floor: f32, expected: impl Fn(Vec3) -> Vec3) -> f32 {
+    worst_pixel_of(b, floor, |f| &f.combined, expected)
+}
+
+/// [`worst_pixel`] on the layer `layer` picks.
+fn worst_pixel_of(b: &GltfBuilder, floor: f32, layer: impl Fn(&radray_trace::Frame) -> &radray_image::Image, expected: impl Fn(Vec3) -> Vec3) -> f32 {
     let scene = common::scene_from(b, "punctual.glb");
     assert!(scene.warnings.iter().all(|w| !w.contains("light")), "{:?}", scene.warnings);
     assert_eq!(scene.lights.len(), 1);
@@ -51,9 +56,10 @@ fn worst_pixel(b: &GltfBuilder, floor: f32, expected: impl Fn(Vec3) -> Vec3) -> 
         }
     }
     let peak = truth.iter().map(|v| v.max_element()).fold(0.0, f32::max);
-    let errs: Vec<(usize, f32)> = frame.combined.pixels.iter().zip(&truth).enumerate().filter(|(_, (_, t))| t.max_element() > floor * peak).map(|(i, (a, t))| (i, ((*a - *t).abs() / *t).max_element())).collect();
+    let image = layer(&frame);
+    let errs: Vec<(usize, f32)> = image.pixels.iter().zip(&truth).enumerate().filter(|(_, (_, t))| t.max_element() > floor * peak).map(|(i, (a, t))| (i, ((*a - *t).abs() / *t).max_element())).collect();
     let (wi, we) = errs.iter().copied().fold((0, 0.0f32), |m, c| if c.1 > m.1 { c } else { m });
-    println!("worst at ({}, {}): {:?} against {:?}; {} of {} pixels over 0.5%", wi % w, wi / w, frame.combined.pixels[wi], truth[wi], errs.iter().filter(|e| e.1 > 0.005).count(), errs.len());
+    println!("worst at ({}, {}): {:?} against {:?}; {} of {} pixels over 0.5%", wi % w, wi / w, image.pixels[wi], truth[wi], errs.iter().filter(|e| e.1 > 0.005).count(), errs.len());
     we
 }
 
@@ -67,6 +73,45 @@ fn a_point_light_over_a_plane_gives_rho_i_cos_over_pi_r_squared_at_every_pixel()
     });
     println!("point light: worst pixel {:.3}%", 100.0 * worst);
     assert!(worst < 0.005, "{worst}");
+}
+
+/// Issue 16: a punctual light reaches a diffuse surface by way of a flat mirror as its mirror
+/// image. A vertical mirror beside the plane: every pixel's direct light is the light's and its
+/// image's, rho (I cos / r^2 + rho_m I cos' / r'^2) / pi, r' the path's length by the mirror.
+#[test]
+fn a_point_light_in_a_mirror_lights_the_plane_as_its_image_does() {
+    let l = point(3.0);
+    let (at, i) = (Vec3::from(l.position), Vec3::from(l.color) * l.intensity);
+    let mut b = plane_under(l);
+    let rho_m = Vec3::new(0.9, 0.8, 0.7);
+    let mirror = b.material(MaterialDef::mirror("mirror", rho_m.to_array()));
+    let x_m = -1.05f32;
+    b.quads("mirror", &[[[x_m, 0.0, -1.2], [x_m, 1.5, -1.2], [x_m, 1.5, 1.2], [x_m, 0.0, 1.2]]], Some(mirror));
+    let image = Vec3::new(2.0 * x_m - at.x, at.y, at.z);
+    let lit = |from: Vec3, p: Vec3| {
+        let d = from - p;
+        i * (d.y / d.length()) / d.length_squared()
+    };
+    let worst = worst_pixel_of(&b, 0.01, |f| f.direct.as_ref().expect("a direct layer"), |p| RHO * (lit(at, p) + rho_m * lit(image, p)) / std::f32::consts::PI);
+    println!("point light and its mirror image: worst pixel {:.3}%", 100.0 * worst);
+    assert!(worst < 0.005, "{worst}");
+
+    // Pass one's direct share holds the image's light too: the plane's direct power against
+    // the integral of the same irradiance (a 400x400 midpoint rule).
+    let scene = common::scene_from(&b, "mirrored.glb");
+    let (solution, _) = common::solve(&scene, &radray_radiosity::Settings::draft());
+    let mesh = solution.mesh();
+    let plane = scene.surfaces.iter().position(|s| s.name == "plane").unwrap() as u32;
+    let solved: f64 = solution.leaves().iter().map(|&e| (e, &mesh.elements[e as usize])).filter(|(_, el)| mesh.polygons[el.polygon as usize].surface == plane).map(|(e, el)| solution.direct_irradiance()[e as usize].x as f64 * el.area).sum();
+    let n = 400;
+    let exact: f64 = (0..n * n)
+        .map(|k| {
+            let p = Vec3::new(-1.0 + 2.0 * ((k % n) as f32 + 0.5) / n as f32, 0.0, -1.0 + 2.0 * ((k / n) as f32 + 0.5) / n as f32);
+            (lit(at, p) + rho_m * lit(image, p)).x as f64 * 4.0 / (n * n) as f64
+        })
+        .sum();
+    println!("plane's direct power: pass one {solved:.5} W, exact {exact:.5} W ({:+.3}%)", 100.0 * (solved / exact - 1.0));
+    assert!((solved / exact - 1.0).abs() < 0.01, "{solved} vs {exact}");
 }
 
 #[test]

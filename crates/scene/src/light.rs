@@ -55,21 +55,36 @@ impl Light {
         if cos <= 0.0 {
             return None;
         }
+        let scale = self.falloff(-towards, r);
+        (scale > 0.0).then(|| (towards, r, self.intensity * (scale * cos / r2)))
+    }
+
+    /// The share of `intensity` a point or spot light sends along unit direction `dir` (from
+    /// the light) to distance `r`: the spot's smooth falloff times the range's window.
+    pub fn falloff(&self, dir: Vec3, r: f32) -> f32 {
         let mut scale = 1.0;
         if let LightKind::Spot { inner, outer } = self.kind {
-            let c = -towards.dot(self.direction);
+            let c = dir.dot(self.direction);
             let (ci, co) = (inner.cos(), outer.cos());
             let a = ((c - co) / (ci - co).max(0.001)).clamp(0.0, 1.0);
             scale *= a * a;
         }
         if let Some(range) = self.range {
             if r >= range {
-                return None;
+                return 0.0;
             }
             let w = (1.0 - (r / range).powi(4)).clamp(0.0, 1.0);
             scale *= w * w;
         }
-        (scale > 0.0).then(|| (towards, r, self.intensity * (scale * cos / r2)))
+        scale
+    }
+
+    /// The light's image in the plane through `point` with unit normal `normal` (a planar
+    /// mirror): position and direction reflected, the rest as it is.
+    pub fn mirrored(&self, point: Vec3, normal: Vec3) -> Light {
+        let position = self.position - 2.0 * normal.dot(self.position - point) * normal;
+        let direction = self.direction - 2.0 * normal.dot(self.direction) * normal;
+        Light { name: format!("{} (mirrored)", self.name), position, direction, ..self.clone() }
     }
 
     /// The most power (W, per channel) the light can give off: 4 pi I for a point, the cone's

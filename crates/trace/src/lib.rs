@@ -296,6 +296,8 @@ struct Tracer<'a> {
     eps: f32,
     /// Beyond the scene: how long a shadow ray towards a directional light is.
     far: f32,
+    /// The punctual lights' images in flat mirrors.
+    images: Vec<radray_radiosity::punctual::VirtualLight>,
 }
 
 /// A surface point a ray met.
@@ -351,7 +353,7 @@ impl<'a> Tracer<'a> {
                         Some(indirect) => {
                             let rays = ((self.settings.direct_rays as f32 * share).ceil() as u32).clamp(1, self.settings.direct_rays.max(1));
                             let x = s.point + s.normal * self.eps;
-                            let h = self.emitters.irradiance(self.scene, self.accel, x, s.normal, s.hit.triangle, rays, rng) + lights::punctual(self.scene, self.accel, x, s.normal, s.hit.triangle, self.far);
+                            let h = self.emitters.irradiance(self.scene, self.accel, x, s.normal, s.hit.triangle, rays, rng) + lights::punctual(self.scene, self.accel, &self.images, x, s.normal, s.hit.triangle, self.far);
                             let direct = p.reflectance * detail * h / PI;
                             Shade { radiance: self.emitted(s) + (p.reflectance * detail * indirect) / PI + direct, direct }
                         }
@@ -376,7 +378,7 @@ impl<'a> Tracer<'a> {
                 }
                 let albedo = self.solution.surface(s.hit.triangle, s.point, s.face, false).map_or(Vec3::ZERO, |p| p.reflectance);
                 let x = s.point + s.normal * self.eps;
-                let h = self.emitters.irradiance(self.scene, self.accel, x, s.normal, s.hit.triangle, 1, rng) + lights::punctual(self.scene, self.accel, x, s.normal, s.hit.triangle, self.far);
+                let h = self.emitters.irradiance(self.scene, self.accel, x, s.normal, s.hit.triangle, 1, rng) + lights::punctual(self.scene, self.accel, &self.images, x, s.normal, s.hit.triangle, self.far);
                 let radiance = emitted + albedo / PI * h;
                 Shade { radiance, direct: Vec3::ZERO }
             }
@@ -568,6 +570,7 @@ fn render_rows(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view:
         footprint: 0.5 * view.pixel_angle(),
         eps: scene.diagonal().max(f32::MIN_POSITIVE) * 1e-5,
         far: 4.0 * scene.diagonal().max(1e-6),
+        images: radray_radiosity::punctual::virtual_lights(scene),
     };
     // Shared corners: a pixel whose four corners and centre see the same plain surface is the
     // mean of its corners' radiance (smooth radiosity varies bilinearly across an element, so

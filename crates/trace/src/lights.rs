@@ -8,6 +8,7 @@ use glam::Vec3;
 use radray_accel::Accel;
 use radray_optics::thin_slab;
 use radray_radiosity::formfactor::point_polygon_form_factor;
+use radray_radiosity::punctual::VirtualLight;
 use radray_scene::{MaterialKind, Scene};
 
 use radray_optics::Rng;
@@ -285,9 +286,11 @@ impl Emitters {
 /// The irradiance the punctual lights give `point` (unit normal `normal`, on triangle `skip`):
 /// each light's by ../shared/SCENES.md ([`radray_scene::Light::irradiance_at`]) times what one
 /// shadow ray to it lets through (panes pass T'(theta)), a directional light's ray `far` long
-/// (beyond the scene). Exact, so a point light's shadow is as sharp as the pixels.
-pub fn punctual(scene: &Scene, accel: &Accel, point: Vec3, normal: Vec3, skip: u32, far: f32) -> Vec3 {
-    scene
+/// (beyond the scene); and each of their `images` in flat mirrors, by rays to the mirror and on
+/// to the light. Exact, so a point light's shadow is as sharp as the pixels, in a mirror too.
+#[allow(clippy::too_many_arguments)]
+pub fn punctual(scene: &Scene, accel: &Accel, images: &[VirtualLight], point: Vec3, normal: Vec3, skip: u32, far: f32) -> Vec3 {
+    let direct: Vec3 = scene
         .lights
         .iter()
         .filter_map(|l| {
@@ -296,7 +299,16 @@ pub fn punctual(scene: &Scene, accel: &Accel, point: Vec3, normal: Vec3, skip: u
             let through = transmittance(scene, accel, point, y, skip, u32::MAX);
             Some(e * through)
         })
-        .sum()
+        .sum();
+    let mirrored: Vec3 = images
+        .iter()
+        .filter_map(|v| {
+            let (bounce, end, e) = v.irradiance_at(point, normal, far)?;
+            let first = transmittance(scene, accel, point, bounce, skip, v.mirror);
+            (first > 0.0).then(|| e * (first * transmittance(scene, accel, bounce, end, v.mirror, u32::MAX)))
+        })
+        .sum();
+    direct + mirrored
 }
 
 /// The point at `u` of the unit square mapped uniformly onto triangle `tri`.

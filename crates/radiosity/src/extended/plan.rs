@@ -62,6 +62,9 @@ pub struct Plan {
     /// Per surface: an emitter whose light through the ray-cast objects is shot from it
     /// ([`super::caustics`]) rather than gathered by the receivers' rays.
     pub shot: Vec<bool>,
+    /// Whether the punctual lights' light through the ray-cast objects is shot (a receiver's
+    /// rays can never find a point, so it is whenever there are both and particles to shoot).
+    pub lights_shot: bool,
 }
 
 /// An emitter seen by every ray-cast object under less than this solid angle (sr) has its
@@ -81,7 +84,7 @@ pub const MAX_MIRROR_PLANES: usize = 16;
 
 /// A shading normal further than this from its face's normal (cosine; 1 degree) marks a curved
 /// surface, which is ray-cast.
-const FLAT_SHADING_COS: f64 = 0.999_847_7;
+pub const FLAT_SHADING_COS: f64 = 0.999_847_7;
 
 impl Plan {
     pub fn new(scene: &Scene, mesh: &Mesh, settings: &ExtendedSettings) -> Plan {
@@ -251,8 +254,18 @@ impl Plan {
         plan.lines.extend(caustic_line);
         if !scene.lights.is_empty() {
             let count = |k: fn(&radray_scene::LightKind) -> bool| scene.lights.iter().filter(|l| k(&l.kind)).count();
+            let images = crate::punctual::virtual_lights(scene).len();
+            let mirror_faces = (0..scene.triangles.len()).filter(|&t| crate::punctual::is_flat_mirror(scene, t)).count();
+            let mirrors = if images > 0 {
+                format!("; by way of flat mirrors as {images} mirror image(s) of the lights, evaluated alike")
+            } else if mirror_faces > crate::punctual::MAX_MIRROR_FACES {
+                format!("; not by way of the flat mirrors ({mirror_faces} faces, more than {} to image lights in)", crate::punctual::MAX_MIRROR_FACES)
+            } else {
+                String::new()
+            };
+            let through = if plan.lights_shot { "; through the ray-cast objects shot as caustics (above)" } else { "" };
             plan.lines.push(format!(
-                "punctual lights: {} point, {} spot, {} directional: their direct light per pixel in pass two (the final gather's shadow rays), and per element in pass one's direct share, which the solve reflects on; not yet carried: their light by way of mirrors and through glass",
+                "punctual lights: {} point, {} spot, {} directional: their direct light per pixel in pass two (the final gather's shadow rays), and per element in pass one's direct share, which the solve reflects on{mirrors}{through}",
                 count(|k| matches!(k, radray_scene::LightKind::Point)),
                 count(|k| matches!(k, radray_scene::LightKind::Spot { .. })),
                 count(|k| matches!(k, radray_scene::LightKind::Directional))
@@ -349,6 +362,10 @@ fn caustics_line(plan: &mut Plan, scene: &Scene) -> Option<String> {
         } else {
             gathered.push(format!("{name} ({sr:.3} sr)"));
         }
+    }
+    if !scene.lights.is_empty() && plan.settings.photons > 0 {
+        plan.lights_shot = true;
+        shot.extend(scene.lights.iter().map(|l| format!("{} (punctual)", l.name)));
     }
     if shot.is_empty() && gathered.is_empty() {
         return None;
