@@ -10,7 +10,13 @@ Supported here: every SCENES.md material: one-sided or `twosided` Lambertian sur
 translucent diffuse (a diffuse-transmission BSDF defined below in Python, as Mitsuba 3 has none),
 front-face area emitters,
 mirrors (`conductor`, material none), glossy metals (`roughconductor`, GGX, alpha = roughness^2),
-thin windows (`thindielectric`) and glass (`dielectric`).
+thin windows (`thindielectric`) and glass (`dielectric`); and `KHR_lights_punctual` lights:
+`point` (intensity W/sr), `directional` (irradiance W/m^2) and `spot`, whose glTF falloff
+(`a = clamp((cos - cos outer) / (cos inner - cos outer), 0, 1)`, intensity times a^2) is
+reproduced exactly by Mitsuba's `spot` with its linear transition shrunk to nothing and a
+projected texture of a^2 (`spot_falloff_texture`). `range` is refused (Mitsuba has no window).
+A light behind a thin pane is reached only by particles (the path tracer's shadow rays stop
+at a delta surface): render such scenes with `--ptracer-spp`.
 
 Usage:
   python3 reference/mitsuba_reference.py scenes/cornell.glb reference/cornell.exr \
@@ -189,6 +195,52 @@ def rgb(v):
     return {"type": "rgb", "value": list(v)}
 
 
+def spot_falloff_texture(inner, outer, workdir, name, size=2048):
+    """glTF's spot falloff a^2 as the texture Mitsuba's `spot` projects over its cone: texel
+    (u, v) looks along the direction whose tangent from the axis is (2u - 1, 2v - 1) times
+    tan(outer), as Mitsuba's spot maps it (radially symmetric, so its axes' orientation does not
+    matter). Written as a single-channel-per-RGB EXR, linear."""
+    import mitsuba as mi
+    t = (np.arange(size) + 0.5) / size * 2.0 - 1.0
+    x, y = np.meshgrid(t, t)
+    tan = np.hypot(x, y) * math.tan(outer)
+    c = 1.0 / np.sqrt(1.0 + tan * tan)
+    a = np.clip((c - math.cos(outer)) / max(0.001, math.cos(inner) - math.cos(outer)), 0.0, 1.0)
+    img = np.repeat((a * a)[..., None], 3, axis=2).astype(np.float32)
+    path = os.path.join(workdir, name + "_falloff.exr")
+    mi.Bitmap(img, pixel_format=mi.Bitmap.PixelFormat.RGB).write(path)
+    return path
+
+
+def light_dict(doc, index, world, workdir):
+    """A KHR_lights_punctual light placed by `world`, as a Mitsuba emitter (SCENES.md units)."""
+    import mitsuba as mi
+    light = doc["extensions"]["KHR_lights_punctual"]["lights"][index]
+    if "range" in light:
+        sys.exit(f"reference: light {index} has a range, which Mitsuba's emitters cannot reproduce")
+    colour = [c * light.get("intensity", 1.0) for c in light.get("color", [1.0, 1.0, 1.0])]
+    origin = world[:3, 3]
+    axis = -world[:3, 2] / np.linalg.norm(world[:3, 2])
+    kind = light["type"]
+    if kind == "point":
+        return {"type": "point", "position": origin.tolist(), "intensity": rgb(colour)}
+    if kind == "directional":
+        return {"type": "directional", "direction": axis.tolist(), "irradiance": rgb(colour)}
+    spot = light.get("spot", {})
+    inner, outer = spot.get("innerConeAngle", 0.0), spot.get("outerConeAngle", math.pi / 4)
+    up = [0.0, 1.0, 0.0] if abs(axis[1]) < 0.9 else [1.0, 0.0, 0.0]
+    return {
+        "type": "spot",
+        "to_world": mi.ScalarTransform4f().look_at(origin=origin.tolist(), target=(origin + axis).tolist(), up=up),
+        "intensity": rgb(colour),
+        "cutoff_angle": math.degrees(outer),
+        # Mitsuba's own linear transition, from beam_width to the cutoff, shrunk to nothing:
+        # the texture carries glTF's falloff.
+        "beam_width": math.degrees(outer) * (1.0 - 1e-6),
+        "texture": {"type": "bitmap", "filename": spot_falloff_texture(inner, outer, workdir, f"light{index}"), "raw": True, "filter_type": "bilinear", "wrap_mode": "clamp"},
+    }
+
+
 def build_scene_dict(doc, binary, workdir, width, height, max_depth=-1, camera_name=None):
     import mitsuba as mi
     scene = {"type": "scene"}
@@ -200,6 +252,9 @@ def build_scene_dict(doc, binary, workdir, width, height, max_depth=-1, camera_n
         node = doc["nodes"][node_index]
         if "camera" in node and camera is None and camera_name in (None, node.get("name")):
             camera = (doc["cameras"][node["camera"]], world)
+        light = node.get("extensions", {}).get("KHR_lights_punctual", {}).get("light")
+        if light is not None:
+            scene[f"light{node_index}"] = light_dict(doc, light, world, workdir)
         if "mesh" not in node:
             continue
         for p_index, prim in enumerate(doc["meshes"][node["mesh"]]["primitives"]):

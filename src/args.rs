@@ -45,10 +45,44 @@ fn preset_help(text: &str, flag: &str) -> String {
     format!("{text} [{}]", values.join(" / "))
 }
 
+/// How the scene file is read.
+#[derive(Args, Clone, Copy)]
+pub struct InputOptions {
+    /// The units of the file's punctual lights: `file` takes them as glTF says (a candela is
+    /// 1 W/sr, as a nit of emission is 1 W/(sr m^2)); Blender's glTF exporter converts lamps by
+    /// its "Lighting Mode" (and not emissive surfaces), so read its files with the mode they
+    /// were exported in: `blender-standard` (its default: 683 lm per W), `blender-unitless`,
+    /// `blender-raw`.
+    #[arg(long, value_enum, default_value_t = LightUnitsArg::File)]
+    pub light_units: LightUnitsArg,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LightUnitsArg {
+    File,
+    BlenderStandard,
+    BlenderUnitless,
+    BlenderRaw,
+}
+
+impl LightUnitsArg {
+    pub fn units(self) -> radray_scene::LightUnits {
+        use radray_scene::LightUnits as U;
+        match self {
+            LightUnitsArg::File => U::File,
+            LightUnitsArg::BlenderStandard => U::BlenderStandard,
+            LightUnitsArg::BlenderUnitless => U::BlenderUnitless,
+            LightUnitsArg::BlenderRaw => U::BlenderRaw,
+        }
+    }
+}
+
 #[derive(Args)]
 pub struct RenderArgs {
     /// The glTF scene (.gltf or .glb); the embedded Cornell box with a mirror and a glass sphere if omitted.
     pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub input: InputOptions,
     /// Output EXR file; a tone-mapped PNG preview is written beside it.
     #[arg(short, long, default_value = "radray.exr")]
     pub output: PathBuf,
@@ -121,6 +155,8 @@ pub struct CheckpointOptions {
 pub struct SolveArgs {
     /// The glTF scene (.gltf or .glb); the embedded Cornell box with a mirror and a glass sphere if omitted.
     pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub input: InputOptions,
     /// Where to write the per-surface report (.json or .csv); printed to stdout if neither this
     /// nor --output is given.
     #[arg(long)]
@@ -162,6 +198,8 @@ pub struct CompareArgs {
 pub struct StudyArgs {
     /// The glTF scene; the embedded Cornell box with a mirror and a glass sphere if omitted.
     pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub input: InputOptions,
     /// The reference image (EXR, plain R/G/B or a `combined` layer); its size is the render size.
     #[arg(long)]
     pub reference: PathBuf,

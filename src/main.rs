@@ -62,6 +62,8 @@ enum Command {
     Info {
         /// The glTF scene (.gltf or .glb); the embedded Cornell box with a mirror and a glass sphere if omitted.
         scene: Option<PathBuf>,
+        #[command(flatten)]
+        input: args::InputOptions,
     },
 }
 
@@ -117,7 +119,7 @@ fn run(cli: Cli) -> Result<()> {
     let stops = matches!(cli.command, Command::Render(_) | Command::Solve(_));
     signals::install(if stops { signals::grace() } else { std::time::Duration::ZERO }).context("cannot handle SIGINT and SIGTERM")?;
     match cli.command {
-        Command::Info { scene } => info::info(&load_scene(scene.as_deref(), &log, false)?),
+        Command::Info { scene, input } => info::info(&load_scene(scene.as_deref(), &input, &log, false)?),
         Command::Solve(args) => {
             solve_command(args, &log)
         }
@@ -140,7 +142,7 @@ fn solve_command(args: SolveArgs, log: &Log) -> Result<()> {
     if let Some(path) = &args.output {
         output::check_folder(path)?;
     }
-    let scene = load_scene(args.scene.as_deref(), log, true)?;
+    let scene = load_scene(args.scene.as_deref(), &args.input, log, true)?;
     let (solution, _accel) = solve(&scene, &settings, args.solve.form_factor_cache.as_deref(), &args.checkpoint, log)?;
     let report = radray_radiosity::report::Report::new(&scene, &solution);
     if let Some(path) = &args.output {

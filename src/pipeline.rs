@@ -14,11 +14,16 @@ use crate::{checkpoint, progress, Log};
 /// The Cornell box with a mirror and a glass sphere, rendered when no scene is given.
 const DEFAULT_SCENE: &[u8] = include_bytes!("../scenes/cornell-mirror-glass.glb");
 
-pub fn load_scene(path: Option<&Path>, log: &Log, warn: bool) -> Result<Scene> {
-    let scene = match path {
+pub fn load_scene(path: Option<&Path>, input: &crate::args::InputOptions, log: &Log, warn: bool) -> Result<Scene> {
+    let mut scene = match path {
         Some(p) => radray_scene::load(p)?,
         None => radray_scene::load_slice(DEFAULT_SCENE, "cornell-mirror-glass.glb (embedded default scene)", None)?,
     };
+    let units = input.light_units.units();
+    scene.convert_lights(units);
+    if units == radray_scene::LightUnits::File && scene.from_blender() && !scene.lights.is_empty() {
+        scene.warnings.push("the file was exported by Blender, whose glTF exporter converts its lamps by its \"Lighting Mode\" (by default to 683 lm per W) but not its emissive surfaces: read it with --light-units blender-standard (or the mode it was exported in) for one scale".into());
+    }
     if warn {
         for w in &scene.warnings {
             log.warn(w);

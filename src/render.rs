@@ -29,7 +29,7 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
         bail!("--spp {spp} must be between 1 and 65536");
     }
     check_output(&args.output, "exr")?;
-    let scene = load_scene(args.scene.as_deref(), log, true)?;
+    let scene = load_scene(args.scene.as_deref(), &args.input, log, true)?;
     let camera = match (&args.camera, scene.cameras.first()) {
         (Some(name), _) => match scene.cameras.iter().find(|c| &c.name == name) {
             Some(c) => c.clone(),

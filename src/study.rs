@@ -216,7 +216,7 @@ pub fn plot(rows: &[Measurement], peer: Option<(&str, &[(f64, f64)])>, title: &s
 }
 
 pub fn run_study(args: crate::args::StudyArgs, log: &crate::Log) -> Result<()> {
-    let scene = crate::pipeline::load_scene(args.scene.as_deref(), log, true)?;
+    let scene = crate::pipeline::load_scene(args.scene.as_deref(), &args.input, log, true)?;
     let reference = match radray_image::exr_io::read_layer(&args.reference, "") {
         Ok(r) => r,
         Err(_) => radray_image::exr_io::read_layer(&args.reference, "combined")?,

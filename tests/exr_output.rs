@@ -195,20 +195,9 @@ fn compression_half_and_the_same_bytes_at_any_thread_count() {
     assert!(err.contains("b44"), "{err}");
 }
 
-/// A tool from Debian's packages, or `None` (after saying so) where it is missing and not
-/// required.
-fn tool(name: &str) -> Option<PathBuf> {
-    let found = std::env::var_os("PATH").and_then(|paths| std::env::split_paths(&paths).map(|d| d.join(name)).find(|p| p.is_file()));
-    if found.is_none() {
-        assert!(std::env::var_os("RADRAY_REQUIRE_TOOLS").is_none(), "{name} is required (RADRAY_REQUIRE_TOOLS) but not installed");
-        println!("skipped: {name} is not installed (apt-get install openimageio-tools blender)");
-    }
-    found
-}
-
 #[test]
 fn openimageio_reads_the_beauty_as_rgba_and_the_layers_after_it() {
-    let (Some(iinfo), Some(oiiotool)) = (tool("iinfo"), tool("oiiotool")) else { return };
+    let (Some(iinfo), Some(oiiotool)) = (common::tool("iinfo"), common::tool("oiiotool")) else { return };
     let dir = common::scratch("exr_oiio");
     let exr = dir.join("marker.exr");
     render(&marker_scene(&dir), &exr, &[]);
@@ -245,7 +234,7 @@ fn openimageio_reads_the_beauty_as_rgba_and_the_layers_after_it() {
 
 #[test]
 fn blender_reads_the_beauty_as_combined_and_the_layers_as_passes() {
-    let Some(blender) = tool("blender") else { return };
+    let Some(blender) = common::tool("blender") else { return };
     let dir = common::scratch("exr_blender");
     let exr = dir.join("marker.exr");
     render(&marker_scene(&dir), &exr, &[]);

@@ -114,6 +114,37 @@ fn a_point_light_in_a_mirror_lights_the_plane_as_its_image_does() {
     assert!((solved / exact - 1.0).abs() < 0.01, "{solved} vs {exact}");
 }
 
+/// Issue 16: sunlight through a thin pane lands with the pane's slab transmittance at the sun's
+/// angle, T'(theta) = (1 - R) / (1 + R) of ../shared/SCENES.md, R the unpolarised Fresnel
+/// reflectance of one interface (computed here from Snell's law, not by radray's optics): a
+/// pane over the whole plane, every pixel's direct light rho E cos(theta) T'(theta) / pi.
+#[test]
+fn sunlight_through_a_pane_lands_with_the_panes_transmittance_at_the_suns_angle() {
+    let direction = Vec3::new(0.75, -0.45, 0.3).normalize();
+    let sun = LightDef { name: "sun".into(), kind: "directional", color: [1.0, 0.9, 0.8], intensity: 5.0, position: [0.0, 3.0, 0.0], direction: direction.to_array(), cones: (0.0, 0.0), range: None };
+    let e = Vec3::from(sun.color) * sun.intensity;
+    // The plane of plane_under, seen from just under the pane (the camera between them sees
+    // the plane directly, whose direct layer is then the sun's light on it).
+    let mut b = GltfBuilder::new();
+    let grey = b.material(MaterialDef::diffuse("grey", [RHO; 3]));
+    b.quads("plane", &[[[-1.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 0.0, -1.0], [-1.0, 0.0, -1.0]]], Some(grey));
+    b.light(sun);
+    b.camera(CameraDef { name: "camera".into(), position: [0.0, 0.45, 0.0], forward: [0.0, -1.0, 0.0], up: [0.0, 0.0, -1.0], yfov: 2.0 * 1.8f32.atan(), aspect_ratio: 1.0 });
+    let pane = b.material(MaterialDef::thin_window("pane", 1.5));
+    b.quads("pane", &[[[-2.2, 0.5, 2.2], [2.2, 0.5, 2.2], [2.2, 0.5, -2.2], [-2.2, 0.5, -2.2]]], Some(pane));
+    let cos_i = -direction.y;
+    let sin_t = (1.0 - cos_i * cos_i).sqrt() / 1.5;
+    let cos_t = (1.0 - sin_t * sin_t).sqrt();
+    let rs = ((cos_i - 1.5 * cos_t) / (cos_i + 1.5 * cos_t)).powi(2);
+    let rp = ((1.5 * cos_i - cos_t) / (1.5 * cos_i + cos_t)).powi(2);
+    let r = 0.5 * (rs + rp);
+    let t = (1.0 - r) / (1.0 + r);
+    println!("sun {:.1} degrees from the pane's normal: R {r:.4}, T' {t:.4}", cos_i.acos().to_degrees());
+    let worst = worst_pixel_of(&b, 0.01, |f| f.direct.as_ref().expect("a direct layer"), |_| RHO * e * cos_i * t / std::f32::consts::PI);
+    println!("sun through a pane: worst pixel {:.3}%", 100.0 * worst);
+    assert!(worst < 0.005, "{worst}");
+}
+
 #[test]
 fn a_spot_and_a_directional_light_follow_their_rules() {
     let spot = LightDef { kind: "spot", cones: (0.3, 0.7), direction: [0.2, -1.0, 0.1], ..point(4.0) };

@@ -20,7 +20,7 @@ mod texture;
 pub use camera::Camera;
 pub use error::{Error, ErrorKind};
 pub use inputs::Cutouts;
-pub use light::{Light, LightKind};
+pub use light::{Light, LightKind, LightUnits};
 pub use load::{load, load_slice};
 pub use material::{AlphaMode, Material, MaterialKind};
 pub use texture::{Texture, UvTransform};
@@ -104,6 +104,8 @@ pub struct Scene {
     pub lights: Vec<Light>,
     /// What was ignored or changed while loading, one line each, in the order found.
     pub warnings: Vec<String>,
+    /// The file's `asset.generator`, where it names one.
+    pub generator: Option<String>,
 }
 
 impl Scene {
@@ -144,6 +146,19 @@ impl Scene {
     /// traces beyond the first hit and pass one's extended form factors carry.
     pub fn has_specular(&self) -> bool {
         self.surfaces.iter().any(|s| self.materials[s.material as usize].kind.is_specular())
+    }
+
+    /// Whether Blender's glTF exporter wrote the file (its lamps are then in the exporter's
+    /// lighting units: [`LightUnits`]).
+    pub fn from_blender(&self) -> bool {
+        self.generator.as_deref().is_some_and(|g| g.contains("Blender"))
+    }
+
+    /// Takes the punctual lights from `units` to radray's (../shared/SCENES.md).
+    pub fn convert_lights(&mut self, units: LightUnits) {
+        for l in &mut self.lights {
+            l.intensity *= units.factor(l.kind);
+        }
     }
 
     /// Whether any surface emits light.

@@ -100,6 +100,46 @@ impl Light {
     }
 }
 
+/// The units a file's punctual lights are in. glTF's are radray's (../shared/SCENES.md: a candela
+/// is 1 W/sr, a lux 1 W/m^2, as a nit of emission is 1 W/(sr m^2)), but Blender's glTF exporter
+/// (3.4, `io_scene_gltf2/blender/exp/gltf2_blender_gather_lights.py`) converts lamps by the rule
+/// of its "Lighting Mode" option and leaves emissive surfaces alone (their strength is Cycles'
+/// radiance, W/(sr m^2)). A Blender point or spot lamp of power P watts is Cycles' radiant
+/// intensity P / (4 pi) W/sr; a sun of strength S is S W/m^2. The exporter writes:
+///
+/// | mode (`convert_lighting_mode`) | point, spot | sun |
+/// |---|---|---|
+/// | Standard (`SPEC`, the default) | 683 P / (4 pi) "cd" | 683 S "lux" |
+/// | Unitless (`COMPAT`) | P / (4 pi) | S |
+/// | Raw (`RAW`, deprecated) | P | S |
+///
+/// so a file exported in the default mode has lamps 683 times brighter than its emissive
+/// surfaces read as radray reads both. [`LightUnits`] undoes each mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LightUnits {
+    /// The file's numbers as they are: the glTF specification's (and SCENES.md's) units.
+    File,
+    /// Blender's "Standard" lighting mode: divided by 683 (lm per W).
+    BlenderStandard,
+    /// Blender's "Unitless" lighting mode: already Cycles' W/sr and W/m^2.
+    BlenderUnitless,
+    /// Blender's "Raw" mode: point and spot intensities are the lamp's watts, divided by 4 pi.
+    BlenderRaw,
+}
+
+impl LightUnits {
+    /// The factor that takes a light of `kind` from these units to radray's.
+    pub fn factor(self, kind: LightKind) -> f32 {
+        let point = kind != LightKind::Directional;
+        match self {
+            LightUnits::File | LightUnits::BlenderUnitless => 1.0,
+            LightUnits::BlenderStandard => 1.0 / 683.0,
+            LightUnits::BlenderRaw if point => 1.0 / (4.0 * std::f32::consts::PI),
+            LightUnits::BlenderRaw => 1.0,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

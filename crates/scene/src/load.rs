@@ -53,7 +53,7 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
     let buffers = gltf::import_buffers(doc, base_dir, gltf.blob.clone()).map_err(|e| Error::new(import_kind(&e), source, describe_gltf_error(&e)))?;
     check_buffer_lengths(doc, &buffers, source)?;
 
-    let mut scene = Scene { source: source.to_string(), ..Scene::default() };
+    let mut scene = Scene { source: source.to_string(), generator: doc.as_json().asset.generator.clone(), ..Scene::default() };
     let warnings = &mut scene.warnings;
 
     // Materials first; primitives refer to them by index.

@@ -15,6 +15,7 @@ pub fn all() -> Vec<(&'static str, GltfBuilder)> {
         ("cornell-glossy.glb", cornell_glossy()),
         ("cornell-punctual.glb", cornell_punctual()),
         ("window-room.glb", window_room()),
+        ("sunlit-room.glb", sunlit_room()),
         ("specular-furnace.glb", specular_furnace()),
         ("glass-furnace.glb", glass_furnace()),
         ("office.glb", crate::office::office()),
@@ -372,12 +373,30 @@ pub fn translucent_screen() -> GltfBuilder {
 /// by a bright panel 1 m outside; a box stands on the floor. Nothing else emits, so every bit of
 /// light in the room came through the glass (window form factors, T'(theta) = (1-R)/(1+R)).
 pub fn window_room() -> GltfBuilder {
+    room_with_window(true)
+}
+
+/// [`window_room`] lit by the sun instead of its sky: a directional light of 25 W/m^2 (warm
+/// white), 40 degrees up, from the north and a little west, through the pane (T'(theta) at
+/// about 50 degrees from its normal) onto the floor and the blue box, a sharp patch that lights
+/// the room indirectly.
+pub fn sunlit_room() -> GltfBuilder {
+    let mut b = room_with_window(false);
+    // Looking down from the south-west corner at the patch, the box and the window.
+    b.camera(CameraDef { name: "camera".into(), position: [-1.7, 2.0, 1.8], forward: [0.55, -0.5, -0.75], up: [0.0, 1.0, 0.0], yfov: 1.1, aspect_ratio: 1.0 });
+    let direction = [0.3f32, -0.64, 0.71];
+    b.light(crate::LightDef { name: "sun".into(), kind: "directional", color: [1.0, 0.93, 0.8], intensity: 25.0, position: [0.0, 4.0, -5.0], direction, cones: (0.0, 0.0), range: None });
+    b
+}
+
+/// The room of [`window_room`], with its sky panel and camera or without.
+fn room_with_window(sky_panel: bool) -> GltfBuilder {
     let mut b = GltfBuilder::new();
     let white = b.material(MaterialDef::diffuse("white", [0.75, 0.75, 0.72]));
     let floor = b.material(MaterialDef::diffuse("floor", [0.6, 0.45, 0.3]));
     let blue = b.material(MaterialDef::diffuse("blue", [0.2, 0.3, 0.6]));
     let pane = b.material(MaterialDef::thin_window("pane", 1.5));
-    let sky = b.material(MaterialDef::emitter("sky_panel", [0.0; 3], [8.0, 9.0, 10.0]));
+    let sky = sky_panel.then(|| b.material(MaterialDef::emitter("sky_panel", [0.0; 3], [8.0, 9.0, 10.0])));
     let (w, h, d) = (2.0f32, 2.6f32, 2.0f32);
     let centre = [0.0, h / 2.0, 0.0];
     b.quads("floor", &[facing([[-w, 0.0, -d], [w, 0.0, -d], [w, 0.0, d], [-w, 0.0, d]], centre)], Some(floor));
@@ -403,7 +422,9 @@ pub fn window_room() -> GltfBuilder {
     }
     b.quads("north_wall", &north, Some(white));
     b.quads("window", &[facing([[-0.8, 0.8, -d], [0.8, 0.8, -d], [0.8, 2.0, -d], [-0.8, 2.0, -d]], centre)], Some(pane));
-    b.quads("sky_panel", &[facing([[-1.6, 0.2, -d - 1.0], [1.6, 0.2, -d - 1.0], [1.6, 2.6, -d - 1.0], [-1.6, 2.6, -d - 1.0]], centre)], Some(sky));
+    if let Some(sky) = sky {
+        b.quads("sky_panel", &[facing([[-1.6, 0.2, -d - 1.0], [1.6, 0.2, -d - 1.0], [1.6, 2.6, -d - 1.0], [-1.6, 2.6, -d - 1.0]], centre)], Some(sky));
+    }
     let (x0, x1, z0, z1, top) = (0.3f32, 0.9f32, -0.5f32, 0.1f32, 0.6f32);
     let cube = [x0, x1, z0, z1, top];
     let box_centre = [(cube[0] + cube[1]) / 2.0, top / 2.0, (cube[2] + cube[3]) / 2.0];
@@ -423,7 +444,9 @@ pub fn window_room() -> GltfBuilder {
         ],
         Some(blue),
     );
-    b.camera(CameraDef { name: "camera".into(), position: [1.4, 1.5, 1.7], forward: [-0.55, -0.12, -1.0], up: [0.0, 1.0, 0.0], yfov: 1.2, aspect_ratio: 1.0 });
+    if sky_panel {
+        b.camera(CameraDef { name: "camera".into(), position: [1.4, 1.5, 1.7], forward: [-0.55, -0.12, -1.0], up: [0.0, 1.0, 0.0], yfov: 1.2, aspect_ratio: 1.0 });
+    }
     b
 }
 
