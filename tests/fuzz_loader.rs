@@ -28,7 +28,7 @@ impl Rng {
 /// tens of thousands of triangles, are left out: every mutant is solved).
 fn scene_files() -> Vec<(String, Vec<u8>)> {
     let dir = common::repo_path("scenes");
-    let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir).unwrap().filter_map(|e| e.ok()).map(|e| (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap())).filter(|(_, bytes)| bytes.len() < 200_000).collect();
+    let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.path().extension().is_some_and(|x| x == "glb")).map(|e| (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap())).filter(|(_, bytes)| bytes.len() < 200_000).collect();
     out.sort();
     out
 }
@@ -136,7 +136,11 @@ fn mutated_scenes_never_panic() {
     let (mut loaded, mut total) = (0, 0);
     for (name, bytes) in scene_files() {
         let (doc, bin) = split_glb(&bytes);
-        for i in 0..1000 {
+        // A thousand mutants of each small scene; fewer of the larger ones (the glass sphere's
+        // box, the Blender room: 300), whose every mutant that loads takes a solve of its
+        // thousand triangles.
+        let mutants = (10_000_000 / bytes.len()).clamp(300, 1000);
+        for i in 0..mutants {
             let mutant = mutate_bytes(&bytes, &mut rng);
             loaded += check(&mutant, &format!("{name} byte mutant {i}")) as usize;
             let mutant = glb_from_parts(&mutate_json(&doc, &mut rng), &bin);

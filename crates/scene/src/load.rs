@@ -50,6 +50,7 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
     let gltf = parse(bytes, source)?;
     let doc = &gltf.document;
     check_views(doc, gltf.blob.as_deref(), source)?;
+    check_images(doc, source)?;
     let buffers = gltf::import_buffers(doc, base_dir, gltf.blob.clone()).map_err(|e| Error::new(import_kind(&e), source, describe_gltf_error(&e)))?;
     check_buffer_lengths(doc, &buffers, source)?;
 
@@ -751,6 +752,21 @@ fn check_views(doc: &gltf::Document, blob: Option<&[u8]>, source: &str) -> Resul
                 format!("{count} elements end at byte {end}, past the end of bufferViews[{}] ({} bytes)", view.index(), view.length()),
             ));
         }
+    }
+    Ok(())
+}
+
+/// Every image must name its data once, as glTF requires: a `uri`, or a `bufferView` with its
+/// `mimeType` (the gltf crate unwraps them unchecked; found by tests/fuzz_loader.rs).
+fn check_images(doc: &gltf::Document, source: &str) -> Result<(), Error> {
+    for (i, img) in doc.as_json().images.iter().enumerate() {
+        let problem = match (&img.uri, &img.buffer_view, &img.mime_type) {
+            (Some(_), None, _) | (None, Some(_), Some(_)) => continue,
+            (None, None, _) => "has neither a uri nor a bufferView",
+            (Some(_), Some(_), _) => "has both a uri and a bufferView",
+            (None, Some(_), None) => "has a bufferView but no mimeType",
+        };
+        return Err(Error::new(ErrorKind::Invalid, format!("{source}: images[{i}]"), problem.to_string()));
     }
     Ok(())
 }

@@ -347,3 +347,20 @@ fn unused_material_inputs_are_named() {
     let plain = load_slice(&glb(&scenes::cornell()), "cornell.glb", None).unwrap();
     assert!(!plain.warnings.iter().any(|w| w.contains("ignored: ")), "{:?}", plain.warnings);
 }
+
+/// Found by tests/fuzz_loader.rs on the Blender room: an image with neither a uri nor a
+/// bufferView (or a bufferView without its mimeType) reached an unwrap in the gltf crate.
+#[test]
+fn regression_image_without_its_data_panicked_in_gltf() {
+    let mut b = GltfBuilder::new();
+    let tex = radray_scenegen::TextureDef { width: 2, height: 2, rgb: vec![200; 12] };
+    let m = b.material(MaterialDef { texture: Some(tex), ..MaterialDef::emitter("panel", [0.5; 3], [1.0; 3]) });
+    b.mesh_with_uvs("panel", vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]], vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]], vec![0, 1, 2], Some(m));
+    for (field, needle) in [("bufferView", "neither a uri nor a bufferView"), ("mimeType", "no mimeType")] {
+        let bytes = edited(&b, |doc| {
+            doc["images"][0].as_object_mut().unwrap().remove(field);
+        });
+        let e = err(&bytes);
+        assert!(e.to_string().contains("images[0]") && e.to_string().contains(needle), "{e}");
+    }
+}
