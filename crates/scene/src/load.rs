@@ -51,6 +51,7 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
     let doc = &gltf.document;
     check_views(doc, gltf.blob.as_deref(), source)?;
     check_images(doc, source)?;
+    check_external_files(doc, base_dir, source)?;
     let buffers = gltf::import_buffers(doc, base_dir, gltf.blob.clone()).map_err(|e| Error::new(import_kind(&e), source, describe_gltf_error(&e)))?;
     check_buffer_lengths(doc, &buffers, source)?;
 
@@ -754,6 +755,43 @@ fn check_views(doc: &gltf::Document, blob: Option<&[u8]>, source: &str) -> Resul
         }
     }
     Ok(())
+}
+
+/// Buffers and images in files beside the scene must be there: a missing one is named (the
+/// gltf crate's error names no file).
+fn check_external_files(doc: &gltf::Document, base_dir: Option<&Path>, source: &str) -> Result<(), Error> {
+    let Some(dir) = base_dir else { return Ok(()) };
+    let buffers = doc.as_json().buffers.iter().map(|b| b.uri.as_deref()).enumerate().map(|(i, u)| (format!("buffers[{i}]"), u));
+    let images = doc.as_json().images.iter().map(|m| m.uri.as_deref()).enumerate().map(|(i, u)| (format!("images[{i}]"), u));
+    for (what, uri) in buffers.chain(images) {
+        let Some(uri) = uri.filter(|u| !u.starts_with("data:") && !u.contains("://")) else { continue };
+        let path = dir.join(percent_decoded(uri));
+        if !path.is_file() {
+            return Err(Error::new(ErrorKind::Io, format!("{source}: {what}"), format!("the file it refers to, {}, cannot be found", path.display())));
+        }
+    }
+    Ok(())
+}
+
+/// A URI's percent-escapes (`%20`) decoded, as glTF's relative paths are written.
+fn percent_decoded(uri: &str) -> String {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = |b: u8| (b as char).to_digit(16);
+        match (bytes[i], bytes.get(i + 1).and_then(|&b| hex(b)), bytes.get(i + 2).and_then(|&b| hex(b))) {
+            (b'%', Some(h), Some(l)) => {
+                out.push((h * 16 + l) as u8);
+                i += 3;
+            }
+            (b, _, _) => {
+                out.push(b);
+                i += 1;
+            }
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
 }
 
 /// Every image must name its data once, as glTF requires: a `uri`, or a `bufferView` with its

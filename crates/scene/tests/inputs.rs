@@ -246,3 +246,78 @@ fn required_extensions_the_gltf_crate_does_not_know_still_load() {
     .unwrap();
     assert_eq!(scene.materials[0].kind, MaterialKind::Glass { ior: 1.5 });
 }
+
+/// Standard base64 (RFC 4648, with padding), for data URIs.
+fn base64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::new();
+    for c in bytes.chunks(3) {
+        let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+        for k in 0..4 {
+            out.push(if k <= c.len() { A[(n >> (18 - 6 * k) & 63) as usize] as char } else { '=' });
+        }
+    }
+    out
+}
+
+/// A textured quad as a `.gltf` whose buffer and image are separate files beside it, or data
+/// URIs inside it: both load as the GLB does.
+#[test]
+fn external_files_and_data_uris_load_as_the_glb_does() {
+    let b = quad(MaterialDef { texture: Some(half_alpha()), ..MaterialDef::emitter("panel", [0.5; 3], [1.0; 3]) });
+    let glb = load_slice(&b.to_glb(), "quad.glb", None).unwrap();
+    let (doc, bin) = b.to_json_and_bin();
+    let image_view = doc["images"][0]["bufferView"].as_u64().unwrap() as usize;
+    let view = &doc["bufferViews"][image_view];
+    let at = view["byteOffset"].as_u64().unwrap_or(0) as usize;
+    let png = bin[at..at + view["byteLength"].as_u64().unwrap() as usize].to_vec();
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("external_files");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, buffer_uri, image_uri) in [("files.gltf", "quad.bin".to_string(), "quad.png".to_string()), ("inline.gltf", format!("data:application/octet-stream;base64,{}", base64(&bin)), format!("data:image/png;base64,{}", base64(&png)))] {
+        let mut d = doc.clone();
+        d["buffers"][0]["uri"] = json!(buffer_uri);
+        d["images"][0] = json!({"uri": image_uri});
+        std::fs::write(dir.join("quad.bin"), &bin).unwrap();
+        std::fs::write(dir.join("quad.png"), &png).unwrap();
+        std::fs::write(dir.join(name), serde_json::to_vec(&d).unwrap()).unwrap();
+        let scene = radray_scene::load(&dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(format!("{:?}", scene.triangles), format!("{:?}", glb.triangles), "{name}");
+        assert!(scene.textures[0].texels == glb.textures[0].texels && scene.textures[0].alpha == glb.textures[0].alpha, "{name}");
+    }
+    // A missing external file names itself.
+    std::fs::remove_file(dir.join("quad.bin")).unwrap();
+    let e = radray_scene::load(&dir.join("files.gltf")).unwrap_err();
+    assert!(e.to_string().contains("files.gltf") && e.to_string().contains("buffers[0]") && e.to_string().contains("quad.bin"), "{e}");
+}
+
+/// POSITION and TEXCOORD_0 interleaved in one strided view load as the separate views do.
+#[test]
+fn interleaved_attributes_load_as_separate_ones_do() {
+    let b = quad(MaterialDef { texture: Some(half_alpha()), ..MaterialDef::diffuse("quad", [0.5; 3]) });
+    let plain = load_slice(&b.to_glb(), "quad.glb", None).unwrap();
+    let scene = load(&b, |doc, bin| {
+        let p = [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+        let mut bytes = Vec::new();
+        for v in p {
+            bytes.extend(v.iter().flat_map(|c| c.to_le_bytes()));
+            bytes.extend([v[0], v[1]].iter().flat_map(|c| c.to_le_bytes()));
+        }
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+        let at = bin.len();
+        bin.extend_from_slice(&bytes);
+        doc["bufferViews"].as_array_mut().unwrap().push(json!({"buffer": 0, "byteOffset": at, "byteLength": bytes.len(), "byteStride": 20}));
+        let view = doc["bufferViews"].as_array().unwrap().len() - 1;
+        let accessors = doc["accessors"].as_array_mut().unwrap();
+        accessors.push(json!({"bufferView": view, "componentType": 5126, "count": 4, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}));
+        accessors.push(json!({"bufferView": view, "byteOffset": 12, "componentType": 5126, "count": 4, "type": "VEC2"}));
+        let n = accessors.len();
+        let attributes = &mut doc["meshes"][0]["primitives"][0]["attributes"];
+        attributes["POSITION"] = json!(n - 2);
+        attributes["TEXCOORD_0"] = json!(n - 1);
+    })
+    .unwrap();
+    assert_eq!(format!("{:?}", scene.triangles), format!("{:?}", plain.triangles));
+}
