@@ -282,3 +282,35 @@ fn translucent_screen_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::translucent_screen(), "translucent-screen.glb", "reference/translucent-screen.exr");
     m.assert_diffuse();
 }
+
+/// Issue 16: the Cornell box lit by a point light and a spot (`scenes/cornell-punctual.glb`)
+/// against Mitsuba (`point`, and `spot` with glTF's falloff by a projected texture: see
+/// reference/README.md): 4x4 blocks within 5%, each channel's mean within 2%. Nothing emits
+/// there to be seen, so every block counts.
+#[test]
+fn cornell_punctual_matches_mitsuba_reference() {
+    let m = measure_specular(&radray_scenegen::scenes::cornell_punctual(), "cornell-punctual.glb", "reference/cornell-punctual.exr");
+    assert!(m.all_rmse <= 0.05, "relative RMSE over every block {}", m.all_rmse);
+    assert!((m.combined_means - Vec3::ONE).abs().max_element() <= 0.02, "combined means {:?}", m.combined_means);
+}
+
+/// The same in the hierarchy: the lights' direct share per leaf, refined where they change.
+#[test]
+fn cornell_punctual_in_the_hierarchy_matches_mitsuba_reference() {
+    let m = measure_specular_with(&radray_scenegen::scenes::cornell_punctual(), "cornell-punctual.glb", "reference/cornell-punctual.exr", &hierarchy_on());
+    assert!(m.all_rmse <= 0.05, "relative RMSE over every block {}", m.all_rmse);
+    assert!((m.combined_means - Vec3::ONE).abs().max_element() <= 0.02, "combined means {:?}", m.combined_means);
+}
+
+/// Issue 16: the window room lit by the sun through its pane (`scenes/sunlit-room.glb`)
+/// against Mitsuba's particle tracer, the one of its integrators that carries a directional
+/// light through a delta pane (its path tracer's shadow rays stop at the pane). A particle
+/// cannot reach the camera by way of the pane either, so the pixels that see the pane (its
+/// reflection of the room) have no reference and are left out: judged on the pixels whose
+/// first hit is diffuse, 4x4 blocks within 5%, each channel's mean within 2%.
+#[test]
+fn sunlit_room_matches_mitsuba_reference() {
+    let m = measure_specular(&radray_scenegen::scenes::sunlit_room(), "sunlit-room.glb", "reference/sunlit-room.exr");
+    assert!(m.diffuse_rmse <= 0.05, "relative RMSE on diffuse first hits {}", m.diffuse_rmse);
+    assert!((m.diffuse_means - Vec3::ONE).abs().max_element() <= 0.02, "diffuse means {:?}", m.diffuse_means);
+}

@@ -229,6 +229,7 @@ impl Mesh {
             let front_normal = (c1 - c0).cross(c2 - c0).normalize();
             let lu = (c1 - c0).length().max((c2 - c3).length());
             let lv = (c3 - c0).length().max((c2 - c1).length());
+            let patch_len = if faces_the_sun(scene, material, front_normal) { element_len } else { patch_len };
             let nu = ((lu / patch_len).ceil() as u32).clamp(1, 4096);
             let nv = ((lv / patch_len).ceil() as u32).clamp(1, 4096);
             let mu = ((lu / nu as f64 / element_len).ceil() as u32).clamp(1, 4096);
@@ -400,6 +401,23 @@ impl Mesh {
         let [u0, v0, u1, v1] = rect;
         [self.lattice_point(polygon, u0, v0), self.lattice_point(polygon, u1, v0), self.lattice_point(polygon, u1, v1), self.lattice_point(polygon, u0, v1)]
     }
+}
+
+/// Whether a diffuse polygon of front normal `normal` faces a directional light with a face that
+/// receives light: its patches are then as fine as its starting elements. A sun's patch through
+/// a window is large and sharp-edged, and a source patch coarser than its edge spreads its
+/// light as if uniform (measured on scenes/sunlit-room.glb: 9.9% on 4x4 blocks against Mitsuba
+/// with the preset's 0.1 patches, the wall beside the patch 2.5 times too bright; 4.2% with
+/// patches as fine as the elements). Points and spots are not: their light varies smoothly but
+/// for shadows (the Cornell box with both: 2.4% at the preset's patches).
+pub fn faces_the_sun(scene: &Scene, material: &radray_scene::Material, normal: DVec3) -> bool {
+    if material.kind.is_specular() {
+        return false;
+    }
+    scene.lights.iter().filter(|l| l.kind == radray_scene::LightKind::Directional).any(|l| {
+        let towards = -l.direction.as_dvec3();
+        normal.dot(towards) > 0.0 || (material.two_faced() && normal.dot(towards) < 0.0)
+    })
 }
 
 /// The input triangle of a polygon made of `triangles` that holds point `p` (the one `p` is

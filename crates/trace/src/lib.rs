@@ -523,6 +523,10 @@ fn texture_detail(scene: &Scene, hit: &Hit, surface: &SurfacePoint) -> Vec3 {
 /// neighbours).
 const SAMPLED_PIXEL_SHARE: f32 = 1.0;
 
+/// A pixel is the mean of its corners only where their direct light differs by at most this
+/// share of the brightest (a shadow's edge between them is sampled instead).
+const DIRECT_SPREAD: f32 = 0.25;
+
 /// A pixel-grid corner that sees a plain surface ([`Tracer::plain`]).
 #[derive(Clone, Copy)]
 struct Corner {
@@ -682,10 +686,20 @@ fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Opt
     let aovs = centre_aovs(tracer, centre.as_ref(), dir.dot(view.forward));
     if let (Some(corners), Some(surface)) = (corners, centre.as_ref().and_then(|s| tracer.plain(s))) {
         let at = |cx: usize, cy: usize| corners[cy * (view.width + 1) + cx].filter(|c| c.surface == surface);
+        // The corners' direct light must agree too: a shadow's edge (a point light's, the
+        // sun's through a window) crosses a plain polygon, and the corners' mean would put it
+        // at the pixel's grid; such a pixel is sampled.
+        let agree = |q: [&Corner; 4]| {
+            let lum = q.map(|c| c.direct.element_sum());
+            let (lo, hi) = lum.iter().fold((f32::INFINITY, 0.0f32), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+            hi - lo <= DIRECT_SPREAD * hi
+        };
         if let (Some(a), Some(b), Some(c), Some(d)) = (at(x, y), at(x + 1, y), at(x, y + 1), at(x + 1, y + 1)) {
-            let radiance = (a.radiance + b.radiance + c.radiance + d.radiance) * 0.25;
-            let direct = (a.direct + b.direct + c.direct + d.direct) * 0.25;
-            return Pixel { combined: radiance, radiosity: radiance, direct, alpha: 1.0, from_corners: true, ..aovs.pixel() };
+            if agree([&a, &b, &c, &d]) {
+                let radiance = (a.radiance + b.radiance + c.radiance + d.radiance) * 0.25;
+                let direct = (a.direct + b.direct + c.direct + d.direct) * 0.25;
+                return Pixel { combined: radiance, radiosity: radiance, direct, alpha: 1.0, from_corners: true, ..aovs.pixel() };
+            }
         }
     }
     let pixel = (y * view.width + x) as u64;

@@ -264,6 +264,12 @@ impl Plan {
                 String::new()
             };
             let through = if plan.lights_shot { "; through the ray-cast objects shot as caustics (above)" } else { "" };
+            let sunlit = mesh.polygons.iter().filter(|p| p.face == Face::Front && crate::mesh::faces_the_sun(scene, scene.material_of(&scene.triangles[p.triangles[0] as usize]), p.normal)).count();
+            let through = if sunlit > 0 {
+                format!("{through}; patch and element gives the {sunlit} diffuse polygon(s) facing a directional light patches as fine as their elements (coarse source patches would spread a sun patch's sharp edge)")
+            } else {
+                through.to_string()
+            };
             plan.lines.push(format!(
                 "punctual lights: {} point, {} spot, {} directional: their direct light per pixel in pass two (the final gather's shadow rays), and per element in pass one's direct share, which the solve reflects on{mirrors}{through}",
                 count(|k| matches!(k, radray_scene::LightKind::Point)),
