@@ -30,7 +30,70 @@ fn scene_files() -> Vec<(String, Vec<u8>)> {
     let dir = common::repo_path("scenes");
     let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.path().extension().is_some_and(|x| x == "glb")).map(|e| (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap())).filter(|(_, bytes)| bytes.len() < 200_000).collect();
     out.sort();
+    out.push(("generated inputs seed".into(), inputs_seed()));
     out
+}
+
+/// A seed no committed scene holds: the glTF inputs radray decodes itself, in one small file. A
+/// lamp over a floor whose material has an RGBA base-colour texture with an alpha mask, an
+/// emissive texture through KHR_texture_transform on TEXCOORD_1, COLOR_0 as normalized bytes,
+/// POSITION as KHR_mesh_quantization's normalized shorts under a node scale, and TEXCOORD_0 as
+/// a sparse accessor over a zero base.
+fn inputs_seed() -> Vec<u8> {
+    use radray_scenegen::{GltfBuilder, MaterialDef, TextureDef};
+    use serde_json::json;
+    let mut b = GltfBuilder::new();
+    let rgba: Vec<u8> = (0..16).flat_map(|i| [200, 120, 60, if i % 3 == 0 { 0 } else { 255 }]).collect();
+    let floor = b.material(MaterialDef { texture: Some(TextureDef { width: 4, height: 4, rgb: rgba }), ..MaterialDef::emitter("leafy", [0.8; 3], [0.5; 3]) });
+    let lamp = b.material(MaterialDef::emitter("lamp", [0.0; 3], [4.0; 3]));
+    b.mesh_with_uvs("floor", vec![[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 0.0, 0.0]], vec![[0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0]], vec![0, 1, 2, 0, 2, 3], Some(floor));
+    b.quads("lamp", &[[[0.3, 1.0, 0.3], [0.7, 1.0, 0.3], [0.7, 1.0, 0.7], [0.3, 1.0, 0.7]]], Some(lamp));
+    let (mut doc, mut bin) = b.to_json_and_bin();
+    let mut push = |doc: &mut Value, bytes: &[u8], accessor: Value| -> usize {
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+        let at = bin.len();
+        bin.extend_from_slice(bytes);
+        let views = doc["bufferViews"].as_array_mut().unwrap();
+        views.push(json!({"buffer": 0, "byteOffset": at, "byteLength": bytes.len()}));
+        let mut accessor = accessor;
+        accessor["bufferView"] = json!(views.len() - 1);
+        let accessors = doc["accessors"].as_array_mut().unwrap();
+        accessors.push(accessor);
+        accessors.len() - 1
+    };
+    let corners = [[0i16, 0, 0], [0, 0, 32767], [32767, 0, 32767], [32767, 0, 0]];
+    let pos: Vec<u8> = corners.iter().flat_map(|c| c.iter().flat_map(|v| v.to_le_bytes()).chain([0u8, 0])).collect();
+    let p = push(&mut doc, &pos, json!({"componentType": 5122, "normalized": true, "count": 4, "type": "VEC3", "min": [0, 0, 0], "max": [1, 0, 1]}));
+    let views = doc["bufferViews"].as_array().unwrap().len();
+    doc["bufferViews"][views - 1]["byteStride"] = json!(8);
+    let colours: Vec<u8> = (0..4).flat_map(|i| [255, 128 + 32 * i as u8, 64, 255]).collect();
+    let c = push(&mut doc, &colours, json!({"componentType": 5121, "normalized": true, "count": 4, "type": "VEC4"}));
+    let uv1: Vec<u8> = [[0.0f32, 0.0], [0.0, 2.0], [2.0, 2.0], [2.0, 0.0]].iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
+    let t1 = push(&mut doc, &uv1, json!({"componentType": 5126, "count": 4, "type": "VEC2"}));
+    let indices: Vec<u8> = (0u16..4).flat_map(|i| i.to_le_bytes()).collect();
+    let iv = push(&mut doc, &indices, json!({"componentType": 5126, "count": 1, "type": "SCALAR"}));
+    let values: Vec<u8> = [[0.0f32, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0]].iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
+    let vv = push(&mut doc, &values, json!({"componentType": 5126, "count": 1, "type": "SCALAR"}));
+    // The two placeholder accessors only reserved views; the sparse one points at them.
+    let (index_view, value_view) = (doc["accessors"][iv]["bufferView"].clone(), doc["accessors"][vv]["bufferView"].clone());
+    let accessors = doc["accessors"].as_array_mut().unwrap();
+    accessors.push(json!({"componentType": 5126, "count": 4, "type": "VEC2", "sparse": {"count": 4, "indices": {"bufferView": index_view, "componentType": 5123}, "values": {"bufferView": value_view}}}));
+    let t0 = accessors.len() - 1;
+    let floor_mesh = doc["meshes"].as_array().unwrap().iter().position(|m| m["name"] == "floor").unwrap();
+    let attributes = &mut doc["meshes"][floor_mesh]["primitives"][0]["attributes"];
+    attributes["POSITION"] = json!(p);
+    attributes["COLOR_0"] = json!(c);
+    attributes["TEXCOORD_0"] = json!(t0);
+    attributes["TEXCOORD_1"] = json!(t1);
+    let m = &mut doc["materials"][floor];
+    m["alphaMode"] = json!("MASK");
+    m["emissiveTexture"] = json!({"index": 0, "texCoord": 1, "extensions": {"KHR_texture_transform": {"offset": [0.1, 0.2], "rotation": 0.5, "scale": [0.5, 0.5]}}});
+    doc["extensionsUsed"] = json!(["KHR_mesh_quantization", "KHR_texture_transform", "KHR_materials_emissive_strength"]);
+    doc["extensionsRequired"] = json!(["KHR_mesh_quantization"]);
+    doc["buffers"][0]["byteLength"] = json!(bin.len());
+    glb_from_parts(&doc, &bin)
 }
 
 /// Splits a GLB into its JSON and BIN chunks (the files in scenes/ are well-formed).

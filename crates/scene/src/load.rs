@@ -736,14 +736,16 @@ fn check_views(doc: &gltf::Document, blob: Option<&[u8]>, source: &str) -> Resul
                 }
             }
         }
+        // Checked before the view: a sparse accessor with no view is allocated at its count too
+        // (a count of 4e9 asked for 32 GB; found by tests/fuzz_loader.rs).
+        if count > 3 * MAX_TRIANGLES {
+            return Err(Error::new(ErrorKind::TooLarge, format!("{source}: accessors[{}]", acc.index()), format!("count {count} would need more memory than radray will allocate")));
+        }
         let Some(view) = acc.view() else { continue };
         let elem = acc.size() as u64;
         let stride = view.stride().map(|s| s as u64).unwrap_or(elem);
         if stride < elem {
             return Err(Error::new(ErrorKind::Invalid, what, format!("bufferViews[{}] has byteStride {stride}, less than the element size {elem}", view.index())));
-        }
-        if count > 3 * MAX_TRIANGLES {
-            return Err(Error::new(ErrorKind::TooLarge, format!("{source}: accessors[{}]", acc.index()), format!("count {count} would need more memory than radray will allocate")));
         }
         let end = acc.offset() as u64 + stride * (count - 1) + elem;
         if end > view.length() as u64 {

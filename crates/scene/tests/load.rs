@@ -364,3 +364,20 @@ fn regression_image_without_its_data_panicked_in_gltf() {
         assert!(e.to_string().contains("images[0]") && e.to_string().contains(needle), "{e}");
     }
 }
+
+/// Found by tests/fuzz_loader.rs: a sparse accessor with no bufferView and a count of 4e9 was
+/// allocated at that count (32 GB) before anything refused it.
+#[test]
+fn regression_huge_sparse_accessor_without_a_view_was_allocated() {
+    let bytes = sparse_floor(false, None);
+    let (mut doc, bin) = {
+        let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+        let doc: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+        (doc, bytes[20 + json_len + 8..].to_vec())
+    };
+    let sparse = doc["accessors"].as_array().unwrap().iter().position(|a| a.get("sparse").is_some()).unwrap();
+    doc["accessors"][sparse]["count"] = json!(4_000_000_000u64);
+    let e = err(&glb_from_parts(&doc, &bin));
+    assert_eq!(e.kind, ErrorKind::TooLarge, "{e}");
+    assert!(e.to_string().contains(&format!("accessors[{sparse}]")), "{e}");
+}

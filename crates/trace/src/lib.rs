@@ -489,7 +489,13 @@ impl<'a> Tracer<'a> {
         let s = self.first_hit(origin, dir, u32::MAX)?;
         let surface = self.plain(&s)?;
         let shade = self.shade(&s, Shading::Radiosity, 1.0, &mut Rng::new(index, self.settings.seed, 0xC0_4E25));
-        Some(Corner { surface, radiance: shade.radiance, direct: shade.direct })
+        // Which punctual lights reach it, for the test of a shadow's edge between corners.
+        let lit = if self.scene.lights.is_empty() || !self.settings.final_gather {
+            0
+        } else {
+            lights::punctual_lit(self.scene, self.accel, &self.images, s.point + s.normal * self.eps, s.normal, s.hit.triangle, self.far)
+        };
+        Some(Corner { surface, radiance: shade.radiance, direct: shade.direct, lit })
     }
 
     /// One camera ray: its combined, radiosity and (if asked) raytrace radiance.
@@ -523,16 +529,14 @@ fn texture_detail(scene: &Scene, hit: &Hit, surface: &SurfacePoint) -> Vec3 {
 /// neighbours).
 const SAMPLED_PIXEL_SHARE: f32 = 1.0;
 
-/// A pixel is the mean of its corners only where their direct light differs by at most this
-/// share of the brightest (a shadow's edge between them is sampled instead).
-const DIRECT_SPREAD: f32 = 0.25;
-
 /// A pixel-grid corner that sees a plain surface ([`Tracer::plain`]).
 #[derive(Clone, Copy)]
 struct Corner {
     surface: (u32, Face),
     radiance: Vec3,
     direct: Vec3,
+    /// Which punctual lights (and mirror images) light it ([`lights::punctual_lit`]).
+    lit: u64,
 }
 
 /// One pixel's result.
@@ -686,14 +690,11 @@ fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Opt
     let aovs = centre_aovs(tracer, centre.as_ref(), dir.dot(view.forward));
     if let (Some(corners), Some(surface)) = (corners, centre.as_ref().and_then(|s| tracer.plain(s))) {
         let at = |cx: usize, cy: usize| corners[cy * (view.width + 1) + cx].filter(|c| c.surface == surface);
-        // The corners' direct light must agree too: a shadow's edge (a point light's, the
-        // sun's through a window) crosses a plain polygon, and the corners' mean would put it
-        // at the pixel's grid; such a pixel is sampled.
-        let agree = |q: [&Corner; 4]| {
-            let lum = q.map(|c| c.direct.element_sum());
-            let (lo, hi) = lum.iter().fold((f32::INFINITY, 0.0f32), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-            hi - lo <= DIRECT_SPREAD * hi
-        };
+        // The corners must see the same punctual lights too: a point light's or the sun's
+        // shadow edge crosses a plain polygon, and the corners' mean would put it on the pixel
+        // grid; such a pixel is sampled. (A smooth falloff, a spot's cone, is interpolated
+        // better than sampled; area lights' penumbrae are smooth.)
+        let agree = |q: [&Corner; 4]| q.iter().all(|c| c.lit == q[0].lit);
         if let (Some(a), Some(b), Some(c), Some(d)) = (at(x, y), at(x + 1, y), at(x, y + 1), at(x + 1, y + 1)) {
             if agree([&a, &b, &c, &d]) {
                 let radiance = (a.radiance + b.radiance + c.radiance + d.radiance) * 0.25;

@@ -290,25 +290,34 @@ impl Emitters {
 /// to the light. Exact, so a point light's shadow is as sharp as the pixels, in a mirror too.
 #[allow(clippy::too_many_arguments)]
 pub fn punctual(scene: &Scene, accel: &Accel, images: &[VirtualLight], point: Vec3, normal: Vec3, skip: u32, far: f32) -> Vec3 {
-    let direct: Vec3 = scene
-        .lights
-        .iter()
-        .filter_map(|l| {
-            let (towards, r, e) = l.irradiance_at(point, normal)?;
-            let y = point + towards * r.min(far);
-            let through = transmittance(scene, accel, point, y, skip, u32::MAX);
-            Some(e * through)
-        })
-        .sum();
-    let mirrored: Vec3 = images
-        .iter()
-        .filter_map(|v| {
-            let (bounce, end, e) = v.irradiance_at(point, normal, far)?;
-            let first = transmittance(scene, accel, point, bounce, skip, v.mirror);
-            (first > 0.0).then(|| e * (first * transmittance(scene, accel, bounce, end, v.mirror, u32::MAX)))
-        })
-        .sum();
-    direct + mirrored
+    punctual_each(scene, accel, images, point, normal, skip, far).sum()
+}
+
+/// Which of the punctual lights and their images (bit `k mod 64` for the k-th, lights first)
+/// light `point`: where two points differ, a shadow's edge lies between them.
+#[allow(clippy::too_many_arguments)]
+pub fn punctual_lit(scene: &Scene, accel: &Accel, images: &[VirtualLight], point: Vec3, normal: Vec3, skip: u32, far: f32) -> u64 {
+    punctual_each(scene, accel, images, point, normal, skip, far).enumerate().fold(0, |m, (k, e)| if e.max_element() > 0.0 { m | 1 << (k % 64) } else { m })
+}
+
+/// [`punctual`]'s terms, one per light, then one per image.
+#[allow(clippy::too_many_arguments)]
+fn punctual_each<'a>(scene: &'a Scene, accel: &'a Accel, images: &'a [VirtualLight], point: Vec3, normal: Vec3, skip: u32, far: f32) -> impl Iterator<Item = Vec3> + 'a {
+    let direct = scene.lights.iter().map(move |l| {
+        let Some((towards, r, e)) = l.irradiance_at(point, normal) else { return Vec3::ZERO };
+        let y = point + towards * r.min(far);
+        e * transmittance(scene, accel, point, y, skip, u32::MAX)
+    });
+    let mirrored = images.iter().map(move |v| {
+        let Some((bounce, end, e)) = v.irradiance_at(point, normal, far) else { return Vec3::ZERO };
+        let first = transmittance(scene, accel, point, bounce, skip, v.mirror);
+        if first > 0.0 {
+            e * (first * transmittance(scene, accel, bounce, end, v.mirror, u32::MAX))
+        } else {
+            Vec3::ZERO
+        }
+    });
+    direct.chain(mirrored)
 }
 
 /// The point at `u` of the unit square mapped uniformly onto triangle `tri`.
