@@ -108,6 +108,21 @@ fn info_describes_the_scene() {
     }
 }
 
+/// A Blender file's lamps: `info` lists them as read, and says so when the file's units are
+/// Blender's exporter's; `--light-units blender-standard` reads them at Cycles' scale (the
+/// 60 W bulb as 60 / (4 pi) W/sr) with nothing to warn about.
+#[test]
+fn info_lists_the_lights_in_the_units_asked_for() {
+    let room = common::repo_path("scenes/blender-room.glb");
+    let (code, out, err) = run(radray().arg("info").arg(&room));
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("punctual lights: 3") && out.contains("light 'ceiling_bulb': point") && out.contains("3261.08"), "{out}");
+    assert!(out.contains("exported by Blender") && out.contains("--light-units blender-standard"), "{out}");
+    let (code, out, err) = run(radray().arg("info").arg(&room).args(["--light-units", "blender-standard"]));
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("intensity [4.77464") && !out.contains("exported by Blender"), "{out}");
+}
+
 #[test]
 fn user_errors_exit_1_with_a_located_message() {
     let dir = common::scratch("cli_errors");
