@@ -63,14 +63,6 @@ pub fn irradiance(scene: &Scene, mesh: &Mesh, accel: &Accel, panes: &Panes, elem
         .collect()
 }
 
-/// The most power the punctual lights, and their images in mirrors, can give off (W, per
-/// channel).
-pub fn power(scene: &Scene) -> DVec3 {
-    let reach = 0.5 * scene.diagonal();
-    let images: DVec3 = virtual_lights(scene).iter().map(|v| (v.image.power(reach) * v.colour).as_dvec3()).sum();
-    scene.lights.iter().map(|l| l.power(reach).as_dvec3()).sum::<DVec3>() + images
-}
-
 /// Lights are imaged in at most this many mirror triangles (faces); a scene with more flat
 /// mirror faces (a mirror tiled into thousands of triangles) has none imaged, and says so in
 /// its plan.

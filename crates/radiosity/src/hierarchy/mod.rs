@@ -146,6 +146,10 @@ fn by_receiver<T>(links: &mut [T], nodes: usize, pair: impl Fn(&T) -> (u32, u32)
 /// 0.01 made the office 0.1 points better in a third more time.
 const HIDDEN_SHARE: f64 = 0.01;
 
+/// Receiver points per axis with which the punctual lights' power is estimated on the coarsest
+/// leaves, for the threshold's scale.
+const PUNCTUAL_POWER_POINTS: u32 = 8;
+
 /// What a leaf gets from a link above it in the leaf gather ([`Hierarchy::leaf_shares`]):
 /// its own factor, and where its visible rays fell on the source.
 struct LeafShare {
@@ -218,8 +222,16 @@ impl Hierarchy {
             area += n.area;
             rho += luminance(n.scattering()) * n.area;
         }
-        // Punctual lights' power counts as the emitters' does (an upper bound: a spot's cone).
-        power += luminance(crate::punctual::power(inputs.scene));
+        // Punctual lights' power counts as the emitters' does: what they deliver to the
+        // surfaces, estimated on the coarsest leaves (8x8 points each, with their shadow rays).
+        // Their bound (a directional light's irradiance over a disc the scene's size) would
+        // overstate a sun seen through a window many times, and the threshold with it: on the
+        // sunlit room 25 times, which left its walls 2.8% too bright (7.5% on 4x4 blocks).
+        if !inputs.scene.lights.is_empty() {
+            let leaves = mesh.leaves();
+            let given = crate::punctual::irradiance(inputs.scene, &mesh, inputs.accel, &inputs.plan.panes, &leaves, PUNCTUAL_POWER_POINTS);
+            power += leaves.iter().zip(&given).map(|(&e, h)| luminance(*h) * mesh.elements[e as usize].area).sum::<f64>();
+        }
         let mean_rho = if area > 0.0 { (rho / area).min(0.99) } else { 0.0 };
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
