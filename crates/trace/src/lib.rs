@@ -282,6 +282,9 @@ impl std::ops::AddAssign for Sample {
 struct Shade {
     radiance: Vec3,
     direct: Vec3,
+    /// Which punctual lights the final gather found lighting the point
+    /// ([`lights::punctual_and_lit`]), where it took them.
+    lit: Option<u64>,
 }
 
 struct Tracer<'a> {
@@ -353,20 +356,19 @@ impl<'a> Tracer<'a> {
                         Some(indirect) => {
                             let rays = ((self.settings.direct_rays as f32 * share).ceil() as u32).clamp(1, self.settings.direct_rays.max(1));
                             let x = s.point + s.normal * self.eps;
-                            let h = self.emitters.irradiance(self.scene, self.accel, x, s.normal, s.hit.triangle, rays, rng) + lights::punctual(self.scene, self.accel, &self.images, x, s.normal, s.hit.triangle, self.far);
+                            let (punctual, lit) = lights::punctual_and_lit(self.scene, self.accel, &self.images, x, s.normal, s.hit.triangle, self.far);
+                            let h = self.emitters.irradiance(self.scene, self.accel, x, s.normal, s.hit.triangle, rays, rng) + punctual;
                             let direct = p.reflectance * detail * h / PI;
-                            Shade { radiance: self.emitted(s) + (p.reflectance * detail * indirect) / PI + direct, direct }
+                            Shade { radiance: self.emitted(s) + (p.reflectance * detail * indirect) / PI + direct, direct, lit: Some(lit) }
                         }
-                        // The element's reflected light with the texture's detail, and the
-                        // emission as it is here (an emissive texture's detail).
                         // An emission that varies over the surface is shown as it is here, and
                         // the element's own reflected light beside it: interpolated corners would
                         // smear the emission of neighbouring elements into this one.
                         None if s.face == Face::Front && s.material.is_emitter() && self.scene.varies_over(&self.scene.triangles[s.hit.triangle as usize]) => {
                             let own = self.solution.surface(s.hit.triangle, s.point, s.face, false).unwrap_or(p);
-                            Shade { radiance: self.emitted(s) + (own.radiosity - own.emission).max(Vec3::ZERO) * detail / PI, direct: Vec3::ZERO }
+                            Shade { radiance: self.emitted(s) + (own.radiosity - own.emission).max(Vec3::ZERO) * detail / PI, direct: Vec3::ZERO, lit: None }
                         }
-                        None => Shade { radiance: p.radiosity * detail / PI, direct: Vec3::ZERO },
+                        None => Shade { radiance: p.radiosity * detail / PI, direct: Vec3::ZERO, lit: None },
                     }
                 }
                 None => Shade::default(),
@@ -374,13 +376,13 @@ impl<'a> Tracer<'a> {
             Shading::Direct => {
                 let emitted = self.emitted(s);
                 if s.material.kind.is_specular() || (s.face == Face::Back && !s.material.two_faced()) {
-                    return Shade { radiance: emitted, direct: Vec3::ZERO };
+                    return Shade { radiance: emitted, direct: Vec3::ZERO, lit: None };
                 }
                 let albedo = self.solution.surface(s.hit.triangle, s.point, s.face, false).map_or(Vec3::ZERO, |p| p.reflectance);
                 let x = s.point + s.normal * self.eps;
-                let h = self.emitters.irradiance(self.scene, self.accel, x, s.normal, s.hit.triangle, 1, rng) + lights::punctual(self.scene, self.accel, &self.images, x, s.normal, s.hit.triangle, self.far);
+                let h = self.emitters.irradiance(self.scene, self.accel, x, s.normal, s.hit.triangle, 1, rng) + lights::punctual_and_lit(self.scene, self.accel, &self.images, x, s.normal, s.hit.triangle, self.far).0;
                 let radiance = emitted + albedo / PI * h;
-                Shade { radiance, direct: Vec3::ZERO }
+                Shade { radiance, direct: Vec3::ZERO, lit: None }
             }
         }
     }
@@ -489,11 +491,12 @@ impl<'a> Tracer<'a> {
         let s = self.first_hit(origin, dir, u32::MAX)?;
         let surface = self.plain(&s)?;
         let shade = self.shade(&s, Shading::Radiosity, 1.0, &mut Rng::new(index, self.settings.seed, 0xC0_4E25));
-        // Which punctual lights reach it, for the test of a shadow's edge between corners.
-        let lit = if self.scene.lights.is_empty() || !self.settings.final_gather {
-            0
-        } else {
-            lights::punctual_lit(self.scene, self.accel, &self.images, s.point + s.normal * self.eps, s.normal, s.hit.triangle, self.far)
+        // Which punctual lights reach it, for the test of a shadow's edge between corners: the
+        // final gather's, or where it took none (a translucent face) found here.
+        let lit = match shade.lit {
+            Some(lit) => lit,
+            None if self.scene.lights.is_empty() || !self.settings.final_gather => 0,
+            None => lights::punctual_and_lit(self.scene, self.accel, &self.images, s.point + s.normal * self.eps, s.normal, s.hit.triangle, self.far).1,
         };
         Some(Corner { surface, radiance: shade.radiance, direct: shade.direct, lit })
     }
@@ -535,7 +538,7 @@ struct Corner {
     surface: (u32, Face),
     radiance: Vec3,
     direct: Vec3,
-    /// Which punctual lights (and mirror images) light it ([`lights::punctual_lit`]).
+    /// Which punctual lights (and mirror images) light it ([`lights::punctual_and_lit`]).
     lit: u64,
 }
 

@@ -288,19 +288,15 @@ impl Emitters {
 /// shadow ray to it lets through (panes pass T'(theta)), a directional light's ray `far` long
 /// (beyond the scene); and each of their `images` in flat mirrors, by rays to the mirror and on
 /// to the light. Exact, so a point light's shadow is as sharp as the pixels, in a mirror too.
-#[allow(clippy::too_many_arguments)]
-pub fn punctual(scene: &Scene, accel: &Accel, images: &[VirtualLight], point: Vec3, normal: Vec3, skip: u32, far: f32) -> Vec3 {
-    punctual_each(scene, accel, images, point, normal, skip, far).sum()
-}
-
-/// Which of the punctual lights and their images (bit `k mod 64` for the k-th, lights first)
+///
+/// With it, which of the lights and their images (bit `k mod 64` for the k-th, lights first)
 /// light `point`: where two points differ, a shadow's edge lies between them.
 #[allow(clippy::too_many_arguments)]
-pub fn punctual_lit(scene: &Scene, accel: &Accel, images: &[VirtualLight], point: Vec3, normal: Vec3, skip: u32, far: f32) -> u64 {
-    punctual_each(scene, accel, images, point, normal, skip, far).enumerate().fold(0, |m, (k, e)| if e.max_element() > 0.0 { m | 1 << (k % 64) } else { m })
+pub fn punctual_and_lit(scene: &Scene, accel: &Accel, images: &[VirtualLight], point: Vec3, normal: Vec3, skip: u32, far: f32) -> (Vec3, u64) {
+    punctual_each(scene, accel, images, point, normal, skip, far).enumerate().fold((Vec3::ZERO, 0), |(sum, mask), (k, e)| (sum + e, if e.max_element() > 0.0 { mask | 1 << (k % 64) } else { mask }))
 }
 
-/// [`punctual`]'s terms, one per light, then one per image.
+/// [`punctual_and_lit`]'s terms, one per light, then one per image.
 #[allow(clippy::too_many_arguments)]
 fn punctual_each<'a>(scene: &'a Scene, accel: &'a Accel, images: &'a [VirtualLight], point: Vec3, normal: Vec3, skip: u32, far: f32) -> impl Iterator<Item = Vec3> + 'a {
     let direct = scene.lights.iter().map(move |l| {

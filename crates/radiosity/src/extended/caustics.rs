@@ -131,7 +131,7 @@ fn beams(plan: &Plan, scene: &Scene) -> Vec<Beam> {
                 let projected = if d <= r {
                     std::f64::consts::PI
                 } else {
-                    let solid = 2.0 * std::f64::consts::PI * (1.0 - (1.0 - (r / d).powi(2)).max(0.0).sqrt());
+                    let solid = sphere_solid_angle(r, d);
                     solid * (n.dot(to) / d + r / d).clamp(0.0, 1.0)
                 };
                 if projected > 0.0 && radiance > 0.0 {
@@ -159,7 +159,7 @@ fn beams(plan: &Plan, scene: &Scene) -> Vec<Beam> {
                         radray_scene::LightKind::Directional => std::f64::consts::PI * r * r,
                         _ => {
                             let d = (c - light.position.as_dvec3()).length();
-                            if d <= r { 4.0 * std::f64::consts::PI } else { 2.0 * std::f64::consts::PI * (1.0 - (1.0 - (r / d).powi(2)).max(0.0).sqrt()) }
+                            if d <= r { 4.0 * std::f64::consts::PI } else { sphere_solid_angle(r, d) }
                         }
                     };
                     beams.push(Beam { source: Source::Light(i as u32), object: o as u32, target: k as u32, count: 0 });
@@ -244,7 +244,7 @@ fn land(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, beam: &Beam, ori
     let power = power(hit.t);
     let end = follow(plan, scene, mesh, accel, origin, dir, hit, rng, Transport::Power)?;
     // Through a relay alone, the light is the mirror images'.
-    if !(end.met || !plan.objects[beam.object as usize].relay) {
+    if plan.objects[beam.object as usize].relay && !end.met {
         return None;
     }
     let p = &mesh.polygons[end.polygon as usize];
@@ -314,7 +314,13 @@ fn shoot_light(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, beam: &Be
     out
 }
 
-/// The golden ratio: its inverse powers step a 2D Kronecker sequence (Roberts 2018's R2).
+/// The solid angle (sr) of a sphere of radius `r` seen from distance `d` > `r` from its centre.
+fn sphere_solid_angle(r: f64, d: f64) -> f64 {
+    2.0 * std::f64::consts::PI * (1.0 - (1.0 - (r / d).powi(2)).max(0.0).sqrt())
+}
+
+/// The plastic number (the real root of x^3 = x + 1): its inverse powers step a 2D Kronecker
+/// sequence that fills the unit square evenly (Roberts 2018's R2).
 const PHI2: f64 = 1.324_717_957_244_746;
 
 /// A uniformly distributed unit direction from two numbers in [0, 1).
