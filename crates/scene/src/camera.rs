@@ -1,6 +1,8 @@
 //! A perspective camera from glTF: a pinhole looking down its node's local -Z.
 
-use glam::Vec3;
+use glam::{Mat4, Vec3};
+
+use crate::animation::CameraAnimation;
 
 /// A perspective camera in world space with an orthonormal frame.
 #[derive(Clone, Debug)]
@@ -16,6 +18,9 @@ pub struct Camera {
     pub yfov: f32,
     /// Width over height, where the file gives one.
     pub aspect_ratio: Option<f32>,
+    /// How the camera moves, where an animation moves its node or an ancestor; the fields
+    /// above are the rest pose, and [`Camera::at`] poses it at a time.
+    pub animation: Option<std::sync::Arc<CameraAnimation>>,
 }
 
 impl Camera {
@@ -33,6 +38,18 @@ impl Camera {
             forward: -Vec3::Z,
             yfov,
             aspect_ratio: None,
+            animation: None,
         }
+    }
+
+    /// The camera of a node whose world transform is `world`: at its origin, looking down its
+    /// local -Z with +Y up (orthonormalised, so a scaled or sheared node still gives a frame).
+    pub fn from_world(name: String, world: Mat4, yfov: f32, aspect_ratio: Option<f32>) -> Camera {
+        let position = world.transform_point3(Vec3::ZERO);
+        let forward = world.transform_vector3(-Vec3::Z).normalize();
+        let up_hint = world.transform_vector3(Vec3::Y);
+        let right = forward.cross(up_hint).normalize();
+        let up = right.cross(forward);
+        Camera { name, position, right, up, forward, yfov, aspect_ratio, animation: None }
     }
 }

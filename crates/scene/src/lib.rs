@@ -8,6 +8,7 @@
 //! are those of the scene contract, `../shared/SCENES.md`.
 
 mod accessor;
+mod animation;
 mod camera;
 mod diagnose;
 mod error;
@@ -17,6 +18,7 @@ mod load;
 mod material;
 mod texture;
 
+pub use animation::{CameraAnimation, Interpolation};
 pub use camera::Camera;
 pub use error::{Error, ErrorKind};
 pub use inputs::Cutouts;

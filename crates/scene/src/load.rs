@@ -69,9 +69,6 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
     let textures = read_textures(doc, base_dir, &buffers, &scene.materials, source)?;
     scene.textures = textures;
 
-    if doc.animations().next().is_some() {
-        warnings.push("animations are ignored; the scene is rendered in its rest pose".into());
-    }
     if doc.skins().next().is_some() {
         warnings.push("skins are ignored; skinned meshes are rendered in their bind pose".into());
     }
@@ -99,6 +96,8 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
     let mut degenerate = 0usize;
     let mut morph_warned = false;
     let mut ortho_warned = false;
+    let mut camera_nodes: Vec<usize> = Vec::new();
+    let mut parents: Vec<Option<usize>> = vec![None; doc.nodes().len()];
     let mut stack: Vec<(gltf::Node, Mat4, usize)> = roots.into_iter().rev().map(|n| (n, Mat4::IDENTITY, 0)).collect();
     while let Some((node, parent, depth)) = stack.pop() {
         if depth > 256 {
@@ -121,7 +120,8 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
                     if let Some(a) = p.aspect_ratio().filter(|a| !(a.is_finite() && *a >= 1e-3 && *a <= 1e3)) {
                         return Err(err(ErrorKind::Invalid, &format!("cameras[{}]", cam.index()), format!("aspectRatio {a} must be a finite width over height between 0.001 and 1000")));
                     }
-                    scene.cameras.push(camera_from(name, world, yfov, p.aspect_ratio()));
+                    scene.cameras.push(Camera::from_world(name, world, yfov, p.aspect_ratio()));
+                    camera_nodes.push(node.index());
                 }
                 gltf::camera::Projection::Orthographic(_) => {
                     if !ortho_warned {
@@ -269,9 +269,11 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
             }
         }
         for child in node.children() {
+            parents[child.index()] = Some(node.index());
             stack.push((child, world, depth + 1));
         }
     }
+    crate::animation::attach(doc, &buffers, &mut scene.cameras, &camera_nodes, &parents, source, &mut scene.warnings)?;
     if degenerate > 0 {
         scene.warnings.push(format!("{degenerate} degenerate triangle(s) (zero area or a repeated vertex) were dropped"));
     }
@@ -339,15 +341,6 @@ fn check_accessor(acc: &gltf::Accessor, types: &[gltf::accessor::DataType], dims
     } else {
         Err(Error::new(ErrorKind::Invalid, what, format!("accessors[{}] is {:?} {:?}; it must be {dims:?} of {types:?}", acc.index(), acc.dimensions(), acc.data_type())))
     }
-}
-
-fn camera_from(name: String, world: Mat4, yfov: f32, aspect_ratio: Option<f32>) -> Camera {
-    let position = world.transform_point3(Vec3::ZERO);
-    let forward = world.transform_vector3(-Vec3::Z).normalize();
-    let up_hint = world.transform_vector3(Vec3::Y);
-    let right = forward.cross(up_hint).normalize();
-    let up = right.cross(forward);
-    Camera { name, position, right, up, forward, yfov, aspect_ratio }
 }
 
 /// Where a texture reads its coordinates: the set and the transform (`KHR_texture_transform`,

@@ -117,6 +117,45 @@ pub struct LightDef {
     pub range: Option<f32>,
 }
 
+/// A node an animation channel moves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AnimTarget {
+    /// The node of camera `i`.
+    Camera(usize),
+    /// The parent node camera `i` was given with [`GltfBuilder::rig_camera`].
+    Rig(usize),
+    /// The node of mesh `i`.
+    Mesh(usize),
+}
+
+/// One channel of an animation: glTF's `path` (`translation`, `rotation`, `scale`),
+/// `interpolation` (`STEP`, `LINEAR`, `CUBICSPLINE`), key times in seconds and the output
+/// values flattened (3 or 4 floats a value; three values a key for a cubic spline: in-tangent,
+/// value, out-tangent).
+#[derive(Clone, Debug)]
+pub struct ChannelDef {
+    pub target: AnimTarget,
+    pub path: &'static str,
+    pub interpolation: &'static str,
+    pub times: Vec<f32>,
+    pub values: Vec<f32>,
+}
+
+#[derive(Clone, Debug)]
+struct AnimationDef {
+    name: String,
+    channels: Vec<ChannelDef>,
+}
+
+/// A key of a camera walk ([`GltfBuilder::walk_camera`]): at `time` seconds the camera is at
+/// `position` looking at `target`.
+#[derive(Clone, Copy, Debug)]
+pub struct WalkKey {
+    pub time: f32,
+    pub position: [f32; 3],
+    pub target: [f32; 3],
+}
+
 struct MeshDef {
     name: String,
     positions: Vec<[f32; 3]>,
@@ -146,6 +185,9 @@ pub struct GltfBuilder {
     meshes: Vec<MeshDef>,
     cameras: Vec<CameraDef>,
     lights: Vec<LightDef>,
+    /// Cameras placed under a parent node, and the parent's translation.
+    rigs: Vec<(usize, [f32; 3])>,
+    animations: Vec<AnimationDef>,
 }
 
 impl GltfBuilder {
@@ -195,6 +237,33 @@ impl GltfBuilder {
         self.cameras.push(camera);
     }
 
+    /// Places camera `camera` under a parent node (named `NAME rig`) at `translation`; the
+    /// camera keeps its world pose, its own node holding the rest. An animation of the rig
+    /// moves the camera as an ancestor's does.
+    pub fn rig_camera(&mut self, camera: usize, translation: [f32; 3]) {
+        self.rigs.push((camera, translation));
+    }
+
+    /// Adds an animation of `channels`.
+    pub fn animate(&mut self, name: &str, channels: Vec<ChannelDef>) {
+        self.animations.push(AnimationDef { name: name.to_string(), channels });
+    }
+
+    /// Animates camera `camera` along `keys`: linear translation, and rotation (slerped)
+    /// turning its -Z to each key's target with +Y up.
+    pub fn walk_camera(&mut self, name: &str, camera: usize, keys: &[WalkKey]) {
+        let times: Vec<f32> = keys.iter().map(|k| k.time).collect();
+        let positions = keys.iter().flat_map(|k| k.position).collect();
+        let rotations = keys.iter().flat_map(|k| look_rotation(sub(k.target, k.position), [0.0, 1.0, 0.0])).collect();
+        self.animate(
+            name,
+            vec![
+                ChannelDef { target: AnimTarget::Camera(camera), path: "translation", interpolation: "LINEAR", times: times.clone(), values: positions },
+                ChannelDef { target: AnimTarget::Camera(camera), path: "rotation", interpolation: "LINEAR", times, values: rotations },
+            ],
+        );
+    }
+
     /// The glTF JSON document and its binary buffer.
     pub fn to_json_and_bin(&self) -> (Value, Vec<u8>) {
         let mut bin: Vec<u8> = Vec::new();
@@ -234,9 +303,17 @@ impl GltfBuilder {
             nodes.push(json!({"name": mesh.name, "mesh": i}));
         }
         let mut cameras = Vec::new();
+        let mut camera_nodes = Vec::new();
         for (i, cam) in self.cameras.iter().enumerate() {
             cameras.push(json!({"name": cam.name, "type": "perspective", "perspective": {"yfov": cam.yfov, "aspectRatio": cam.aspect_ratio, "znear": 0.001}}));
-            nodes.push(json!({"name": cam.name, "camera": i, "translation": cam.position, "rotation": look_rotation(cam.forward, cam.up)}));
+            let rig = self.rigs.iter().find(|(c, _)| *c == i).map_or([0.0; 3], |r| r.1);
+            camera_nodes.push(nodes.len());
+            nodes.push(json!({"name": cam.name, "camera": i, "translation": sub(cam.position, rig), "rotation": look_rotation(cam.forward, cam.up)}));
+        }
+        let mut rig_nodes = Vec::new();
+        for (c, translation) in &self.rigs {
+            rig_nodes.push((*c, nodes.len()));
+            nodes.push(json!({"name": format!("{} rig", self.cameras[*c].name), "translation": translation, "children": [camera_nodes[*c]]}));
         }
         let mut lights = Vec::new();
         for (i, l) in self.lights.iter().enumerate() {
@@ -297,13 +374,41 @@ impl GltfBuilder {
                 value
             })
             .collect();
+        let mut animations = Vec::new();
+        for a in &self.animations {
+            let mut samplers = Vec::new();
+            let mut channels = Vec::new();
+            for ch in &a.channels {
+                let (min, max) = ch.times.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &t| (lo.min(t), hi.max(t)));
+                let input = float_attribute(&mut bin, &mut buffer_views, &mut accessors, ch.times.iter(), ch.times.len(), "SCALAR");
+                accessors[input]["min"] = json!([min]);
+                accessors[input]["max"] = json!([max]);
+                let width = if ch.path == "rotation" { 4 } else { 3 };
+                let output = float_attribute(&mut bin, &mut buffer_views, &mut accessors, ch.values.iter(), ch.values.len() / width, if width == 4 { "VEC4" } else { "VEC3" });
+                // Animation data is no vertex buffer.
+                for view in [input, output] {
+                    let v = accessors[view]["bufferView"].as_u64().unwrap() as usize;
+                    buffer_views[v].as_object_mut().unwrap().remove("target");
+                }
+                samplers.push(json!({"input": input, "output": output, "interpolation": ch.interpolation}));
+                let node = match ch.target {
+                    AnimTarget::Camera(c) => camera_nodes[c],
+                    AnimTarget::Rig(c) => rig_nodes.iter().find(|(k, _)| *k == c).expect("the camera has a rig").1,
+                    AnimTarget::Mesh(m) => m,
+                };
+                channels.push(json!({"sampler": samplers.len() - 1, "target": {"node": node, "path": ch.path}}));
+            }
+            animations.push(json!({"name": a.name, "samplers": samplers, "channels": channels}));
+        }
         while bin.len() % 4 != 0 {
             bin.push(0);
         }
+        let rigged: Vec<usize> = self.rigs.iter().map(|(c, _)| camera_nodes[*c]).collect();
+        let roots: Vec<usize> = (0..nodes.len()).filter(|n| !rigged.contains(n)).collect();
         let mut doc = json!({
             "asset": {"version": "2.0", "generator": "radray-scenegen"},
             "scene": 0,
-            "scenes": [{"nodes": (0..nodes.len()).collect::<Vec<_>>()}],
+            "scenes": [{"nodes": roots}],
             "nodes": nodes,
             "meshes": meshes,
             "materials": materials,
@@ -313,6 +418,9 @@ impl GltfBuilder {
         });
         if !cameras.is_empty() {
             doc["cameras"] = json!(cameras);
+        }
+        if !animations.is_empty() {
+            doc["animations"] = json!(animations);
         }
         if !images.is_empty() {
             doc["textures"] = json!((0..images.len()).map(|i| json!({"source": i})).collect::<Vec<_>>());
@@ -414,4 +522,8 @@ fn encode_png(tex: &TextureDef) -> Vec<u8> {
     let colour = if rgba { image::ExtendedColorType::Rgba8 } else { image::ExtendedColorType::Rgb8 };
     image::ImageEncoder::write_image(image::codecs::png::PngEncoder::new(&mut out), &tex.rgb, tex.width, tex.height, colour).expect("an RGB8 or RGBA8 image of the stated size encodes");
     out
+}
+
+fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }

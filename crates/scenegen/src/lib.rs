@@ -7,4 +7,4 @@ mod gltf_writer;
 pub mod office;
 pub mod scenes;
 
-pub use gltf_writer::{glb_from_json_bytes, glb_from_parts, CameraDef, GltfBuilder, LightDef, MaterialDef, TextureDef};
+pub use gltf_writer::{glb_from_json_bytes, glb_from_parts, AnimTarget, CameraDef, ChannelDef, GltfBuilder, LightDef, MaterialDef, TextureDef, WalkKey};

@@ -45,6 +45,16 @@ pub fn cornell() -> GltfBuilder {
     b
 }
 
+/// The Cornell box with a mirror and a glass sphere ([`cornell_mirror_glass`]) and its camera
+/// walking in: from the published view 0.4 m forward over 2 s while it turns 15 degrees towards
+/// the green wall (to the right) and back (linear translation, slerped rotation, three keys).
+pub fn cornell_walk() -> GltfBuilder {
+    let mut b = cornell_mirror_glass();
+    let key = |time: f32, z: f32, x_look: f32| crate::WalkKey { time, position: [0.278, 0.273, z], target: [0.278 + x_look, 0.273, z + 1.0] };
+    b.walk_camera("walk in", 0, &[key(0.0, -0.8, 0.0), key(1.0, -0.6, -0.27), key(2.0, -0.4, 0.0)]);
+    b
+}
+
 /// The Cornell box of [`cornell`] with its short block replaced by a glass sphere (index 1.5,
 /// radius 100 mm, resting on the floor where the block stood) and a mirror of reflectance 0.9
 /// hung 1 mm in front of the green wall: the scene of Wallace, Cohen and Greenberg's two-pass
