@@ -133,10 +133,51 @@ pub struct RenderArgs {
     /// solved scene; the scene file must be the one it was solved from).
     #[arg(long)]
     pub solution: Option<PathBuf>,
+    /// Render the walk-through along the camera's glTF animation at this many frames a second
+    /// (frame k at the animation's start + k / fps) [24 where --frames or --frame is given].
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// The walk-through's frames A..B, both included (0..119 is 120 frames), or one frame N
+    /// [every frame of the animation]. The output name needs a frame placeholder, a run of #
+    /// (-o frames/walk.####.exr).
+    #[arg(long, value_name = "A..B")]
+    pub frames: Option<crate::farm::FrameRange>,
+    /// Render one frame of the walk-through: its number, or `auto` for a batch array task's
+    /// index counted from the first of --frames (SLURM_ARRAY_TASK_ID minus
+    /// SLURM_ARRAY_TASK_MIN, JOB_COMPLETION_INDEX or AWS_BATCH_JOB_ARRAY_INDEX).
+    #[arg(long, value_name = "N|auto")]
+    pub frame: Option<crate::farm::Index>,
+    /// Render one horizontal band of the frame, band I (from 0) of N, into NAME.tile-I-of-N.exr
+    /// (its data window is the band; no PNG); `auto/N` takes I from the batch array task's
+    /// index as --frame auto does. `radray merge NAME.exr` puts the bands together.
+    #[arg(long, value_name = "I/N")]
+    pub tile: Option<crate::farm::TileSpec>,
+    /// Render only the frames (or bands) whose EXR is missing, or was made from another scene,
+    /// solution or settings (its fingerprint differs); the rest are left as they are.
+    #[arg(long)]
+    pub skip_existing: bool,
+    /// Do not encode a walk-through's PNG frames into NAME.mp4 (done where ffmpeg is installed).
+    #[arg(long)]
+    pub no_video: bool,
     #[command(flatten)]
     pub checkpoint: CheckpointOptions,
     #[command(flatten)]
     pub solve: SolveOptions,
+}
+
+#[derive(Args)]
+pub struct MergeArgs {
+    /// The frame to assemble, NAME.exr: its bands NAME.tile-I-of-N.exr are found beside it
+    /// unless given.
+    pub output: PathBuf,
+    /// The band files, in any order (default: every NAME.tile-I-of-N.exr beside NAME.exr).
+    pub bands: Vec<PathBuf>,
+    /// Exposure of the PNG previews [the one the bands were rendered with].
+    #[arg(long)]
+    pub exposure: Option<f32>,
+    /// Remove the band files once the frame is written.
+    #[arg(long)]
+    pub remove_bands: bool,
 }
 
 #[derive(Args)]
@@ -228,6 +269,9 @@ pub enum Layer {
 }
 
 impl Layer {
+    /// The colour layers, each previewed as a PNG (`NAME.png` for combined, `NAME.LAYER.png`).
+    pub const PREVIEWED: [Layer; 5] = [Layer::Combined, Layer::Radiosity, Layer::Direct, Layer::Specular, Layer::Raytrace];
+
     pub const ALL: [Layer; 9] = [Layer::Combined, Layer::Radiosity, Layer::Direct, Layer::Specular, Layer::Raytrace, Layer::Depth, Layer::Normal, Layer::Albedo, Layer::Element];
 
     pub fn name(&self) -> &'static str {

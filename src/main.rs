@@ -16,7 +16,10 @@ macro_rules! out {
 mod args;
 mod checkpoint;
 mod compare;
+mod farm;
+mod fingerprint;
 mod info;
+mod merge;
 mod output;
 mod pipeline;
 mod progress;
@@ -30,7 +33,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
-use args::{CompareArgs, RenderArgs, SolveArgs, StudyArgs};
+use args::{CompareArgs, MergeArgs, RenderArgs, SolveArgs, StudyArgs};
 use pipeline::{load_scene, solve, Interrupted};
 
 #[derive(Parser)]
@@ -38,7 +41,7 @@ use pipeline::{load_scene, solve, Interrupted};
 struct Cli {
     #[command(subcommand)]
     command: Command,
-    /// Worker threads (default: all cores).
+    /// Worker threads (default: SLURM_CPUS_PER_TASK where Slurm sets it, else all cores).
     #[arg(long, global = true)]
     threads: Option<usize>,
     /// Print only warnings and errors.
@@ -52,6 +55,10 @@ enum Command {
     Render(RenderArgs),
     /// Solve a scene and write per-surface figures (JSON, or CSV if the name ends in .csv).
     Solve(SolveArgs),
+    /// Put the bands of a frame rendered with `--tile I/N` together: the EXR (pixels identical
+    /// to the whole frame rendered at once) and its PNG previews; bands of different scenes,
+    /// solutions or settings are refused.
+    Merge(MergeArgs),
     /// Compare two EXR images: mean ratio, RMSE, relative RMSE, max error, share of pixels off by
     /// more than 5%, FLIP, and a false-colour difference picture.
     Compare(CompareArgs),
@@ -110,10 +117,15 @@ impl Log {
 }
 
 fn run(cli: Cli) -> Result<()> {
-    if let Some(n) = cli.threads {
+    let log = Log { quiet: cli.quiet };
+    let threads = cli.threads.or_else(|| {
+        let n = farm::slurm_threads()?;
+        log.info(format!("{n} worker thread(s), as SLURM_CPUS_PER_TASK says"));
+        Some(n)
+    });
+    if let Some(n) = threads {
         rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().context("cannot set up the thread pool")?;
     }
-    let log = Log { quiet: cli.quiet };
     // Solving and rendering stop at their next safe point; the other commands have none, and
     // end at once.
     let stops = matches!(cli.command, Command::Render(_) | Command::Solve(_));
@@ -124,6 +136,7 @@ fn run(cli: Cli) -> Result<()> {
             solve_command(args, &log)
         }
         Command::Render(args) => render::render(args, &log),
+        Command::Merge(args) => merge::merge(args, &log),
         Command::Compare(args) => compare::compare(args),
         Command::Study(args) => study::run_study(args, &log),
     }

@@ -72,6 +72,17 @@ pub struct Header {
     pub world_to_ndc: Option<[f32; 16]>,
     /// `nearClipPlane` of the `worldToNDC` projection.
     pub near_clip: Option<f32>,
+    /// `radray`: what identifies the image for `radray merge` and `--skip-existing` (the
+    /// fingerprint of its scene, solution and settings), as `key=value` words.
+    pub radray: String,
+}
+
+/// The rows of a frame a file holds: its data window is rows `y0..y0 + height` of a display
+/// window `full_height` rows high (and as wide as the data).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Band {
+    pub y0: usize,
+    pub full_height: usize,
 }
 
 /// How to write a file.
@@ -82,6 +93,8 @@ pub struct Options {
     /// (depth, normals, ids) stay 32-bit.
     pub half: bool,
     pub header: Header,
+    /// A band of a larger frame (`--tile`); the whole frame if `None`.
+    pub band: Option<Band>,
 }
 
 /// Rec. 709 primaries and the D65 white point: the colour space radray's linear RGB is in.
@@ -148,23 +161,175 @@ pub fn write_with(path: &Path, width: usize, height: usize, channels: &[Channels
             }
         }
     }
-    let h = &options.header;
     let mut attributes = LayerAttributes::default();
+    let h = &options.header;
     attributes.software_name = (!h.software.is_empty()).then(|| Text::from(h.software.as_str()));
     attributes.world_to_camera = h.world_to_camera;
     attributes.world_to_normalized_device = h.world_to_ndc;
     attributes.near_clip_plane = h.near_clip;
-    // One custom attribute at most: the crate keeps them in a hash map, whose order would
-    // change the bytes from run to run.
+    // One custom attribute in each of the crate's two maps at most: it keeps them in hash
+    // maps, whose order would change the bytes from run to run.
     if !h.settings.is_empty() {
         attributes.other.insert(Text::from("renderSettings"), AttributeValue::Text(Text::from(h.settings.as_str())));
     }
     let encoding = Encoding { compression: options.compression.encoding(), blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
+    let band = options.band.unwrap_or(Band { y0: 0, full_height: height });
+    attributes.layer_position = Vec2(0, band.y0 as i32);
     let layer = Layer::new((width, height), attributes, encoding, AnyChannels::sort(SmallVec::from_vec(list)));
     let mut image = exr::image::Image::from_layer(layer);
+    image.attributes.display_window = IntegerBounds::from_dimensions((width, band.full_height));
     image.attributes.chromaticities = Some(REC709);
+    if !h.radray.is_empty() {
+        image.attributes.other.insert(Text::from(RADRAY_ATTRIBUTE), AttributeValue::Text(Text::from(h.radray.as_str())));
+    }
+    write_image(path, &image)
+}
+
+/// The name of the header attribute [`Header::radray`] is written to.
+pub const RADRAY_ATTRIBUTE: &str = "radray";
+
+type FlatImage = exr::image::Image<Layer<AnyChannels<FlatSamples>>>;
+
+fn write_image(path: &Path, image: &FlatImage) -> std::result::Result<(), ExrError> {
     let located = |message: String| ExrError { path: path.display().to_string(), message };
     atomic_write(path, |tmp| image.write().to_file(tmp).map_err(|e| located(format!("cannot write: {e}")))).map_err(|e| if e.path.is_empty() { located(e.message) } else { e })
+}
+
+/// A whole EXR file read back with every channel and attribute, for [`merge_bands`].
+pub struct ExrFile {
+    pub path: std::path::PathBuf,
+    image: FlatImage,
+}
+
+impl ExrFile {
+    pub fn read(path: &Path) -> std::result::Result<ExrFile, ExrError> {
+        let located = |message: String| ExrError { path: path.display().to_string(), message };
+        let image = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .first_valid_layer()
+            .all_attributes()
+            .from_file(path)
+            .map_err(|e| located(format!("cannot read as OpenEXR: {e}")))?;
+        Ok(ExrFile { path: path.to_path_buf(), image })
+    }
+
+    /// The display window's size: the whole frame's.
+    pub fn display_size(&self) -> (usize, usize) {
+        let d = self.image.attributes.display_window;
+        (d.size.width(), d.size.height())
+    }
+
+    /// The data window: its top-left corner relative to the display window's, and its size.
+    pub fn data_window(&self) -> ((i64, i64), (usize, usize)) {
+        let d = self.image.attributes.display_window.position;
+        let p = self.image.layer_data.attributes.layer_position;
+        let s = self.image.layer_data.size;
+        ((p.x() as i64 - d.x() as i64, p.y() as i64 - d.y() as i64), (s.width(), s.height()))
+    }
+
+    /// A text attribute of the header (custom ones such as `renderSettings` or `radray`).
+    pub fn text_attribute(&self, name: &str) -> Option<String> {
+        let key = Text::from(name);
+        let value = self.image.layer_data.attributes.other.get(&key).or_else(|| self.image.attributes.other.get(&key))?;
+        match value {
+            AttributeValue::Text(t) => Some(t.to_string()),
+            _ => None,
+        }
+    }
+
+    /// Each channel's name and whether it is 16-bit.
+    pub fn channels(&self) -> Vec<(String, bool)> {
+        self.image.layer_data.channel_data.list.iter().map(|c| (c.name.to_string(), matches!(c.sample_data, FlatSamples::F16(_)))).collect()
+    }
+
+    fn compression(&self) -> exr::compression::Compression {
+        self.image.layer_data.encoding.compression
+    }
+}
+
+/// Writes the bands `files` (each a data window of full rows of one display window, together
+/// covering it once, with the same channels, sample types and compression) as one file whose
+/// data window is the whole display window, with the header of the band at the top. Its
+/// pixels are the bands' bit for bit; its header is the one a render of the whole frame writes.
+pub fn merge_bands(files: &[ExrFile], out: &Path) -> std::result::Result<(), ExrError> {
+    let fail = |file: &ExrFile, message: String| ExrError { path: file.path.display().to_string(), message };
+    let Some(first) = files.first() else { return Err(ExrError { path: out.display().to_string(), message: "no bands to merge".into() }) };
+    let (width, height) = first.display_size();
+    let mut order: Vec<&ExrFile> = files.iter().collect();
+    order.sort_by_key(|f| f.data_window().0 .1);
+    let mut next_row = 0i64;
+    for f in &order {
+        let ((x, y), (w, h)) = f.data_window();
+        if f.display_size() != (width, height) {
+            let (dw, dh) = f.display_size();
+            return Err(fail(f, format!("is a band of a {dw}x{dh} frame, not of {width}x{height} as {} is", first.path.display())));
+        }
+        if x != 0 || w != width {
+            return Err(fail(f, format!("its data window is not whole rows of the {width}-pixel-wide frame (it starts at x = {x} and is {w} wide)")));
+        }
+        if y != next_row {
+            return Err(if y > next_row { fail(f, format!("rows {next_row}..{y} of the frame are in none of the bands given")) } else { fail(f, format!("its rows {y}..{} overlap another band's", y + h as i64)) });
+        }
+        if f.channels() != first.channels() {
+            return Err(fail(f, format!("has other channels than {}", first.path.display())));
+        }
+        if f.compression() != first.compression() {
+            return Err(fail(f, format!("is compressed otherwise than {}", first.path.display())));
+        }
+        next_row = y + h as i64;
+    }
+    if next_row != height as i64 {
+        return Err(fail(order[order.len() - 1], format!("the bands end at row {next_row} of the frame's {height}: the rest are in none of the bands given")));
+    }
+    let top = &order[0].image;
+    let mut list: Vec<AnyChannel<FlatSamples>> = Vec::new();
+    for (c, channel) in top.layer_data.channel_data.list.iter().enumerate() {
+        let bands = order.iter().map(|f| &f.image.layer_data.channel_data.list[c].sample_data);
+        let samples = match channel.sample_data {
+            FlatSamples::F16(_) => FlatSamples::F16(bands.flat_map(|b| match b {
+                FlatSamples::F16(v) => v.iter().copied(),
+                _ => unreachable!("sample types were compared"),
+            }).collect()),
+            FlatSamples::F32(_) => FlatSamples::F32(bands.flat_map(|b| match b {
+                FlatSamples::F32(v) => v.iter().copied(),
+                _ => unreachable!("sample types were compared"),
+            }).collect()),
+            FlatSamples::U32(_) => FlatSamples::U32(bands.flat_map(|b| match b {
+                FlatSamples::U32(v) => v.iter().copied(),
+                _ => unreachable!("sample types were compared"),
+            }).collect()),
+        };
+        list.push(AnyChannel { name: channel.name.clone(), sample_data: samples, quantize_linearly: channel.quantize_linearly, sampling: channel.sampling });
+    }
+    let mut attributes = top.layer_data.attributes.clone();
+    attributes.layer_position = top.attributes.display_window.position;
+    let mut image_attributes = top.attributes.clone();
+    // Read back, every custom attribute is the layer's; the radray one was written with the
+    // image's, and goes back there (one to each map keeps the bytes the same run to run).
+    if let Some(v) = attributes.other.remove(&Text::from(RADRAY_ATTRIBUTE)) {
+        image_attributes.other.insert(Text::from(RADRAY_ATTRIBUTE), v);
+    }
+    let layer = Layer::new((width, height), attributes, top.layer_data.encoding, AnyChannels { list: SmallVec::from_vec(list) });
+    write_image(out, &exr::image::Image::new(image_attributes, layer))
+}
+
+/// `image` as a file written with `half` stores it: each channel rounded to a 16-bit float.
+pub fn as_half(image: &Image) -> Image {
+    let round = |v: f32| f16::from_f32(v).to_f32();
+    Image { width: image.width, height: image.height, pixels: image.pixels.iter().map(|p| Vec3::new(round(p.x), round(p.y), round(p.z))).collect() }
+}
+
+/// A text attribute of a file's header, read without its pixels; `None` if the file cannot be
+/// read as OpenEXR or has no such text.
+pub fn read_header_text(path: &Path, name: &str) -> Option<String> {
+    let meta = exr::meta::MetaData::read_from_file(path, false).ok()?;
+    let key = Text::from(name);
+    meta.headers.iter().find_map(|h| match h.own_attributes.other.get(&key).or_else(|| h.shared_attributes.other.get(&key)) {
+        Some(AttributeValue::Text(t)) => Some(t.to_string()),
+        _ => None,
+    })
 }
 
 /// Every channel of a single-part EXR file, by name, as f32 planes; and the size.

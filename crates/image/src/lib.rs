@@ -109,12 +109,39 @@ pub fn remove_pending() -> usize {
     n
 }
 
+/// `path`'s temporary sibling: hidden, and named for this host, this process and a random
+/// part, so that tasks writing the same output on shared storage (a retried array task, two
+/// nodes given one frame) never write one temporary file.
 fn temporary_sibling(path: &Path) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "output".into());
+    let tag = format!("{}-{}-{:08x}", host_name(), std::process::id(), random_u32());
     // Keep the extension last: some writers pick the format from it.
     let tmp_name = match name.rsplit_once('.') {
-        Some((stem, ext)) => format!(".{stem}.partial-{}.{ext}", std::process::id()),
-        None => format!(".{name}.partial-{}", std::process::id()),
+        Some((stem, ext)) => format!(".{stem}.partial-{tag}.{ext}"),
+        None => format!(".{name}.partial-{tag}"),
     };
     path.with_file_name(tmp_name)
+}
+
+/// This machine's name as the kernel has it (letters, digits, `-` and `.` kept), or `host`.
+fn host_name() -> String {
+    let raw = std::fs::read_to_string("/proc/sys/kernel/hostname").ok().or_else(|| std::env::var("HOSTNAME").ok()).or_else(|| std::env::var("COMPUTERNAME").ok()).unwrap_or_default();
+    let name: String = raw.trim().chars().filter(|c| c.is_ascii_alphanumeric() || *c == '-' || *c == '.').take(64).collect();
+    if name.is_empty() {
+        "host".into()
+    } else {
+        name
+    }
+}
+
+/// 32 bits that differ from call to call and process to process: the clock, the process, a
+/// counter and the address of a stack variable, mixed (SplitMix64's finaliser).
+fn random_u32() -> u32 {
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
+    let local = 0u8;
+    let mut z = nanos ^ (std::process::id() as u64) << 32 ^ COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (&local as *const u8 as u64);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    (z ^ (z >> 31)) as u32
 }

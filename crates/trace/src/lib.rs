@@ -152,8 +152,12 @@ impl Default for RenderSettings {
 /// A rendered frame: the colour layers and the AOVs of the pixel centres.
 #[derive(Clone, Debug)]
 pub struct Frame {
+    /// The size of what this holds: the whole frame's width, and its rows (all of them, or a
+    /// band's, [`render_band_cancellable`]).
     pub width: usize,
     pub height: usize,
+    /// The whole frame's row this holds first (0 but for a band).
+    pub y0: usize,
     /// The two-pass image (radiance).
     pub combined: Image,
     /// Pass one seen from the camera: the radiosity of the first surface hit (specular surfaces
@@ -561,17 +565,27 @@ struct Pixel {
 
 /// Renders the scene from `view`: pass two over the pass-one `solution`.
 pub fn render(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: &View, settings: &RenderSettings, progress: &dyn Progress) -> Frame {
-    render_rows(scene, accel, solution, view, settings, progress, false).expect("a render that is not cancellable finishes")
+    render_rows(scene, accel, solution, view, settings, progress, false, 0..view.height).expect("a render that is not cancellable finishes")
 }
 
 /// [`render`], stopping part way (`None`) when `progress` says it is cancelled.
 pub fn render_cancellable(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: &View, settings: &RenderSettings, progress: &dyn Progress) -> Option<Frame> {
-    render_rows(scene, accel, solution, view, settings, progress, true)
+    render_rows(scene, accel, solution, view, settings, progress, true, 0..view.height)
 }
 
-fn render_rows(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: &View, settings: &RenderSettings, progress: &dyn Progress, cancellable: bool) -> Option<Frame> {
+/// Rows `rows` of the frame [`render_cancellable`] renders, as a [`Frame`] of those rows only
+/// (`y0` their first). Every pixel is the one the whole frame has, bit for bit: a pixel's
+/// samples and its corners' are drawn from their place in the whole frame, never from their
+/// order of work.
+pub fn render_band_cancellable(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: &View, settings: &RenderSettings, progress: &dyn Progress, rows: std::ops::Range<usize>) -> Option<Frame> {
+    assert!(rows.start < rows.end && rows.end <= view.height, "rows {rows:?} are not a band of a {}-row frame", view.height);
+    render_rows(scene, accel, solution, view, settings, progress, true, rows)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn render_rows(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view: &View, settings: &RenderSettings, progress: &dyn Progress, cancellable: bool, rows: std::ops::Range<usize>) -> Option<Frame> {
     let cancelled = || cancellable && progress.cancelled();
-    let (w, h) = (view.width, view.height);
+    let (w, y0, h) = (view.width, rows.start, rows.end - rows.start);
     let tracer = Tracer {
         scene,
         accel,
@@ -589,8 +603,9 @@ fn render_rows(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view:
     // samples. Two rays a pixel instead of ten; edges, specular surfaces, textures and the
     // raytrace layer's shadows still take every sample. Constant elements (not smooth) do not
     // vary smoothly, so they are always sampled.
+    // The corners of the band's pixels: rows y0..=y0 + h of the grid, indexed from y0.
     let corners: Option<Vec<Option<Corner>>> = (settings.smooth && !settings.raytrace).then(|| {
-        (0..=h)
+        (y0..=y0 + h)
             .into_par_iter()
             .flat_map_iter(|y| {
                 let tracer = &tracer;
@@ -599,13 +614,13 @@ fn render_rows(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view:
             .collect()
     });
     progress.start("render", h as u64);
-    let rows: Vec<Vec<Pixel>> = (0..h)
+    let rows: Vec<Vec<Pixel>> = (y0..y0 + h)
         .into_par_iter()
         .map(|y| {
             if cancelled() {
                 return Vec::new();
             }
-            let row = (0..w).map(|x| pixel(&tracer, view, x, y, corners.as_deref())).collect();
+            let row = (0..w).map(|x| pixel(&tracer, view, x, y, corners.as_deref().map(|c| (c, y0)))).collect();
             progress.advance(1);
             row
         })
@@ -617,6 +632,7 @@ fn render_rows(scene: &Scene, accel: &Accel, solution: &RadiositySolution, view:
     let mut frame = Frame {
         width: w,
         height: h,
+        y0,
         combined: Image::new(w, h),
         radiosity: Image::new(w, h),
         specular: Image::new(w, h),
@@ -687,12 +703,14 @@ impl Strata {
     }
 }
 
-fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<&[Option<Corner>]>) -> Pixel {
+/// Pixel (x, y) of the whole frame; `corners` holds the corner grid's rows from its second
+/// value on.
+fn pixel(tracer: &Tracer, view: &View, x: usize, y: usize, corners: Option<(&[Option<Corner>], usize)>) -> Pixel {
     let dir = view.direction(x as f32 + 0.5, y as f32 + 0.5);
     let centre = tracer.first_hit(view.position, dir, u32::MAX);
     let aovs = centre_aovs(tracer, centre.as_ref(), dir.dot(view.forward));
-    if let (Some(corners), Some(surface)) = (corners, centre.as_ref().and_then(|s| tracer.plain(s))) {
-        let at = |cx: usize, cy: usize| corners[cy * (view.width + 1) + cx].filter(|c| c.surface == surface);
+    if let (Some((corners, y0)), Some(surface)) = (corners, centre.as_ref().and_then(|s| tracer.plain(s))) {
+        let at = |cx: usize, cy: usize| corners[(cy - y0) * (view.width + 1) + cx].filter(|c| c.surface == surface);
         // The corners must see the same punctual lights too: a point light's or the sun's
         // shadow edge crosses a plain polygon, and the corners' mean would put it on the pixel
         // grid; such a pixel is sampled. (A smooth falloff, a spot's cone, is interpolated
