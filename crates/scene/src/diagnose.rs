@@ -37,9 +37,11 @@ pub(crate) fn diagnose(scene: &Scene) -> Vec<String> {
             edges.entry(if a < b { (a, b) } else { (b, a) }).or_default().push(i);
         }
     }
+    // "First" is the lowest triangle index: the hash maps' order differs run to run, and a
+    // warning must not.
     let non_manifold: Vec<&Vec<usize>> = edges.values().filter(|v| v.len() > 2).collect();
-    if let Some(first) = non_manifold.first() {
-        out.push(format!("{} non-manifold edge(s), shared by more than two triangles (first in surface '{}')", non_manifold.len(), name(first[0])));
+    if let Some(first) = non_manifold.iter().map(|v| v[0]).min() {
+        out.push(format!("{} non-manifold edge(s), shared by more than two triangles (first in surface '{}')", non_manifold.len(), name(first)));
     }
     if tris.len() > MAX_CHECKED_TRIANGLES {
         return out;
@@ -64,8 +66,12 @@ pub(crate) fn diagnose(scene: &Scene) -> Vec<String> {
     let mut t_junctions = 0usize;
     let mut t_example = None;
     let mut budget: usize = 20_000_000;
-    'edges: for ((_, _), users) in edges.iter().filter(|(_, v)| v.len() == 1) {
-        let t = &tris[users[0]];
+    // Boundary edges in triangle order, so that the budget ends the search at the same place
+    // every run.
+    let mut boundary: Vec<usize> = edges.values().filter(|v| v.len() == 1).map(|v| v[0]).collect();
+    boundary.sort_unstable();
+    'edges: for &user in &boundary {
+        let t = &tris[user];
         let nt = normal(t);
         for k in 0..3 {
             let (a, b) = (t[k], t[(k + 1) % 3]);
@@ -89,7 +95,7 @@ pub(crate) fn diagnose(scene: &Scene) -> Vec<String> {
                             }
                             if (a + (b - a) * s - *p).length() <= 1e-6 * diag {
                                 t_junctions += 1;
-                                t_example.get_or_insert(users[0]);
+                                t_example.get_or_insert(user);
                             }
                         }
                     }
@@ -130,7 +136,8 @@ pub(crate) fn diagnose(scene: &Scene) -> Vec<String> {
                 }
                 if overlap_2d(&flat[a], &flat[b], 1e-6 * diag) {
                     coincident += 1;
-                    c_example.get_or_insert((members[a], members[b]));
+                    let pair = (members[a].min(members[b]), members[a].max(members[b]));
+                    c_example = Some(c_example.map_or(pair, |e: (usize, usize)| e.min(pair)));
                 }
             }
         }

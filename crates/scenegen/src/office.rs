@@ -272,7 +272,35 @@ pub fn office_with(spec: OfficeSpec) -> GltfBuilder {
     for (name, position, forward) in views {
         b.camera(CameraDef { name: name.into(), position, forward, up: [0.0, 1.0, 0.0], yfov: 1.1, aspect_ratio: 1.0 });
     }
+    walk_camera(&mut b, spec, views.len());
     b
+}
+
+/// A fourth camera, `walk` (16:9), animated through the second room of the first row: where
+/// there is a second row, 10 s from the room's desks through the doorway in its +z wall and
+/// round the second row's table; in a single row, 5 s round the room (shelf, then desks). At
+/// 1.6 m it clears every piece of furniture but the shelves, which it keeps away from. `index`
+/// is the camera's.
+fn walk_camera(b: &mut GltfBuilder, spec: OfficeSpec, index: usize) {
+    if spec.rooms_x < 2 {
+        return;
+    }
+    let key = |time: f32, position: [f32; 3], target: [f32; 3]| crate::WalkKey { time, position, target };
+    let keys = if spec.rooms_z >= 2 {
+        vec![
+            key(0.0, [7.4, 1.6, 0.6], [6.0, 1.3, 4.0]),
+            key(3.0, [6.0, 1.6, 3.5], [6.0, 1.4, 6.0]),
+            key(5.0, [6.0, 1.6, 4.6], [5.0, 1.2, 7.0]),
+            key(8.0, [6.8, 1.6, 5.2], [4.5, 1.0, 7.2]),
+            key(10.0, [7.3, 1.6, 5.6], [4.2, 1.1, 6.2]),
+        ]
+    } else {
+        vec![key(0.0, [7.5, 1.6, 3.5], [4.5, 1.0, 1.0]), key(2.5, [6.0, 1.5, 2.6], [4.2, 1.1, 2.2]), key(5.0, [5.0, 1.6, 3.3], [5.5, 0.9, 0.5])]
+    };
+    let (start, look) = (keys[0].position, keys[0].target);
+    let forward = [look[0] - start[0], look[1] - start[1], look[2] - start[2]];
+    b.camera(CameraDef { name: "walk".into(), position: start, forward, up: [0.0, 1.0, 0.0], yfov: 1.0, aspect_ratio: 16.0 / 9.0 });
+    b.walk_camera("walk", index, &keys);
 }
 
 /// The window of the glazed room: its opening in the outer wall (x relative to the room's
