@@ -246,3 +246,23 @@ fn bad_requests_are_refused_before_any_work() {
     assert!(code != 0 && err.contains("band 4 is out of range"), "{err}");
     assert!(std::fs::read_dir(&dir).unwrap().count() == 2, "nothing written");
 }
+
+#[test]
+fn the_office_floor_has_a_walk_that_stays_inside() {
+    let scene = radray_scene::load(&common::repo_path("scenes/office-floor.glb")).unwrap();
+    let walk = scene.cameras.iter().find(|c| c.name == "walk").expect("a camera 'walk'");
+    let a = walk.animation.as_ref().expect("the walk is animated");
+    assert_eq!((a.start, a.end), (0.0, 10.0));
+    assert!((walk.aspect_ratio.unwrap() - 16.0 / 9.0).abs() < 1e-6);
+    let (min, max) = scene.bounds();
+    let accel = common::accel_for(&scene);
+    // Every frame at 24 fps: inside the building, at eye height, and nothing within 25 cm
+    // ahead of the lens.
+    for k in 0..=240 {
+        let c = walk.at(k as f32 / 24.0);
+        assert!(c.position.cmpgt(min).all() && c.position.cmplt(max).all(), "frame {k}: {:?}", c.position);
+        assert!((c.position.y - 1.6).abs() < 0.15, "frame {k}: {:?}", c.position);
+        let hit = accel.intersect(c.position, c.forward, 0.25, |_| true);
+        assert!(hit.is_none(), "frame {k}: something within 25 cm ahead of the camera at {:?}", c.position);
+    }
+}
