@@ -82,6 +82,49 @@ def node_matrix(node):
     return m
 
 
+def slerp(a, b, u):
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    d = float(np.dot(a, b))
+    if d < 0.0:  # the short way round, as radray and glTF's viewers turn
+        b, d = -b, -d
+    if d > 0.9995:
+        q = a + u * (b - a)
+    else:
+        theta = math.acos(d)
+        q = (math.sin((1 - u) * theta) * a + math.sin(u * theta) * b) / math.sin(theta)
+    return q / np.linalg.norm(q)
+
+
+def pose_at(doc, binary, t):
+    """Sets every node the first animation moves to its pose at t seconds (step and linear
+    channels: the ones radray's committed walks use; a cubic spline is refused)."""
+    animations = doc.get("animations", [])
+    if not animations:
+        sys.exit("reference: --time needs an animation, and the scene has none")
+    anim = animations[0]
+    for ch in anim["channels"]:
+        sampler = anim["samplers"][ch["sampler"]]
+        kind = sampler.get("interpolation", "LINEAR")
+        if kind not in ("LINEAR", "STEP"):
+            sys.exit(f"reference: --time does not evaluate {kind} channels")
+        path = ch["target"]["path"]
+        if path not in ("translation", "rotation", "scale"):
+            continue
+        times = accessor_array(doc, binary, sampler["input"])
+        values = accessor_array(doc, binary, sampler["output"])
+        k = int(np.searchsorted(times, t, side="right")) - 1
+        if k < 0:
+            v = values[0]
+        elif k >= len(times) - 1:
+            v = values[-1]
+        elif kind == "STEP":
+            v = values[k]
+        else:
+            u = (t - times[k]) / (times[k + 1] - times[k])
+            v = slerp(values[k], values[k + 1], u) if path == "rotation" else values[k] + u * (values[k + 1] - values[k])
+        doc["nodes"][ch["target"]["node"]][path] = [float(c) for c in v]
+
+
 def walk(doc, node_index, parent, out):
     node = doc["nodes"][node_index]
     world = parent @ node_matrix(node)
@@ -315,9 +358,11 @@ def main():
     ap.add_argument("--variant", default="llvm_ad_rgb")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--camera", help="the camera node to render, by name (default: the first camera found, as radray does)")
+    ap.add_argument("--time", type=float, help="pose the animated nodes (the camera of a walk) at this time in seconds; radray's frame k at --fps F is at k / F")
     ap.add_argument("--max-depth", type=int, default=-1, help="path length cap (-1 unbounded; 2 gives emitters and direct light only, to study the two separately)")
     ap.add_argument("--curve", help="instead: write CSV of error against time at --curve-spp sample counts, measured against OUTPUT (an existing reference)")
     ap.add_argument("--curve-spp", default="1,4,16,64,256,1024")
+    ap.add_argument("--measure", help="with --curve: also measure this EXR (radray's render of the view) against OUTPUT, the same way, as the row spp 0")
     ap.add_argument("--ptracer-spp", type=int, default=0, help="also trace this many particles a pixel from the emitters (Mitsuba's ptracer) and take them for the pixels whose every camera sample first meets a non-specular surface: a caustic seen on a diffuse surface converges there without the path tracer's fireflies")
     ap.add_argument("--path-image", help="with --ptracer-spp: take the path-traced pixels from this earlier render of the same scene (its JSON beside it) instead of tracing them again")
     args = ap.parse_args()
@@ -331,6 +376,8 @@ def main():
     mi.set_variant(args.variant)
 
     doc, binary = read_glb(args.scene)
+    if args.time is not None:
+        pose_at(doc, binary, args.time)
     if args.curve:
         return error_curve(args, doc, binary)
     ptracer = None
@@ -361,6 +408,7 @@ def main():
     meta = {
         "scene": os.path.basename(args.scene),
         "camera": args.camera,
+        "time": args.time,
         "renderer": "Mitsuba " + mi.__version__,
         "variant": args.variant,
         "integrator": f"path, max_depth {args.max_depth} (Russian roulette from depth 5)",
@@ -499,6 +547,10 @@ def error_curve(args, doc, binary):
         exclude = emitter_mask(mi, scene_dict)
         scene = mi.load_dict(scene_dict)
         np.array(mi.render(scene, spp=1, seed=999))  # JIT warm-up, not timed
+        if args.measure:
+            test = np.array(mi.Bitmap(args.measure), dtype=np.float64)[:, :, :3]
+            rows.append((0, 0.0, relative_rmse(test, reference, exclude=exclude), relative_rmse(test, reference, block=1, exclude=exclude)))
+            print(f"{args.measure}: relative RMSE {rows[-1][2]:.4f} (per pixel {rows[-1][3]:.4f})", flush=True)
         for spp in [int(s) for s in args.curve_spp.split(",")]:
             start = time.time()
             img = np.array(mi.render(scene, spp=spp, seed=1000 + spp), dtype=np.float64)

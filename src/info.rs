@@ -57,6 +57,15 @@ pub fn info(scene: &Scene) -> Result<()> {
         Some(c) => out!("camera: '{}' at {:?} looking {:?}, yfov {:.2} deg", c.name, c.position.to_array(), c.forward.to_array(), c.yfov.to_degrees()),
         None => out!("camera: none (the view frames the bounding box)"),
     }
+    if scene.cameras.len() > 1 {
+        let names: Vec<&str> = scene.cameras.iter().map(|c| c.name.as_str()).collect();
+        out!("cameras: {} (--camera NAME)", names.join(", "));
+    }
+    for c in &scene.cameras {
+        if let Some(a) = &c.animation {
+            out!("camera '{}' is animated by '{}' from {} to {} s: {} frames at 24 fps (--camera {} --fps 24 -o walk.####.exr)", c.name, a.name, a.start, a.end, a.last_frame(24.0) + 1, c.name);
+        }
+    }
     out!("closed enclosure: {}", if radray_radiosity::is_closed(scene) { "yes" } else { "no" });
     let settings = Settings::default();
     out!("{}", Prepared::new(scene, &settings)?.plan_text(scene, &settings));

@@ -212,12 +212,12 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
         };
         let corners = if frame.corner_pixels() > 0 { format!(" ({:.0}% of pixels from shared corners: plain surface across the pixel)", 100.0 * frame.corner_pixels() as f64 / (frame.width * frame.height) as f64) } else { String::new() };
         let what = match (job.number, band) {
-            (Some(n), Some((i, b))) => format!("frame {n}, band {i} of {b} (rows {}..{}),", rows.start, rows.end),
-            (Some(n), None) => format!("frame {n} ({} of {total}),", k + 1),
-            (None, Some((i, b))) => format!("band {i} of {b} (rows {}..{}),", rows.start, rows.end),
+            (Some(n), Some((i, b))) => format!("frame {n}, band {i} of {b} (rows {}..{}), ", rows.start, rows.end),
+            (Some(n), None) => format!("frame {n} ({} of {total}), ", k + 1),
+            (None, Some((i, b))) => format!("band {i} of {b} (rows {}..{}), ", rows.start, rows.end),
             (None, None) => String::new(),
         };
-        log.info(format!("render: {what} {}x{} at {} spp in {:.3} s{corners}", args.width, frame.height, samples * samples, t.elapsed().as_secs_f64()).replace("render:  ", "render: "));
+        log.info(format!("render: {what}{}x{} at {} spp in {:.3} s{corners}", args.width, frame.height, samples * samples, t.elapsed().as_secs_f64()));
         let settings_text = format!(
             "scene {}; camera {}{}; {}x{}, {} spp, {}; pass one: {}; pass two: {:?}",
             scene.source,
@@ -295,7 +295,7 @@ fn plan_frames(args: &RenderArgs, camera: &Camera, pattern: &Pattern, log: &Log)
         bail!("--fps {fps} must be above 0 and at most 1000");
     }
     let duration = (animation.end - animation.start) as f64;
-    let last = (duration * fps + 1e-6).floor() as usize;
+    let last = animation.last_frame(fps);
     let range = args.frames.unwrap_or(FrameRange { first: 0, last });
     if range.last > last {
         bail!("--frames {}..{} is outside camera '{}''s animation '{}': it runs {} s ({} to {} s), frames 0..{last} at {fps} fps", range.first, range.last, camera.name, animation.name, duration, animation.start, animation.end);

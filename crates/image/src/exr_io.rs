@@ -334,15 +334,7 @@ pub fn read_header_text(path: &Path, name: &str) -> Option<String> {
 
 /// Every channel of a single-part EXR file, by name, as f32 planes; and the size.
 pub fn read_channels(path: &Path) -> std::result::Result<(usize, usize, Vec<(String, Vec<f32>)>), ExrError> {
-    let located = |message: String| ExrError { path: path.display().to_string(), message };
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .first_valid_layer()
-        .all_attributes()
-        .from_file(path)
-        .map_err(|e| located(format!("cannot read as OpenEXR: {e}")))?;
+    let image = ExrFile::read(path)?.image;
     let size = image.layer_data.size;
     let channels = image
         .layer_data

@@ -122,6 +122,12 @@ pub struct CameraAnimation {
 }
 
 impl CameraAnimation {
+    /// The last frame of the animation at `fps` frames a second, frame k being at `start + k
+    /// / fps` (a frame a hair past the end, from rounding, still counts).
+    pub fn last_frame(&self, fps: f64) -> usize {
+        ((self.end - self.start) as f64 * fps + 1e-6).floor() as usize
+    }
+
     /// The camera node's world transform at `time` (seconds; clamped to the keys at either end).
     pub fn world_at(&self, time: f32) -> Mat4 {
         self.chain.iter().fold(Mat4::IDENTITY, |world, node| world * node.local_at(time))
