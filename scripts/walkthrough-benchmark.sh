@@ -10,7 +10,8 @@
 # FRAMES (0..119), WIDTH x HEIGHT (512 x 288), REFERENCE_SPP (4096: the converged frame the
 # errors are measured against), CURVE_SPP (the Mitsuba sample counts tried), EVERY (10: Mitsuba
 # renders every EVERY-th frame at the matched counts, and its total is that time scaled to all
-# the frames; EVERY=1 renders them all), PYTHON (a Python with mitsuba 3 and numpy; /tmp/pv/bin/python),
+# the frames; EVERY=1 renders them all; EVERY_PIXEL, default EVERY, for the per-pixel match,
+# whose counts are larger), PYTHON (a Python with mitsuba 3 and numpy; /tmp/pv/bin/python),
 # RADRAY (target/release/radray, built if missing).
 #
 # Mitsuba's time per frame includes loading the scene and building its BVH, as a walk-through
@@ -21,7 +22,7 @@ cd "$(dirname "$0")/.."
 out="${1:-target/walkthrough-benchmark}"
 scene="${SCENE:-scenes/office.glb}" camera="${CAMERA:-walk}" fps="${FPS:-24}" frames="${FRAMES:-0..119}"
 width="${WIDTH:-512}" height="${HEIGHT:-288}" reference_spp="${REFERENCE_SPP:-4096}"
-curve_spp="${CURVE_SPP:-4,8,16,32,64,128,256,512,1024}" every="${EVERY:-10}" python="${PYTHON:-/tmp/pv/bin/python}"
+curve_spp="${CURVE_SPP:-4,8,16,32,64,128,256,512,1024}" every="${EVERY:-10}" every_pixel="${EVERY_PIXEL:-${EVERY:-10}}" python="${PYTHON:-/tmp/pv/bin/python}"
 radray="${RADRAY:-target/release/radray}"
 [ -x "$radray" ] || cargo build --release
 "$python" -c "import mitsuba, numpy" || { echo "walkthrough-benchmark: $python has no mitsuba (pip install mitsuba numpy)" >&2; exit 1; }
@@ -66,14 +67,14 @@ radray_pixel=$(awk -F, 'NR == 2 { print $4 }' "$out/curve.csv")
 summary="$out/summary.csv"
 echo "match,radray_error,mitsuba_spp,mitsuba_frames_rendered,mitsuba_seconds_rendered,mitsuba_seconds_all_frames,radray_seconds,ratio" > "$summary"
 for match in block pixel; do
-    if [ "$match" = block ]; then spp=$(matched 3); err=$radray_block; else spp=$(matched 4); err=$radray_pixel; fi
+    if [ "$match" = block ]; then spp=$(matched 3); err=$radray_block; step=$every; else spp=$(matched 4); err=$radray_pixel; step=$every_pixel; fi
     bound=""
     case "$spp" in -*) spp="${spp#-}"; bound=" (no count tried reaches radray's error: a lower bound)" ;; esac
-    echo "== Mitsuba: one frame in $every from frame $first, at $spp spp (radray's error on $match: $err)"
+    echo "== Mitsuba: one frame in $step from frame $first, at $spp spp (radray's error on $match: $err)"
     rendered=0 seconds=0
-    for ((k = first; k <= last; k += every)); do
+    for ((k = first; k <= last; k += step)); do
         exr="$out/mitsuba/walk-$spp.$(printf %04d "$k").exr"
-        "$python" reference/mitsuba_reference.py "$scene" "$exr" --camera "$camera" --time "$(time_of "$k")" \
+        [ -f "${exr%.exr}.json" ] || "$python" reference/mitsuba_reference.py "$scene" "$exr" --camera "$camera" --time "$(time_of "$k")" \
             --width "$width" --height "$height" --spp "$spp" >/dev/null
         s=$("$python" -c "import json,sys; print(json.load(open(sys.argv[1]))['seconds'])" "${exr%.exr}.json")
         seconds=$(echo "$seconds + $s" | bc -l)

@@ -263,3 +263,25 @@ fn form_factor_cache_serves_the_hierarchy_after_a_light_change() {
     solve_with(&furnace, &common::accel_for(&furnace), &s, &NoProgress, &NoControl, None, Some(&mut cache)).unwrap();
     assert_eq!(cache.link_hits, 0);
 }
+
+/// A saved solution is tied to everything pass one reads, the punctual lights and every texel
+/// included: one solved under other lights is refused before any frame is rendered from it.
+#[test]
+fn a_solution_of_other_lights_is_refused() {
+    let scene = common::scene_from(&radray_scenegen::scenes::cornell_punctual(), "cornell-punctual.glb");
+    let settings = radray_radiosity::Settings::preset(radray_radiosity::Quality::Draft);
+    let (solution, _) = common::solve(&scene, &settings);
+    let bytes = solution.to_bytes(&scene);
+    assert!(radray_radiosity::RadiositySolution::from_bytes(&scene, &bytes).is_ok());
+    let mut brighter = scene.clone();
+    brighter.lights[0].intensity *= 2.0;
+    let e = radray_radiosity::RadiositySolution::from_bytes(&brighter, &bytes).err().expect("refused").to_string();
+    assert!(e.contains("different scene"), "{e}");
+    let mut moved = scene.clone();
+    moved.lights[1].position.y -= 0.01;
+    assert!(radray_radiosity::RadiositySolution::from_bytes(&moved, &bytes).is_err());
+    // The cameras are not pass one's: another view of the same solution loads.
+    let mut other_view = scene.clone();
+    other_view.cameras[0].position.x += 0.1;
+    assert!(radray_radiosity::RadiositySolution::from_bytes(&other_view, &bytes).is_ok());
+}

@@ -21,13 +21,15 @@ done
 rm -rf "$work"
 mkdir -p "$work/state" "$work/spool" "$work/log" "$work/out"
 export SLURM_CONF="$work/slurm.conf"
-node="$(hostname -s)"
+# The node by a name of its own at 127.0.0.1, and the controller at localhost: nothing needs
+# this machine's name to resolve (containers often cannot).
+node=radray-test-node
 cpus="$(nproc)"
 memory="$(awk '/MemTotal/ { printf "%d", $2 / 1024 * 0.8 }' /proc/meminfo)"
 # Ports of their own, so that a Slurm already on this machine is left alone.
 cat > "$SLURM_CONF" <<CONF
 ClusterName=radray-test
-SlurmctldHost=$node
+SlurmctldHost=localhost
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
@@ -51,7 +53,7 @@ SlurmctldLogFile=$work/log/slurmctld.log
 SlurmdLogFile=$work/log/slurmd.log
 SlurmctldPort=16917
 SlurmdPort=16918
-NodeName=$node CPUs=$cpus RealMemory=$memory State=UNKNOWN
+NodeName=$node NodeHostname=$(hostname) NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$memory State=UNKNOWN
 PartitionName=radray Nodes=$node Default=YES MaxTime=INFINITE State=UP
 CONF
 
@@ -79,7 +81,7 @@ if ! munge -n 2>/dev/null | unmunge >/dev/null 2>&1; then
 fi
 munge -n | unmunge >/dev/null
 slurmctld
-slurmd
+slurmd -N "$node"
 for i in $(seq 1 30); do
     state="$(sinfo -h -n "$node" -o %t 2>/dev/null || true)"
     [ "$state" = "idle" ] && break

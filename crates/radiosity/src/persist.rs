@@ -145,7 +145,8 @@ impl Fnv {
     }
 }
 
-/// A fingerprint of everything in a scene that pass one reads.
+/// A fingerprint of everything in a scene that pass one reads: geometry, surfaces, materials,
+/// textures and punctual lights (not the cameras: a solution serves every view).
 pub fn scene_fingerprint(scene: &Scene) -> u64 {
     let mut h = Fnv::new();
     for t in &scene.triangles {
@@ -162,8 +163,13 @@ pub fn scene_fingerprint(scene: &Scene) -> u64 {
         m.base_color.to_array().iter().chain(m.emission.to_array().iter()).for_each(|c| h.f32(*c));
         h.bytes(&[m.double_sided as u8, m.base_color_texture.is_some() as u8]);
     }
+    // Every texel: an element's reflectance and emission are its texture's mean over it.
     for t in &scene.textures {
-        t.texels.iter().take(4096).for_each(|c| c.to_array().iter().for_each(|x| h.f32(*x)));
+        t.texels.iter().for_each(|c| c.to_array().iter().for_each(|x| h.f32(*x)));
+    }
+    // Punctual lights light pass one too: a solution of other lights is another solution.
+    for l in &scene.lights {
+        h.bytes(format!("{:?}", l).as_bytes());
     }
     h.0
 }
