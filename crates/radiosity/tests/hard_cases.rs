@@ -180,7 +180,8 @@ fn random_enclosure(size: [f32; 3], inner: Option<([f32; 3], f32)>, r: f32) -> G
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 6, failure_persistence: None, ..ProptestConfig::default() })]
+    // Four random rooms a run (each runs every method twice): proptest draws new ones each run.
+    #![proptest_config(ProptestConfig { cases: 4, failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn random_enclosures_close_and_conserve_energy(

@@ -179,8 +179,9 @@ pub fn office_with(spec: OfficeSpec) -> GltfBuilder {
                 let (za, zb) = (z1, z1 + WALL);
                 walls.quads.push([[a, 0.0, za], [a, DOOR_H, za], [a, DOOR_H, zb], [a, 0.0, zb]]);
                 walls.quads.push([[c, 0.0, za], [c, 0.0, zb], [c, DOOR_H, zb], [c, DOOR_H, za]]);
-                walls.quads.push([[a, DOOR_H, za], [a, DOOR_H, zb], [c, DOOR_H, zb], [c, DOOR_H, za]]);
-                floors.quads.push([[a, 0.0, za], [c, 0.0, za], [c, 0.0, zb], [a, 0.0, zb]]);
+                // The lintel faces down and the threshold up, as those of the doorways along x.
+                walls.quads.push([[a, DOOR_H, za], [c, DOOR_H, za], [c, DOOR_H, zb], [a, DOOR_H, zb]]);
+                floors.quads.push([[a, 0.0, za], [a, 0.0, zb], [c, 0.0, zb], [c, 0.0, za]]);
             }
             // Two ceiling lights, facing down, 2 cm under the ceiling.
             for (fx, fz) in [(0.3, 0.5), (0.7, 0.5)] {
