@@ -6,11 +6,23 @@ use std::str::FromStr;
 
 use anyhow::{bail, Result};
 
+/// Frames a second of a walk-through where `--fps` is not given.
+pub const DEFAULT_FPS: f64 = 24.0;
+
 /// An index given, or taken from the batch system's array index (`auto`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Index {
     Given(usize),
     Auto,
+}
+
+impl std::fmt::Display for Index {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Index::Given(i) => write!(f, "{i}"),
+            Index::Auto => f.write_str("auto"),
+        }
+    }
 }
 
 impl FromStr for Index {
@@ -134,8 +146,8 @@ pub fn band_rows(i: usize, n: usize, height: usize) -> std::ops::Range<usize> {
 #[derive(Clone, Debug)]
 pub struct Pattern {
     path: PathBuf,
-    /// Where the run of `#` is in the file name, and how long it is.
-    run: Option<(usize, usize)>,
+    /// The file name around the run of `#`, and the run's length.
+    run: Option<(String, usize, String)>,
 }
 
 impl Pattern {
@@ -144,27 +156,18 @@ impl Pattern {
         if path.parent().is_some_and(|p| p.to_string_lossy().contains('#')) {
             bail!("output {}: the frame placeholder (a run of #) must be in the file name, not in the folder", path.display());
         }
-        let runs: Vec<(usize, usize)> = {
-            let mut runs = Vec::new();
-            let bytes = name.as_bytes();
-            let mut i = 0;
-            while i < bytes.len() {
-                if bytes[i] == b'#' {
-                    let start = i;
-                    while i < bytes.len() && bytes[i] == b'#' {
-                        i += 1;
-                    }
-                    runs.push((start, i - start));
-                } else {
-                    i += 1;
+        let run = match name.find('#') {
+            None => None,
+            Some(start) => {
+                let len = name[start..].find(|c| c != '#').unwrap_or(name.len() - start);
+                let after = &name[start + len..];
+                if after.contains('#') {
+                    bail!("output {}: one frame placeholder (a run of #) at most", path.display());
                 }
+                Some((name[..start].to_string(), len, after.to_string()))
             }
-            runs
         };
-        if runs.len() > 1 {
-            bail!("output {}: one frame placeholder (a run of #) at most", path.display());
-        }
-        Ok(Pattern { path: path.to_path_buf(), run: runs.first().copied() })
+        Ok(Pattern { path: path.to_path_buf(), run })
     }
 
     pub fn has_placeholder(&self) -> bool {
@@ -173,42 +176,29 @@ impl Pattern {
 
     /// The name of frame `frame` (the pattern itself if it has no placeholder).
     pub fn frame(&self, frame: usize) -> PathBuf {
-        match self.run {
+        match &self.run {
             None => self.path.clone(),
-            Some((start, len)) => {
-                let name = self.path.file_name().unwrap().to_string_lossy();
-                let number = format!("{frame:0len$}");
-                self.path.with_file_name(format!("{}{number}{}", &name[..start], &name[start + len..]))
-            }
+            Some((before, len, after)) => self.path.with_file_name(format!("{before}{frame:0len$}{after}")),
         }
     }
 
     /// The pattern for ffmpeg: the run as `%0Nd`, `%` escaped.
     pub fn printf(&self) -> PathBuf {
-        let name = self.path.file_name().map(|n| n.to_string_lossy().replace('%', "%%")).unwrap_or_default();
-        match self.run {
-            None => self.path.with_file_name(name),
-            Some((start, len)) => {
-                // Escaping added no characters before the run unless the name has % there.
-                let before = self.path.file_name().unwrap().to_string_lossy()[..start].replace('%', "%%");
-                let after = self.path.file_name().unwrap().to_string_lossy()[start + len..].replace('%', "%%");
-                self.path.with_file_name(format!("{before}%0{len}d{after}"))
-            }
+        let escape = |s: &str| s.replace('%', "%%");
+        match &self.run {
+            None => self.path.with_file_name(escape(&self.path.file_name().unwrap_or_default().to_string_lossy())),
+            Some((before, len, after)) => self.path.with_file_name(format!("{}%0{len}d{}", escape(before), escape(after))),
         }
     }
 
     /// The walk-through's video beside its frames: the name without the placeholder (and the
     /// `.`, `_` or `-` before it), as `.mp4`.
     pub fn video(&self) -> PathBuf {
-        let name = self.path.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let stem = match self.run {
-            Some((start, len)) => {
-                let before = name.get(..start).unwrap_or("").trim_end_matches(['.', '_', '-']);
-                let after = name.get(start + len..).unwrap_or("");
-                format!("{before}{after}")
-            }
-            None => name,
+        let name = match &self.run {
+            Some((before, _, after)) => format!("{}{after}", before.trim_end_matches(['.', '_', '-'])),
+            None => self.path.file_name().unwrap_or_default().to_string_lossy().into_owned(),
         };
+        let stem = Path::new(&name).file_stem().map_or(String::new(), |s| s.to_string_lossy().into_owned());
         self.path.with_file_name(format!("{}.mp4", if stem.is_empty() { "walk" } else { &stem }))
     }
 }

@@ -29,10 +29,20 @@ impl Fnv {
 }
 
 /// Everything of the scene that either pass reads (geometry, surfaces, materials, textures,
-/// punctual lights), hashed as written by `Debug`, without building the text.
+/// punctual lights): the textures by their texels' bits, the rest as written by `Debug`,
+/// without building the text (formatting a large texture's millions of floats would cost
+/// seconds at every start).
 pub fn scene(scene: &radray_scene::Scene) -> u64 {
     let mut h = Fnv::new();
-    let _ = write!(h, "{:?}{:?}{:?}{:?}{:?}", scene.triangles, scene.surfaces, scene.materials, scene.textures, scene.lights);
+    let _ = write!(h, "{:?}{:?}{:?}{:?}", scene.triangles, scene.surfaces, scene.materials, scene.lights);
+    for t in &scene.textures {
+        h.feed(&t.width.to_le_bytes());
+        h.feed(&t.height.to_le_bytes());
+        t.texels.iter().flat_map(|c| c.to_array()).for_each(|x| h.feed(&x.to_bits().to_le_bytes()));
+        if let Some(alpha) = &t.alpha {
+            alpha.iter().for_each(|a| h.feed(&a.to_bits().to_le_bytes()));
+        }
+    }
     h.0
 }
 

@@ -63,7 +63,8 @@ pub fn info(scene: &Scene) -> Result<()> {
     }
     for c in &scene.cameras {
         if let Some(a) = &c.animation {
-            out!("camera '{}' is animated by '{}' from {} to {} s: {} frames at 24 fps (--camera {} --fps 24 -o walk.####.exr)", c.name, a.name, a.start, a.end, a.last_frame(24.0) + 1, c.name);
+            let fps = crate::farm::DEFAULT_FPS;
+            out!("camera '{}' is animated by '{}' from {} to {} s: {} frames at {fps} fps (--camera {} --fps {fps} -o walk.####.exr)", c.name, a.name, a.start, a.end, a.last_frame(fps) + 1, c.name);
         }
     }
     out!("closed enclosure: {}", if radray_radiosity::is_closed(scene) { "yes" } else { "no" });

@@ -21,20 +21,21 @@ pub fn merge(args: MergeArgs, log: &Log) -> Result<()> {
         files.push(ExrFile::read(p)?);
     }
     // One render's bands: the same fingerprint in every header.
-    let print = |f: &ExrFile| -> Result<String> {
-        let attribute = f.text_attribute(RADRAY_ATTRIBUTE).with_context(|| format!("{}: has no '{RADRAY_ATTRIBUTE}' header attribute: not a band radray rendered", f.path.display()))?;
-        Ok(fingerprint::field(&attribute, "fingerprint").with_context(|| format!("{}: its '{RADRAY_ATTRIBUTE}' attribute has no fingerprint", f.path.display()))?.to_string())
+    let attribute = |f: &ExrFile| f.text_attribute(RADRAY_ATTRIBUTE).with_context(|| format!("{}: has no '{RADRAY_ATTRIBUTE}' header attribute: not a band radray rendered", f.path.display()));
+    let print = |f: &ExrFile, attribute: &str| -> Result<String> {
+        Ok(fingerprint::field(attribute, "fingerprint").with_context(|| format!("{}: its '{RADRAY_ATTRIBUTE}' attribute has no fingerprint", f.path.display()))?.to_string())
     };
-    let first = print(&files[0])?;
+    let top = attribute(&files[0])?;
+    let first = print(&files[0], &top)?;
     for f in &files[1..] {
-        let other = print(f)?;
+        let other = print(f, &attribute(f)?)?;
         if other != first {
             bail!("{}: is a band of another render than {} (fingerprint {other}, not {first}): a different scene, solution or setting; bands of one frame must come from one render", f.path.display(), files[0].path.display());
         }
     }
     let exposure = match args.exposure {
         Some(e) => e,
-        None => files[0].text_attribute(RADRAY_ATTRIBUTE).as_deref().and_then(|a| fingerprint::field(a, "exposure")).and_then(|e| e.parse().ok()).unwrap_or(1.0),
+        None => fingerprint::field(&top, "exposure").and_then(|e| e.parse().ok()).unwrap_or(1.0),
     };
     let mut written: Vec<(PathBuf, radray_image::Pending)> = Vec::new();
     let result = write(&args.output, &files, exposure, &mut written);
@@ -58,14 +59,14 @@ pub fn merge(args: MergeArgs, log: &Log) -> Result<()> {
 
 /// The frame and its previews, every file whole or none.
 fn write(output: &Path, files: &[ExrFile], exposure: f32, written: &mut Vec<(PathBuf, radray_image::Pending)>) -> Result<()> {
-    radray_image::exr_io::merge_bands(files, output)?;
+    let merged = radray_image::exr_io::merge_bands(files, output)?;
     written.push((output.to_path_buf(), radray_image::Pending::new(output)));
-    let channels: Vec<String> = files[0].channels().into_iter().map(|(n, _)| n).collect();
+    let channels: Vec<String> = merged.channels().into_iter().map(|(n, _)| n).collect();
     let mut images = Vec::new();
     for layer in Layer::PREVIEWED {
         let name = if layer == Layer::Combined { "R".to_string() } else { format!("{}.R", layer.name()) };
         if channels.contains(&name) {
-            images.push((layer, radray_image::exr_io::read_layer(output, if layer == Layer::Combined { "" } else { layer.name() })?));
+            images.push((layer, merged.layer(if layer == Layer::Combined { "" } else { layer.name() })?));
         }
     }
     let colour: Vec<(Layer, &radray_image::Image)> = images.iter().map(|(l, i)| (*l, i)).collect();

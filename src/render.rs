@@ -70,7 +70,7 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
         None => None,
         Some(t) => {
             if t.count > height {
-                bail!("--tile {}/{}: the frame has {height} rows, fewer than the bands asked for", if t.index == Index::Auto { "auto".into() } else { format!("{:?}", t.index) }, t.count);
+                bail!("--tile {}/{}: the frame has {height} rows, fewer than the bands asked for", t.index, t.count);
             }
             let i = match t.index {
                 Index::Given(i) => i,
@@ -119,7 +119,7 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
     }
     // A video where a whole walk-through is rendered here; said before the work whether it
     // can be made.
-    let video = frames.len() > 1 && band.is_none() && !args.no_video && args.frame.is_none();
+    let video = frames.len() > 1 && band.is_none() && !args.no_video;
     let ffmpeg = video && ffmpeg_found();
     if video && !ffmpeg {
         log.warn(format!("ffmpeg is not installed: the walk-through is written as PNG and EXR frames without {} (install ffmpeg for it, or --no-video)", pattern.video().display()));
@@ -241,7 +241,7 @@ pub fn render(args: RenderArgs, log: &Log) -> Result<()> {
                 near_clip: Some(NEAR_CLIP),
                 radray: fingerprint::attribute(&job.fingerprint, job.number.map(|n| (n, job.time)), args.exposure),
             },
-            band: band.map(|_| radray_image::exr_io::Band { y0: rows.start, full_height: height }),
+            band: band.map(|_| radray_image::exr_io::Band { y0: frame.y0, full_height: height }),
         };
         write_frame(&job.path, &frame, &layers, args.exposure, &options, band.is_none()).map_err(|e| match e.downcast::<Interrupted>() {
             Ok(_) => Interrupted::new("writing", &format!("the frame's files written so far were removed{}", written_so_far())).into(),
@@ -290,7 +290,7 @@ fn plan_frames(args: &RenderArgs, camera: &Camera, pattern: &Pattern, log: &Log)
     let Some(animation) = &camera.animation else {
         bail!("camera '{}' has no animation: --fps, --frames and --frame follow the camera node's glTF animation", camera.name);
     };
-    let fps = args.fps.unwrap_or(24.0);
+    let fps = args.fps.unwrap_or(farm::DEFAULT_FPS);
     if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
         bail!("--fps {fps} must be above 0 and at most 1000");
     }
@@ -358,10 +358,17 @@ fn existing(path: &Path, fingerprint: &str, previews: Option<&[Layer]>) -> Exist
 /// The PNG previews of `layers` a frame `output` has beside it.
 fn preview_paths(output: &Path, layers: &[Layer]) -> Vec<PathBuf> {
     let mut paths: Vec<PathBuf> = layers.iter().filter(|l| Layer::PREVIEWED.contains(l)).map(|l| preview_path(output, *l)).collect();
-    if [Layer::Radiosity, Layer::Raytrace, Layer::Combined].iter().all(|l| layers.contains(l)) {
-        paths.push(output.with_extension("sheet.png"));
+    if SHEET.iter().all(|l| layers.contains(l)) {
+        paths.push(sheet_path(output));
     }
     paths
+}
+
+/// The layers of the side-by-side sheet, left to right; it is written where all are.
+const SHEET: [Layer; 3] = [Layer::Radiosity, Layer::Raytrace, Layer::Combined];
+
+fn sheet_path(output: &Path) -> PathBuf {
+    output.with_extension("sheet.png")
 }
 
 fn preview_path(output: &Path, layer: Layer) -> PathBuf {
@@ -382,7 +389,7 @@ fn finish_video(make: bool, pattern: &Pattern, args: &RenderArgs, log: &Log) -> 
     if !make {
         return Ok(());
     }
-    let fps = args.fps.unwrap_or(24.0);
+    let fps = args.fps.unwrap_or(farm::DEFAULT_FPS);
     let first = args.frames.map_or(0, |r| r.first);
     let out = pattern.video();
     let frames_png = pattern.printf().with_extension("png");
@@ -489,10 +496,10 @@ pub fn write_previews(output: &Path, colour: &[(Layer, &radray_image::Image)], e
         radray_image::png::write(&png, image, exposure).with_context(|| format!("cannot write {}", png.display()))?;
         done(&png)?;
     }
-    let find = |l: Layer| colour.iter().find(|(k, _)| *k == l).map(|(_, i)| *i);
-    if let (Some(r), Some(t), Some(c)) = (find(Layer::Radiosity), find(Layer::Raytrace), find(Layer::Combined)) {
-        let sheet = output.with_extension("sheet.png");
-        let picture = radray_image::png::side_by_side(&[r, t, c]);
+    let sheet: Option<Vec<&radray_image::Image>> = SHEET.iter().map(|l| colour.iter().find(|(k, _)| k == l).map(|(_, i)| *i)).collect();
+    if let Some(images) = sheet {
+        let sheet = sheet_path(output);
+        let picture = radray_image::png::side_by_side(&images);
         radray_image::png::write(&sheet, &picture, exposure).with_context(|| format!("cannot write {}", sheet.display()))?;
         done(&sheet)?;
     }

@@ -231,17 +231,34 @@ impl ExrFile {
 
     /// A text attribute of the header (custom ones such as `renderSettings` or `radray`).
     pub fn text_attribute(&self, name: &str) -> Option<String> {
-        let key = Text::from(name);
-        let value = self.image.layer_data.attributes.other.get(&key).or_else(|| self.image.attributes.other.get(&key))?;
-        match value {
-            AttributeValue::Text(t) => Some(t.to_string()),
-            _ => None,
-        }
+        text_in(&self.image.layer_data.attributes.other, &self.image.attributes.other, name)
     }
 
-    /// Each channel's name and whether it is 16-bit.
-    pub fn channels(&self) -> Vec<(String, bool)> {
-        self.image.layer_data.channel_data.list.iter().map(|c| (c.name.to_string(), matches!(c.sample_data, FlatSamples::F16(_)))).collect()
+    /// Each channel's name and its sample type (`f16`, `f32` or `u32`).
+    pub fn channels(&self) -> Vec<(String, &'static str)> {
+        let kind = |s: &FlatSamples| match s {
+            FlatSamples::F16(_) => "f16",
+            FlatSamples::F32(_) => "f32",
+            FlatSamples::U32(_) => "u32",
+        };
+        self.image.layer_data.channel_data.list.iter().map(|c| (c.name.to_string(), kind(&c.sample_data))).collect()
+    }
+
+    /// The RGB image of `layer` (channels `layer.R/G/B`); an empty layer name reads plain
+    /// `R/G/B`, and so does `combined` where the file has no `combined.R` (radray writes its
+    /// combined image as the beauty).
+    pub fn layer(&self, layer: &str) -> std::result::Result<Image, ExrError> {
+        let list = &self.image.layer_data.channel_data.list;
+        let plain = layer.is_empty() || (layer == "combined" && !list.iter().any(|c| c.name.to_string() == "combined.R"));
+        let name = |s: &str| if plain { s.to_string() } else { format!("{layer}.{s}") };
+        let find = |s: &str| list.iter().find(|c| c.name.to_string() == name(s)).map(|c| c.sample_data.values_as_f32().collect::<Vec<f32>>());
+        let (Some(r), Some(g), Some(b)) = (find("R"), find("G"), find("B")) else {
+            let names: Vec<String> = list.iter().map(|c| c.name.to_string()).collect();
+            return Err(ExrError { path: self.path.display().to_string(), message: format!("has no layer '{layer}' (channels: {})", names.join(", ")) });
+        };
+        let size = self.image.layer_data.size;
+        let pixels = (0..size.width() * size.height()).map(|i| Vec3::new(r[i], g[i], b[i])).collect();
+        Ok(Image { width: size.width(), height: size.height(), pixels })
     }
 
     fn compression(&self) -> exr::compression::Compression {
@@ -253,7 +270,8 @@ impl ExrFile {
 /// covering it once, with the same channels, sample types and compression) as one file whose
 /// data window is the whole display window, with the header of the band at the top. Its
 /// pixels are the bands' bit for bit; its header is the one a render of the whole frame writes.
-pub fn merge_bands(files: &[ExrFile], out: &Path) -> std::result::Result<(), ExrError> {
+/// Returns the file written.
+pub fn merge_bands(files: &[ExrFile], out: &Path) -> std::result::Result<ExrFile, ExrError> {
     let fail = |file: &ExrFile, message: String| ExrError { path: file.path.display().to_string(), message };
     let Some(first) = files.first() else { return Err(ExrError { path: out.display().to_string(), message: "no bands to merge".into() }) };
     let (width, height) = first.display_size();
@@ -286,21 +304,15 @@ pub fn merge_bands(files: &[ExrFile], out: &Path) -> std::result::Result<(), Exr
     let top = &order[0].image;
     let mut list: Vec<AnyChannel<FlatSamples>> = Vec::new();
     for (c, channel) in top.layer_data.channel_data.list.iter().enumerate() {
-        let bands = order.iter().map(|f| &f.image.layer_data.channel_data.list[c].sample_data);
-        let samples = match channel.sample_data {
-            FlatSamples::F16(_) => FlatSamples::F16(bands.flat_map(|b| match b {
-                FlatSamples::F16(v) => v.iter().copied(),
-                _ => unreachable!("sample types were compared"),
-            }).collect()),
-            FlatSamples::F32(_) => FlatSamples::F32(bands.flat_map(|b| match b {
-                FlatSamples::F32(v) => v.iter().copied(),
-                _ => unreachable!("sample types were compared"),
-            }).collect()),
-            FlatSamples::U32(_) => FlatSamples::U32(bands.flat_map(|b| match b {
-                FlatSamples::U32(v) => v.iter().copied(),
-                _ => unreachable!("sample types were compared"),
-            }).collect()),
-        };
+        let mut samples = channel.sample_data.clone();
+        for f in &order[1..] {
+            match (&mut samples, &f.image.layer_data.channel_data.list[c].sample_data) {
+                (FlatSamples::F16(a), FlatSamples::F16(b)) => a.extend_from_slice(b),
+                (FlatSamples::F32(a), FlatSamples::F32(b)) => a.extend_from_slice(b),
+                (FlatSamples::U32(a), FlatSamples::U32(b)) => a.extend_from_slice(b),
+                _ => return Err(fail(f, format!("channel {} has another sample type than {}'s", channel.name, first.path.display()))),
+            }
+        }
         list.push(AnyChannel { name: channel.name.clone(), sample_data: samples, quantize_linearly: channel.quantize_linearly, sampling: channel.sampling });
     }
     let mut attributes = top.layer_data.attributes.clone();
@@ -312,7 +324,18 @@ pub fn merge_bands(files: &[ExrFile], out: &Path) -> std::result::Result<(), Exr
         image_attributes.other.insert(Text::from(RADRAY_ATTRIBUTE), v);
     }
     let layer = Layer::new((width, height), attributes, top.layer_data.encoding, AnyChannels { list: SmallVec::from_vec(list) });
-    write_image(out, &exr::image::Image::new(image_attributes, layer))
+    let image = exr::image::Image::new(image_attributes, layer);
+    write_image(out, &image)?;
+    Ok(ExrFile { path: out.to_path_buf(), image })
+}
+
+/// The text of custom attribute `name` in either of a header's two maps.
+fn text_in(own: &std::collections::HashMap<Text, AttributeValue>, shared: &std::collections::HashMap<Text, AttributeValue>, name: &str) -> Option<String> {
+    let key = Text::from(name);
+    match own.get(&key).or_else(|| shared.get(&key)) {
+        Some(AttributeValue::Text(t)) => Some(t.to_string()),
+        _ => None,
+    }
 }
 
 /// `image` as a file written with `half` stores it: each channel rounded to a 16-bit float.
@@ -325,11 +348,7 @@ pub fn as_half(image: &Image) -> Image {
 /// read as OpenEXR or has no such text.
 pub fn read_header_text(path: &Path, name: &str) -> Option<String> {
     let meta = exr::meta::MetaData::read_from_file(path, false).ok()?;
-    let key = Text::from(name);
-    meta.headers.iter().find_map(|h| match h.own_attributes.other.get(&key).or_else(|| h.shared_attributes.other.get(&key)) {
-        Some(AttributeValue::Text(t)) => Some(t.to_string()),
-        _ => None,
-    })
+    meta.headers.iter().find_map(|h| text_in(&h.own_attributes.other, &h.shared_attributes.other, name))
 }
 
 /// Every channel of a single-part EXR file, by name, as f32 planes; and the size.
@@ -346,18 +365,7 @@ pub fn read_channels(path: &Path) -> std::result::Result<(usize, usize, Vec<(Str
     Ok((size.width(), size.height(), channels))
 }
 
-/// The RGB image of `layer` (channels `layer.R/G/B`); an empty layer name reads plain `R/G/B`,
-/// and so does `combined` where the file has no `combined.R` (radray writes its combined image
-/// as the beauty).
+/// The RGB image of `layer` in the file at `path` ([`ExrFile::layer`]).
 pub fn read_layer(path: &Path, layer: &str) -> std::result::Result<Image, ExrError> {
-    let (width, height, channels) = read_channels(path)?;
-    let plain = layer.is_empty() || (layer == "combined" && !channels.iter().any(|(n, _)| n == "combined.R"));
-    let name = |s: &str| if plain { s.to_string() } else { format!("{layer}.{s}") };
-    let find = |s: &str| channels.iter().find(|(n, _)| *n == name(s)).map(|(_, d)| d);
-    let (Some(r), Some(g), Some(b)) = (find("R"), find("G"), find("B")) else {
-        let names: Vec<&str> = channels.iter().map(|(n, _)| n.as_str()).collect();
-        return Err(ExrError { path: path.display().to_string(), message: format!("has no layer '{layer}' (channels: {})", names.join(", ")) });
-    };
-    let pixels = (0..width * height).map(|i| Vec3::new(r[i], g[i], b[i])).collect();
-    Ok(Image { width, height, pixels })
+    ExrFile::read(path)?.layer(layer)
 }

@@ -211,13 +211,11 @@ pub(crate) fn attach(doc: &gltf::Document, buffers: &[gltf::buffer::Data], camer
 }
 
 fn read_camera_animation(doc: &gltf::Document, anim: &gltf::Animation, chain: &[usize], buffers: &[gltf::buffer::Data], what: &str) -> Result<CameraAnimation, Error> {
-    let mut start = f32::INFINITY;
-    let mut end = f32::NEG_INFINITY;
-    for sampler in anim.samplers() {
-        let times = read_times(&sampler.input(), buffers, &format!("{what}.samplers[{}].input", sampler.index()))?;
-        start = start.min(times[0]);
-        end = end.max(times[times.len() - 1]);
-    }
+    // Every sampler's key times, read once: they give the animation's range, and the
+    // camera's channels take theirs from here.
+    let key_times: Vec<Vec<f32>> = anim.samplers().map(|sampler| read_times(&sampler.input(), buffers, &format!("{what}.samplers[{}].input", sampler.index()))).collect::<Result<_, _>>()?;
+    let start = key_times.iter().map(|t| t[0]).fold(f32::INFINITY, f32::min);
+    let end = key_times.iter().map(|t| t[t.len() - 1]).fold(f32::NEG_INFINITY, f32::max);
     let mut motions = Vec::with_capacity(chain.len());
     for &n in chain {
         let node = doc.nodes().nth(n).expect("the chain's nodes are the document's");
@@ -232,7 +230,7 @@ fn read_camera_animation(doc: &gltf::Document, anim: &gltf::Animation, chain: &[
                 gltf::animation::Interpolation::Linear => Interpolation::Linear,
                 gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
             };
-            let times = read_times(&sampler.input(), buffers, &format!("{at}.input"))?;
+            let times = key_times[sampler.index()].clone();
             let per_key = if interpolation == Interpolation::CubicSpline { 3 } else { 1 };
             let output = sampler.output();
             if output.count() != per_key * times.len() {
