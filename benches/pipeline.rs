@@ -176,7 +176,7 @@ fn bench_solve_and_frame(c: &mut Criterion) {
     for (&e, r) in leaves.iter().zip(rows_leaf) {
         rows[e as usize] = r;
     }
-    let system = radray_radiosity::solve::System::new(&mesh, &leaves, &rows, &[]);
+    let system = radray_radiosity::solve::System::new(&mesh, &leaves, &rows, &[], &[], &[]);
     g.throughput(Throughput::Elements(leaves.len() as u64));
     g.bench_function(format!("one Gauss-Seidel sweep ({} elements)", leaves.len()), |b| {
         b.iter(|| system.solve(&settings.solve, radray_radiosity::solve::Start::default(), &mut |_, _, _| false).unwrap())
