@@ -52,14 +52,46 @@ def read_glb(path):
     return doc, binary
 
 
+COMPONENTS = {5126: np.float32, 5125: np.uint32, 5123: np.uint16, 5122: np.int16, 5121: np.uint8, 5120: np.int8}
+WIDTHS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
+
+
+def view_bytes(doc, binary, view_index):
+    view = doc["bufferViews"][view_index]
+    if view.get("buffer", 0) != 0:
+        sys.exit("reference: only the GLB's own buffer is read")
+    start = view.get("byteOffset", 0)
+    return binary[start:start + view["byteLength"]], view.get("byteStride")
+
+
 def accessor_array(doc, binary, index):
+    """An accessor as floats (normalized integers scaled as glTF says) or, for indices, ints:
+    strided and sparse accessors included, as real files write them."""
     acc = doc["accessors"][index]
-    view = doc["bufferViews"][acc["bufferView"]]
-    dtype = {5126: np.float32, 5125: np.uint32, 5123: np.uint16, 5121: np.uint8}[acc["componentType"]]
-    width = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}[acc["type"]]
-    start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
-    arr = np.frombuffer(binary, dtype=dtype, count=acc["count"] * width, offset=start)
-    return arr.reshape(acc["count"], width) if width > 1 else arr
+    dtype = np.dtype(COMPONENTS[acc["componentType"]]).newbyteorder("<")
+    width = WIDTHS[acc["type"]]
+    count = acc["count"]
+    if "bufferView" in acc:
+        data, stride = view_bytes(doc, binary, acc["bufferView"])
+        offset = acc.get("byteOffset", 0)
+        stride = stride or dtype.itemsize * width
+        rows = np.ndarray((count, width), dtype=dtype, buffer=data, offset=offset, strides=(stride, dtype.itemsize))
+        arr = np.array(rows)
+    else:
+        arr = np.zeros((count, width), dtype=dtype)
+    sparse = acc.get("sparse")
+    if sparse:
+        idx_dtype = np.dtype(COMPONENTS[sparse["indices"]["componentType"]]).newbyteorder("<")
+        idata, _ = view_bytes(doc, binary, sparse["indices"]["bufferView"])
+        where = np.frombuffer(idata, dtype=idx_dtype, count=sparse["count"], offset=sparse["indices"].get("byteOffset", 0))
+        vdata, _ = view_bytes(doc, binary, sparse["values"]["bufferView"])
+        values = np.frombuffer(vdata, dtype=dtype, count=sparse["count"] * width, offset=sparse["values"].get("byteOffset", 0)).reshape(-1, width)
+        arr = arr.copy()
+        arr[where.astype(np.int64)] = values
+    if acc.get("normalized"):
+        info = np.iinfo(dtype)
+        arr = np.maximum(arr.astype(np.float64) / info.max, -1.0)
+    return arr if width > 1 else arr.reshape(-1)
 
 
 def quat_to_matrix(q):
@@ -133,52 +165,183 @@ def walk(doc, node_index, parent, out):
         walk(doc, child, world, out)
 
 
-def write_ply(path, positions, faces, normals=None):
+def write_ply(path, positions, faces, normals=None, uvs=None):
     with open(path, "wb") as f:
         f.write(b"ply\nformat binary_little_endian 1.0\n")
         f.write(b"element vertex %d\nproperty float x\nproperty float y\nproperty float z\n" % len(positions))
+        columns = [positions]
         if normals is not None:
             f.write(b"property float nx\nproperty float ny\nproperty float nz\n")
+            columns.append(normals)
+        if uvs is not None:
+            f.write(b"property float u\nproperty float v\n")
+            columns.append(uvs)
         f.write(b"element face %d\nproperty list uchar int vertex_indices\nend_header\n" % len(faces))
-        vertices = positions if normals is None else np.hstack([positions, normals])
-        f.write(vertices.astype("<f4").tobytes())
+        f.write(np.hstack(columns).astype("<f4").tobytes())
         rows = np.empty(len(faces), dtype=[("n", "u1"), ("i", "<i4", 3)])
         rows["n"] = 3
         rows["i"] = faces
         f.write(rows.tobytes())
 
 
-def material_of(doc, index):
-    """The SCENES.md material table, in its order of precedence, as a Mitsuba BSDF dict."""
+class Textures:
+    """The glTF textures a material uses, as files Mitsuba reads: each image decoded once
+    (sRGB to linear for colours, alpha as it is), multiplied by the material's factor and
+    written as a linear EXR, so that Mitsuba's bilinear lookup filters linear values, as glTF
+    says; an alpha mask as a binary opacity map, the cutoff applied to the bilinearly filtered
+    alpha on a grid four times finer than the image's."""
+
+    def __init__(self, doc, binary, workdir):
+        self.doc, self.binary, self.workdir = doc, binary, workdir
+        self.images = {}
+        self.count = 0
+
+    def image(self, texture_index):
+        import mitsuba as mi
+        if texture_index in self.images:
+            return self.images[texture_index]
+        source = self.doc["textures"][texture_index].get("source")
+        if source is None:
+            sys.exit(f"reference: textures[{texture_index}] has no source image")
+        img = self.doc["images"][source]
+        if "bufferView" in img:
+            data, _ = view_bytes(self.doc, self.binary, img["bufferView"])
+        elif img.get("uri", "").startswith("data:"):
+            import base64
+            data = base64.b64decode(img["uri"].split(",", 1)[1])
+        else:
+            sys.exit(f"reference: images[{source}] is an external file; pack the scene as a GLB")
+        path = os.path.join(self.workdir, f"image{source}")
+        with open(path, "wb") as f:
+            f.write(bytes(data))
+        bmp = mi.Bitmap(path)
+        srgb = bmp.srgb_gamma()
+        linear = bmp.convert(mi.Bitmap.PixelFormat.RGBA, mi.Struct.Type.Float32, srgb_gamma=False)
+        pixels = np.array(linear, dtype=np.float64)
+        self.images[texture_index] = (pixels, srgb)
+        return self.images[texture_index]
+
+    def wrap(self, texture_index):
+        sampler = self.doc["textures"][texture_index].get("sampler")
+        mode = self.doc["samplers"][sampler].get("wrapS", 10497) if sampler is not None else 10497
+        return {10497: "repeat", 33648: "mirror", 33071: "clamp"}[mode]
+
+    def write(self, pixels, name):
+        import mitsuba as mi
+        self.count += 1
+        path = os.path.join(self.workdir, f"{name}{self.count}.exr")
+        mi.Bitmap(pixels.astype(np.float32), pixel_format=mi.Bitmap.PixelFormat.RGB).write(path)
+        return path
+
+    def colour(self, info, factor):
+        """`info` (a textureInfo) times the linear RGB `factor`, as a Mitsuba texture."""
+        pixels, _ = self.image(info["index"])
+        rgb = pixels[..., :3] * np.asarray(factor, dtype=np.float64)
+        return {"type": "bitmap", "filename": self.write(rgb, "colour"), "raw": True, "filter_type": "bilinear", "wrap_mode": self.wrap(info["index"])}
+
+    def opacity(self, info, alpha_factor, cutoff):
+        """The mask of `info`'s alpha times `alpha_factor` at `cutoff`, as a binary texture."""
+        pixels, _ = self.image(info["index"])
+        alpha = pixels[..., 3] * alpha_factor
+        h, w = alpha.shape
+        k = 4
+        # Bilinear lookup at the centres of a k-times finer grid (texel centres at (i + 0.5) / w),
+        # with the texture's wrap, then the cutoff.
+        ys = (np.arange(h * k) + 0.5) / (h * k) * h - 0.5
+        xs = (np.arange(w * k) + 0.5) / (w * k) * w - 0.5
+        y0, x0 = np.floor(ys).astype(int), np.floor(xs).astype(int)
+        fy, fx = ys - y0, xs - x0
+        mode = self.wrap(info["index"])
+        def idx(i, n):
+            if mode == "clamp":
+                return np.clip(i, 0, n - 1)
+            if mode == "mirror":
+                i = np.mod(i, 2 * n)
+                return np.where(i < n, i, 2 * n - 1 - i)
+            return np.mod(i, n)
+        a00 = alpha[idx(y0, h)][:, idx(x0, w)]
+        a01 = alpha[idx(y0, h)][:, idx(x0 + 1, w)]
+        a10 = alpha[idx(y0 + 1, h)][:, idx(x0, w)]
+        a11 = alpha[idx(y0 + 1, h)][:, idx(x0 + 1, w)]
+        fx2, fy2 = fx[None, :], fy[:, None]
+        filtered = (a00 * (1 - fx2) + a01 * fx2) * (1 - fy2) + (a10 * (1 - fx2) + a11 * fx2) * fy2
+        present = (filtered >= cutoff).astype(np.float64)
+        rgb = np.repeat(present[..., None], 3, axis=2)
+        return {"type": "bitmap", "filename": self.write(rgb, "mask"), "raw": True, "filter_type": "nearest", "wrap_mode": mode}
+
+
+def texture_uvs(doc, binary, prim, info):
+    """The primitive's texture coordinates for textureInfo `info` (its texCoord set), with
+    KHR_texture_transform applied as glTF's sample model reads it (translation x rotation x
+    scale, rotation counter-clockwise in UV space)."""
+    transform = info.get("extensions", {}).get("KHR_texture_transform", {})
+    set_index = transform.get("texCoord", info.get("texCoord", 0))
+    key = f"TEXCOORD_{set_index}"
+    if key not in prim["attributes"]:
+        sys.exit(f"reference: a texture reads {key}, which the primitive lacks")
+    uv = accessor_array(doc, binary, prim["attributes"][key]).astype(np.float64)
+    if transform:
+        ox, oy = transform.get("offset", [0.0, 0.0])
+        r = transform.get("rotation", 0.0)
+        sx, sy = transform.get("scale", [1.0, 1.0])
+        c, s_ = math.cos(r), math.sin(r)
+        u = uv[:, 0] * sx
+        v = uv[:, 1] * sy
+        uv = np.stack([c * u + s_ * v + ox, -s_ * u + c * v + oy], axis=1)
+    return uv
+
+
+def material_of(doc, index, textures=None):
+    """The SCENES.md material table, in its order of precedence, as a Mitsuba BSDF dict, with
+    the textureInfo objects whose coordinates the mesh must carry (`uv_info`)."""
     if index is None:
-        return {"bsdf": {"type": "diffuse", "reflectance": rgb([0.8] * 3)}, "emission": [0.0] * 3, "two_sided": False}
+        return {"bsdf": {"type": "diffuse", "reflectance": rgb([0.8] * 3)}, "emission": [0.0] * 3, "two_sided": False, "uv_info": None}
     m = doc["materials"][index]
     ext = m.get("extensions", {})
     pbr = m.get("pbrMetallicRoughness", {})
-    base = pbr.get("baseColorFactor", [1, 1, 1, 1])[:3]
+    base_factor = pbr.get("baseColorFactor", [1, 1, 1, 1])
+    base = base_factor[:3]
     strength = ext.get("KHR_materials_emissive_strength", {}).get("emissiveStrength", 1.0)
     emission = [c * strength for c in m.get("emissiveFactor", [0, 0, 0])]
     metallic, roughness = pbr.get("metallicFactor", 1.0), pbr.get("roughnessFactor", 1.0)
     ior = ext.get("KHR_materials_ior", {}).get("ior", 1.5)
     two_sided = m.get("doubleSided", False)
+    base_tex = pbr.get("baseColorTexture")
+    emissive_tex = m.get("emissiveTexture") if max(emission) > 0 else None
+    uv_info = base_tex or emissive_tex
+    if base_tex and emissive_tex and json.dumps([base_tex.get("texCoord", 0), base_tex.get("extensions")]) != json.dumps([emissive_tex.get("texCoord", 0), emissive_tex.get("extensions")]):
+        sys.exit(f"reference: materials[{index}]'s base-colour and emissive textures use different coordinates")
+    reflectance = textures.colour(base_tex, base) if (base_tex and textures) else rgb(base)
+    emitted = textures.colour(emissive_tex, emission) if (emissive_tex and textures) else rgb(emission)
+    mode = m.get("alphaMode", "OPAQUE")
+    cutoff = 0.5 if mode == "BLEND" else m.get("alphaCutoff", 0.5)
+    opacity = None
+    if mode in ("MASK", "BLEND"):
+        if base_tex and textures:
+            opacity = textures.opacity(base_tex, base_factor[3], cutoff)
+        elif base_factor[3] < cutoff:
+            opacity = rgb([0.0] * 3)
+    out = {"emission": emission, "emitted": emitted, "two_sided": two_sided, "uv_info": uv_info, "opacity": opacity}
     if "KHR_materials_diffuse_transmission" in ext:
         d = ext["KHR_materials_diffuse_transmission"]
         t = d.get("diffuseTransmissionFactor", 0.0)
         c = d.get("diffuseTransmissionColorFactor", [1.0, 1.0, 1.0])
+        if base_tex:
+            sys.exit(f"reference: materials[{index}] is translucent and textured, which the script's BSDF does not read")
         name = register_diffuse_transmission(index, [b * (1 - t) for b in base], [k * t for k in c])
-        return {"bsdf": {"type": name}, "emission": emission, "two_sided": False}
+        return {**out, "bsdf": {"type": name}, "two_sided": False}
     if ext.get("KHR_materials_transmission", {}).get("transmissionFactor", 0.0) > 0.0:
         thick = ext.get("KHR_materials_volume", {}).get("thicknessFactor", 0.0)
         kind = "dielectric" if thick > 0 else "thindielectric"
         # Two-faced by nature: Mitsuba's dielectrics are.
-        return {"bsdf": {"type": kind, "int_ior": ior, "ext_ior": 1.0}, "emission": emission, "two_sided": False}
+        return {**out, "bsdf": {"type": kind, "int_ior": ior, "ext_ior": 1.0}, "two_sided": False}
     if metallic >= 1.0 and roughness == 0.0:
-        bsdf = {"type": "conductor", "material": "none", "specular_reflectance": rgb(base)}
+        bsdf = {"type": "conductor", "material": "none", "specular_reflectance": reflectance}
     elif metallic >= 1.0 and roughness < 0.5:
-        bsdf = {"type": "roughconductor", "material": "none", "distribution": "ggx", "alpha": roughness * roughness, "specular_reflectance": rgb(base)}
+        bsdf = {"type": "roughconductor", "material": "none", "distribution": "ggx", "alpha": roughness * roughness, "specular_reflectance": reflectance}
     else:
-        bsdf = {"type": "diffuse", "reflectance": rgb(base)}
-    return {"bsdf": bsdf, "emission": emission, "two_sided": two_sided}
+        bsdf = {"type": "diffuse", "reflectance": reflectance}
+    return {**out, "bsdf": bsdf}
 
 
 def register_diffuse_transmission(index, reflect, transmit):
@@ -234,6 +397,20 @@ def register_diffuse_transmission(index, reflect, transmit):
     return name
 
 
+def core_bsdf(bsdf):
+    """The BSDF inside a shape's `mask` and `twosided` wrappers."""
+    while bsdf["type"] in ("mask", "twosided"):
+        bsdf = bsdf["bsdf"]
+    return bsdf
+
+
+def with_mask_of(bsdf, replacement):
+    """`replacement` with `bsdf`'s alpha mask, if it has one (holes stay holes)."""
+    if bsdf["type"] == "mask":
+        return {"type": "mask", "opacity": bsdf["opacity"], "bsdf": replacement}
+    return replacement
+
+
 def rgb(v):
     return {"type": "rgb", "value": list(v)}
 
@@ -287,6 +464,7 @@ def light_dict(doc, index, world, workdir):
 def build_scene_dict(doc, binary, workdir, width, height, max_depth=-1, camera_name=None):
     import mitsuba as mi
     scene = {"type": "scene"}
+    textures = Textures(doc, binary, workdir)
     placed = []
     for root in doc["scenes"][doc.get("scene", 0)]["nodes"]:
         walk(doc, root, np.eye(4), placed)
@@ -311,7 +489,9 @@ def build_scene_dict(doc, binary, workdir, width, height, max_depth=-1, camera_n
                 idx = idx[:, ::-1]
             name = f"n{node_index}_p{p_index}"
             ply = os.path.join(workdir, name + ".ply")
-            mat = material_of(doc, prim.get("material"))
+            mat = material_of(doc, prim.get("material"), textures)
+            if "COLOR_0" in prim["attributes"]:
+                sys.exit(f"reference: meshes[{node['mesh']}].primitives[{p_index}] has COLOR_0, which this script does not read")
             # SCENES.md: a NORMAL shades specular surfaces (diffuse ones are shaded flat, as
             # radray's pass one sees them).
             normals = None
@@ -319,13 +499,16 @@ def build_scene_dict(doc, binary, workdir, width, height, max_depth=-1, camera_n
                 normals = accessor_array(doc, binary, prim["attributes"]["NORMAL"]).astype(np.float64)
                 normals = (np.linalg.inv(world[:3, :3]).T @ normals.T).T
                 normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-            write_ply(ply, pos, idx, normals)
+            uvs = texture_uvs(doc, binary, prim, mat["uv_info"]) if mat["uv_info"] else None
+            write_ply(ply, pos, idx, normals, uvs)
             bsdf = mat["bsdf"]
             if mat["two_sided"]:
                 bsdf = {"type": "twosided", "bsdf": bsdf}
+            if mat["opacity"] is not None:
+                bsdf = {"type": "mask", "opacity": mat["opacity"], "bsdf": bsdf}
             shape = {"type": "ply", "filename": ply, "face_normals": normals is None, "bsdf": bsdf}
             if max(mat["emission"]) > 0:
-                shape["emitter"] = {"type": "area", "radiance": {"type": "rgb", "value": mat["emission"]}}
+                shape["emitter"] = {"type": "area", "radiance": mat["emitted"]}
             scene[name] = shape
     if camera is None:
         sys.exit(f"reference: the scene has no camera named '{camera_name}'" if camera_name else "reference: the scene has no camera")
@@ -466,9 +649,9 @@ def with_particles(mi, scene_dict, image, args):
     for name, shape in scene_dict.items():
         if not isinstance(shape, dict) or shape.get("type") != "ply":
             continue
-        inner = shape["bsdf"]["bsdf"] if shape["bsdf"]["type"] == "twosided" else shape["bsdf"]
+        inner = core_bsdf(shape["bsdf"])
         masked = {k: v for k, v in shape.items() if k not in ("bsdf", "emitter")}
-        masked["bsdf"] = black
+        masked["bsdf"] = with_mask_of(shape["bsdf"], black)
         if inner["type"] in specular:
             masked["emitter"] = {"type": "area", "radiance": rgb([1.0] * 3)}
         mask_dict[name] = masked
@@ -522,9 +705,9 @@ def emitter_mask(mi, scene_dict, spp=256):
     for name, shape in scene_dict.items():
         if not isinstance(shape, dict) or shape.get("type") != "ply":
             continue
-        inner = shape["bsdf"]["bsdf"] if shape["bsdf"]["type"] == "twosided" else shape["bsdf"]
+        inner = core_bsdf(shape["bsdf"])
         m = {k: v for k, v in shape.items() if k not in ("bsdf", "emitter")}
-        m["bsdf"] = shape["bsdf"] if inner["type"] in specular else black
+        m["bsdf"] = shape["bsdf"] if inner["type"] in specular else with_mask_of(shape["bsdf"], black)
         if "emitter" in shape:
             m["emitter"] = {"type": "area", "radiance": rgb([1.0] * 3)}
         masked[name] = m

@@ -21,6 +21,11 @@ pub struct MaterialDef {
     /// A base-colour texture (sRGB 8-bit RGB pixels, row-major, top row first), written as an
     /// embedded PNG and read through TEXCOORD_0.
     pub texture: Option<TextureDef>,
+    /// An emissive texture (sRGB, as glTF says), read through TEXCOORD_0: it multiplies the
+    /// emission.
+    pub emissive_texture: Option<TextureDef>,
+    /// `alphaMode: MASK` with this `alphaCutoff`: the base-colour texture's alpha cuts holes.
+    pub alpha_cutoff: Option<f32>,
 }
 
 /// An sRGB RGB8 image to embed as a PNG texture; with four bytes a pixel, RGBA8 (alpha linear,
@@ -44,6 +49,8 @@ impl MaterialDef {
             roughness: 1.0,
             extensions: Map::new(),
             texture: None,
+            emissive_texture: None,
+            alpha_cutoff: None,
         }
     }
 
@@ -217,6 +224,12 @@ impl GltfBuilder {
         self.meshes.push(MeshDef { name: name.to_string(), positions, uvs: Some(uvs), normals: None, indices, material });
     }
 
+    /// Adds a named mesh with any of shading normals (NORMAL) and texture coordinates
+    /// (TEXCOORD_0).
+    pub fn mesh_with(&mut self, name: &str, positions: Vec<[f32; 3]>, normals: Option<Vec<[f32; 3]>>, uvs: Option<Vec<[f32; 2]>>, indices: Vec<u32>, material: Option<usize>) {
+        self.meshes.push(MeshDef { name: name.to_string(), positions, uvs, normals, indices, material });
+    }
+
     /// Adds a mesh of planar quads, each given counter-clockwise as seen from its front.
     pub fn quads(&mut self, name: &str, quads: &[[[f32; 3]; 4]], material: Option<usize>) {
         let mut positions = Vec::new();
@@ -346,7 +359,7 @@ impl GltfBuilder {
                         "roughnessFactor": m.roughness,
                     },
                 });
-                if let Some(tex) = &m.texture {
+                let mut embed = |tex: &TextureDef| {
                     let png = encode_png(tex);
                     while bin.len() % 4 != 0 {
                         bin.push(0);
@@ -355,7 +368,17 @@ impl GltfBuilder {
                     bin.extend_from_slice(&png);
                     buffer_views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": png.len()}));
                     images.push(json!({"bufferView": buffer_views.len() - 1, "mimeType": "image/png"}));
-                    value["pbrMetallicRoughness"]["baseColorTexture"] = json!({"index": images.len() - 1, "texCoord": 0});
+                    images.len() - 1
+                };
+                if let Some(tex) = &m.texture {
+                    value["pbrMetallicRoughness"]["baseColorTexture"] = json!({"index": embed(tex), "texCoord": 0});
+                }
+                if let Some(tex) = &m.emissive_texture {
+                    value["emissiveTexture"] = json!({"index": embed(tex), "texCoord": 0});
+                }
+                if let Some(cutoff) = m.alpha_cutoff {
+                    value["alphaMode"] = json!("MASK");
+                    value["alphaCutoff"] = json!(cutoff);
                 }
                 if strength > 0.0 {
                     value["emissiveFactor"] = json!(m.emission.map(|c| c / strength));

@@ -5,6 +5,7 @@
 
 mod gltf_writer;
 pub mod office;
+pub mod random;
 pub mod scenes;
 
 pub use gltf_writer::{glb_from_json_bytes, glb_from_parts, AnimTarget, CameraDef, ChannelDef, GltfBuilder, LightDef, MaterialDef, TextureDef, WalkKey};

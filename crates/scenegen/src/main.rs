@@ -22,6 +22,35 @@ fn main() {
         }
         return;
     }
+    // `radray-scenegen random SEED OUT.glb [FEATURE,...]`: a room of the differential harness
+    // (scripts/differential.py), its features drawn from the seed or given; prints them as JSON.
+    if args.get(1).map(String::as_str) == Some("random") {
+        let usage = || -> ! {
+            eprintln!("usage: radray-scenegen random SEED OUT.glb [FEATURE,...]\nfeatures:");
+            for (name, what) in radray_scenegen::random::FEATURES {
+                eprintln!("  {name}: {what}");
+            }
+            std::process::exit(1)
+        };
+        let (Some(seed), Some(out)) = (args.get(2).and_then(|s| s.parse::<u64>().ok()), args.get(3)) else { usage() };
+        let generated = match args.get(4) {
+            Some(list) => {
+                let names: Vec<&str> = list.split(',').filter(|s| !s.is_empty()).collect();
+                if let Some(bad) = names.iter().find(|n| !radray_scenegen::random::is_feature(n)) {
+                    eprintln!("scenegen: unknown feature '{bad}'");
+                    usage()
+                }
+                radray_scenegen::random::scene_with(seed, &names)
+            }
+            None => radray_scenegen::random::random_scene(seed),
+        };
+        if let Err(e) = std::fs::write(out, generated.builder.to_glb()) {
+            eprintln!("scenegen: cannot write {out}: {e}");
+            std::process::exit(1);
+        }
+        println!("{}", serde_json::json!({"seed": seed, "features": generated.features}));
+        return;
+    }
     let dir = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "scenes".into()));
     if let Err(e) = std::fs::create_dir_all(&dir) {
         eprintln!("scenegen: cannot create {}: {e}", dir.display());
