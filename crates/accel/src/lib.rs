@@ -80,6 +80,9 @@ pub struct Accel {
     masked: Vec<bool>,
     /// Whether a masked triangle is there at a hit's barycentric coordinates.
     cutout: Option<Box<Cutout>>,
+    /// Per caller id, its hidden faces (bit 0 the front, bit 1 the back), which rays from that
+    /// side pass (empty: no face is hidden).
+    hidden: Vec<u8>,
     pub stats: BuildStats,
 }
 
@@ -122,7 +125,7 @@ impl Accel {
             .collect();
         let ordered_ids: Vec<u32> = cwbvh.primitive_indices.clone();
         let ordered = ordered_ids.iter().map(|&i| tris[i as usize]).collect();
-        Accel { cwbvh, bvh2, ordered, ordered_ids, tris, world: triangles.to_vec(), planes, origin, scale, masked: Vec::new(), cutout: None, stats: BuildStats { triangles: triangles.len(), build_time } }
+        Accel { cwbvh, bvh2, ordered, ordered_ids, tris, world: triangles.to_vec(), planes, origin, scale, masked: Vec::new(), cutout: None, hidden: Vec::new(), stats: BuildStats { triangles: triangles.len(), build_time } }
     }
 
     /// Cuts holes: triangle `t` with `masked[t]` is hit only where `present(t, barycentric)`.
@@ -134,9 +137,27 @@ impl Accel {
         self
     }
 
-    /// Whether a hit on triangle `id` at barycentric `b` is a hole.
+    /// Hides faces: a ray meets triangle `t`'s front only if `hidden[t][0]` is false, its back
+    /// only if `hidden[t][1]` is (the other face of a sheet of coincident triangles shows there,
+    /// `radray_scene::Triangle::hidden`).
+    pub fn with_hidden_faces(mut self, hidden: &[[bool; 2]]) -> Accel {
+        if hidden.iter().any(|h| h[0] || h[1]) {
+            self.hidden = hidden.iter().map(|h| h[0] as u8 | (h[1] as u8) << 1).collect();
+        }
+        self
+    }
+
+    /// Whether a hit on triangle `id` at barycentric `b`, by a ray along `dir` (in traced
+    /// coordinates), is not there: a hole cut by a mask, or a hidden face.
     #[inline]
-    fn cut(&self, id: u32, b: Vec2) -> bool {
+    fn cut(&self, id: u32, b: Vec2, dir: Vec3A) -> bool {
+        if let Some(&faces) = self.hidden.get(id as usize).filter(|&&f| f != 0) {
+            let n = self.planes[id as usize].0;
+            let back = n.dot(dir) > 0.0;
+            if faces & (1 << back as u8) != 0 {
+                return true;
+            }
+        }
         match &self.cutout {
             Some(present) => self.masked.get(id as usize).copied().unwrap_or(false) && !present(id, b),
             None => false,
@@ -149,10 +170,24 @@ impl Accel {
 
     /// Whether the open segment from `from` to `to` hits a triangle for which `consider` is true.
     pub fn occluded(&self, from: Vec3, to: Vec3, consider: impl Fn(u32) -> bool) -> bool {
+        self.occluded_in(self.segment(from, to), consider)
+    }
+
+    /// [`Accel::occluded`] from a point off every surface (see
+    /// [`Accel::transmittance_off_surface`]): every crossing after it counts.
+    pub fn occluded_off_surface(&self, from: Vec3, to: Vec3, consider: impl Fn(u32) -> bool) -> bool {
+        let seg = self.segment(from, to).map(|mut s| {
+            s.tmin = 0.0;
+            s
+        });
+        self.occluded_in(seg, consider)
+    }
+
+    fn occluded_in(&self, seg: Option<Segment>, consider: impl Fn(u32) -> bool) -> bool {
         if self.ordered.is_empty() {
             return false;
         }
-        let Some(seg) = self.segment(from, to) else { return false };
+        let Some(seg) = seg else { return false };
         let (wray, tmin, tmax) = (seg.ray, seg.tmin, seg.tmax);
         let ray = Ray::new(seg.origin, seg.dir, tmin, tmax);
         !self.cwbvh.ray_traverse_miss(ray, |_, i| {
@@ -161,7 +196,7 @@ impl Accel {
                 return f32::INFINITY;
             }
             match wray.intersect(&self.ordered[i]) {
-                Some((t, b)) if t > tmin && t < tmax && !self.cut(id, b) => t,
+                Some((t, b)) if t > tmin && t < tmax && !self.cut(id, b, seg.dir) => t,
                 _ => f32::INFINITY,
             }
         })
@@ -171,16 +206,32 @@ impl Accel {
     /// `from` to `to` crosses (`direction` is the segment's world-space unit direction): how much
     /// of a straight ray gets through the transmitters on its way, 0 as soon as a factor is 0.
     /// Triangles for which `pass` is never asked are those the segment misses.
-    pub fn transmittance(&self, from: Vec3, to: Vec3, mut pass: impl FnMut(u32, Vec3) -> f32) -> f32 {
+    pub fn transmittance(&self, from: Vec3, to: Vec3, pass: impl FnMut(u32, Vec3) -> f32) -> f32 {
+        self.transmittance_in(self.segment(from, to), pass)
+    }
+
+    /// [`Accel::transmittance`] from a point `from` that lies off every surface (a shading
+    /// point moved along its normal, as pass two's shadow rays start): every crossing after it
+    /// counts, however near. From a point beside a corner (a wall's point a micrometre from the
+    /// next wall) the segment's usual margin let sunlight through the seam.
+    pub fn transmittance_off_surface(&self, from: Vec3, to: Vec3, pass: impl FnMut(u32, Vec3) -> f32) -> f32 {
+        let seg = self.segment(from, to).map(|mut s| {
+            s.tmin = 0.0;
+            s
+        });
+        self.transmittance_in(seg, pass)
+    }
+
+    fn transmittance_in(&self, seg: Option<Segment>, mut pass: impl FnMut(u32, Vec3) -> f32) -> f32 {
         if self.ordered.is_empty() {
             return 1.0;
         }
-        let Some(seg) = self.segment(from, to) else { return 1.0 };
+        let Some(seg) = seg else { return 1.0 };
         let world_dir = Vec3::from(seg.dir);
         let ray = Ray::new(seg.origin, seg.dir, seg.tmin, seg.tmax);
         let mut product = 1.0f32;
         self.cwbvh.ray_traverse_miss(ray, |_, i| match seg.ray.intersect(&self.ordered[i]) {
-            Some((t, b)) if t > seg.tmin && t < seg.tmax && !self.cut(self.ordered_ids[i], b) => {
+            Some((t, b)) if t > seg.tmin && t < seg.tmax && !self.cut(self.ordered_ids[i], b, seg.dir) => {
                 product *= pass(self.ordered_ids[i], world_dir);
                 if product > 0.0 {
                     f32::INFINITY
@@ -276,7 +327,7 @@ impl Accel {
     /// The watertight test of `seg` against triangle `c`.
     #[inline]
     fn hits(&self, seg: &Segment, c: u32) -> bool {
-        matches!(seg.ray.intersect(&self.tris[c as usize]), Some((t, b)) if t > seg.tmin && t < seg.tmax && !self.cut(c, b))
+        matches!(seg.ray.intersect(&self.tris[c as usize]), Some((t, b)) if t > seg.tmin && t < seg.tmax && !self.cut(c, b, seg.dir))
     }
 
     /// The open segment from `from` to `to` in traced coordinates, or `None` if it is empty.
@@ -290,7 +341,8 @@ impl Accel {
             return None;
         }
         let dir = d / len;
-        Some(Segment { origin, dir, end: origin + d, ray: WatertightRay::new(origin, dir), tmin: len * 1e-6, tmax: len * (1.0 - 1e-6) })
+        let near = len * 1e-6;
+        Some(Segment { origin, dir, end: origin + d, ray: WatertightRay::new(origin, dir), tmin: near, tmax: len - near })
     }
 
     /// The closest hit along the world-space ray `origin + t * direction` (`direction` unit) with
@@ -312,7 +364,7 @@ impl Accel {
                 return f32::INFINITY;
             }
             match wray.intersect(&self.ordered[i]) {
-                Some((t, bary)) if t > 0.0 && t < r.tmax && !self.cut(id, bary) => {
+                Some((t, bary)) if t > 0.0 && t < r.tmax && !self.cut(id, bary, dir) => {
                     best_bary = bary;
                     t
                 }

@@ -216,7 +216,8 @@ pub struct Stats {
 /// the form factors, the final gather and the camera's rays alike.
 pub fn accel_for(scene: &Scene) -> Accel {
     let tris: Vec<[glam::Vec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
-    let accel = Accel::new(&tris);
+    let hidden: Vec<[bool; 2]> = scene.triangles.iter().map(|t| t.hidden).collect();
+    let accel = Accel::new(&tris).with_hidden_faces(&hidden);
     match scene.cutouts() {
         Some(cutouts) => accel.with_cutouts(cutouts.masked(), move |t, b| cutouts.present(t, b)),
         None => accel,

@@ -174,14 +174,22 @@ pub struct Mesh {
     /// For each input triangle: the input triangles of the same geometric polygon (itself and its
     /// merged partner), which never occlude rays between that polygon's own points.
     pub triangle_partner: Vec<u32>,
-    /// Each geometric polygon as `[front polygon, back polygon or u32::MAX]`.
+    /// Each geometric polygon as `[front polygon, back polygon]`, `u32::MAX` where the face has
+    /// none (a black back face, or a face a coincident one hides).
     pub geometry: Vec<[u32; 2]>,
+    /// Each geometric polygon's hidden faces (front, back): rays from that side pass it.
+    pub geometry_hidden: Vec<[bool; 2]>,
+    /// Each geometric polygon's corners and front normal.
+    pub geometry_shape: Vec<([DVec3; 4], DVec3)>,
     /// The scene's bounding-box diagonal (m): every relative size refers to it.
     pub diagonal: f64,
     /// Triangle pairs merged into quads.
     pub merged_quads: usize,
     /// The solve's seed ([`crate::Settings::seed`]), mixed into every element's random numbers.
     pub seed: u64,
+    /// Geometric polygons a directional light reaches somewhere, given patches as fine as
+    /// their elements ([`sunlit`]).
+    pub sunlit_polygons: usize,
 }
 
 /// Sizes of the mesh, relative to the scene's bounding-box diagonal.
@@ -212,11 +220,18 @@ impl Mesh {
             triangle_polygons: vec![[u32::MAX; 2]; scene.triangles.len()],
             triangle_partner: (0..scene.triangles.len() as u32).collect(),
             geometry: Vec::with_capacity(geometric.len()),
+            geometry_hidden: Vec::with_capacity(geometric.len()),
+            geometry_shape: Vec::with_capacity(geometric.len()),
             diagonal,
             merged_quads,
             seed: 0,
+            sunlit_polygons: 0,
         };
-        for g in &geometric {
+        // Only where patches are coarser than elements (patch and element) do sunlit polygons
+        // need finer ones; the hierarchy starts from one patch a polygon and links as it needs.
+        let sunlit = if patch_len > element_len { sunlit(scene, &geometric, element_len) } else { vec![false; geometric.len()] };
+        mesh.sunlit_polygons = sunlit.iter().filter(|&&s| s).count();
+        for (gi, g) in geometric.iter().enumerate() {
             let tri = &scene.triangles[g.triangles[0] as usize];
             let surface = tri.surface;
             let material = scene.material_of(tri);
@@ -229,14 +244,24 @@ impl Mesh {
             let front_normal = (c1 - c0).cross(c2 - c0).normalize();
             let lu = (c1 - c0).length().max((c2 - c3).length());
             let lv = (c3 - c0).length().max((c2 - c1).length());
-            let patch_len = if faces_the_sun(scene, material, front_normal) { element_len } else { patch_len };
+            let patch_len = if sunlit[gi] { element_len } else { patch_len };
             let nu = ((lu / patch_len).ceil() as u32).clamp(1, 4096);
             let nv = ((lv / patch_len).ceil() as u32).clamp(1, 4096);
             let mu = ((lu / nu as f64 / element_len).ceil() as u32).clamp(1, 4096);
             let mv = ((lv / nv as f64 / element_len).ceil() as u32).clamp(1, 4096);
-            let faces: &[Face] = if material.two_faced() { &[Face::Front, Face::Back] } else { &[Face::Front] };
-            mesh.geometry.push([mesh.polygons.len() as u32, if faces.len() == 2 { mesh.polygons.len() as u32 + 1 } else { u32::MAX }]);
-            for &face in faces {
+            // The faces that take light: the front, and the back of a two-faced material; of
+            // those, the ones a coincident face does not hide (merged triangles agree on it).
+            let faces: Vec<Face> = [Face::Front, Face::Back].into_iter().filter(|&f| (f == Face::Front || material.two_faced()) && tri.shows(f)).collect();
+            let first = mesh.polygons.len() as u32;
+            mesh.geometry.push(match faces.as_slice() {
+                [Face::Front, Face::Back] => [first, first + 1],
+                [Face::Front] => [first, u32::MAX],
+                [Face::Back] => [u32::MAX, first],
+                _ => [u32::MAX, u32::MAX],
+            });
+            mesh.geometry_hidden.push(tri.hidden);
+            mesh.geometry_shape.push((g.corners, front_normal));
+            for &face in &faces {
                 let emission = if face == Face::Front { material.emission * std::f32::consts::PI } else { Vec3::ZERO };
                 let normal = if face == Face::Front { front_normal } else { -front_normal };
                 let poly_index = mesh.polygons.len() as u32;
@@ -403,21 +428,59 @@ impl Mesh {
     }
 }
 
-/// Whether a diffuse polygon of front normal `normal` faces a directional light with a face that
-/// receives light: its patches are then as fine as its starting elements. A sun's patch through
-/// a window is large and sharp-edged, and a source patch coarser than its edge spreads its
-/// light as if uniform (measured on scenes/sunlit-room.glb: 9.9% on 4x4 blocks against Mitsuba
-/// with the preset's 0.1 patches, the wall beside the patch 2.5 times too bright; 4.2% with
-/// patches as fine as the elements). Points and spots are not: their light varies smoothly but
-/// for shadows (the Cornell box with both: 2.4% at the preset's patches).
-pub fn faces_the_sun(scene: &Scene, material: &radray_scene::Material, normal: DVec3) -> bool {
-    if material.kind.is_specular() {
-        return false;
+/// Per geometric polygon, whether a directional light reaches a face of it that takes light
+/// (the front, or the back of a two-faced material) somewhere: at the centres of a grid of its
+/// starting elements' size (at most 64 x 64), a ray to the sun gets through (panes pass it).
+/// Those polygons' patches are as fine as their elements. A sun's patch through a window is
+/// large and sharp-edged, and a source patch coarser than its edge spreads its light as if
+/// uniform (measured on scenes/sunlit-room.glb: 9.9% on 4x4 blocks against Mitsuba with the
+/// preset's 0.1 patches, the wall beside the patch 2.5 times too bright; 4.2% with patches as
+/// fine as the elements). Polygons that only face the sun, in the shade of the room, need
+/// none: refining every one of them (every face of a double-sided room faces it) made a
+/// 2,300-triangle room's form factors take 271 s. Points and spots are not refined so: their
+/// light varies smoothly but for shadows (the Cornell box with both: 2.4% at the preset's
+/// patches).
+fn sunlit(scene: &Scene, geometric: &[GeometricPolygon], element_len: f64) -> Vec<bool> {
+    let suns: Vec<DVec3> = scene.lights.iter().filter(|l| l.kind == radray_scene::LightKind::Directional).map(|l| -l.direction.as_dvec3().normalize()).collect();
+    if suns.is_empty() {
+        return vec![false; geometric.len()];
     }
-    scene.lights.iter().filter(|l| l.kind == radray_scene::LightKind::Directional).any(|l| {
-        let towards = -l.direction.as_dvec3();
-        normal.dot(towards) > 0.0 || (material.two_faced() && normal.dot(towards) < 0.0)
-    })
+    let accel = crate::accel_for(scene);
+    let panes = crate::extended::windows::panes(scene, &crate::extended::ExtendedSettings::default());
+    let far = 4.0 * scene.diagonal() as f64;
+    let eps = 1e-6 * scene.diagonal() as f64;
+    use rayon::prelude::*;
+    geometric
+        .par_iter()
+        .map(|g| {
+            let tri = &scene.triangles[g.triangles[0] as usize];
+            let material = scene.material_of(tri);
+            if material.kind.is_specular() {
+                return false;
+            }
+            let [c0, c1, c2, c3] = g.corners;
+            let normal = (c1 - c0).cross(c2 - c0).normalize_or_zero();
+            let (lu, lv) = ((c1 - c0).length().max((c2 - c3).length()), (c3 - c0).length().max((c2 - c1).length()));
+            let (nu, nv) = (((lu / element_len).ceil() as usize).clamp(1, 64), ((lv / element_len).ceil() as usize).clamp(1, 64));
+            let own = g.triangles;
+            suns.iter().any(|&towards| {
+                let c = normal.dot(towards);
+                let side = if c > 0.0 && tri.shows(Face::Front) {
+                    normal
+                } else if c < 0.0 && material.two_faced() && tri.shows(Face::Back) {
+                    -normal
+                } else {
+                    return false;
+                };
+                (0..nu * nv).any(|k| {
+                    let (u, v) = (((k % nu) as f64 + 0.5) / nu as f64, ((k / nu) as f64 + 0.5) / nv as f64);
+                    let p = (c0 * (1.0 - u) + c1 * u) * (1.0 - v) + (c3 * (1.0 - u) + c2 * u) * v + side * eps;
+                    let through = accel.transmittance_off_surface(p.as_vec3(), (p + towards * far).as_vec3(), |t, d| if own.contains(&t) { 1.0 } else { crate::visibility::pane_pass(&accel, &panes, t, d) });
+                    through > 0.0
+                })
+            })
+        })
+        .collect()
 }
 
 /// The input triangle of a polygon made of `triangles` that holds point `p` (the one `p` is
@@ -515,7 +578,7 @@ fn merge_triangles(scene: &Scene) -> Vec<GeometricPolygon> {
         let c = t[(e + 2) % 3];
         let partner = by_edge.get(&(key(b), key(a))).copied().filter(|&j| {
             let j = j as usize;
-            !used[j] && scene.triangles[j].surface == scene.triangles[i].surface
+            !used[j] && scene.triangles[j].surface == scene.triangles[i].surface && scene.triangles[j].hidden == scene.triangles[i].hidden
         });
         if let Some(j) = partner {
             let u = &tris[j as usize];

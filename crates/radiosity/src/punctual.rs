@@ -19,7 +19,7 @@ use rayon::prelude::*;
 
 use crate::mesh::Mesh;
 use crate::quadrature::receiver_points;
-use crate::visibility::{pass_skipping, Panes};
+use crate::visibility::{pass_off_surface, pass_skipping, Panes};
 
 const SALT_PUNCTUAL: u64 = 0x9E4C_7A11;
 
@@ -47,12 +47,12 @@ pub fn irradiance(scene: &Scene, mesh: &Mesh, accel: &Accel, panes: &Panes, elem
                 for light in &scene.lights {
                     let Some((towards, r, h)) = light.irradiance_at(x.as_vec3(), n.as_vec3()) else { continue };
                     let y = x + towards.as_dvec3() * (r as f64).min(far);
-                    let through = pass_skipping(accel, panes, |t| own.contains(&t), x, y);
+                    let through = pass_off_surface(accel, panes, |t| own.contains(&t), x, y);
                     sum += h.as_dvec3() * (w * through);
                 }
                 for v in &images {
                     let Some((bounce, end, h)) = v.irradiance_at(x.as_vec3(), n.as_vec3(), far as f32) else { continue };
-                    let first = pass_skipping(accel, panes, |t| own.contains(&t) || t == v.mirror, x, bounce.as_dvec3());
+                    let first = pass_off_surface(accel, panes, |t| own.contains(&t) || t == v.mirror, x, bounce.as_dvec3());
                     if first > 0.0 {
                         sum += h.as_dvec3() * (w * first * pass_skipping(accel, panes, |t| t == v.mirror, bounce.as_dvec3(), end.as_dvec3()));
                     }

@@ -404,6 +404,17 @@ pub(crate) fn pass_skipping(accel: &Accel, panes: &Panes, skip: impl Fn(u32) -> 
     accel.transmittance(a, b, |t, d| if skip(t) { 1.0 } else { pane_pass(accel, panes, t, d) }) as f64
 }
 
+/// [`pass_skipping`] from a point moved off its surface along the normal (a receiver point
+/// offset towards a light): every crossing after it counts, however near, so that a point
+/// beside a corner does not see past the next wall.
+pub(crate) fn pass_off_surface(accel: &Accel, panes: &Panes, skip: impl Fn(u32) -> bool, from: DVec3, to: DVec3) -> f64 {
+    let (a, b) = (from.as_vec3(), to.as_vec3());
+    if !panes.any {
+        return if accel.occluded_off_surface(a, b, |t| !skip(t)) { 0.0 } else { 1.0 };
+    }
+    accel.transmittance_off_surface(a, b, |t, d| if skip(t) { 1.0 } else { pane_pass(accel, panes, t, d) }) as f64
+}
+
 /// What one crossed triangle lets through.
 pub(crate) fn pane_pass(accel: &Accel, panes: &Panes, t: u32, d: Vec3) -> f32 {
     let ior = panes.ior.get(t as usize).copied().unwrap_or(0.0);

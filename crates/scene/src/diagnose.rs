@@ -1,11 +1,11 @@
 //! Topology checks run after loading: defects a modeller's export often has, each reported as
 //! one warning naming a surface where it was found. None stops a render: radray's ray tests are
-//! watertight, so T-junctions and non-manifold edges leave no cracks, and coincident faces only
-//! make the visible one of the two arbitrary.
+//! watertight, so T-junctions and non-manifold edges leave no cracks (coincident faces are made one
+//! sheet by `crate::geometry`, which reports them).
 
 use std::collections::HashMap;
 
-use glam::{DVec2, DVec3};
+use glam::DVec3;
 
 use crate::Scene;
 
@@ -107,64 +107,5 @@ pub(crate) fn diagnose(scene: &Scene) -> Vec<String> {
         out.push(format!("{t_junctions} T-junction(s): vertices lying inside another triangle's edge (first in surface '{}')", name(t)));
     }
 
-    // Coincident coplanar faces: two triangles in one plane whose areas overlap.
-    let mut planes: HashMap<(i64, i64, i64, i64), Vec<usize>> = HashMap::new();
-    for (i, t) in tris.iter().enumerate() {
-        let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize();
-        // Orientation-free: make the largest normal component positive.
-        let m = if n.abs().max_element() == n.x.abs() { n.x } else if n.abs().max_element() == n.y.abs() { n.y } else { n.z };
-        let n = if m < 0.0 { -n } else { n };
-        let d = n.dot(t[0]) / diag;
-        planes.entry(((n.x * 1e4).round() as i64, (n.y * 1e4).round() as i64, (n.z * 1e4).round() as i64, (d * 1e6).round() as i64)).or_default().push(i);
-    }
-    let mut coincident = 0usize;
-    let mut c_example = None;
-    for members in planes.values().filter(|m| m.len() > 1) {
-        let t0 = &tris[members[0]];
-        let n = (t0[1] - t0[0]).cross(t0[2] - t0[0]).normalize();
-        let (u, v) = n.any_orthonormal_pair();
-        let flat: Vec<[DVec2; 3]> = members.iter().map(|&i| tris[i].map(|p| DVec2::new(p.dot(u), p.dot(v)))).collect();
-        let mut order: Vec<usize> = (0..members.len()).collect();
-        let min_x = |k: usize| flat[k].iter().map(|p| p.x).fold(f64::INFINITY, f64::min);
-        let max_x = |k: usize| flat[k].iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
-        order.sort_by(|&a, &b| min_x(a).total_cmp(&min_x(b)));
-        for (oi, &a) in order.iter().enumerate() {
-            let ax = max_x(a);
-            for &b in &order[oi + 1..] {
-                if min_x(b) >= ax {
-                    break;
-                }
-                if overlap_2d(&flat[a], &flat[b], 1e-6 * diag) {
-                    coincident += 1;
-                    let pair = (members[a].min(members[b]), members[a].max(members[b]));
-                    c_example = Some(c_example.map_or(pair, |e: (usize, usize)| e.min(pair)));
-                }
-            }
-        }
-    }
-    if let Some((a, b)) = c_example {
-        out.push(format!("{coincident} pair(s) of coincident coplanar triangles overlap (first: surfaces '{}' and '{}'); which one shows is arbitrary", name(a), name(b)));
-    }
     out
-}
-
-/// Whether two triangles in a plane overlap with positive area (separating-axis test on the six
-/// edge normals, with a margin so that triangles sharing an edge do not count).
-fn overlap_2d(a: &[DVec2; 3], b: &[DVec2; 3], margin: f64) -> bool {
-    for tri in [a, b] {
-        for k in 0..3 {
-            let e = tri[(k + 1) % 3] - tri[k];
-            let axis = DVec2::new(-e.y, e.x).normalize_or_zero();
-            if axis == DVec2::ZERO {
-                return false;
-            }
-            let project = |t: &[DVec2; 3]| t.iter().map(|p| p.dot(axis)).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)));
-            let (a0, a1) = project(a);
-            let (b0, b1) = project(b);
-            if a1 <= b0 + margin || b1 <= a0 + margin {
-                return false;
-            }
-        }
-    }
-    true
 }

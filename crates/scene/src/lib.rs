@@ -12,6 +12,7 @@ mod animation;
 mod camera;
 mod diagnose;
 mod error;
+mod geometry;
 mod inputs;
 mod light;
 mod load;
@@ -21,6 +22,7 @@ mod texture;
 pub use animation::{CameraAnimation, Interpolation};
 pub use camera::Camera;
 pub use error::{Error, ErrorKind};
+pub use geometry::SHEET_TOLERANCE;
 pub use inputs::Cutouts;
 pub use light::{Light, LightKind, LightUnits};
 pub use load::{load, load_slice};
@@ -55,9 +57,18 @@ pub struct Triangle {
     pub normals: Option<[Vec3; 3]>,
     /// Index into [`Scene::surfaces`].
     pub surface: u32,
+    /// Whether its front (0) and back (1) face are hidden: the other face of a sheet of
+    /// coincident triangles shows there (../shared/SCENES.md, "sides"). A ray from a hidden side
+    /// passes the triangle, and pass one gives that face no polygon.
+    pub hidden: [bool; 2],
 }
 
 impl Triangle {
+    /// Whether face `face` takes part in the scene: not hidden by a coincident face.
+    pub fn shows(&self, face: Face) -> bool {
+        !self.hidden[(face == Face::Back) as usize]
+    }
+
     /// The unnormalised geometric normal (its length is twice the area).
     pub fn cross(&self) -> Vec3 {
         let [a, b, c] = self.positions;
@@ -165,7 +176,12 @@ impl Scene {
 
     /// Whether any surface emits light.
     pub fn has_emitters(&self) -> bool {
-        self.triangles.iter().any(|t| self.material_of(t).is_emitter())
+        self.triangles.iter().any(|t| self.emits(t))
+    }
+
+    /// Whether triangle `t` emits: an emitter's material, its front face shown.
+    pub fn emits(&self, t: &Triangle) -> bool {
+        t.shows(Face::Front) && self.material_of(t).is_emitter()
     }
 }
 

@@ -241,6 +241,7 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
                         colors: colors.as_ref().map(|c| idx.map(|i| c.get(i).copied().unwrap_or(glam::Vec4::ONE))),
                         normals: None,
                         surface,
+                        hidden: [false; 2],
                     };
                     if is_degenerate(&t) {
                         degenerate += 1;
@@ -279,6 +280,8 @@ pub fn load_slice(bytes: &[u8], source: &str, base_dir: Option<&Path>) -> Result
     }
     let topology = crate::diagnose::diagnose(&scene);
     scene.warnings.extend(topology);
+    let fixed = crate::geometry::apply(&mut scene);
+    scene.warnings.extend(fixed);
     if scene.triangles.is_empty() {
         scene.warnings.push("the scene holds no triangles".into());
     } else if !scene.has_emitters() && scene.lights.is_empty() {

@@ -123,6 +123,20 @@ impl Material {
         matches!(self.alpha_mode, AlphaMode::Mask { .. })
     }
 
+    /// Whether a surface of this material looks different from one of `other` (its name aside):
+    /// where coincident faces differ so, which one shows is arbitrary, and a warning says so.
+    pub fn differs_from(&self, other: &Material) -> bool {
+        self.kind != other.kind
+            || self.base_color != other.base_color
+            || self.base_color_texture != other.base_color_texture
+            || self.emissive_texture != other.emissive_texture
+            || self.emission != other.emission
+            || self.unlit != other.unlit
+            || self.base_alpha != other.base_alpha
+            || self.alpha_mode != other.alpha_mode
+            || self.double_sided != other.double_sided
+    }
+
     /// Whether both faces receive light and have their own radiosity: double-sided materials and
     /// the two-faced kinds (translucent, window, glass), whatever the flag says.
     pub fn two_faced(&self) -> bool {

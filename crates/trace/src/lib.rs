@@ -360,7 +360,7 @@ impl<'a> Tracer<'a> {
                         Some(indirect) => {
                             let rays = ((self.settings.direct_rays as f32 * share).ceil() as u32).clamp(1, self.settings.direct_rays.max(1));
                             let x = s.point + s.normal * self.eps;
-                            let (punctual, lit) = lights::punctual_and_lit(self.scene, self.accel, &self.images, x, s.normal, s.hit.triangle, self.far);
+                            let (punctual, lit) = lights::punctual_and_lit(self.scene, self.accel, &self.emitters.panes, &self.images, x, s.normal, s.hit.triangle, self.far);
                             let h = self.emitters.irradiance(self.scene, self.accel, x, s.normal, s.hit.triangle, rays, rng) + punctual;
                             let direct = p.reflectance * detail * h / PI;
                             Shade { radiance: self.emitted(s) + (p.reflectance * detail * indirect) / PI + direct, direct, lit: Some(lit) }
@@ -384,7 +384,7 @@ impl<'a> Tracer<'a> {
                 }
                 let albedo = self.solution.surface(s.hit.triangle, s.point, s.face, false).map_or(Vec3::ZERO, |p| p.reflectance);
                 let x = s.point + s.normal * self.eps;
-                let h = self.emitters.irradiance(self.scene, self.accel, x, s.normal, s.hit.triangle, 1, rng) + lights::punctual_and_lit(self.scene, self.accel, &self.images, x, s.normal, s.hit.triangle, self.far).0;
+                let h = self.emitters.irradiance(self.scene, self.accel, x, s.normal, s.hit.triangle, 1, rng) + lights::punctual_and_lit(self.scene, self.accel, &self.emitters.panes, &self.images, x, s.normal, s.hit.triangle, self.far).0;
                 let radiance = emitted + albedo / PI * h;
                 Shade { radiance, direct: Vec3::ZERO, lit: None }
             }
@@ -500,7 +500,7 @@ impl<'a> Tracer<'a> {
         let lit = match shade.lit {
             Some(lit) => lit,
             None if self.scene.lights.is_empty() || !self.settings.final_gather => 0,
-            None => lights::punctual_and_lit(self.scene, self.accel, &self.images, s.point + s.normal * self.eps, s.normal, s.hit.triangle, self.far).1,
+            None => lights::punctual_and_lit(self.scene, self.accel, &self.emitters.panes, &self.images, s.point + s.normal * self.eps, s.normal, s.hit.triangle, self.far).1,
         };
         Some(Corner { surface, radiance: shade.radiance, direct: shade.direct, lit })
     }

@@ -9,7 +9,8 @@ use radray_accel::Accel;
 use radray_optics::thin_slab;
 use radray_radiosity::formfactor::point_polygon_form_factor;
 use radray_radiosity::punctual::VirtualLight;
-use radray_scene::{MaterialKind, Scene};
+use radray_radiosity::visibility::Panes;
+use radray_scene::Scene;
 
 use radray_optics::Rng;
 
@@ -38,6 +39,10 @@ pub struct Emitters {
     min_r2: f32,
     /// Each scene triangle's index in `triangles`, or u32::MAX where it does not emit.
     slot: Vec<u32>,
+    /// The panes shadow rays pass with T'(theta): pass one's window panes, so that the final
+    /// gather's direct light is exactly what pass one's direct share takes out (a curved
+    /// surface of panes is ray-cast in pass one, its light indirect there, and blocks them).
+    pub panes: Panes,
 }
 
 impl Emitters {
@@ -46,7 +51,7 @@ impl Emitters {
             let t = &scene.triangles[i as usize];
             0.5 * t.cross().length() as f64 * scene.material_of(t).emission.element_sum() as f64
         };
-        let emitting: Vec<u32> = (0..scene.triangles.len() as u32).filter(|&i| scene.material_of(&scene.triangles[i as usize]).is_emitter() && power(i) > 0.0).collect();
+        let emitting: Vec<u32> = (0..scene.triangles.len() as u32).filter(|&i| scene.emits(&scene.triangles[i as usize]) && power(i) > 0.0).collect();
         // Groups: greedily, triangles of one surface whose centroids lie within GROUP_REACH of
         // the diagonal of the group's first. Past MAX_EXACT triangles they are sampled by power
         // alone, need no groups or shapes, and the quadratic grouping is skipped.
@@ -105,7 +110,7 @@ impl Emitters {
         for (k, &t) in triangles.iter().enumerate() {
             slot[t as usize] = k as u32;
         }
-        Emitters { triangles, cumulative, group, groups, geometry, min_r2: guard * guard, slot }
+        Emitters { triangles, cumulative, group, groups, geometry, min_r2: guard * guard, slot, panes: radray_radiosity::extended::windows::panes(scene, &radray_radiosity::extended::ExtendedSettings::default()) }
     }
 
     /// One point of the emitters, its triangle drawn by power (`pick` in [0, 1)) and the point
@@ -124,7 +129,7 @@ impl Emitters {
             return None;
         }
         let dir = (y - point).normalize();
-        Some((dir, pdf, emitted_at(scene, tri, u) * transmittance(scene, accel, point, y, skip, id)))
+        Some((dir, pdf, emitted_at(scene, tri, u) * transmittance(accel, &self.panes, point, y, skip, id, true)))
     }
 
     /// The density per unit solid angle with which [`Emitters::sample_direction`] draws the
@@ -278,7 +283,7 @@ impl Emitters {
             return Ray::NONE;
         }
         let kernel = cos_x * cos_y / r2.max(self.min_r2) * 0.5 * cross.length();
-        let through = transmittance(scene, accel, point, y, skip, id);
+        let through = transmittance(accel, &self.panes, point, y, skip, id, true);
         Ray { kernel, through, radiance: emitted_at(scene, tri, u) }
     }
 }
@@ -292,23 +297,23 @@ impl Emitters {
 /// With it, which of the lights and their images (bit `k mod 64` for the k-th, lights first)
 /// light `point`: where two points differ, a shadow's edge lies between them.
 #[allow(clippy::too_many_arguments)]
-pub fn punctual_and_lit(scene: &Scene, accel: &Accel, images: &[VirtualLight], point: Vec3, normal: Vec3, skip: u32, far: f32) -> (Vec3, u64) {
-    punctual_each(scene, accel, images, point, normal, skip, far).enumerate().fold((Vec3::ZERO, 0), |(sum, mask), (k, e)| (sum + e, if e.max_element() > 0.0 { mask | 1 << (k % 64) } else { mask }))
+pub fn punctual_and_lit(scene: &Scene, accel: &Accel, panes: &Panes, images: &[VirtualLight], point: Vec3, normal: Vec3, skip: u32, far: f32) -> (Vec3, u64) {
+    punctual_each(scene, accel, panes, images, point, normal, skip, far).enumerate().fold((Vec3::ZERO, 0), |(sum, mask), (k, e)| (sum + e, if e.max_element() > 0.0 { mask | 1 << (k % 64) } else { mask }))
 }
 
 /// [`punctual_and_lit`]'s terms, one per light, then one per image.
 #[allow(clippy::too_many_arguments)]
-fn punctual_each<'a>(scene: &'a Scene, accel: &'a Accel, images: &'a [VirtualLight], point: Vec3, normal: Vec3, skip: u32, far: f32) -> impl Iterator<Item = Vec3> + 'a {
+fn punctual_each<'a>(scene: &'a Scene, accel: &'a Accel, panes: &'a Panes, images: &'a [VirtualLight], point: Vec3, normal: Vec3, skip: u32, far: f32) -> impl Iterator<Item = Vec3> + 'a {
     let direct = scene.lights.iter().map(move |l| {
         let Some((towards, r, e)) = l.irradiance_at(point, normal) else { return Vec3::ZERO };
         let y = point + towards * r.min(far);
-        e * transmittance(scene, accel, point, y, skip, u32::MAX)
+        e * transmittance(accel, panes, point, y, skip, u32::MAX, true)
     });
     let mirrored = images.iter().map(move |v| {
         let Some((bounce, end, e)) = v.irradiance_at(point, normal, far) else { return Vec3::ZERO };
-        let first = transmittance(scene, accel, point, bounce, skip, v.mirror);
+        let first = transmittance(accel, panes, point, bounce, skip, v.mirror, true);
         if first > 0.0 {
-            e * (first * transmittance(scene, accel, bounce, end, v.mirror, u32::MAX))
+            e * (first * transmittance(accel, panes, bounce, end, v.mirror, u32::MAX, false))
         } else {
             Vec3::ZERO
         }
@@ -339,18 +344,32 @@ fn emitted_at(scene: &Scene, tri: &radray_scene::Triangle, u: glam::Vec2) -> Vec
     scene.material_of(tri).emission * scene.emission_detail(tri, w)
 }
 
-/// The share of light from `y` on emitter `id` that reaches `point` (on triangle `skip`): panes
-/// on the way pass their slab transmittance T'(theta), anything else opaque stops it.
-fn transmittance(scene: &Scene, accel: &Accel, point: Vec3, y: Vec3, skip: u32, id: u32) -> f32 {
-    accel.transmittance(point, y, |t, d| {
+/// The share of light from `y` on emitter `id` that reaches `point` (on triangle `skip`):
+/// `panes` on the way pass their slab transmittance T'(theta), anything else opaque stops it.
+/// `off_surface`: `point` was moved off its surface along the normal (a shading point), so
+/// every crossing after it counts, however near; else (a point on a mirror) the segment keeps
+/// its margin at the start.
+fn transmittance(accel: &Accel, panes: &Panes, point: Vec3, y: Vec3, skip: u32, id: u32, off_surface: bool) -> f32 {
+    let pass = |t: u32, d: Vec3| {
         if t == skip || t == id {
             return 1.0;
         }
-        match scene.material_of(&scene.triangles[t as usize]).kind {
-            MaterialKind::ThinWindow { ior } => thin_slab(scene.triangles[t as usize].cross().normalize_or_zero().dot(d), ior).1,
+        match panes.ior.get(t as usize) {
+            Some(&ior) if ior > 0.0 => thin_slab(accel_normal(accel, t).dot(d), ior).1,
             _ => 0.0,
         }
-    })
+    };
+    if off_surface {
+        accel.transmittance_off_surface(point, y, pass)
+    } else {
+        accel.transmittance(point, y, pass)
+    }
+}
+
+/// The unit geometric normal of triangle `t`.
+fn accel_normal(accel: &Accel, t: u32) -> Vec3 {
+    let [a, b, c] = accel.triangle(t);
+    (b - a).cross(c - a).normalize_or_zero()
 }
 
 /// An emitting triangle's shape and emitted radiance.

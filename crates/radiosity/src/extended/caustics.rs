@@ -116,7 +116,7 @@ fn beams(plan: &Plan, scene: &Scene) -> Vec<Beam> {
     let mut beams = Vec::new();
     let mut power = Vec::new();
     for (t, tri) in scene.triangles.iter().enumerate() {
-        if !plan.shoots(tri.surface) {
+        if !plan.shoots(tri.surface) || !scene.emits(tri) {
             continue;
         }
         let m = scene.material_of(tri);

@@ -82,6 +82,13 @@ pub const MAX_CHAINS: usize = 4096;
 /// carried by mirror images, plane by plane; one of more (a faceted curve) is ray-cast whole.
 pub const MAX_MIRROR_PLANES: usize = 16;
 
+/// Flat mirror and pane faces imaged at most, over all their surfaces: each is a reflector
+/// every receiver clips every source through, and chains between them multiply (a 12-face
+/// mirror pillar and a 48-face curved screen made 866 chains and took 84 s of a 180-triangle
+/// room). Surfaces with the fewest faces are imaged first; mirrors beyond the cap are
+/// ray-cast, panes beyond it keep their transmission but not their reflection in pass one.
+pub const MAX_REFLECTOR_FACES: usize = 64;
+
 /// A shading normal further than this from its face's normal (cosine; 1 degree) marks a curved
 /// surface, which is ray-cast.
 pub const FLAT_SHADING_COS: f64 = 0.999_847_7;
@@ -102,47 +109,66 @@ impl Plan {
             (n, false) => format!("diffuse transmission: off (forced; {n} translucent surface(s) are opaque)"),
         });
 
-        let panes: Vec<u32> = (0..scene.surfaces.len() as u32).filter(|&s| matches!(kind_of(s), MaterialKind::ThinWindow { .. })).collect();
-
-        // A surface of planar faces: its polygons in at most MAX_MIRROR_PLANES planes, each
-        // shaded flat (no shading normal bent away from its face); how many planes.
-        let planes = |s: u32| -> Option<usize> {
-            let polys: Vec<&crate::mesh::Polygon> = mesh.polygons.iter().filter(|p| p.surface == s && p.face == Face::Front).collect();
-            let flat = |p: &crate::mesh::Polygon| p.triangles.iter().filter(|&&t| t != u32::MAX).all(|&t| scene.triangles[t as usize].normals.is_none_or(|ns| ns.iter().all(|n| n.as_dvec3().dot(p.normal) > FLAT_SHADING_COS)));
-            let mut found: Vec<(DVec3, DVec3)> = Vec::new();
-            for p in &polys {
-                if !flat(p) {
-                    return None;
-                }
-                let same = |(n, o): &(DVec3, DVec3)| p.normal.dot(*n) > 1.0 - 1e-9 && p.corners.iter().all(|c| n.dot(*c - *o).abs() <= mesh.diagonal * 1e-7);
-                if !found.iter().any(same) {
-                    found.push((p.normal, p.corners[0]));
-                    if found.len() > MAX_MIRROR_PLANES {
-                        return None;
-                    }
-                }
-            }
-            (!found.is_empty()).then_some(found.len())
-        };
+        // A flat surface: its faces in at most MAX_MIRROR_PLANES planes, each shaded flat.
+        let flat = super::windows::flat_planes(scene);
+        let planes = |s: u32| flat[s as usize];
+        // The flat panes: windows (a curved surface of panes is ray-cast, below).
+        let panes: Vec<u32> = (0..scene.surfaces.len() as u32).filter(|&s| matches!(kind_of(s), MaterialKind::ThinWindow { .. }) && planes(s).is_some()).collect();
+        let (mut curved_panes, mut over_cap): (Vec<String>, Vec<String>) = (Vec::new(), Vec::new());
         let diffuse_polys: Vec<&crate::mesh::Polygon> = mesh.polygons.iter().filter(|p| !p.specular).collect();
         let faces_something = |corners: &[DVec3], normal: DVec3| diffuse_polys.iter().any(|p| in_front(&p.corners, corners[0], normal, eps));
         let mut skipped = Vec::new();
         let mut image_mirrors: Vec<String> = Vec::new();
         let mut ray_surfaces: Vec<u32> = Vec::new();
+        // The image-class surfaces (flat mirrors and panes), fewest faces first, admitted while
+        // their faces stay within MAX_REFLECTOR_FACES in all: mirrors beyond it are ray-cast,
+        // panes beyond it keep their window form factors but not their reflection.
+        let mut polygons_of = vec![0usize; scene.surfaces.len()];
+        for p in &mesh.polygons {
+            polygons_of[p.surface as usize] += 1;
+        }
+        let faces_of = |s: u32| polygons_of[s as usize];
+        let mut image_class: Vec<(usize, u32)> = Vec::new();
         for s in 0..scene.surfaces.len() as u32 {
-            let kind = kind_of(s);
-            let name = &scene.surfaces[s as usize].name;
-            let faces = planes(s);
-            let by_image = match kind {
-                MaterialKind::Mirror => faces.is_some() && settings.mirror_method == MirrorMethod::Image,
-                MaterialKind::ThinWindow { .. } => true,
+            let by_image = match kind_of(s) {
+                MaterialKind::Mirror => planes(s).is_some() && settings.mirror_method == MirrorMethod::Image,
+                MaterialKind::ThinWindow { .. } => {
+                    if planes(s).is_none() {
+                        curved_panes.push(scene.surfaces[s as usize].name.clone());
+                    }
+                    planes(s).is_some()
+                }
                 MaterialKind::Glass { .. } | MaterialKind::GlossyMetal { .. } => false,
                 _ => continue,
             };
-            if !by_image {
+            if by_image {
+                image_class.push((faces_of(s), s));
+            } else {
                 ray_surfaces.push(s);
+            }
+        }
+        image_class.sort();
+        let mut admitted = vec![false; scene.surfaces.len()];
+        let mut total = 0usize;
+        for &(n, s) in &image_class {
+            if total + n <= MAX_REFLECTOR_FACES {
+                total += n;
+                admitted[s as usize] = true;
+            } else if kind_of(s) == MaterialKind::Mirror {
+                ray_surfaces.push(s);
+                over_cap.push(format!("{} (ray-cast)", scene.surfaces[s as usize].name));
+            } else {
+                over_cap.push(format!("{} (its reflection left to pass two)", scene.surfaces[s as usize].name));
+            }
+        }
+        ray_surfaces.sort_unstable();
+        for s in 0..scene.surfaces.len() as u32 {
+            if !admitted[s as usize] {
                 continue;
             }
+            let kind = kind_of(s);
+            let name = &scene.surfaces[s as usize].name;
+            let faces = planes(s);
             if !settings.mirror_images {
                 continue;
             }
@@ -192,6 +218,12 @@ impl Plan {
                 if dropped > 0 { format!("; {dropped} chain(s) beyond the cap of {MAX_CHAINS} dropped") } else { String::new() }
             )
         });
+        if !curved_panes.is_empty() {
+            plan.lines.push(format!("curved panes: {} (more than {MAX_MIRROR_PLANES} planes or bent NORMALs) ray-cast as glass is, not as windows", curved_panes.join(", ")));
+        }
+        if !over_cap.is_empty() {
+            plan.lines.push(format!("reflector cap: {MAX_REFLECTOR_FACES} flat mirror and pane faces imaged at most, fewest-faced surfaces first; beyond it: {}", over_cap.join(", ")));
+        }
 
         // Ray-cast objects, then relays (image-class surfaces, for the chains that reach one).
         if settings.ray_cast {
@@ -201,6 +233,7 @@ impl Plan {
             }
             relays.sort_unstable();
             relays.dedup();
+            relays.retain(|s| !ray_surfaces.contains(s));
             let real = ray_surfaces.len();
             for (k, &s) in ray_surfaces.iter().chain(relays.iter().filter(|_| !ray_surfaces.is_empty())).enumerate() {
                 let relay = k >= real;
@@ -264,9 +297,9 @@ impl Plan {
                 String::new()
             };
             let through = if plan.lights_shot { "; through the ray-cast objects shot as caustics (above)" } else { "" };
-            let sunlit = mesh.polygons.iter().filter(|p| p.face == Face::Front && crate::mesh::faces_the_sun(scene, scene.material_of(&scene.triangles[p.triangles[0] as usize]), p.normal)).count();
+            let sunlit = mesh.sunlit_polygons;
             let through = if sunlit > 0 {
-                format!("{through}; patch and element gives the {sunlit} diffuse polygon(s) facing a directional light patches as fine as their elements (coarse source patches would spread a sun patch's sharp edge)")
+                format!("{through}; the {sunlit} diffuse polygon(s) a directional light reaches get patches as fine as their elements (coarse source patches would spread a sun patch's sharp edge)")
             } else {
                 through.to_string()
             };
@@ -338,7 +371,7 @@ fn caustics_line(plan: &mut Plan, scene: &Scene) -> Option<String> {
     // (each triangle's projected area over the squared distance, at least the object's radius).
     let mut solid = vec![None::<f64>; scene.surfaces.len()];
     for t in &scene.triangles {
-        if !scene.material_of(t).is_emitter() {
+        if !scene.emits(t) {
             continue;
         }
         let cross = t.cross().as_dvec3();

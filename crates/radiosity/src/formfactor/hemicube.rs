@@ -168,16 +168,24 @@ pub(super) fn row(ctx: &Context, e: u32) -> Row {
             FaceBuffer::new(-t, n, b, 0.0, r, r / 2),
             FaceBuffer::new(t, n, -b, 0.0, r, r / 2),
         ];
-        for &[front, back] in &mesh.geometry {
-            let fp = &mesh.polygons[front as usize];
-            if fp.triangles == own.triangles {
+        for (g, &[front, back]) in mesh.geometry.iter().enumerate() {
+            let (corners, normal) = mesh.geometry_shape[g];
+            let some = if front != u32::MAX { front } else { back };
+            if some == u32::MAX && mesh.geometry_hidden[g] == [true; 2] {
                 continue;
             }
-            let s = fp.normal.dot(x - fp.corners[0]);
+            if some != u32::MAX && mesh.polygons[some as usize].triangles == own.triangles {
+                continue;
+            }
+            let s = normal.dot(x - corners[0]);
             if s.abs() <= near {
                 continue;
             }
-            let side = if s > 0.0 { Some(front) } else if back != u32::MAX { Some(back) } else { None };
+            // A hidden face is seen through: the sheet's other face shows there.
+            if mesh.geometry_hidden[g][(s <= 0.0) as usize] {
+                continue;
+            }
+            let side = if s > 0.0 { (front != u32::MAX).then_some(front) } else { (back != u32::MAX).then_some(back) };
             match side {
                 Some(p) => {
                     let poly = &mesh.polygons[p as usize];
@@ -192,7 +200,7 @@ pub(super) fn row(ctx: &Context, e: u32) -> Row {
                 }
                 None => {
                     // A black back face: it hides what lies behind it and shows nothing.
-                    let corners = patch_polygon(&fp.corners);
+                    let corners = patch_polygon(&corners);
                     for f in faces.iter_mut() {
                         f.draw(x, &corners, NO_ITEM, near);
                     }

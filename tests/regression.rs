@@ -1,0 +1,295 @@
+//! Regression tests named after what broke on scenes other people and tools made (issue 32),
+//! each reduced to a small scene built here and judged against an oracle that does not come
+//! from radray: the same room modelled another way, a conservation law, or zero.
+
+mod common;
+
+use glam::Vec3;
+use radray_radiosity::{HierarchyMode, Settings};
+use radray_scenegen::scenes::{facing, furnace, sphere_normals, uv_sphere};
+use radray_scenegen::{CameraDef, GltfBuilder, LightDef, MaterialDef};
+use radray_trace::RenderSettings;
+
+type Quad = [[f32; 3]; 4];
+
+fn hierarchy() -> Settings {
+    let mut s = Settings::default();
+    s.hierarchy.mode = HierarchyMode::On;
+    s
+}
+
+fn mean(image: &radray_image::Image) -> Vec3 {
+    image.pixels.iter().copied().sum::<Vec3>() / image.pixels.len() as f32
+}
+
+/// A wall in the plane x = `x` over z in [-d, d], y in [0, h], with a doorway (z0..z1, up to
+/// `door_top`), as the grid of quads around it, fronts towards `towards`.
+fn wall_with_door(x: f32, d: f32, h: f32, (z0, z1, door_top): (f32, f32, f32), towards: [f32; 3]) -> Vec<Quad> {
+    let (zs, ys) = ([-d, z0, z1, d], [0.0, door_top, h]);
+    let mut out = Vec::new();
+    for i in 0..3 {
+        for j in 0..2 {
+            if (i, j) != (1, 0) {
+                out.push(facing([[x, ys[j], zs[i]], [x, ys[j], zs[i + 1]], [x, ys[j + 1], zs[i + 1]], [x, ys[j + 1], zs[i]]], towards));
+            }
+        }
+    }
+    out
+}
+
+/// Two rooms side by side (x in [-2, 0] and [0, 2]), a doorway between them and a lamp in the
+/// west one; the partition at x = 0 is one double-sided wall, or (`duplicated`) two coincident
+/// double-sided walls back to back, as a modeller who builds each room as its own box makes it.
+fn two_rooms(duplicated: bool) -> GltfBuilder {
+    let mut b = GltfBuilder::new();
+    let (d, h) = (1.5f32, 2.5f32);
+    let white = b.material(MaterialDef::diffuse("white", [0.7, 0.7, 0.68]).double_sided());
+    let lamp = b.material(MaterialDef::emitter("lamp", [0.0; 3], [12.0, 11.0, 9.0]));
+    let (west, east) = ([-1.0, h / 2.0, 0.0], [1.0, h / 2.0, 0.0]);
+    for (name, c, x0, x1) in [("west_room", west, -2.0f32, 0.0f32), ("east_room", east, 0.0, 2.0)] {
+        let shell = vec![
+            facing([[x0, 0.0, -d], [x1, 0.0, -d], [x1, 0.0, d], [x0, 0.0, d]], c),
+            facing([[x0, h, -d], [x1, h, -d], [x1, h, d], [x0, h, d]], c),
+            facing([[x0, 0.0, -d], [x1, 0.0, -d], [x1, h, -d], [x0, h, -d]], c),
+            facing([[x0, 0.0, d], [x1, 0.0, d], [x1, h, d], [x0, h, d]], c),
+        ];
+        b.quads(name, &shell, Some(white));
+    }
+    b.quads("west_end", &[facing([[-2.0, 0.0, -d], [-2.0, 0.0, d], [-2.0, h, d], [-2.0, h, -d]], west)], Some(white));
+    b.quads("east_end", &[facing([[2.0, 0.0, -d], [2.0, 0.0, d], [2.0, h, d], [2.0, h, -d]], east)], Some(white));
+    let door = (-0.4, 0.4, 2.0);
+    b.quads("partition", &wall_with_door(0.0, d, h, door, west), Some(white));
+    if duplicated {
+        b.quads("partition_copy", &wall_with_door(0.0, d, h, door, east), Some(white));
+    }
+    b.quads("lamp", &[facing([[-1.3, h - 0.01, -0.3], [-0.7, h - 0.01, -0.3], [-0.7, h - 0.01, 0.3], [-1.3, h - 0.01, 0.3]], [-1.0, 0.0, 0.0])], Some(lamp));
+    b.camera(CameraDef { name: "camera".into(), position: [1.8, 1.4, 1.3], forward: [-1.0, -0.25, -0.6], up: [0.0, 1.0, 0.0], yfov: 1.2, aspect_ratio: 1.0 });
+    b
+}
+
+/// Issue 32: a partition modelled as two coincident double-sided quads back to back made the
+/// two-room box 1.78 times brighter than the same partition as one quad (1.58 times in the
+/// hierarchy), though a path tracer shows the same image for both. Coincident faces are one
+/// sheet: both models now render alike, in both strategies (measured: means within 0.1%).
+#[test]
+fn a_partition_modelled_twice_is_one_sheet() {
+    for (label, settings) in [("patch and element", Settings::default()), ("hierarchy", hierarchy())] {
+        let render = |duplicated: bool| {
+            let scene = common::scene_from(&two_rooms(duplicated), "two-rooms.glb");
+            common::render(&scene, &settings, 64, 64, &RenderSettings { samples: 2, ..RenderSettings::default() }).0
+        };
+        let (once, twice) = (render(false), render(true));
+        let ratio = mean(&twice.combined) / mean(&once.combined);
+        println!("{label}: duplicated over single partition, mean ratio {ratio:?}");
+        assert!((ratio - Vec3::ONE).abs().max_element() < 0.01, "{label}: {ratio:?}");
+    }
+}
+
+/// A room lit by a lamp above a basement that nothing lights; a table's four legs go through
+/// the floor into the basement (as furniture placed carelessly does). Unsplit, each leg's side
+/// was one polygon above and below the floor, and carried the room's light down: about 1.4% of
+/// the room's. Split where they pierce the floor, the legs carry none, and the basement stays
+/// black: its surfaces receive nothing, in both strategies.
+#[test]
+fn legs_through_a_floor_leak_no_light_below_it() {
+    let mut b = GltfBuilder::new();
+    let (w, d, h, depth) = (1.5f32, 1.5f32, 2.5f32, 2.0f32);
+    let white = b.material(MaterialDef::diffuse("white", [0.75; 3]).double_sided());
+    let cellar = b.material(MaterialDef::diffuse("cellar", [0.75; 3]));
+    let lamp = b.material(MaterialDef::emitter("lamp", [0.0; 3], [15.0; 3]));
+    let room = [0.0, h / 2.0, 0.0];
+    let quads_around = |lo: [f32; 3], hi: [f32; 3], towards: [f32; 3]| -> Vec<Quad> {
+        let (x0, y0, z0, x1, y1, z1) = (lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]);
+        vec![
+            facing([[x0, y0, z0], [x1, y0, z0], [x1, y0, z1], [x0, y0, z1]], towards),
+            facing([[x0, y1, z0], [x1, y1, z0], [x1, y1, z1], [x0, y1, z1]], towards),
+            facing([[x0, y0, z0], [x0, y0, z1], [x0, y1, z1], [x0, y1, z0]], towards),
+            facing([[x1, y0, z0], [x1, y0, z1], [x1, y1, z1], [x1, y1, z0]], towards),
+            facing([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0]], towards),
+            facing([[x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], towards),
+        ]
+    };
+    b.quads("room", &quads_around([-w, 0.0, -d], [w, h, d], room), Some(white));
+    // The basement's ceiling is the room's floor seen from below (its own face, coincident).
+    b.quads("basement", &quads_around([-w, -depth, -d], [w, 0.0, d], [0.0, -depth / 2.0, 0.0]), Some(cellar));
+    b.quads("lamp", &[facing([[-0.3, h - 0.01, -0.3], [0.3, h - 0.01, -0.3], [0.3, h - 0.01, 0.3], [-0.3, h - 0.01, 0.3]], room)], Some(lamp));
+    let mut table = Vec::new();
+    for (x, z) in [(-0.5f32, -0.3f32), (0.5, -0.3), (-0.5, 0.3), (0.5, 0.3)] {
+        // Each face turned away from the leg's axis.
+        let leg = quads_around([x - 0.04, -0.4, z - 0.04], [x + 0.04, 0.7, z + 0.04], [x, 0.15, z]);
+        table.extend(leg.into_iter().map(|q| [q[3], q[2], q[1], q[0]]));
+    }
+    b.quads("legs", &table, Some(white));
+    b.camera(CameraDef { name: "camera".into(), position: [1.2, 1.6, 1.2], forward: [-1.0, -0.6, -1.0], up: [0.0, 1.0, 0.0], yfov: 1.2, aspect_ratio: 1.0 });
+    let scene = common::scene_from(&b, "pierced.glb");
+    assert!(scene.warnings.iter().any(|w| w.contains("pierce others")), "{:?}", scene.warnings);
+    for (label, settings) in [("patch and element", Settings::default()), ("hierarchy", hierarchy())] {
+        let (solution, _) = common::solve(&scene, &settings);
+        let report = radray_radiosity::report::Report::new(&scene, &solution);
+        let power = |name: &str| -> f64 { report.surfaces.iter().filter(|s| s.name == name).map(|s| s.area * s.irradiance.iter().sum::<f64>()).sum() };
+        let (room, basement) = (power("room"), power("basement"));
+        // What reaches the basement by the legs' lower pieces, over what the room receives.
+        let below: f64 = report.surfaces.iter().filter(|s| s.name == "legs").map(|s| s.area * s.irradiance.iter().sum::<f64>()).sum::<f64>();
+        println!("{label}: basement receives {basement:.3e} W against the room's {room:.3e} W (legs {below:.3e} W)");
+        assert!(room > 0.0);
+        // Measured: 5.7e-7 of the room's in patch and element (rounding), 1.06e-4 in the
+        // hierarchy, whose clusters hold a leg's upper and lower pieces together and whose
+        // links to them carry their mean where a bin holds both; before the split, 1.4%.
+        let bound = if label == "hierarchy" { 1.5e-4 } else { 1e-6 };
+        assert!(basement <= bound * room, "{label}: the basement receives {:.5}% of the room's light", 100.0 * basement / room);
+    }
+}
+
+/// Issue 32: in scenes/sunlit-room.glb at 200x200, the pixel at (125, 21), where the north and
+/// east walls meet, had direct light 0.536 where its eight neighbours had none: a shadow ray
+/// from a point a micrometre beside the corner started past the other wall (the segment's
+/// margin at its start was 1e-6 of its length, and a ray to the sun is four diagonals long).
+/// No pixel of the direct layer is lit when all eight of its neighbours are dark.
+#[test]
+fn no_sunlight_through_the_corner_of_two_walls() {
+    let scene = common::scene_from(&radray_scenegen::scenes::sunlit_room(), "sunlit-room.glb");
+    let (frame, _) = common::render(&scene, &Settings::default(), 200, 200, &RenderSettings::default());
+    let direct = frame.direct.as_ref().expect("the final gather's layer");
+    let at = |x: i64, y: i64| -> f32 { if x < 0 || y < 0 || x >= 200 || y >= 200 { 0.0 } else { direct.pixels[(y * 200 + x) as usize].max_element() } };
+    let mut isolated = Vec::new();
+    for y in 0..200 {
+        for x in 0..200 {
+            let dark_around = (-1..=1).all(|dy| (-1..=1).all(|dx| (dx == 0 && dy == 0) || at(x + dx, y + dy) == 0.0));
+            if at(x, y) > 0.0 && dark_around {
+                isolated.push((x, y, at(x, y)));
+            }
+        }
+    }
+    println!("isolated lit pixels: {isolated:?}");
+    assert_eq!(at(125, 21), 0.0);
+    assert!(isolated.is_empty(), "{isolated:?}");
+}
+
+/// A closed ball of thin panes (glass exported without KHR_materials_volume, as Blender 3.4
+/// does): a curved surface, ray-cast as glass is, not 2,000 planar reflectors (the plan made
+/// 4,096 mirror-image chains of such a ball and dropped 2.6 million, and a room with it did not
+/// finish in 10 minutes). Lossless in the white furnace, it keeps every pixel at 2.
+#[test]
+fn a_ball_of_thin_panes_is_ray_cast_and_keeps_the_furnace() {
+    let mut b = furnace(0.5, 1.0);
+    let pane = b.material(MaterialDef::thin_window("glass_ball", 1.5));
+    let c = [0.05, -0.1, -0.15];
+    let (positions, indices) = uv_sphere(c, 0.15, 48, 24);
+    let normals = sphere_normals(c, &positions);
+    b.mesh_with_normals("glass_ball", positions, normals, indices, Some(pane));
+    let scene = common::scene_from(&b, "pane-ball-furnace.glb");
+    let mut s = Settings::preset(radray_radiosity::Quality::Draft);
+    s.solve.ambient = false;
+    let (frame, solution) = common::render(&scene, &s, 48, 48, &RenderSettings { samples: 3, edge_samples: 3, raytrace: false, ..RenderSettings::default() });
+    let plan = solution.stats.plan.join("\n");
+    assert!(plan.contains("curved panes: glass_ball"), "{plan}");
+    assert!(plan.contains("ray-cast extended form factors: on (glass_ball"), "{plan}");
+    assert!(!plan.contains("glass_ball: "), "the ball is no reflector: {plan}");
+    let through: usize = frame.specular_hit.iter().filter(|&&h| h).count();
+    let m = mean(&frame.combined).x as f64;
+    let off = frame.combined.pixels.iter().filter(|p| (p.x / 2.0 - 1.0).abs() > 0.03).count();
+    println!("{through} pixels see the ball; mean {m:.4}; {off} pixels off by more than 3%");
+    assert!(through > 100);
+    assert!((m / 2.0 - 1.0).abs() < 0.01, "mean {m}");
+    assert!(off * 50 < frame.combined.pixels.len(), "{off} pixels off by more than 3%");
+}
+
+/// A room lit only through a bay window of curved thin panes by a panel outside it: pass one
+/// ray-casts the curved panes (their light is indirect there), so pass two's shadow rays must
+/// not pass them, or the final gather adds that light a second time. With the final gather on
+/// and off, the room's mean agrees.
+#[test]
+fn the_final_gather_and_pass_one_agree_on_light_through_curved_panes() {
+    let mut b = GltfBuilder::new();
+    let (w, d, h) = (1.5f32, 1.5f32, 2.4f32);
+    let c = [0.0, h / 2.0, 0.0];
+    let white = b.material(MaterialDef::diffuse("white", [0.7; 3]));
+    let sky = b.material(MaterialDef::emitter("sky", [0.0; 3], [6.0, 7.0, 8.0]));
+    let pane = b.material(MaterialDef::thin_window("bay", 1.5));
+    // The north wall with an opening x in [-0.6, 0.6], y in [0.6, 1.8], closed by a bay of 12
+    // panes bowing outward, and a panel outside.
+    let (xs, ys) = ([-w, -0.6, 0.6, w], [0.0, 0.6, 1.8, h]);
+    let mut north = Vec::new();
+    for i in 0..3 {
+        for j in 0..3 {
+            if (i, j) != (1, 1) {
+                north.push(facing([[xs[i], ys[j], -d], [xs[i + 1], ys[j], -d], [xs[i + 1], ys[j + 1], -d], [xs[i], ys[j + 1], -d]], c));
+            }
+        }
+    }
+    let shell = vec![
+        facing([[-w, 0.0, -d], [w, 0.0, -d], [w, 0.0, d], [-w, 0.0, d]], c),
+        facing([[-w, h, -d], [w, h, -d], [w, h, d], [-w, h, d]], c),
+        facing([[-w, 0.0, -d], [-w, 0.0, d], [-w, h, d], [-w, h, -d]], c),
+        facing([[w, 0.0, -d], [w, 0.0, d], [w, h, d], [w, h, -d]], c),
+        facing([[-w, 0.0, d], [w, 0.0, d], [w, h, d], [-w, h, d]], c),
+    ];
+    b.quads("walls", &shell, Some(white));
+    b.quads("north_wall", &north, Some(white));
+    let (mut positions, mut normals, mut indices) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..=12 {
+        let a = std::f32::consts::PI * k as f32 / 12.0;
+        let (x, z) = (-0.6 * a.cos(), -d - 0.35 * a.sin());
+        let n = [-a.cos() / 0.6, 0.0, -a.sin() / 0.35];
+        let l = (n[0] * n[0] + n[2] * n[2]).sqrt();
+        for y in [0.6f32, 1.8] {
+            positions.push([x, y, z]);
+            normals.push([n[0] / l, 0.0, n[2] / l]);
+        }
+    }
+    // Fronts outward, along the NORMALs (the loader drops normals against the winding).
+    for k in 0..12u32 {
+        let (a, b1, c1, d1) = (2 * k, 2 * k + 2, 2 * k + 3, 2 * k + 1);
+        indices.extend_from_slice(&[a, c1, b1, a, d1, c1]);
+    }
+    // The bay's top and bottom are opaque: white half-discs closing it.
+    let mut caps = Vec::new();
+    for k in 0..12 {
+        let (a0, a1) = (std::f32::consts::PI * k as f32 / 12.0, std::f32::consts::PI * (k + 1) as f32 / 12.0);
+        for y in [0.6f32, 1.8] {
+            let p0 = [-0.6 * a0.cos(), y, -d - 0.35 * a0.sin()];
+            let p1 = [-0.6 * a1.cos(), y, -d - 0.35 * a1.sin()];
+            caps.push(facing([[p0[0], y, -d], p0, p1, [p1[0], y, -d]], [0.0, 1.2, -d - 0.1]));
+        }
+    }
+    b.quads("bay_caps", &caps, Some(white));
+    b.mesh_with_normals("bay", positions, normals, indices, Some(pane));
+    b.quads("sky", &[facing([[-1.5, 0.0, -d - 1.2], [1.5, 0.0, -d - 1.2], [1.5, 2.4, -d - 1.2], [-1.5, 2.4, -d - 1.2]], c)], Some(sky));
+    b.camera(CameraDef { name: "camera".into(), position: [0.8, 1.5, 1.3], forward: [-0.5, -0.35, -1.0], up: [0.0, 1.0, 0.0], yfov: 1.2, aspect_ratio: 1.0 });
+    let scene = common::scene_from(&b, "bay-window.glb");
+    let settings = Settings::default();
+    let (solution, accel) = common::solve(&scene, &settings);
+    assert!(solution.stats.plan.iter().any(|l| l.contains("curved panes: bay")), "{:?}", solution.stats.plan);
+    let view = radray_trace::View::new(&scene.cameras[0], 64, 64);
+    let image = |final_gather: bool| {
+        let r = RenderSettings { samples: 3, final_gather, raytrace: false, ..RenderSettings::default() };
+        let frame = radray_trace::render(&scene, &accel, &solution, &view, &r, &radray_radiosity::NoProgress);
+        // The room's diffuse pixels only: the bay itself shows the sky through it either way.
+        let keep: Vec<bool> = frame.specular_hit.iter().zip(&frame.emitter_seen).map(|(s, e)| !s && !e).collect();
+        let sum: Vec3 = frame.combined.pixels.iter().zip(&keep).filter(|(_, k)| **k).map(|(p, _)| *p).sum();
+        sum / keep.iter().filter(|k| **k).count() as f32
+    };
+    let (on, off) = (image(true), image(false));
+    println!("room's mean with the final gather {on:?}, without {off:?}");
+    assert!(off.max_element() > 0.0);
+    assert!((on / off - Vec3::ONE).abs().max_element() < 0.03, "{on:?} against {off:?}");
+}
+
+/// A directional light over a closed room reaches nothing inside, though every face of a
+/// double-sided room faces it: patch and element gives no polygon finer patches (every
+/// face did: a 2,300-triangle room's form factors took 271 s). The window room's sun reaches
+/// its floor and box, whichever faces of the room are double-sided.
+#[test]
+fn only_the_polygons_the_sun_reaches_get_fine_patches() {
+    let sunlit = |b: &GltfBuilder| {
+        let scene = common::scene_from(b, "sun.glb");
+        let mesh = radray_radiosity::mesh::Mesh::build(&scene, Settings::default().sizes);
+        mesh.sunlit_polygons
+    };
+    let mut closed = furnace(0.5, 0.0);
+    closed.light(LightDef { name: "sun".into(), kind: "directional", color: [1.0; 3], intensity: 10.0, position: [0.0, 5.0, 0.0], direction: [0.3, -1.0, 0.2], cones: (0.0, 0.0), range: None });
+    assert_eq!(sunlit(&closed), 0, "the sun cannot reach into a closed box");
+    let room = radray_scenegen::scenes::sunlit_room();
+    let lit = sunlit(&room);
+    assert!((1..=6).contains(&lit), "the sun through the window reaches the floor and the box: {lit} polygons");
+}
