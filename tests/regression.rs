@@ -293,3 +293,71 @@ fn only_the_polygons_the_sun_reaches_get_fine_patches() {
     let lit = sunlit(&room);
     assert!((1..=6).contains(&lit), "the sun through the window reaches the floor and the box: {lit} polygons");
 }
+
+/// A room with an open window, the whole inside a box of inward-facing emitters (a sky box, as
+/// the public living room and classroom are lit): every face of the sky box straddles the
+/// horizon of every wall point. The final gather drew its shadow rays over whole emitter
+/// triangles and took a triangle none of whose rays fell in front of the point as wholly seen,
+/// so now and then a wall point got the whole sky: the final gather's direct light was 16
+/// times too bright on average at a living room's wall (measured against cosine rays), this
+/// room 3.5 times. Its rays are now drawn on the part in front of the point. Judged against
+/// Mitsuba (reference/sky-box-room.exr, 4096 spp, of scenes/sky-box-room.glb, which this
+/// builds) on 4x4 blocks outside the sky's pixels.
+#[test]
+fn the_final_gather_sees_a_sky_box_only_through_the_window() {
+    let mut b = GltfBuilder::new();
+    let (w, d, h) = (1.5f32, 1.5f32, 2.4f32);
+    let c = [0.0, h / 2.0, 0.0];
+    let white = b.material(MaterialDef::diffuse("white", [0.7; 3]).double_sided());
+    let sky = b.material(MaterialDef::emitter("sky", [0.0; 3], [3.0, 3.5, 4.0]));
+    let (xs, ys) = ([-w, -0.5, 0.5, w], [0.0, 0.8, 1.8, h]);
+    let mut north = Vec::new();
+    for i in 0..3 {
+        for j in 0..3 {
+            if (i, j) != (1, 1) {
+                north.push(facing([[xs[i], ys[j], -d], [xs[i + 1], ys[j], -d], [xs[i + 1], ys[j + 1], -d], [xs[i], ys[j + 1], -d]], c));
+            }
+        }
+    }
+    let shell = vec![
+        facing([[-w, 0.0, -d], [w, 0.0, -d], [w, 0.0, d], [-w, 0.0, d]], c),
+        facing([[-w, h, -d], [w, h, -d], [w, h, d], [-w, h, d]], c),
+        facing([[-w, 0.0, -d], [-w, 0.0, d], [-w, h, d], [-w, h, -d]], c),
+        facing([[w, 0.0, -d], [w, 0.0, d], [w, h, d], [w, h, -d]], c),
+        facing([[-w, 0.0, d], [w, 0.0, d], [w, h, d], [-w, h, d]], c),
+    ];
+    b.quads("walls", &shell, Some(white));
+    b.quads("north_wall", &north, Some(white));
+    // The sky box: 20 m a side around the room, its faces inward.
+    let s = 10.0f32;
+    let centre = [0.0, 0.0, 0.0];
+    let sky_box = vec![
+        facing([[-s, -s, -s], [s, -s, -s], [s, s, -s], [-s, s, -s]], centre),
+        facing([[-s, -s, s], [s, -s, s], [s, s, s], [-s, s, s]], centre),
+        facing([[-s, -s, -s], [-s, -s, s], [-s, s, s], [-s, s, -s]], centre),
+        facing([[s, -s, -s], [s, -s, s], [s, s, s], [s, s, -s]], centre),
+        facing([[-s, -s, -s], [s, -s, -s], [s, -s, s], [-s, -s, s]], centre),
+        facing([[-s, s, -s], [s, s, -s], [s, s, s], [-s, s, s]], centre),
+    ];
+    b.quads("sky", &sky_box, Some(sky));
+    b.camera(CameraDef { name: "camera".into(), position: [0.8, 1.5, 1.3], forward: [-0.5, -0.35, -1.0], up: [0.0, 1.0, 0.0], yfov: 1.2, aspect_ratio: 1.0 });
+    let glb = b.to_glb();
+    if let Some(path) = std::env::var_os("RADRAY_SAVE_SCENE") {
+        std::fs::write(path, &glb).unwrap();
+    }
+    assert!(std::fs::read(common::repo_path("scenes/sky-box-room.glb")).unwrap() == glb, "scenes/sky-box-room.glb is not the scene built here: make it again (RADRAY_SAVE_SCENE) and its reference");
+    let scene = common::scene_from(&b, "sky-box-room.glb");
+    let reference = radray_image::exr_io::read_layer(&common::repo_path("reference/sky-box-room.exr"), "").expect("reference/sky-box-room.exr");
+    let (frame, _) = common::render(&scene, &Settings::default(), 64, 64, &RenderSettings::default());
+    let not_sky: Vec<bool> = frame.emitter_seen.iter().map(|e| !e).collect();
+    let blocks = radray_image::metrics::compare(&frame.combined, &reference, 4, Some(&not_sky)).unwrap();
+    println!("sky-box room against Mitsuba: relative RMSE {:.4} on {} blocks, mean ratio {:?}", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio);
+    // Measured: 21.5% on blocks, means 0.829 (3.5 times too bright before). Not yet the 8% and
+    // 3% of issue 32: the final gather's direct light here agrees with cosine rays within their
+    // noise at 4096 rays a point, so what is left is pass one's indirect light from the sky
+    // through the window, and the ratio estimator's bias at 16 rays a point (its mean over 400
+    // draws 13% off at single points, either way). A known limitation, bounded here near what
+    // is measured so that it cannot get worse unseen.
+    assert!(blocks.relative_rmse_all <= 0.235, "relative RMSE {}", blocks.relative_rmse_all);
+    assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.19, "mean ratio {:?}", blocks.mean_ratio);
+}

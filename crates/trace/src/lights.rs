@@ -129,7 +129,7 @@ impl Emitters {
             return None;
         }
         let dir = (y - point).normalize();
-        Some((dir, pdf, emitted_at(scene, tri, u) * transmittance(accel, &self.panes, point, y, skip, id, true)))
+        Some((dir, pdf, emitted_at(scene, tri, on_triangle(u)) * transmittance(accel, &self.panes, point, y, skip, id, true)))
     }
 
     /// The density per unit solid angle with which [`Emitters::sample_direction`] draws the
@@ -225,8 +225,9 @@ impl Emitters {
         }
         let mut sum = glam::DVec3::ZERO;
         for (e, &(sent, through)) in exact.iter().zip(&weight) {
-            // All of a group's rays may miss its visible part (it straddles the horizon): it is
-            // then taken as seen.
+            // A group none of whose rays had a kernel (each drawn where it faces away from the
+            // point, [`in_front_part`] having kept them in front of the point's plane) is taken
+            // as seen.
             sum += *e * if sent > 0.0 { through / sent } else { 1.0 };
         }
         sum.as_vec3()
@@ -268,7 +269,10 @@ impl Emitters {
     #[allow(clippy::too_many_arguments)]
     fn sample(&self, scene: &Scene, accel: &Accel, point: Vec3, normal: Vec3, skip: u32, id: u32, u: glam::Vec2) -> Ray {
         let tri = &scene.triangles[id as usize];
-        let y = point_on(tri, u);
+        // Only the part in front of the point's plane can light it: the point is drawn there.
+        let Some((w, part)) = in_front_part(tri, point, normal, u) else { return Ray::NONE };
+        let [a, b, c] = tri.positions;
+        let y = a * (1.0 - w.x - w.y) + b * w.x + c * w.y;
         let d = y - point;
         let r2 = d.length_squared();
         if r2 <= 0.0 {
@@ -282,10 +286,62 @@ impl Emitters {
         if cos_x <= 0.0 || cos_y <= 0.0 {
             return Ray::NONE;
         }
-        let kernel = cos_x * cos_y / r2.max(self.min_r2) * 0.5 * cross.length();
+        let kernel = cos_x * cos_y / r2.max(self.min_r2) * 0.5 * cross.length() * part;
         let through = transmittance(accel, &self.panes, point, y, skip, id, true);
-        Ray { kernel, through, radiance: emitted_at(scene, tri, u) }
+        Ray { kernel, through, radiance: emitted_at(scene, tri, w) }
     }
+}
+
+/// A point drawn uniformly (by `u`, stratified as [`point_on`]'s) on the part of `tri` in front
+/// of the plane through `point` of unit normal `normal`, as barycentric weights (of vertices 1
+/// and 2), with that part's share of the triangle's area; `None` where no part is in front.
+///
+/// Drawing on the whole triangle wasted the rays that fell behind the plane, and a group
+/// whose rays all did was taken as wholly seen: a sky box around a room straddles every wall's
+/// horizon, and each wall point got the whole sky unoccluded now and then, the final gather's
+/// direct light 16 times too bright on average (a living room's walls, 16 rays a point).
+fn in_front_part(tri: &radray_scene::Triangle, point: Vec3, normal: Vec3, u: glam::Vec2) -> Option<(glam::Vec2, f32)> {
+    let [a, b, c] = tri.positions;
+    let h = [normal.dot(a - point), normal.dot(b - point), normal.dot(c - point)];
+    if h.iter().all(|&v| v > 0.0) {
+        return Some((on_triangle(u), 1.0));
+    }
+    if h.iter().all(|&v| v <= 0.0) {
+        return None;
+    }
+    // Clip the triangle in barycentric space (vertices (0,0), (1,0), (0,1)) to h > 0.
+    let corners = [glam::Vec2::ZERO, glam::Vec2::X, glam::Vec2::Y];
+    let mut poly: Vec<glam::Vec2> = Vec::with_capacity(4);
+    for i in 0..3 {
+        let j = (i + 1) % 3;
+        if h[i] > 0.0 {
+            poly.push(corners[i]);
+        }
+        if (h[i] > 0.0) != (h[j] > 0.0) {
+            let t = h[i] / (h[i] - h[j]);
+            poly.push(corners[i] + (corners[j] - corners[i]) * t);
+        }
+    }
+    let area = |p: glam::Vec2, q: glam::Vec2, r: glam::Vec2| 0.5 * (q - p).perp_dot(r - p).abs();
+    let parts: Vec<(glam::Vec2, glam::Vec2, glam::Vec2, f32)> = (1..poly.len() - 1).map(|k| (poly[0], poly[k], poly[k + 1], area(poly[0], poly[k], poly[k + 1]))).collect();
+    let total: f32 = parts.iter().map(|p| p.3).sum();
+    if !(total > 0.0) {
+        return None;
+    }
+    // The sub-triangle by area, `u.x` stretched over it.
+    let mut x = u.x * total;
+    let mut chosen = parts[parts.len() - 1];
+    for part in &parts {
+        if x < part.3 {
+            chosen = *part;
+            break;
+        }
+        x -= part.3;
+    }
+    let ux = (x / chosen.3).clamp(0.0, 1.0 - f32::EPSILON);
+    let w = on_triangle(glam::Vec2::new(ux, u.y));
+    let (p, q, r, _) = chosen;
+    Some((p * (1.0 - w.x - w.y) + q * w.x + r * w.y, total / 0.5))
 }
 
 /// The irradiance the punctual lights give `point` (unit normal `normal`, on triangle `skip`):
@@ -334,10 +390,9 @@ fn on_triangle(u: glam::Vec2) -> glam::Vec2 {
     glam::Vec2::new(su * (1.0 - u.y), su * u.y)
 }
 
-/// The radiance emitter triangle `tri` gives off at [`point_on`]'s point: its material's, times
+/// The radiance emitter triangle `tri` gives off at barycentric weights `w`: its material's, times
 /// its emissive texture there; nothing where a mask cuts it away.
-fn emitted_at(scene: &Scene, tri: &radray_scene::Triangle, u: glam::Vec2) -> Vec3 {
-    let w = on_triangle(u);
+fn emitted_at(scene: &Scene, tri: &radray_scene::Triangle, w: glam::Vec2) -> Vec3 {
     if !scene.present_at(tri, w) {
         return Vec3::ZERO;
     }
