@@ -152,6 +152,10 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
             s.refined_links,
             s.refinement_rounds
         ));
+        let [gathered, whole] = s.gathered_receivers;
+        if gathered > 0 {
+            log.info(format!("hierarchy: {gathered} small receivers gathered the clusters around them by rays ({whole} the whole scene, through the mirrors too)"));
+        }
         let budget = settings.hierarchy.memory_budget.map_or("no memory budget".to_string(), |b| format!("of a memory budget of {} MiB", b >> 20));
         log.info(format!("hierarchy memory: about {} MiB {budget}", s.footprint_bytes >> 20));
         let [built, listed, candidates, empty] = s.shafts;

@@ -105,3 +105,37 @@ fn the_hierarchy_keeps_the_furnace_with_lossless_translucent_pane_and_mirror() {
     println!("hierarchy without mirror images: mean {mean_off:.5}");
     assert!((mean_off / 2.0 - 1.0).abs() > 0.01, "mean without mirror images {mean_off}");
 }
+
+/// Issue 32: the same furnace with every receiver small beside the threshold, so that each
+/// gathers the scene by rays instead of opening the clusters around it (as the sofas' tens of
+/// thousands of triangles in a living room do): the rays pass the pane by T'(theta), reflect off
+/// the mirror and the pane (R'(theta) by Russian roulette), and every diffuse face they reach
+/// gives 2, so the furnace must still be 2 at every pixel but for the per-receiver noise of 64
+/// rays through the pane's roulette; the receivers' mirror-image chains are left out, their
+/// rays carry what the chains would. Without the reflections followed (mirror images off) the
+/// walls facing the mirror lose light: the test can fail.
+#[test]
+fn receivers_that_gather_by_rays_keep_the_furnace() {
+    let scene = common::scene_from(&radray_scenegen::scenes::specular_furnace(), "specular-furnace.glb");
+    let mut s = radray_radiosity::Settings::default();
+    s.solve.ambient = false;
+    s.solve.tolerance = 1e-5;
+    s.hierarchy.mode = radray_radiosity::HierarchyMode::On;
+    s.hierarchy.link_threshold = 0.5;
+    let plain = RenderSettings { samples: 2, edge_samples: 2, smooth: true, raytrace: false, final_gather: false, ..RenderSettings::default() };
+    let (frame, solution) = common::render(&scene, &s, 64, 64, &plain);
+    let [gathered, whole] = solution.stats.gathered_receivers;
+    println!("{gathered} receivers gathered, {whole} the whole scene; {} links", solution.stats.links);
+    assert!(gathered > 0 && whole > 0, "the receivers must gather: {gathered}, {whole}");
+    let dev = |p: &glam::Vec3| p.to_array().iter().map(|c| (c / 2.0 - 1.0).abs()).fold(0.0f32, f32::max);
+    let worst = frame.combined.pixels.iter().map(dev).fold(0.0f32, f32::max);
+    let mean = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / frame.combined.pixels.len() as f64;
+    println!("gathering receivers: worst pixel deviation {worst:.2e}, mean {mean:.5}");
+    assert!((mean / 2.0 - 1.0).abs() < 0.004, "mean {mean}");
+    assert!(worst < 0.05, "a pixel is off by {worst}");
+    s.extended.mirror_images = false;
+    let (frame, _) = common::render(&scene, &s, 64, 64, &plain);
+    let mean_off = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / frame.combined.pixels.len() as f64;
+    println!("gathering without mirror images: mean {mean_off:.5}");
+    assert!((mean_off / 2.0 - 1.0).abs() > 0.01, "mean without mirror images {mean_off}");
+}

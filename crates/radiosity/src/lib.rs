@@ -184,6 +184,9 @@ pub struct Stats {
     pub time_solve_s: f64,
     /// Hierarchy: pairs whose rays were all blocked, kept for the leaf gather.
     pub hidden_links: usize,
+    /// Hierarchy: small receivers that gathered a cluster around them by rays (those that
+    /// gathered the whole scene, through the reflectors too, among them).
+    pub gathered_receivers: [usize; 2],
     /// Hierarchy: the links' shafts built (refinement's pairs and the leaf gather's), those
     /// listed (at most `SHAFT_LIST_MAX` candidates), their candidates together, and those
     /// empty (no ray cast).

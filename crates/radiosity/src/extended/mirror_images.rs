@@ -28,6 +28,18 @@ pub(super) fn add(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u3
     if !recv.iter().any(|(x, _)| refl[0].normal.dot(*x - refl[0].corners[0]) > eps) {
         return;
     }
+    // Each later reflector must face the receiver as the ones before it show it: the
+    // receiver's image through reflectors 0..i in front of reflector i (of 898 chains in a
+    // living room's mirror and fireplace glass, most fail this for most receivers).
+    let mut images: Vec<DVec3> = recv.iter().map(|(x, _)| *x).collect();
+    for i in 1..refl.len() {
+        for x in &mut images {
+            *x = reflect_point(*x, refl[i - 1].corners[0], refl[i - 1].normal);
+        }
+        if !images.iter().any(|x| refl[i].normal.dot(*x - refl[i].corners[0]) > eps) {
+            return;
+        }
+    }
     // Apertures in the receiver's (virtual) space: reflector i seen through reflectors 0..i.
     let to_virtual = |mut p: DVec3, upto: usize| {
         for r in refl[..upto].iter().rev() {
@@ -66,6 +78,15 @@ pub(super) fn add(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], chain: &[u3
             planes
         })
         .collect();
+    // Each later aperture must reach into some point's pyramid through the first, or
+    // nothing is seen through the chain.
+    for a in &apertures[1..] {
+        let c = a.iter().copied().sum::<DVec3>() / a.len() as f64;
+        let r = a.iter().map(|p| (*p - c).length()).fold(0.0, f64::max);
+        if pyramids.iter().all(|planes| planes.iter().any(|&(pn, d)| pn.dot(c) - d < -r)) {
+            return;
+        }
+    }
     // The patches whose virtual images may lie in some point's pyramid, by the chain's sphere
     // tree, or with rows by node by walking the cluster tree, which lumps the clusters seen
     // small enough and opens the others down to polygons; each patch is then tested point by

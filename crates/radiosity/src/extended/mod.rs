@@ -173,7 +173,7 @@ struct Ctx<'a> {
 /// Computes the extended rows of `elements`, in parallel.
 #[allow(clippy::too_many_arguments)]
 pub fn compute_rows(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress) -> Vec<ExtRow> {
-    rows_over(plan, scene, mesh, accel, elements, receiver_samples, source_samples, counters, progress, None, 0)
+    rows_over(plan, scene, mesh, accel, elements, receiver_samples, source_samples, counters, progress, None, 0, None)
 }
 
 /// [`compute_rows`] with sources by the hierarchy's node ids, for the hierarchy: a ray-cast
@@ -183,8 +183,9 @@ pub fn compute_rows(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elem
 /// 0 gives the kept rows; another, an independent estimate of them (to decide by, where
 /// deciding on the kept estimate would keep the ones it underestimates).
 #[allow(clippy::too_many_arguments)]
-pub fn compute_rows_by_node(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress, nodes: &NodeSources, draw: u64) -> Vec<ExtRow> {
-    rows_over(plan, scene, mesh, accel, elements, receiver_samples, source_samples, counters, progress, Some(nodes), draw)
+#[allow(clippy::too_many_arguments)]
+pub fn compute_rows_by_node(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress, nodes: &NodeSources, draw: u64, without_chains: Option<&[bool]>) -> Vec<ExtRow> {
+    rows_over(plan, scene, mesh, accel, elements, receiver_samples, source_samples, counters, progress, Some(nodes), draw, without_chains)
 }
 
 /// The hierarchy's nodes as the sources of extended rows: per element its node, and the
@@ -234,7 +235,7 @@ pub struct Member {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn rows_over(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress, nodes: Option<&NodeSources>, draw: u64) -> Vec<ExtRow> {
+fn rows_over(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &[u32], receiver_samples: u32, source_samples: u32, counters: &ExtendedCounters, progress: &dyn crate::Progress, nodes: Option<&NodeSources>, draw: u64, without_chains: Option<&[bool]>) -> Vec<ExtRow> {
     if !plan.has_extended() {
         return vec![ExtRow::default(); elements.len()];
     }
@@ -244,8 +245,9 @@ fn rows_over(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &
     progress.start("extended form factors", elements.len() as u64);
     let rows = elements
         .par_iter()
-        .map(|&e| {
-            let r = element_row(&cx, e);
+        .enumerate()
+        .map(|(k, &e)| {
+            let r = element_row(&cx, e, without_chains.is_some_and(|w| w[k]));
             progress.advance(1);
             r
         })
@@ -256,7 +258,9 @@ fn rows_over(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &
 
 const SALT_EXTENDED: u64 = 0x5EED_0E01;
 
-fn element_row(cx: &Ctx, e: u32) -> ExtRow {
+/// Element `e`'s extended row; without the mirror images' chains where `without_chains` (its
+/// receiver gathered what they carry by rays).
+fn element_row(cx: &Ctx, e: u32, without_chains: bool) -> ExtRow {
     let Ctx { plan, mesh, receiver_samples, .. } = *cx;
     let el = &mesh.elements[e as usize];
     let poly = &mesh.polygons[el.polygon as usize];
@@ -269,7 +273,7 @@ fn element_row(cx: &Ctx, e: u32) -> ExtRow {
     let mut acc: BTreeMap<u32, DVec3> = BTreeMap::new();
     let mut shot = DVec3::ZERO;
     let mut points = Vec::new();
-    for (chain, sources) in plan.chains.iter().zip(cx.chain_sources) {
+    for (chain, sources) in plan.chains.iter().zip(cx.chain_sources).filter(|_| !without_chains) {
         mirror_images::add(cx, e, n, &recv, chain, sources, &mut points, &mut acc);
     }
     if !plan.objects.is_empty() {

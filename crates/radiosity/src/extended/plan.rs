@@ -51,6 +51,8 @@ pub struct Plan {
     /// The panes visibility passes through (window form factors).
     pub panes: Panes,
     pub reflectors: Vec<Reflector>,
+    /// Per mesh polygon, its reflector's index in `reflectors`, or `u32::MAX`.
+    pub reflector_of_polygon: Vec<u32>,
     /// Chains of reflector indices, outermost (seen first) first.
     pub chains: Vec<Vec<u32>>,
     pub objects: Vec<RayObject>,
@@ -189,6 +191,10 @@ impl Plan {
             } else {
                 skipped.push(name.clone());
             }
+        }
+        plan.reflector_of_polygon = vec![u32::MAX; mesh.polygons.len()];
+        for (k, r) in plan.reflectors.iter().enumerate() {
+            plan.reflector_of_polygon[r.polygon as usize] = k as u32;
         }
         let (chains, dropped) = chains(&plan.reflectors, settings, eps);
         plan.chains = chains;

@@ -105,6 +105,12 @@ pub(crate) struct Refiner<'a> {
     pub hidden: std::cell::RefCell<Vec<(u32, u32)>>,
     /// Hidden pairs kept before this refinement (they count against the budget too).
     pub hidden_elsewhere: usize,
+    /// Receivers that gathered the whole scene by rays, with what their rays found through
+    /// the planar reflectors (by source node, RGB factor): their leaves' extended rows take
+    /// this instead of the mirror images' chains ([`Probe::gather`]).
+    pub mirrored: std::cell::RefCell<Vec<(u32, Vec<(u32, glam::Vec3)>)>>,
+    /// Receivers that gathered by rays ([`Probe::gather`]).
+    pub gathered: std::cell::Cell<usize>,
 }
 
 pub(crate) fn luminance(v: DVec3) -> f64 {
@@ -165,8 +171,16 @@ impl Refiner<'_> {
                 for (k, (&(p, q), step)) in chunk.iter().zip(steps).enumerate() {
                     let i = start + k;
                     let Step::Link { transfer, mut refine, contains, split, bound, kept, shaft } = step else {
-                        if let Step::ReceiverCluster = step {
-                            hand_down(&mut next, &mut next_shafts, probe.use_shafts, tree.nodes[p as usize].children().iter().map(|&c| (c, q)), &handed(i));
+                        match step {
+                            Step::ReceiverCluster => hand_down(&mut next, &mut next_shafts, probe.use_shafts, tree.nodes[p as usize].children().iter().map(|&c| (c, q)), &handed(i)),
+                            Step::Gather(links, mirrored) => {
+                                out.extend(links);
+                                self.gathered.set(self.gathered.get() + 1);
+                                if let Some(row) = mirrored {
+                                    self.mirrored.borrow_mut().push((p, row));
+                                }
+                            }
+                            _ => {}
                         }
                         continue;
                     };
@@ -314,6 +328,9 @@ pub(crate) struct Probe<'a> {
     pub rays: u32,
     /// The thin panes rays pass through, with T'(theta) (window links).
     pub panes: &'a Panes,
+    /// The planar reflectors the mirror images carry, which a small receiver's gathering
+    /// rays follow where it gathers the whole scene ([`Probe::gather`]).
+    pub plan: &'a crate::extended::Plan,
     /// Transfers of an earlier solve to reuse, and this one's to keep (`--form-factor-cache`).
     pub cache: Option<Arc<LinkCache>>,
     /// Whether rays are tested against shafts (`--link-shafts`), and counts of those built.
@@ -328,6 +345,10 @@ enum Step {
     Skip,
     /// A cluster receiving: its children receive instead.
     ReceiverCluster,
+    /// A small receiver among the source's polygons: links gathered by rays, and where it
+    /// gathered the whole scene what its rays found through the planar reflectors
+    /// ([`Probe::gather`]).
+    Gather(Vec<Link>, Option<Vec<(u32, glam::Vec3)>>),
     /// Refined by `split` if `refine` (unless the memory budget stops it, when the link carries
     /// at most `bound`), else linked by `kept`'s rays (drawn already where the pair was not
     /// to be refined).
@@ -392,6 +413,13 @@ impl Probe<'_> {
         // (books, a chair's parts) carry little each and stayed linked to whole rooms,
         // their light 30 to 50% low.
         let inside = qn.is_cluster() && (qn.centre - pn.centre).length() - pn.radius < qn.radius;
+        // A receiver that could carry no more than the threshold wrongly whatever it saw of
+        // the cluster gathers it by rays instead ([`Probe::gather`]): opening the cluster
+        // around each of them cost tens of links a receiver, and a sofa of ten thousand
+        // triangles in a living room of 143,000 did not finish in an hour (12 M links).
+        if (contains || inside) && luminance(pn.scattering()).max(1e-3) * source_b * pn.area <= self.epsilon {
+            return self.gather(tree, mesh, p, q);
+        }
         let refine = contains || inside || error > self.epsilon || (partial && error > PARTIAL_SHARE * self.epsilon);
         let split = if refine { choose_split(tree, mesh, p, q, contains) } else { Split::Neither };
         // (An upper bound: the factor unoccluded.)
@@ -405,6 +433,149 @@ impl Probe<'_> {
             _ => None,
         };
         Step::Link { transfer: t, refine, contains, split, bound, kept, shaft }
+    }
+
+    /// The links of small surface node `p` to what it sees of cluster `q` that holds it or
+    /// whose bounding sphere it overlaps, gathered by rays: [`GATHER_RAYS`]^2 cosine-distributed
+    /// rays from stratified points of `p` (a pane passes its T'(theta)); each that first hits
+    /// a diffuse face below `q` adds its share to a link to the largest node above that face's
+    /// leaf that is small as seen from `p` ([`GATHER_SEEN`]) and does not hold `p`. The factor
+    /// is Monte Carlo's, unbiased with the occlusion in it, and each source's radiosity is
+    /// that of a node small in `p`'s view, so neither depends on a cluster's few
+    /// representatives, which cannot stand for the polygons around a receiver among them
+    /// (books on a shelf, linked to the room, were 30 to 50% dark). Links to the same node
+    /// are merged; rays that hit nothing below `q` carry nothing (what `p` sees elsewhere
+    /// is other links').
+    fn gather(&self, tree: &Tree, mesh: &Mesh, p: u32, q: u32) -> Step {
+        let pn = &tree.nodes[p as usize];
+        let pe = &mesh.elements[pn.element as usize];
+        let ppoly = &mesh.polygons[pe.polygon as usize];
+        let [u0, v0, u1, v1] = mesh.uv_rect(pe.polygon, pe.rect);
+        let n = GATHER_RAYS;
+        let mut rng = Rng::new(element_seed(mesh, pn.element), q as u64 | 1 << 62, 0x6A7E_12E5);
+        let eps = mesh.diagonal * 1e-6;
+        let own = ppoly.triangles;
+        // Only a receiver gathering the whole scene follows the reflectors: the mirror images
+        // are then not needed at its leaves, which would otherwise count those paths again.
+        let whole = q == tree.root && !self.plan.chains.is_empty();
+        let reflections = if whole { self.plan.settings.mirror_depth as usize } else { 0 };
+        // The nodes holding `p`: a link's source is never one of them.
+        let mut holding = Vec::new();
+        let mut up = pn.parent;
+        while up != NONE {
+            holding.push(up);
+            up = tree.nodes[up as usize].parent;
+        }
+        let share = 1.0 / (n * n) as f64;
+        let mut hits: Vec<(u32, f64)> = Vec::new();
+        let mut mirrored: Vec<(u32, glam::Vec3)> = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                let x = ppoly.point(u0 + (i as f64 + rng.next_f64()) / n as f64 * (u1 - u0), v0 + (j as f64 + rng.next_f64()) / n as f64 * (v1 - v0));
+                // The directions' strata too ((i, j) -> (i + j mod n, i) is one to one).
+                let d = radray_optics::sampling::cosine_hemisphere(pn.normal, (((i + j) % n) as f64 + rng.next_f64()) / n as f64, (i as f64 + rng.next_f64()) / n as f64);
+                let Some(Gathered { leaf, pass, from, before, reflected }) = self.follow(tree, mesh, x + pn.normal * eps, d, |t| own.contains(&t), reflections, &mut rng) else { continue };
+                if !is_ancestor(tree, q, leaf) {
+                    continue;
+                }
+                // The largest node above the leaf small as seen from where the ray last left
+                // (the receiver, or its image in the last reflector).
+                let small = |m: u32| {
+                    let node = &tree.nodes[m as usize];
+                    node.radius <= GATHER_SEEN * (before + (node.centre - from).length() - pn.radius)
+                };
+                let mut m = leaf;
+                while m != q {
+                    let parent = tree.nodes[m as usize].parent;
+                    if parent == NONE || holding.contains(&parent) || !small(parent) {
+                        break;
+                    }
+                    m = parent;
+                }
+                match reflected {
+                    None => hits.push((m, share * pass.x as f64)),
+                    Some(colour) => mirrored.push((m, colour * pass * share as f32)),
+                }
+            }
+        }
+        hits.sort_by_key(|&(m, _)| m);
+        let mut links: Vec<Link> = Vec::new();
+        for (m, f) in hits {
+            match links.last_mut() {
+                Some(l) if l.source == m => l.factor += f as f32,
+                _ => links.push(Link { receiver: p, source: m, factor: f as f32, open: 0.0, visibility: 1.0, spread: 0.0, children: [0; 8] }),
+            }
+        }
+        for l in &mut links {
+            l.open = l.factor;
+        }
+        mirrored.sort_by_key(|&(m, _)| m);
+        mirrored.dedup_by(|b, a| {
+            let same = a.0 == b.0;
+            if same {
+                a.1 += b.1;
+            }
+            same
+        });
+        Step::Gather(links, whole.then_some(mirrored))
+    }
+
+    /// Follows a gathering ray from `origin` along unit `dir` (triangles `skip` accepts never
+    /// count on its first leg) to the leaf node of the diffuse face it reaches: through panes
+    /// (their T'(theta)), and, up to `reflections` times, off the mirror images' planar
+    /// reflectors (their colour; a pane that is one reflects by Russian roulette in proportion
+    /// to R'(theta), which keeps the estimate unbiased). `None` where it escapes, or meets a
+    /// specular or black face of another kind (the ray-cast objects' rows carry those paths).
+    #[allow(clippy::too_many_arguments)]
+    fn follow(&self, tree: &Tree, mesh: &Mesh, mut origin: DVec3, mut dir: DVec3, skip: impl Fn(u32) -> bool, reflections: usize, rng: &mut Rng) -> Option<Gathered> {
+        let (mut pass, mut from, mut before, mut reflected): (f32, DVec3, f64, Option<glam::Vec3>) = (1.0, origin, 0.0, None);
+        let mut bounces = 0;
+        let step = 1e-6 * mesh.diagonal;
+        for leg in 0..=(GATHER_PANES + reflections) {
+            let hit = self.accel.intersect(origin.as_vec3(), dir.as_vec3(), f32::INFINITY, |t| leg > 0 || !skip(t))?;
+            let at = origin + dir * hit.t as f64;
+            let facing = [radray_scene::Face::Front, radray_scene::Face::Back].into_iter().filter_map(|f| mesh.polygon_of(hit.triangle, f)).find(|&k| mesh.polygons[k as usize].normal.dot(dir) < 0.0);
+            let reflector = facing.map(|k| self.plan.reflector_of_polygon.get(k as usize).copied().unwrap_or(NONE)).filter(|&r| r != NONE && bounces < reflections);
+            if self.panes.is_pane(hit.triangle) {
+                let ior = self.panes.ior[hit.triangle as usize];
+                let [a, b, c] = self.accel.triangle(hit.triangle);
+                let (r, t) = radray_optics::thin_slab((b - a).cross(c - a).normalize_or_zero().dot(dir.as_vec3()), ior);
+                let mirror = reflector.filter(|_| (rng.next_f64() as f32) * (r + t) < r);
+                pass *= if reflector.is_some() { r + t } else { t };
+                if pass <= 0.0 {
+                    return None;
+                }
+                if let Some(k) = mirror {
+                    let normal = self.plan.reflectors[k as usize].normal;
+                    dir -= 2.0 * normal.dot(dir) * normal;
+                    reflected = Some(reflected.unwrap_or(glam::Vec3::ONE));
+                    bounces += 1;
+                    before += (at - from).length();
+                    from = at;
+                    origin = at + dir * step;
+                } else {
+                    origin = at + dir * step;
+                }
+                continue;
+            }
+            let poly = facing?;
+            let polygon = &mesh.polygons[poly as usize];
+            if polygon.specular {
+                let k = reflector?;
+                let r = &self.plan.reflectors[k as usize];
+                dir -= 2.0 * r.normal.dot(dir) * r.normal;
+                reflected = Some(reflected.unwrap_or(glam::Vec3::ONE) * r.colour);
+                bounces += 1;
+                before += (at - from).length();
+                from = at;
+                origin = at + dir * step;
+                continue;
+            }
+            let leaf = mesh.leaf_at(poly, polygon.uv_of(at));
+            let node = tree.node_of_element.get(leaf as usize).copied().unwrap_or(NONE);
+            return (node != NONE).then_some(Gathered { leaf: node, pass: glam::Vec3::splat(pass), from, before, reflected });
+        }
+        None
     }
 
     /// The triangles that may block rays between surface node `p` and node `q` (see
@@ -752,6 +923,30 @@ fn cluster_bound(p: &super::tree::Node, q: &super::tree::Node) -> f64 {
     } else {
         (q.radius / d).powi(2).min(1.0)
     }
+}
+
+/// A gathering receiver's rays, a side of their square of strata ([`Probe::gather`]): 64 rays
+/// leave a receiver's factor to what it gathers 1/8 off at most in one standard deviation,
+/// on receivers whose links together may err by the threshold at most.
+const GATHER_RAYS: u32 = 8;
+
+/// A gathering ray's hit stands for the largest node above its leaf whose bounding radius is
+/// at most this share of its distance from the receiver (the node's radiosity is taken for
+/// what the ray hit).
+const GATHER_SEEN: f64 = 0.25;
+
+/// Pane crossings a gathering ray follows before it is taken as blocked.
+const GATHER_PANES: usize = 8;
+
+/// Where a gathering ray ended ([`Probe::follow`]): the leaf node it reached, the share the
+/// panes on its way let through, the point it last left (the receiver's, or a reflector's)
+/// and how far it had come to it, and the reflectors' colour where it was reflected.
+struct Gathered {
+    leaf: u32,
+    pass: glam::Vec3,
+    from: DVec3,
+    before: f64,
+    reflected: Option<glam::Vec3>,
 }
 
 /// Whether cluster `a` is `n` or one of its ancestors.

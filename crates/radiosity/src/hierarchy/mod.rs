@@ -93,6 +93,12 @@ pub struct Hierarchy {
     /// by source node ([`Hierarchy::update_extended`]; empty where
     /// the plan has no extended effect).
     extended: Vec<Option<crate::extended::ExtRow>>,
+    /// Surface nodes that gathered the whole scene by rays, with what those rays found through
+    /// the planar reflectors (source node, RGB factor): the leaves at and below them take this
+    /// for the mirror images' chains in their extended rows ([`links::Probe::gather`]).
+    mirrored: std::collections::HashMap<u32, Vec<(u32, glam::Vec3)>>,
+    /// Receivers that gathered by rays ([`links::Probe::gather`]).
+    gathered: usize,
     /// Per node, the caustic irradiance shot into it (leaves only; [`crate::extended::caustics`]),
     /// binned again whenever the leaves change.
     caustic: Vec<DVec3>,
@@ -236,12 +242,12 @@ impl Hierarchy {
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
         let leaves = mesh.leaves();
-        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), caustic: Vec::new(), punctual: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, hidden_ranges: Vec::new(), link_cache: None, hidden: Vec::new(), leaf_gather_time: 0.0, shafts: Default::default(), concluded: None }
+        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), mirrored: Default::default(), gathered: 0, caustic: Vec::new(), punctual: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, hidden_ranges: Vec::new(), link_cache: None, hidden: Vec::new(), leaf_gather_time: 0.0, shafts: Default::default(), concluded: None }
     }
 
     /// What deciding a pair and estimating a transfer read.
     fn probe<'a>(&self, inputs: &Inputs<'a>) -> links::Probe<'a> {
-        links::Probe { accel: inputs.accel, epsilon: self.epsilon, ambient: self.ambient, rays: inputs.settings.hierarchy.visibility_rays, panes: &inputs.plan.panes, cache: self.link_cache.clone(), use_shafts: inputs.settings.hierarchy.shafts, shafts: self.shafts.clone() }
+        links::Probe { accel: inputs.accel, epsilon: self.epsilon, ambient: self.ambient, rays: inputs.settings.hierarchy.visibility_rays, panes: &inputs.plan.panes, plan: inputs.plan, cache: self.link_cache.clone(), use_shafts: inputs.settings.hierarchy.shafts, shafts: self.shafts.clone() }
     }
 
     fn refiner<'a>(&self, inputs: &Inputs<'a>) -> Refiner<'a> {
@@ -257,6 +263,8 @@ impl Hierarchy {
             decided: std::cell::Cell::new(0),
             branching: std::cell::Cell::new(1.0),
             hidden: Default::default(),
+            mirrored: Default::default(),
+            gathered: Default::default(),
             hidden_elsewhere: self.hidden.len(),
         }
     }
@@ -266,6 +274,8 @@ impl Hierarchy {
         self.stopped += refiner.stopped.get();
         self.stopped_power += refiner.stopped_power.get();
         self.hidden.append(&mut refiner.hidden.borrow_mut());
+        self.mirrored.extend(refiner.mirrored.take());
+        self.gathered += refiner.gathered.get();
     }
 
     /// Splits receivers whose links together may carry too much power wrongly, though each
@@ -371,7 +381,7 @@ impl Hierarchy {
             // geometry, not of the draw's luck): no second draw for them.
             let leaves: Vec<u32> = (new_from..self.extended.len() as u32).filter(|&n| (self.extended[n as usize].as_ref().is_some_and(|r| !r.is_empty()) || self.caustic_at(n) != DVec3::ZERO) && self.tree.splittable(&self.mesh, n)).collect();
             new_from = self.tree.nodes.len() as u32;
-            let probe = self.extended_rows(inputs, &leaves, 1, b);
+            let probe = self.leaf_rows(inputs, &leaves, 1, b);
             let over: Vec<u32> = leaves
                 .iter()
                 .zip(&probe)
@@ -620,21 +630,56 @@ impl Hierarchy {
         if missing.is_empty() {
             return;
         }
-        let rows = self.extended_rows(inputs, &missing, 0, b);
+        let rows = self.leaf_rows(inputs, &missing, 0, b);
         for (n, row) in missing.into_iter().zip(rows) {
             self.extended[n as usize] = Some(row);
         }
     }
 
+    /// Draw `draw` of the extended rows of leaves `nodes` ([`Hierarchy::extended_rows`]), where
+    /// a leaf is at or below a receiver that gathered the whole scene by rays
+    /// ([`Hierarchy::mirrored`]), with what those rays found through the reflectors in place of
+    /// the mirror images' chains.
+    fn leaf_rows(&mut self, inputs: &Inputs, nodes: &[u32], draw: u64, b: &[DVec3]) -> Vec<crate::extended::ExtRow> {
+        let gathered: Vec<Option<u32>> = nodes
+            .iter()
+            .map(|&n| {
+                let mut up = n;
+                while up != NONE && !self.tree.nodes[up as usize].is_cluster() {
+                    if self.mirrored.contains_key(&up) {
+                        return Some(up);
+                    }
+                    up = self.tree.nodes[up as usize].parent;
+                }
+                None
+            })
+            .collect();
+        let without_chains: Vec<bool> = gathered.iter().map(Option::is_some).collect();
+        let mut rows = self.extended_rows(inputs, nodes, draw, b, Some(&without_chains));
+        for (row, by) in rows.iter_mut().zip(gathered) {
+            let Some(g) = by else { continue };
+            row.sources.extend(self.mirrored[&g].iter().copied());
+            row.sources.sort_by_key(|&(j, _)| j);
+            row.sources.dedup_by(|b, a| {
+                let same = a.0 == b.0;
+                if same {
+                    a.1 += b.1;
+                }
+                same
+            });
+        }
+        rows
+    }
+
     /// Draw `draw` of the extended rows of leaves `nodes` (0: the rows kept), timed; `b` is the
     /// radiosity per node known so far (empty before the first solve), for the oracle that
     /// lumps clusters seen through mirrors.
-    fn extended_rows(&mut self, inputs: &Inputs, nodes: &[u32], draw: u64, b: &[DVec3]) -> Vec<crate::extended::ExtRow> {
+    fn extended_rows(&mut self, inputs: &Inputs, nodes: &[u32], draw: u64, b: &[DVec3], without_chains: Option<&[bool]>) -> Vec<crate::extended::ExtRow> {
         let t = Instant::now();
         let elements: Vec<u32> = nodes.iter().map(|&n| self.tree.nodes[n as usize].element).collect();
         let f = &inputs.settings.formfactor;
         let sources = self.node_sources(b);
-        let rows = crate::extended::compute_rows_by_node(inputs.plan, inputs.scene, &self.mesh, inputs.accel, &elements, f.receiver_samples, f.source_samples, &self.extended_counters, inputs.progress, &sources, draw);
+        let rows = crate::extended::compute_rows_by_node(inputs.plan, inputs.scene, &self.mesh, inputs.accel, &elements, f.receiver_samples, f.source_samples, &self.extended_counters, inputs.progress, &sources, draw, without_chains);
         self.extended_time += t.elapsed().as_secs_f64();
         rows
     }
@@ -1202,6 +1247,7 @@ impl Strategy for Hierarchy {
         stats.budget_stopped_power = if self.power > 0.0 { self.stopped_power / self.power } else { 0.0 };
         stats.footprint_bytes = footprint(link_equivalents(self.links.len(), self.hidden.len()), self.tree.nodes.len(), self.mesh.elements.len());
         stats.hidden_links = self.hidden.len();
+        stats.gathered_receivers = [self.gathered, self.mirrored.len()];
         {
             use std::sync::atomic::Ordering::Relaxed;
             let s = &self.shafts;
