@@ -28,8 +28,10 @@ fn office_floor_matches_mitsuba_reference_within_six_percent() {
     assert!((lamps - Vec3::ONE).abs().max_element() <= 0.03, "the lamps {lamps:?}");
     let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
     println!("office floor: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links, {} leaves", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links, solution.leaves().len());
-    // Measured: 5.3% with means 0.971, 0.977 and 0.984 (blocks that see the lamps themselves left
-    // out).
+    // Measured: 5.4% with means 0.966, 0.972 and 0.980 (blocks that see the lamps themselves left
+    // out; 5.3% and 0.971 to 0.984 before small receivers gathered by rays, 5.7% and 0.962 to
+    // 0.978 with a gathering ray's hit taken at nodes as large as a quarter of its distance
+    // instead of a tenth).
     assert!(blocks.relative_rmse_all <= 0.06, "relative RMSE {}", blocks.relative_rmse_all);
     assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.035, "mean ratio {:?}", blocks.mean_ratio);
 }

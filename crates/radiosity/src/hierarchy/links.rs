@@ -563,8 +563,14 @@ impl Probe<'_> {
             if polygon.specular {
                 let k = reflector?;
                 let r = &self.plan.reflectors[k as usize];
+                // A pane that is no window in pass one (its transmission left to pass two)
+                // still reflects R'(theta), not its colour of 1.
+                let colour = match r.pane_ior {
+                    Some(ior) => glam::Vec3::splat(radray_optics::thin_slab(r.normal.dot(dir).abs() as f32, ior).0),
+                    None => r.colour,
+                };
                 dir -= 2.0 * r.normal.dot(dir) * r.normal;
-                reflected = Some(reflected.unwrap_or(glam::Vec3::ONE) * r.colour);
+                reflected = Some(reflected.unwrap_or(glam::Vec3::ONE) * colour);
                 bounces += 1;
                 before += (at - from).length();
                 from = at;
@@ -932,8 +938,11 @@ const GATHER_RAYS: u32 = 8;
 
 /// A gathering ray's hit stands for the largest node above its leaf whose bounding radius is
 /// at most this share of its distance from the receiver (the node's radiosity is taken for
-/// what the ray hit).
-const GATHER_SEEN: f64 = 0.25;
+/// what the ray hit). Measured on the office floor: a quarter left its means 0.962 to 0.978
+/// (a node's mean is not what a receiver sees of it: a table's top seen from the ceiling is
+/// brighter than its legs), a tenth 0.966 to 0.980 (0.971 to 0.984 without gathering), at
+/// about the same number of links.
+const GATHER_SEEN: f64 = 0.1;
 
 /// Pane crossings a gathering ray follows before it is taken as blocked.
 const GATHER_PANES: usize = 8;

@@ -187,6 +187,9 @@ const LEAF_GATHER_SHARE: f64 = 2e-4;
 /// cost the office 20% and the floor 45%.
 const GRADIENT_SCALE: f64 = 3.0;
 
+/// Leaves whose second draw of extended rows is held at once ([`Hierarchy::refine_extended`]).
+const PROBE_CHUNK: usize = 16_384;
+
 /// The link threshold is raised at most this many times (doubling) to fit the budget.
 const MAX_COARSENINGS: u32 = 12;
 
@@ -381,19 +384,19 @@ impl Hierarchy {
             // geometry, not of the draw's luck): no second draw for them.
             let leaves: Vec<u32> = (new_from..self.extended.len() as u32).filter(|&n| (self.extended[n as usize].as_ref().is_some_and(|r| !r.is_empty()) || self.caustic_at(n) != DVec3::ZERO) && self.tree.splittable(&self.mesh, n)).collect();
             new_from = self.tree.nodes.len() as u32;
-            let probe = self.leaf_rows(inputs, &leaves, 1, b);
-            let over: Vec<u32> = leaves
-                .iter()
-                .zip(&probe)
-                .filter(|&(&n, row)| {
+            // A chunk of leaves at a time, each row dropped once its power is known: the rows
+            // of a quarter million leaves seen by mirrors held 8 GB a draw.
+            let mut over: Vec<u32> = Vec::new();
+            for chunk in leaves.chunks(PROBE_CHUNK) {
+                let probe = self.leaf_rows(inputs, chunk, 1, b);
+                over.extend(chunk.iter().zip(&probe).filter(|&(&n, row)| {
                     let node = &self.tree.nodes[n as usize];
                     // The caustic's particles are not drawn again by a split, so the kept ones
                     // decide for them without bias.
                     let power = luminance(node.scattering()) * luminance(self.row_irradiance(row, b) + self.caustic_at(n)) * node.area;
                     power > self.epsilon
-                })
-                .map(|(&n, _)| n)
-                .collect();
+                }).map(|(&n, _)| n));
+            }
             if over.is_empty() {
                 break;
             }
