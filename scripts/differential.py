@@ -192,7 +192,10 @@ def verdict(row):
         return "no image"
     worst_mean = max(abs(m - 1.0) for m in row["means"])
     ok = row["blocks"] <= TARGET_BLOCKS and worst_mean <= TARGET_MEANS
-    return "ok" if ok else ("warned" if row["warnings"] else "FAIL")
+    # The loader's geometry warnings (non-manifold edges, T-junctions, sheets) say what the
+    # file holds, not why the image is off: a miss is a miss whatever the log said.
+    return "ok" if ok else "FAIL"
+
 
 
 def write_table(results, path):

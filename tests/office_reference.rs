@@ -4,9 +4,10 @@
 //! reference/office-last_room.exr, 8192 spp each). One solve serves the three views, as a
 //! walk-through does.
 //!
-//! The target is within 5% on blocks with the channel means within 2%; measured 3.1%,
-//! 2.5% and 1.7% on the three views, means within 1% (4.9%, 4.2% and 2.8% before the leaf
-//! gather). Each view is held a little above its figure, as a guard against regressions. With the final gather (what `radray render` does
+//! The target is within 5% on blocks with the channel means within 2%; measured 4.0%,
+//! 2.3% and 1.9% on the three views, means within 1% (3.1%, 2.5% and 1.7% before small
+//! receivers gathered by rays, which the public interiors need to finish at all: the books'
+//! light is now Monte Carlo's; 4.9%, 4.2% and 2.8% before the leaf gather). Each view is held a little above its figure, as a guard against regressions. With the final gather (what `radray render` does
 //! after a hierarchical solve) the direct light is exact (its layer matches a direct-only
 //! Mitsuba render within 0.03% in the mean), and what is left is in the hierarchy's indirect
 //! light.
@@ -19,7 +20,7 @@ use radray_trace::RenderSettings;
 
 /// Each view: its camera, its reference, and the guards on blocks (today's figure with a
 /// margin) and on channel means (the 2%).
-const VIEWS: [(&str, &str, f32, f32); 3] = [("corner", "reference/office.exr", 0.036, 0.02), ("along", "reference/office-along.exr", 0.03, 0.02), ("last_room", "reference/office-last_room.exr", 0.021, 0.02)];
+const VIEWS: [(&str, &str, f32, f32); 3] = [("corner", "reference/office.exr", 0.042, 0.02), ("along", "reference/office-along.exr", 0.03, 0.02), ("last_room", "reference/office-last_room.exr", 0.021, 0.02)];
 
 #[test]
 fn office_matches_mitsuba_references_within_five_percent() {
