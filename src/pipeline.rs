@@ -184,6 +184,13 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
             ));
         }
     }
+    if let Some(wanted) = s.subdivision_capped {
+        log.warn(format!(
+            "adaptive subdivision stopped after {} round(s): splitting {wanted} more element(s) would pass the {} form factors radray holds; shadows and gradients stay as coarse as that round's elements (a larger --element-size, or --hierarchy on, reaches further)",
+            s.refinement_rounds,
+            radray_radiosity::patch_element::MAX_FORM_FACTOR_ENTRIES
+        ));
+    }
     let hierarchical = s.strategy == "hierarchy";
     if !hierarchical {
         log.info(format!(

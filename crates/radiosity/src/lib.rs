@@ -148,6 +148,9 @@ pub struct Stats {
     pub elements: usize,
     pub refinement_rounds: u32,
     pub refined_elements: usize,
+    /// Patch and element: the elements adaptive subdivision wanted to split when the
+    /// form-factor cap ([`patch_element::MAX_FORM_FACTOR_ENTRIES`]) stopped it.
+    pub subdivision_capped: Option<usize>,
     pub rays: u64,
     /// Form-factor rows taken from a cache instead of computed.
     pub cached_rows: usize,

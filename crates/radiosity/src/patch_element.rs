@@ -31,6 +31,8 @@ pub struct PatchElement<'c> {
     tables: Option<HemicubeTables>,
     cache: Option<&'c mut FormFactorCache>,
     refined_elements: usize,
+    /// The elements adaptive subdivision wanted to split when the form-factor cap stopped it.
+    capped: Option<usize>,
 }
 
 /// Refuses a mesh whose dense form-factor matrix would not fit.
@@ -86,7 +88,7 @@ impl<'c> PatchElement<'c> {
             c.misses = 0;
         }
         let leaves = mesh.leaves();
-        PatchElement { mesh, leaves, rows: Interactions::default(), history: History::default(), renormalize, tables, cache, refined_elements: 0 }
+        PatchElement { mesh, leaves, rows: Interactions::default(), history: History::default(), renormalize, tables, cache, refined_elements: 0, capped: None }
     }
 
     /// Whether sampled rows are scaled to sum to 1 in this solve.
@@ -127,6 +129,15 @@ impl Strategy for PatchElement<'_> {
         let irradiance = self.rows.system(&self.mesh, &self.leaves).irradiance(&solution.radiosity);
         let split = adaptive::select(&self.mesh, &self.leaves, &solution.radiosity, &irradiance, &inputs.settings.refine);
         if split.is_empty() {
+            return Ok(None);
+        }
+        // Adaptive subdivision stops short of the form-factor cap instead of failing after the
+        // rounds already solved (a harness room of glass panes, mirrors and slivers grew to 90,528
+        // elements and stopped with an error at 74 s, and no image): the solution stands at
+        // the last round that fits, and the log says so.
+        let after = (self.mesh.elements.len() + 4 * split.len()) as u64 * self.mesh.patches.len() as u64;
+        if after > MAX_FORM_FACTOR_ENTRIES {
+            self.capped = Some(split.len());
             return Ok(None);
         }
         self.refined_elements += split.len();
@@ -170,6 +181,7 @@ impl Strategy for PatchElement<'_> {
         let (irradiance, direct) = (system.irradiance(radiosity), system.direct_irradiance());
         stats.refinement_rounds = self.history.round;
         stats.refined_elements = self.refined_elements;
+        stats.subdivision_capped = self.capped;
         stats.renormalized = self.renormalize;
         stats.extended_entries = self.leaves.iter().map(|&e| rows.extended.get(e as usize).map_or(0, |r| r.sources.len())).sum();
         stats.time_extended_s = rows.extended_time.as_secs_f64();
