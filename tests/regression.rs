@@ -37,6 +37,31 @@ fn wall_with_door(x: f32, d: f32, h: f32, (z0, z1, door_top): (f32, f32, f32), t
     out
 }
 
+/// A room `w` x 2, `d` x 2 and `h` high about the y axis (x in [-w, w], z in [-d, d]), fronts
+/// inward, as "walls", and its north wall (z = -d) as "north_wall" with an opening over x in
+/// `ox` and y in `oy`, all of material `material`.
+fn room_with_opening(b: &mut GltfBuilder, (w, d, h): (f32, f32, f32), (ox, oy): ([f32; 2], [f32; 2]), material: usize) {
+    let c = [0.0, h / 2.0, 0.0];
+    let (xs, ys) = ([-w, ox[0], ox[1], w], [0.0, oy[0], oy[1], h]);
+    let mut north = Vec::new();
+    for i in 0..3 {
+        for j in 0..3 {
+            if (i, j) != (1, 1) {
+                north.push(facing([[xs[i], ys[j], -d], [xs[i + 1], ys[j], -d], [xs[i + 1], ys[j + 1], -d], [xs[i], ys[j + 1], -d]], c));
+            }
+        }
+    }
+    let shell = vec![
+        facing([[-w, 0.0, -d], [w, 0.0, -d], [w, 0.0, d], [-w, 0.0, d]], c),
+        facing([[-w, h, -d], [w, h, -d], [w, h, d], [-w, h, d]], c),
+        facing([[-w, 0.0, -d], [-w, 0.0, d], [-w, h, d], [-w, h, -d]], c),
+        facing([[w, 0.0, -d], [w, 0.0, d], [w, h, d], [w, h, -d]], c),
+        facing([[-w, 0.0, d], [w, 0.0, d], [w, h, d], [-w, h, d]], c),
+    ];
+    b.quads("walls", &shell, Some(material));
+    b.quads("north_wall", &north, Some(material));
+}
+
 /// Two rooms side by side (x in [-2, 0] and [0, 2]), a doorway between them and a lamp in the
 /// west one; the partition at x = 0 is one double-sided wall, or (`duplicated`) two coincident
 /// double-sided walls back to back, as a modeller who builds each room as its own box makes it.
@@ -208,24 +233,7 @@ fn the_final_gather_and_pass_one_agree_on_light_through_curved_panes() {
     let pane = b.material(MaterialDef::thin_window("bay", 1.5));
     // The north wall with an opening x in [-0.6, 0.6], y in [0.6, 1.8], closed by a bay of 12
     // panes bowing outward, and a panel outside.
-    let (xs, ys) = ([-w, -0.6, 0.6, w], [0.0, 0.6, 1.8, h]);
-    let mut north = Vec::new();
-    for i in 0..3 {
-        for j in 0..3 {
-            if (i, j) != (1, 1) {
-                north.push(facing([[xs[i], ys[j], -d], [xs[i + 1], ys[j], -d], [xs[i + 1], ys[j + 1], -d], [xs[i], ys[j + 1], -d]], c));
-            }
-        }
-    }
-    let shell = vec![
-        facing([[-w, 0.0, -d], [w, 0.0, -d], [w, 0.0, d], [-w, 0.0, d]], c),
-        facing([[-w, h, -d], [w, h, -d], [w, h, d], [-w, h, d]], c),
-        facing([[-w, 0.0, -d], [-w, 0.0, d], [-w, h, d], [-w, h, -d]], c),
-        facing([[w, 0.0, -d], [w, 0.0, d], [w, h, d], [w, h, -d]], c),
-        facing([[-w, 0.0, d], [w, 0.0, d], [w, h, d], [-w, h, d]], c),
-    ];
-    b.quads("walls", &shell, Some(white));
-    b.quads("north_wall", &north, Some(white));
+    room_with_opening(&mut b, (w, d, h), ([-0.6, 0.6], [0.6, 1.8]), white);
     let (mut positions, mut normals, mut indices) = (Vec::new(), Vec::new(), Vec::new());
     for k in 0..=12 {
         let a = std::f32::consts::PI * k as f32 / 12.0;
@@ -307,27 +315,9 @@ fn only_the_polygons_the_sun_reaches_get_fine_patches() {
 fn the_final_gather_sees_a_sky_box_only_through_the_window() {
     let mut b = GltfBuilder::new();
     let (w, d, h) = (1.5f32, 1.5f32, 2.4f32);
-    let c = [0.0, h / 2.0, 0.0];
     let white = b.material(MaterialDef::diffuse("white", [0.7; 3]).double_sided());
     let sky = b.material(MaterialDef::emitter("sky", [0.0; 3], [3.0, 3.5, 4.0]));
-    let (xs, ys) = ([-w, -0.5, 0.5, w], [0.0, 0.8, 1.8, h]);
-    let mut north = Vec::new();
-    for i in 0..3 {
-        for j in 0..3 {
-            if (i, j) != (1, 1) {
-                north.push(facing([[xs[i], ys[j], -d], [xs[i + 1], ys[j], -d], [xs[i + 1], ys[j + 1], -d], [xs[i], ys[j + 1], -d]], c));
-            }
-        }
-    }
-    let shell = vec![
-        facing([[-w, 0.0, -d], [w, 0.0, -d], [w, 0.0, d], [-w, 0.0, d]], c),
-        facing([[-w, h, -d], [w, h, -d], [w, h, d], [-w, h, d]], c),
-        facing([[-w, 0.0, -d], [-w, 0.0, d], [-w, h, d], [-w, h, -d]], c),
-        facing([[w, 0.0, -d], [w, 0.0, d], [w, h, d], [w, h, -d]], c),
-        facing([[-w, 0.0, d], [w, 0.0, d], [w, h, d], [-w, h, d]], c),
-    ];
-    b.quads("walls", &shell, Some(white));
-    b.quads("north_wall", &north, Some(white));
+    room_with_opening(&mut b, (w, d, h), ([-0.5, 0.5], [0.8, 1.8]), white);
     // The sky box: 20 m a side around the room, its faces inward.
     let s = 10.0f32;
     let centre = [0.0, 0.0, 0.0];

@@ -493,7 +493,7 @@ impl Probe<'_> {
                     m = parent;
                 }
                 match reflected {
-                    None => hits.push((m, share * pass.x as f64)),
+                    None => hits.push((m, share * pass as f64)),
                     Some(colour) => mirrored.push((m, colour * pass * share as f32)),
                 }
             }
@@ -509,14 +509,7 @@ impl Probe<'_> {
         for l in &mut links {
             l.open = l.factor;
         }
-        mirrored.sort_by_key(|&(m, _)| m);
-        mirrored.dedup_by(|b, a| {
-            let same = a.0 == b.0;
-            if same {
-                a.1 += b.1;
-            }
-            same
-        });
+        merge_by_source(&mut mirrored);
         Step::Gather(links, whole.then_some(mirrored))
     }
 
@@ -579,7 +572,7 @@ impl Probe<'_> {
             }
             let leaf = mesh.leaf_at(poly, polygon.uv_of(at));
             let node = tree.node_of_element.get(leaf as usize).copied().unwrap_or(NONE);
-            return (node != NONE).then_some(Gathered { leaf: node, pass: glam::Vec3::splat(pass), from, before, reflected });
+            return (node != NONE).then_some(Gathered { leaf: node, pass, from, before, reflected });
         }
         None
     }
@@ -952,10 +945,22 @@ const GATHER_PANES: usize = 8;
 /// and how far it had come to it, and the reflectors' colour where it was reflected.
 struct Gathered {
     leaf: u32,
-    pass: glam::Vec3,
+    pass: f32,
     from: DVec3,
     before: f64,
     reflected: Option<glam::Vec3>,
+}
+
+/// Sorts `(source, factor)` entries by source and sums the factors of each source into one.
+pub(crate) fn merge_by_source(entries: &mut Vec<(u32, glam::Vec3)>) {
+    entries.sort_by_key(|&(j, _)| j);
+    entries.dedup_by(|b, a| {
+        let same = a.0 == b.0;
+        if same {
+            a.1 += b.1;
+        }
+        same
+    });
 }
 
 /// Whether cluster `a` is `n` or one of its ancestors.

@@ -662,14 +662,7 @@ impl Hierarchy {
         for (row, by) in rows.iter_mut().zip(gathered) {
             let Some(g) = by else { continue };
             row.sources.extend(self.mirrored[&g].iter().copied());
-            row.sources.sort_by_key(|&(j, _)| j);
-            row.sources.dedup_by(|b, a| {
-                let same = a.0 == b.0;
-                if same {
-                    a.1 += b.1;
-                }
-                same
-            });
+            links::merge_by_source(&mut row.sources);
         }
         rows
     }
