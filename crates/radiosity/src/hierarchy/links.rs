@@ -380,6 +380,16 @@ impl Probe<'_> {
             return Step::Skip;
         }
         let contains = qn.is_cluster() && is_ancestor(tree, q, p);
+        let source_b = b.get(q as usize).map_or(0.0, |v| luminance(*v)).max(luminance(qn.emission)).max(self.ambient);
+        let inside = qn.is_cluster() && (qn.centre - pn.centre).length() - pn.radius < qn.radius;
+        // A receiver that could carry no more than the threshold wrongly whatever it saw of
+        // the cluster gathers it by rays instead ([`Probe::gather`]), decided before any
+        // factor or shaft is computed for the pair: opening the cluster around each of them
+        // cost tens of links a receiver, and a sofa of ten thousand triangles in a living
+        // room of 143,000 did not finish in an hour (12 M links).
+        if (contains || inside) && luminance(pn.scattering()).max(1e-3) * source_b * pn.area <= self.epsilon {
+            return self.gather(tree, mesh, p, q);
+        }
         // The unoccluded factor first: rays are drawn only where they decide something.
         let t = if contains { None } else { Some(self.transfer(tree, mesh, p, q, None, None, None)) };
         let open = t.as_ref().map_or(f64::INFINITY, |t| t.open);
@@ -391,7 +401,6 @@ impl Probe<'_> {
         // asks the BVH for one: a far pair's shaft is long, and in a furnished room full (on
         // the office, asking for every pair took the links from 60 s to 73 s).
         let shaft: Shaft = if contains || (within.is_none() && !near_pair(pn, qn)) { None } else { self.shaft(tree, mesh, p, q, within).map(Arc::from) };
-        let source_b = b.get(q as usize).map_or(0.0, |v| luminance(*v)).max(luminance(qn.emission)).max(self.ambient);
         // A cluster's factor is estimated from a few representatives, which can miss the
         // part of a large polygon in front of the receiver: its error is bounded by the
         // cluster's bounding sphere instead, so a cluster is linked only where it is small
@@ -412,14 +421,6 @@ impl Probe<'_> {
         // on every side of the receiver and at every distance from it. Small receivers
         // (books, a chair's parts) carry little each and stayed linked to whole rooms,
         // their light 30 to 50% low.
-        let inside = qn.is_cluster() && (qn.centre - pn.centre).length() - pn.radius < qn.radius;
-        // A receiver that could carry no more than the threshold wrongly whatever it saw of
-        // the cluster gathers it by rays instead ([`Probe::gather`]): opening the cluster
-        // around each of them cost tens of links a receiver, and a sofa of ten thousand
-        // triangles in a living room of 143,000 did not finish in an hour (12 M links).
-        if (contains || inside) && luminance(pn.scattering()).max(1e-3) * source_b * pn.area <= self.epsilon {
-            return self.gather(tree, mesh, p, q);
-        }
         let refine = contains || inside || error > self.epsilon || (partial && error > PARTIAL_SHARE * self.epsilon);
         let split = if refine { choose_split(tree, mesh, p, q, contains) } else { Split::Neither };
         // (An upper bound: the factor unoccluded.)
