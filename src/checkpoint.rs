@@ -15,9 +15,6 @@ pub struct FileControl {
     /// `RADRAY_TEST_STOP_AFTER=N`: behave as if SIGINT came after N solver sweeps. For tests of
     /// resuming, which need an interruption at a known point.
     stop_after: Option<usize>,
-    /// `RADRAY_TEST_SWEEP_DELAY=SECONDS`: wait this long at each sweep, so that a test's signal
-    /// lands in the solver of a small scene.
-    sweep_delay: Option<Duration>,
     steps: AtomicUsize,
     error: Mutex<Option<String>>,
 }
@@ -28,8 +25,7 @@ impl FileControl {
             bail!("--checkpoint-interval {interval_s} must be zero or positive");
         }
         let stop_after = std::env::var("RADRAY_TEST_STOP_AFTER").ok().and_then(|v| v.parse().ok());
-        let sweep_delay = std::env::var("RADRAY_TEST_SWEEP_DELAY").ok().and_then(|v| v.parse::<f64>().ok()).filter(|s| s.is_finite() && *s >= 0.0).map(Duration::from_secs_f64);
-        Ok(FileControl { path, interval: Duration::from_secs_f64(interval_s), last: Mutex::new(Instant::now()), stop_after, sweep_delay, steps: AtomicUsize::new(0), error: Mutex::new(None) })
+        Ok(FileControl { path, interval: Duration::from_secs_f64(interval_s), last: Mutex::new(Instant::now()), stop_after, steps: AtomicUsize::new(0), error: Mutex::new(None) })
     }
 
     /// An error met while writing a checkpoint, reported once the solve returns.
@@ -44,9 +40,7 @@ impl FileControl {
 impl radray_radiosity::Control for FileControl {
     fn stop_requested(&self) -> bool {
         let steps = self.steps.fetch_add(1, Ordering::SeqCst) + 1;
-        if let Some(delay) = self.sweep_delay {
-            std::thread::sleep(delay);
-        }
+        crate::signals::pause_for_test("solve");
         crate::signals::requested().is_some() || self.stop_after.is_some_and(|n| steps >= n)
     }
 

@@ -21,6 +21,8 @@ pub struct Bar {
     began: Instant,
     /// The solve's refinement round under way and the last there may be.
     round: Mutex<Option<(u32, u32)>>,
+    /// The phase under way (for `RADRAY_TEST_PAUSE`).
+    phase: Mutex<String>,
 }
 
 /// The phase under way, as the log reports it.
@@ -47,7 +49,7 @@ impl LogLine {
 
 impl Bar {
     pub fn new(quiet: bool) -> Bar {
-        Bar { bar: Mutex::new(None), log: Mutex::new(None), quiet, terminal: std::io::stderr().is_terminal(), began: Instant::now(), round: Mutex::new(None) }
+        Bar { bar: Mutex::new(None), log: Mutex::new(None), quiet, terminal: std::io::stderr().is_terminal(), began: Instant::now(), round: Mutex::new(None), phase: Mutex::new(String::new()) }
     }
 
     /// A log line: the phase, what it has done, and, with a share done, what is left of it and
@@ -74,6 +76,8 @@ impl Bar {
 
 impl radray_radiosity::Progress for Bar {
     fn cancelled(&self) -> bool {
+        let phase = self.phase.lock().unwrap().clone();
+        crate::signals::pause_for_test(&phase);
         crate::signals::requested().is_some()
     }
 
@@ -82,6 +86,7 @@ impl radray_radiosity::Progress for Bar {
     }
 
     fn start(&self, phase: &str, total: u64) {
+        *self.phase.lock().unwrap() = phase.to_string();
         if self.quiet {
             return;
         }
@@ -134,7 +139,10 @@ impl radray_radiosity::Progress for Bar {
         }
         if let Some(l) = self.log.lock().unwrap().take() {
             let elapsed = l.started.elapsed();
-            if elapsed >= l.interval {
+            if crate::signals::requested().is_some() {
+                // A phase a signal stopped is not done: say how far it came.
+                eprintln!("progress: {} stopped by a signal at {}/{} after {:.0} s", l.phase, l.done, l.total, elapsed.as_secs_f64());
+            } else if elapsed >= l.interval {
                 eprintln!("progress: {} done in {:.0} s", l.phase, elapsed.as_secs_f64());
             }
         }

@@ -473,6 +473,7 @@ fn write_frame(output: &Path, frame: &radray_trace::Frame, layers: &[Layer], exp
 fn write_outputs(output: &Path, frame: &radray_trace::Frame, channels: &[radray_image::exr_io::Channels], colour: &[(Layer, &radray_image::Image)], exposure: f32, options: &radray_image::exr_io::Options, written: &mut Vec<(std::path::PathBuf, radray_image::Pending)>) -> Result<()> {
     let mut done = |path: &Path| -> Result<()> {
         written.push((path.to_path_buf(), radray_image::Pending::new(path)));
+        crate::signals::pause_for_test("writing");
         match crate::signals::requested() {
             Some(_) => Err(Interrupted::new("writing", "").into()),
             None => Ok(()),

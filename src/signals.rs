@@ -25,6 +25,23 @@ pub fn grace() -> Duration {
     std::env::var("RADRAY_SIGNAL_GRACE").ok().and_then(|v| v.parse::<f64>().ok()).filter(|s| s.is_finite() && *s >= 0.0).map_or(GRACE, Duration::from_secs_f64)
 }
 
+/// `RADRAY_TEST_PAUSE=STAGE`: where the run reaches STAGE (`solve`: a solver sweep; a progress
+/// phase by its name, such as `render`; `writing`: after the frame's first file), it says so
+/// on stderr and waits there until a signal comes, so that a test's signal lands in that stage
+/// every time, however fast or loaded the machine. Every thread that reaches the stage waits.
+pub fn pause_for_test(stage: &str) {
+    static SAID: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+    if std::env::var("RADRAY_TEST_PAUSE").ok().as_deref() != Some(stage) {
+        return;
+    }
+    if requested().is_none() && !SAID.swap(true, Ordering::SeqCst) {
+        eprintln!("radray: paused at {stage} (RADRAY_TEST_PAUSE) until a signal");
+    }
+    while requested().is_none() {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 /// The signal received, or 0.
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
 

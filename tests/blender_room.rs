@@ -79,8 +79,9 @@ fn the_blender_room_renders() {
 /// (the exporter's PNG bytes and the order and split of a mesh's faces vary between runs; the
 /// decoded texels, the vertices and the areas do not).
 #[test]
+#[cfg_attr(not(has_blender), ignore = "needs Blender: apt-get install blender python3-numpy")]
 fn the_script_makes_the_committed_room() {
-    let Some(blender) = common::tool("blender") else { return };
+    let blender = common::tool("blender");
     let out = common::scratch("blender_script").join("room.glb");
     let run = std::process::Command::new(blender).args(["-b", "--factory-startup", "--python"]).arg(common::repo_path("scenes/blender/make_room.py")).arg("--").arg(&out).output().unwrap();
     assert!(out.exists(), "blender did not export the room:\n{}\n{}", String::from_utf8_lossy(&run.stdout), String::from_utf8_lossy(&run.stderr));

@@ -284,8 +284,9 @@ fn progress_reaches_a_log() {
     assert_eq!(code, 0, "{err}");
     assert!(err.lines().any(|l| l.starts_with("progress: form factors ") && l.contains("(round 1 of at most 4: at most about ") && l.contains(" s left in all)")), "{err}");
     assert!(err.lines().any(|l| l.starts_with("progress: form factors ") && l.contains("(round 2 of at most 4")), "{err}");
-    // Without it, a phase shorter than the interval prints no progress at all.
-    let (code, _, err) = run(radray().args(["render"]).arg(&cornell).args(["--hierarchy", "on", "--width", "32", "-o"]).arg(dir.join("i.exr")));
+    // A phase shorter than the interval prints no progress at all (an interval of a day, so
+    // that no phase of a slow or loaded machine outlasts it).
+    let (code, _, err) = run(radray().env("RADRAY_LOG_INTERVAL", "86400").args(["render"]).arg(&cornell).args(["--hierarchy", "on", "--width", "32", "-o"]).arg(dir.join("i.exr")));
     assert_eq!(code, 0, "{err}");
     assert!(!err.contains("progress:"), "{err}");
 }

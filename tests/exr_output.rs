@@ -4,9 +4,10 @@
 //! pixel), planar depth, the compression and half options, the same bytes at any thread count;
 //! and the file as OpenImageIO and Blender read it.
 //!
-//! OpenImageIO (`openimageio-tools`) and Blender are not part of the Rust toolchain: their
-//! tests say so and pass where the tools are missing, unless `RADRAY_REQUIRE_TOOLS=1` (which
-//! `.ci/run` sets after installing them) makes a missing tool a failure.
+//! OpenImageIO (`openimageio-tools`) and Blender are not part of the Rust toolchain: where one
+//! is missing its tests are built ignored, with a reason `cargo test` prints (build.rs), unless
+//! `RADRAY_REQUIRE_TOOLS=1` (which `.ci/run` sets after installing them) makes them run, and
+//! a missing tool a failure.
 
 mod common;
 
@@ -196,8 +197,9 @@ fn compression_half_and_the_same_bytes_at_any_thread_count() {
 }
 
 #[test]
+#[cfg_attr(not(has_oiiotool), ignore = "needs OpenImageIO's tools: apt-get install openimageio-tools")]
 fn openimageio_reads_the_beauty_as_rgba_and_the_layers_after_it() {
-    let (Some(iinfo), Some(oiiotool)) = (common::tool("iinfo"), common::tool("oiiotool")) else { return };
+    let (iinfo, oiiotool) = (common::tool("iinfo"), common::tool("oiiotool"));
     let dir = common::scratch("exr_oiio");
     let exr = dir.join("marker.exr");
     render(&marker_scene(&dir), &exr, &[]);
@@ -233,8 +235,9 @@ fn openimageio_reads_the_beauty_as_rgba_and_the_layers_after_it() {
 }
 
 #[test]
+#[cfg_attr(not(has_blender), ignore = "needs Blender: apt-get install blender python3-numpy")]
 fn blender_reads_the_beauty_as_combined_and_the_layers_as_passes() {
-    let Some(blender) = common::tool("blender") else { return };
+    let blender = common::tool("blender");
     let dir = common::scratch("exr_blender");
     let exr = dir.join("marker.exr");
     render(&marker_scene(&dir), &exr, &[]);

@@ -2,13 +2,17 @@
 //! run ends cleanly at any stage with exit code 130 or 143 and a message, saves its state first
 //! with `--checkpoint`, ends at once at a second signal, and leaves no partial or hidden file.
 //! A rerun resumes to exactly the uninterrupted result.
+//!
+//! No clock is read: each signal is sent at a line of the run's log, and where it must land in
+//! a stage that may be short (a sweep, a render row, between two files), the run waits there
+//! for it (`RADRAY_TEST_PAUSE`), so the tests pass or fail alike on a fast, slow or loaded
+//! machine. That a stop is prompt is shown by what the log says happened after the signal.
 
 mod common;
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Stdio};
-use std::time::Instant;
 
 fn radray() -> Command {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_radray"));
@@ -19,19 +23,20 @@ fn radray() -> Command {
 
 /// Runs `cmd`, sending each signal (a name for kill(1)) once a line of its log contains its
 /// cue (in order; signals sent at once could merge into one), and returns the exit code, the
-/// log, and the seconds from the first signal to the exit.
-fn interrupt(cmd: &mut Command, cues: &[(&str, &str)]) -> (i32, String, f64) {
+/// log (progress lines left out), and the progress lines written after the first signal.
+fn interrupt(cmd: &mut Command, cues: &[(&str, &str)]) -> (i32, String, Vec<String>) {
     let mut child = cmd.stderr(Stdio::piped()).stdout(Stdio::null()).spawn().expect("radray starts");
     let mut log = String::new();
     let mut reader = BufReader::new(child.stderr.take().unwrap());
-    let (mut first, mut next) = (None, 0);
+    let (mut after, mut next) = (Vec::new(), 0);
     let mut line = String::new();
     while reader.read_line(&mut line).unwrap_or(0) > 0 {
         let cue = cues.get(next).filter(|(when, _)| line.contains(when));
         if let Some((_, signal)) = cue {
             assert!(Command::new("kill").args(["-s", signal, &child.id().to_string()]).status().unwrap().success());
-            first.get_or_insert_with(Instant::now);
             next += 1;
+        } else if next > 0 && line.starts_with("progress:") {
+            after.push(line.trim_end().to_string());
         }
         // Keep what matters, not every progress line.
         if !line.starts_with("progress:") || cue.is_some() {
@@ -41,7 +46,7 @@ fn interrupt(cmd: &mut Command, cues: &[(&str, &str)]) -> (i32, String, f64) {
     }
     let status = child.wait().unwrap();
     assert_eq!(next, cues.len(), "the log never showed every cue of {cues:?}: {log}");
-    (status.code().unwrap_or(-1), log, first.map_or(0.0, |t| t.elapsed().as_secs_f64()))
+    (status.code().unwrap_or(-1), log, after)
 }
 
 /// Runs `cmd` to its end: the exit code and the log.
@@ -64,16 +69,16 @@ fn beauty(path: &Path) -> Vec<u32> {
 fn sigterm_in_pass_one_saves_the_state_and_exits_143_and_the_rerun_resumes_exactly() {
     let dir = common::scratch("signals_pass_one");
     let scene = common::repo_path("scenes/cornell.glb");
-    // Slow sweeps (a test hook), so that the signal lands in the solver; a tight tolerance, so
-    // that there are many.
+    // The run waits at its first solver sweep (a test hook) for the signal; a tight tolerance,
+    // so that the sweeps are many and the rerun has work left to resume.
     let slow = ["--quality", "draft", "--width", "32", "--tolerance", "1e-9"];
     let cp = dir.join("state.rrc");
     let out = dir.join("out.exr");
-    let (code, log, took) = interrupt(radray().env("RADRAY_TEST_SWEEP_DELAY", "0.05").arg("render").arg(&scene).args(slow).arg("--checkpoint").arg(&cp).arg("-o").arg(&out), &[("progress: form factors done", "TERM")]);
+    let (code, log, after) = interrupt(radray().env("RADRAY_TEST_PAUSE", "solve").arg("render").arg(&scene).args(slow).arg("--checkpoint").arg(&cp).arg("-o").arg(&out), &[("paused at solve", "TERM")]);
     println!("{log}");
     assert_eq!(code, 143, "SIGTERM exits 143: {log}");
     assert!(log.contains("SIGTERM") && log.contains("interrupted during pass one") && log.contains("state.rrc"), "{log}");
-    assert!(took < 10.0, "stopped {took:.1} s after the signal");
+    assert!(after.iter().all(|l| !l.starts_with("progress: render")), "stopped in pass one, before the render: {after:?}");
     assert!(cp.exists(), "the state is saved");
     assert_eq!(left_behind(&dir, &["out.exr", "out.png"]), Vec::<String>::new(), "no output, no hidden file");
     let (code, log) = finish(radray().arg("render").arg(&scene).args(slow).arg("--checkpoint").arg(&cp).arg("-o").arg(&out));
@@ -94,11 +99,14 @@ fn sigint_in_pass_two_keeps_the_finished_solve_and_the_rerun_renders_it_without_
     let slow = ["--quality", "draft", "--width", "48", "--spp", "2048", "--interpolate", "none"];
     let cp = dir.join("state.rrc");
     let out = dir.join("out.exr");
-    let (code, log, took) = interrupt(radray().arg("render").arg(&scene).args(slow).arg("--checkpoint").arg(&cp).arg("-o").arg(&out), &[("progress: render 1/", "INT")]);
+    let (code, log, after) = interrupt(radray().env("RADRAY_TEST_PAUSE", "render").arg("render").arg(&scene).args(slow).arg("--checkpoint").arg(&cp).arg("-o").arg(&out), &[("paused at render", "INT")]);
     println!("{log}");
     assert_eq!(code, 130, "SIGINT exits 130: {log}");
     assert!(log.contains("SIGINT") && log.contains("interrupted during pass two; no file was written; the finished solve is in"), "{log}");
-    assert!(took < 10.0, "stopped {took:.1} s after the signal");
+    // It stopped after the rows under way, short of its end.
+    let stopped = after.iter().find_map(|l| l.strip_prefix("progress: render stopped by a signal at ")).unwrap_or_else(|| panic!("{after:?}"));
+    let (done, total) = stopped.split_once(" after").unwrap().0.split_once('/').unwrap();
+    assert!(done.parse::<u64>().unwrap() < total.parse::<u64>().unwrap() && after.iter().all(|l| !l.contains(" done in ")), "{after:?}");
     assert_eq!(left_behind(&dir, &["out.exr", "out.png"]), Vec::<String>::new());
     assert!(cp.exists());
     let (code, log) = finish(radray().arg("render").arg(&scene).args(slow).arg("--checkpoint").arg(&cp).arg("-o").arg(&out));
@@ -111,7 +119,7 @@ fn sigint_in_pass_two_keeps_the_finished_solve_and_the_rerun_renders_it_without_
 
     // Without --checkpoint, Ctrl-C says what it stopped and that nothing was kept.
     let again = dir.join("again.exr");
-    let (code, log, _) = interrupt(radray().arg("render").arg(&scene).args(slow).arg("-o").arg(&again), &[("progress: render 1/", "INT")]);
+    let (code, log, _) = interrupt(radray().env("RADRAY_TEST_PAUSE", "render").arg("render").arg(&scene).args(slow).arg("-o").arg(&again), &[("paused at render", "INT")]);
     assert_eq!(code, 130, "{log}");
     assert!(log.contains("SIGINT") && log.contains("interrupted during pass two") && log.contains("no file was written"), "{log}");
     assert_eq!(left_behind(&dir, &["again.exr", "again.png"]), Vec::<String>::new());
@@ -123,11 +131,11 @@ fn a_second_signal_ends_the_run_at_once() {
     let scene = common::repo_path("scenes/cornell.glb");
     // Form factors at high quality: a phase with no point to stop at.
     let out = dir.join("out.exr");
-    let (code, log, took) = interrupt(radray().arg("render").arg(&scene).args(["--quality", "high", "--width", "32"]).arg("-o").arg(&out), &[("progress: form factors 1", "TERM"), ("SIGTERM received", "TERM")]);
+    let (code, log, after) = interrupt(radray().arg("render").arg(&scene).args(["--quality", "high", "--width", "32"]).arg("-o").arg(&out), &[("progress: form factors 1", "TERM"), ("SIGTERM received", "TERM")]);
     println!("{log}");
     assert_eq!(code, 143, "{log}");
-    assert!(log.contains("ended at once"), "{log}");
-    assert!(took < 2.0, "ended {took:.1} s after the signals");
+    assert!(log.contains("a second signal") && log.contains("ended at once"), "{log}");
+    assert!(after.iter().all(|l| !l.contains("form factors done")), "ended inside the form factors, not after them: {after:?}");
     assert_eq!(left_behind(&dir, &["out.exr", "out.png"]), Vec::<String>::new());
 }
 
@@ -139,11 +147,11 @@ fn a_signal_where_the_run_cannot_stop_ends_it_after_the_grace_period() {
     let dir = common::scratch("signals_grace");
     let scene = common::repo_path("scenes/cornell.glb");
     let out = dir.join("out.exr");
-    let (code, log, took) = interrupt(radray().env("RADRAY_SIGNAL_GRACE", "0.2").arg("render").arg(&scene).args(["--quality", "high", "--width", "32"]).arg("-o").arg(&out), &[("progress: form factors 1", "TERM")]);
+    let (code, log, after) = interrupt(radray().env("RADRAY_SIGNAL_GRACE", "0.2").arg("render").arg(&scene).args(["--quality", "high", "--width", "32"]).arg("-o").arg(&out), &[("progress: form factors 1", "TERM")]);
     println!("{log}");
     assert_eq!(code, 143, "{log}");
-    assert!(log.contains("no point to stop at within 0.2 s"), "{log}");
-    assert!(took < 2.0, "ended {took:.1} s after the signal");
+    assert!(log.contains("no point to stop at within 0.2 s") && log.contains("ended at once"), "{log}");
+    assert!(after.iter().all(|l| !l.contains("form factors done")), "ended inside the form factors, not after them: {after:?}");
     assert_eq!(left_behind(&dir, &["out.exr", "out.png"]), Vec::<String>::new());
 }
 
@@ -154,12 +162,11 @@ fn a_signal_while_writing_leaves_no_file_of_the_frame() {
     let dir = common::scratch("signals_writing");
     let solution = dir.join("cornell.rrs");
     assert!(radray().arg("-q").arg("solve").arg(common::repo_path("scenes/cornell.glb")).args(["--quality", "draft", "-o"]).arg(&solution).status().unwrap().success());
-    // A large frame of every layer, so that its writing takes a while.
+    // The run waits after the frame's first file (the EXR) for the signal.
     let out = dir.join("big.exr");
-    let (code, log, took) = interrupt(radray().arg("render").arg(common::repo_path("scenes/cornell.glb")).args(["--quality", "draft", "--width", "1536", "--solution"]).arg(&solution).arg("-o").arg(&out), &[("render: 1536x1536", "TERM")]);
+    let (code, log, _) = interrupt(radray().env("RADRAY_TEST_PAUSE", "writing").arg("render").arg(common::repo_path("scenes/cornell.glb")).args(["--quality", "draft", "--width", "64", "--solution"]).arg(&solution).arg("-o").arg(&out), &[("paused at writing", "TERM")]);
     println!("{log}");
     assert_eq!(code, 143, "{log}");
     assert!(log.contains("interrupted during writing; the frame's files written so far were removed"), "{log}");
-    assert!(took < 10.0);
     assert_eq!(left_behind(&dir, &["big.exr", "big.png", "big.radiosity.png", "big.direct.png", "big.specular.png"]), Vec::<String>::new());
 }

@@ -15,6 +15,7 @@ fn found(tool: &str) -> bool {
 }
 
 #[test]
+#[cfg_attr(not(has_slurm), ignore = "needs Slurm: apt-get install slurm-wlm munge (and root)")]
 fn a_band_array_on_a_one_node_slurm_cluster_merges_into_the_one_process_frame() {
     let root = Command::new("id").arg("-u").output().is_ok_and(|o| String::from_utf8_lossy(&o.stdout).trim() == "0");
     let sudo = !root && Command::new("sudo").args(["-n", "true"]).output().is_ok_and(|o| o.status.success());

@@ -58,13 +58,10 @@ pub fn first_surface(scene: &Scene, accel: &Accel, view: &View, x: usize, y: usi
     Some((scene.surfaces[tri.surface as usize].name.clone(), view.position + dir * hit.t))
 }
 
-/// A tool from Debian's packages, or `None` (after saying so) where it is missing and not
-/// required (`RADRAY_REQUIRE_TOOLS`, set by CI, makes a missing tool a failure).
-pub fn tool(name: &str) -> Option<PathBuf> {
+/// A tool from Debian's packages. A test that needs one is built `#[ignore]` where it is
+/// missing (build.rs), so this fails only where the test was asked for anyway: with
+/// `RADRAY_REQUIRE_TOOLS` (CI) or `--include-ignored`.
+pub fn tool(name: &str) -> PathBuf {
     let found = std::env::var_os("PATH").and_then(|paths| std::env::split_paths(&paths).map(|d| d.join(name)).find(|p| p.is_file()));
-    if found.is_none() {
-        assert!(std::env::var_os("RADRAY_REQUIRE_TOOLS").is_none(), "{name} is required (RADRAY_REQUIRE_TOOLS) but not installed");
-        println!("skipped: {name} is not installed (apt-get install openimageio-tools blender python3-numpy)");
-    }
-    found
+    found.unwrap_or_else(|| panic!("{name} is not installed (apt-get install openimageio-tools blender python3-numpy), and this test needs it"))
 }
