@@ -191,7 +191,11 @@ fn a_point_light_inside_a_glass_ball_lights_the_plane_as_the_bare_light_does() {
     // The two meshes differ (the ball's shadow refines the plane differently): compare the
     // power, and each element's irradiance against the bare light's at its place.
     println!("plane's irradiance power: bare light {pa:.5} W, through the glass ball {pb:.5} W ({:+.2}%)", 100.0 * (pb / pa - 1.0));
-    assert!((pb / pa - 1.0).abs() < 0.015, "{pb} through glass against {pa} bare");
+    // Measured -0.01%; the particles' own noise on a share of their power is at most
+    // 1/sqrt(particles landed).
+    let noise = 1.0 / (solved_ball.stats.caustic_landed as f64).sqrt();
+    println!("{} particles landed: noise on the power at most {noise:.2e}", solved_ball.stats.caustic_landed);
+    common::bound::check("a point light in a glass ball: the plane's power against the bare light's", (pb / pa - 1.0).abs(), 1.0e-4, noise, common::bound::MARGIN);
     // Each element's power into the 10 x 10 block of the plane its centre is in, against the
     // block's exact power (a 40 x 40 midpoint rule per block): particles are noisy per element
     // (the plane refines to thousands where the ball's caustic falls), not over a block.
@@ -236,5 +240,7 @@ fn a_point_light_inside_a_glass_ball_lights_the_plane_as_the_bare_light_does() {
     let rms = (rel.iter().map(|r| r * r).sum::<f64>() / rel.len() as f64).sqrt();
     let worst = rel.iter().fold(0.0f64, |w, r| w.max(r.abs()));
     println!("{} plane elements; on 10 x 10 blocks: RMS {:.2}%, worst {:.2}% from the integral of I cos / r^2", solved_ball.leaves().len(), 100.0 * rms, 100.0 * worst);
-    assert!(rms < 0.03 && worst < 0.08, "RMS {rms}, worst {worst}");
+    // Measured: RMS 2.25%, worst block 6.49%.
+    common::bound::exact("a point light in a glass ball: the plane's 10 x 10 blocks, RMS", rms, 0.0225);
+    common::bound::exact("a point light in a glass ball: the plane's 10 x 10 blocks, worst", worst, 0.0649);
 }

@@ -5,6 +5,11 @@
 //! averages, so the reference's own noise does not count, over blocks that see no emitter; the
 //! directly seen emitter's pixels judged on their own by their summed radiance; and each
 //! channel's image mean. On failure the images and a difference picture are written out.
+//!
+//! Each figure is held to what it measured (tests/common/bound.rs: the figure plus a quarter;
+//! a committed reference's noise is already in the figure, since the reference is the same
+//! every run), so that a change that doubles an error fails. The issues' targets, looser, are
+//! named beside them.
 
 mod common;
 
@@ -28,9 +33,15 @@ fn cornell_box_matches_mitsuba_reference() {
     println!("diffuse blocks: relative RMSE {:.4} (per channel {:?}), mean ratio {:?}, {} blocks", diffuse.relative_rmse_all, diffuse.relative_rmse, diffuse.mean_ratio, diffuse.compared);
     println!("whole image mean ratio {:?}; emitter pixels {} summed radiance ratio {:?}", whole.mean_ratio, frame.emitter.iter().filter(|e| **e).count(), emitter_ratio);
 
-    let ok = diffuse.relative_rmse_all <= 0.05
-        && (whole.mean_ratio - Vec3::ONE).abs().max_element() <= 0.02
-        && (emitter_ratio - Vec3::ONE).abs().max_element() <= 0.03;
+    // Measured: 3.16% on blocks, means 0.991 to 0.996 (target: 5%, 2%); the light's pixels
+    // 0.99958.
+    let off = |v: Vec3| (v - Vec3::ONE).abs().max_element() as f64;
+    let ok = diffuse.relative_rmse_all as f64 <= common::bound::of(0.0316, 0.0, common::bound::MARGIN)
+        && off(whole.mean_ratio) <= common::bound::of(4.89e-3, 0.0, common::bound::MARGIN)
+        && off(emitter_ratio) <= common::bound::of(4.2e-4, 0.0, common::bound::MARGIN);
+    for (what, today, measured) in [("blocks", diffuse.relative_rmse_all as f64, 0.0316), ("means", off(whole.mean_ratio), 4.89e-3), ("the light's pixels", off(emitter_ratio), 4.2e-4)] {
+        common::bound::report(&format!("the Cornell box: {what}"), today, measured, common::bound::of(measured, 0.0, common::bound::MARGIN));
+    }
     if !ok {
         let dir = common::scratch("cornell_reference_failure");
         radray_image::png::write(&dir.join("radray.png"), image, 1.0).unwrap();
@@ -42,7 +53,8 @@ fn cornell_box_matches_mitsuba_reference() {
 
 /// The Cornell box's figure is not one seed's luck: with `--seed` 1 to 3 (both passes' random
 /// numbers), the error on the blocks outside the emitter stays within the issue's 5% and within
-/// half a point of seed 0's (measured 3.06 to 3.19%), while the solutions do differ.
+/// half a point of seed 0's (measured 3.16% at seed 0, 3.21 to 3.27% at seeds 1 to 3), while the
+/// solutions do differ.
 #[test]
 fn the_cornell_figure_holds_at_other_seeds() {
     let scene = common::scene_from(&radray_scenegen::scenes::cornell(), "cornell.glb");
@@ -57,7 +69,8 @@ fn the_cornell_figure_holds_at_other_seeds() {
     for seed in 1..4 {
         let (e, solution) = measure(seed);
         println!("seed {seed}: relative RMSE {e:.4} on blocks outside the emitter (seed 0: {base:.4})");
-        assert!(e <= 0.05 && (e - base).abs() <= 0.005, "seed {seed}: {e} against {base}");
+        common::bound::exact(&format!("the Cornell box at seed {seed}: blocks"), e as f64, 0.0327);
+        assert!((e - base).abs() <= 0.005, "seed {seed}: {e} against {base}");
         assert!(solution.radiosity() != first.radiosity(), "seed {seed} drew other random numbers");
     }
 }
@@ -70,7 +83,9 @@ struct SpecularMeasure {
     all_rmse: f32,
     /// Summed radiance over the pixels that show an emitter (directly or through specular
     /// surfaces, `Frame::emitter_seen`), radray over reference.
-    bright_ratio: Vec3,
+    /// The summed radiance ratio of the pixels that show an emitter; `None` where none does (a
+    /// scene lit by punctual lights or the sun, a lamp hidden behind a screen).
+    bright_ratio: Option<Vec3>,
     combined_rmse: f32,
     combined_means: Vec3,
     /// Summed radiance over the caustics (diffuse surfaces lit brighter than 1, and around
@@ -80,19 +95,39 @@ struct SpecularMeasure {
     diffuse_means: Vec3,
 }
 
-impl SpecularMeasure {
-    /// Issue 4's targets for the two-pass image: each channel's mean within 3%, relative RMSE
-    /// at most 10%.
-    fn assert_combined(&self) {
-        assert!((self.combined_means - Vec3::ONE).abs().max_element() <= 0.03, "combined means {:?}", self.combined_means);
-        assert!(self.combined_rmse <= 0.10, "combined relative RMSE {}", self.combined_rmse);
-    }
+/// The figures a view measured when its bounds were set (`None`: not judged). Errors are
+/// relative RMSE on 4x4 blocks; `*_means`, `bright` and `caustic` the worst channel's distance
+/// of a ratio from 1.
+#[derive(Default)]
+struct Measured {
+    all: Option<f64>,
+    combined: Option<f64>,
+    combined_means: Option<f64>,
+    diffuse: Option<f64>,
+    diffuse_means: Option<f64>,
+    bright: Option<f64>,
+    caustic: Option<f64>,
+}
 
-    /// Issue 3's targets for pass one alone over the pixels whose first hit is diffuse: each
-    /// channel's mean within 3%, relative RMSE at most 8%.
-    fn assert_diffuse(&self) {
-        assert!((self.diffuse_means - Vec3::ONE).abs().max_element() <= 0.03, "diffuse means {:?}", self.diffuse_means);
-        assert!(self.diffuse_rmse <= 0.08, "radiosity relative RMSE on diffuse first hits {}", self.diffuse_rmse);
+impl SpecularMeasure {
+    /// Holds each figure of `measured` to its bound (tests/common/bound.rs).
+    fn within(&self, view: &str, measured: Measured) {
+        let off = |v: Vec3| (v - Vec3::ONE).abs().max_element() as f64;
+        let figures = [
+            ("every block", measured.all, Some(self.all_rmse as f64)),
+            ("blocks outside the emitters", measured.combined, Some(self.combined_rmse as f64)),
+            ("image means", measured.combined_means, Some(off(self.combined_means))),
+            ("pass one on diffuse first hits", measured.diffuse, Some(self.diffuse_rmse as f64)),
+            ("pass one's means", measured.diffuse_means, Some(off(self.diffuse_means))),
+            ("the emitters' pixels", measured.bright, self.bright_ratio.map(off)),
+            ("the caustics' pixels", measured.caustic, self.caustic_ratio.map(off)),
+        ];
+        for (what, measured, today) in figures {
+            if let Some(measured) = measured {
+                let today = today.unwrap_or_else(|| panic!("{view}: {what} were measured, but the view has none now"));
+                common::bound::exact(&format!("{view}: {what}"), today, measured);
+            }
+        }
     }
 }
 
@@ -115,7 +150,7 @@ fn measure_specular_with(builder: &radray_scenegen::GltfBuilder, name: &str, ref
     let combined = compare(&frame.combined, &reference, 4, Some(&not_emitter)).unwrap();
     let whole = compare(&frame.combined, &reference, 1, None).unwrap();
     let all = compare(&frame.combined, &reference, 4, None).unwrap();
-    let bright_ratio = common::emitter_ratio(&frame, &reference);
+    let bright_ratio = frame.emitter_seen.iter().any(|e| *e).then(|| common::emitter_ratio(&frame, &reference));
     println!("{name}: every block: relative RMSE {:.4}; the pixels that show an emitter ({}): summed radiance ratio {bright_ratio:?}", all.relative_rmse_all, frame.emitter_seen.iter().filter(|e| **e).count());
     let diffuse_first: Vec<bool> = not_emitter.iter().zip(&frame.specular_hit).map(|(e, s)| *e && !s).collect();
     // Caustics: the diffuse first hits within 3 pixels of one that either image shows brighter
@@ -152,16 +187,10 @@ fn measure_specular_with(builder: &radray_scenegen::GltfBuilder, name: &str, ref
 #[test]
 fn cornell_mirror_glass_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::cornell_mirror_glass(), "cornell-mirror-glass.glb", "reference/cornell-mirror-glass.exr");
-    m.assert_combined();
-    m.assert_diffuse();
-    // Issue 14: every block but those showing the light counts, caustics included: within 8%
-    // (measured 4.9% with the caustic shot from the light, 7.3% gathered); the caustics' summed
-    // radiance within 5% (0.964; gathered 0.991); the light, seen directly, in the mirror and
-    // through the sphere, within 3% (0.998).
-    assert!(m.combined_rmse <= 0.08, "combined relative RMSE {}", m.combined_rmse);
-    let caustic = m.caustic_ratio.expect("the sphere makes a caustic");
-    assert!((caustic - Vec3::ONE).abs().max_element() <= 0.05, "the caustic's summed radiance {caustic:?}");
-    assert!((m.bright_ratio - Vec3::ONE).abs().max_element() <= 0.03, "the light {:?}", m.bright_ratio);
+    // Issue 14's targets: 8% on blocks outside the light, caustics within 5%, the light
+    // within 3%. Measured: 4.89% (3.88% on every block), means 0.989 to 0.994, pass one
+    // 5.25%, the caustics 0.959, the light 0.998.
+    m.within("cornell-mirror-glass", Measured { all: Some(0.0388), combined: Some(0.0489), combined_means: Some(0.0114), diffuse: Some(0.0525), diffuse_means: Some(0.0164), bright: Some(1.86e-3), caustic: Some(0.0410) });
 }
 
 /// Issue 14: the Cornell box whose tall block is mirror-faced (five planar faces, carried plane
@@ -170,10 +199,8 @@ fn cornell_mirror_glass_matches_mitsuba_reference() {
 #[test]
 fn cornell_mirror_box_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::cornell_mirror_box(), "cornell-mirror-box.glb", "reference/cornell-mirror-box.exr");
-    assert!(m.combined_rmse <= 0.08, "combined relative RMSE {}", m.combined_rmse);
-    assert!((m.combined_means - Vec3::ONE).abs().max_element() <= 0.02, "combined means {:?}", m.combined_means);
-    assert!((m.bright_ratio - Vec3::ONE).abs().max_element() <= 0.05, "the light, seen directly and in the mirror {:?}", m.bright_ratio);
-    m.assert_diffuse();
+    // Measured: 3.49% (target 8%), means 0.994 to 0.996 (target 2%), pass one 2.93%.
+    m.within("cornell-mirror-box", Measured { all: Some(0.0325), combined: Some(0.0349), combined_means: Some(5.93e-3), diffuse: Some(0.0293), diffuse_means: Some(8.78e-3), bright: Some(2.55e-4), ..Measured::default() });
 }
 
 /// Issue 14: a rough metal panel (GGX alpha 0.2) beside the Cornell box's diffuse walls: the
@@ -189,11 +216,9 @@ fn cornell_mirror_box_matches_mitsuba_reference() {
 #[test]
 fn cornell_glossy_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::cornell_glossy(), "cornell-glossy.glb", "reference/cornell-glossy.exr");
-    m.assert_combined();
-    assert!((m.bright_ratio - Vec3::ONE).abs().max_element() <= 0.03, "the light, seen directly and in the panel {:?}", m.bright_ratio);
-    assert!(m.combined_rmse <= 0.06, "combined relative RMSE {}", m.combined_rmse);
-    assert!(m.diffuse_rmse <= 0.06, "radiosity relative RMSE on diffuse first hits {}", m.diffuse_rmse);
-    assert!((m.diffuse_means - Vec3::ONE).abs().max_element() <= 0.03, "diffuse means {:?}", m.diffuse_means);
+    // Measured: 4.15% outside the light (target 10%), means 0.987 to 0.993, pass one 4.14%
+    // with means 0.976 to 0.986.
+    m.within("cornell-glossy", Measured { all: Some(0.0334), combined: Some(0.0415), combined_means: Some(0.0127), diffuse: Some(0.0414), diffuse_means: Some(0.0244), bright: Some(6.38e-4), ..Measured::default() });
 }
 
 /// Issues 3 and 4: a room lit only through a thin pane, the pane's own pixels included (the sky
@@ -201,10 +226,9 @@ fn cornell_glossy_matches_mitsuba_reference() {
 #[test]
 fn window_room_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::window_room(), "window-room.glb", "reference/window-room.exr");
-    assert!(m.all_rmse <= 0.10, "relative RMSE over every block {}", m.all_rmse);
-    assert!((m.bright_ratio - Vec3::ONE).abs().max_element() <= 0.03, "the sky through the pane {:?}", m.bright_ratio);
-    m.assert_combined();
-    m.assert_diffuse();
+    // Measured: 1.53% on every block (target 10%), 2.70% outside the sky, means 0.998 to
+    // 0.999, the sky through the pane 1.0004 (target 3%).
+    m.within("window-room", Measured { all: Some(0.0153), combined: Some(0.0270), combined_means: Some(2.26e-3), diffuse: Some(0.0270), diffuse_means: Some(7.22e-3), bright: Some(4.08e-4), ..Measured::default() });
 }
 
 /// The default settings with the hierarchy forced on.
@@ -219,12 +243,9 @@ fn hierarchy_on() -> radray_radiosity::Settings {
 #[test]
 fn window_room_in_the_hierarchy_matches_mitsuba_reference() {
     let m = measure_specular_with(&radray_scenegen::scenes::window_room(), "window-room.glb", "reference/window-room.exr", &hierarchy_on());
-    // Issue 13's target: within 1 percentage point of patch and element's 2.8% (measured 3.6%).
-    assert!(m.combined_rmse <= 0.038, "combined relative RMSE {}", m.combined_rmse);
-    assert!(m.all_rmse <= 0.10, "relative RMSE over every block {}", m.all_rmse);
-    assert!((m.bright_ratio - Vec3::ONE).abs().max_element() <= 0.03, "the sky through the pane {:?}", m.bright_ratio);
-    m.assert_combined();
-    m.assert_diffuse();
+    // Issue 13's target: within 1 percentage point of patch and element. Measured 2.70% as
+    // patch and element, pass one's means 1.010 to 1.011.
+    m.within("window-room, hierarchy", Measured { all: Some(0.0154), combined: Some(0.0270), combined_means: Some(3.59e-3), diffuse: Some(0.0270), diffuse_means: Some(0.0111), bright: Some(4.58e-4), ..Measured::default() });
 }
 
 /// Issue 13: the Cornell box with a mirror and a glass sphere solved by the hierarchy: mirror
@@ -234,22 +255,18 @@ fn window_room_in_the_hierarchy_matches_mitsuba_reference() {
 #[test]
 fn cornell_mirror_glass_in_the_hierarchy_matches_mitsuba_reference() {
     let m = measure_specular_with(&radray_scenegen::scenes::cornell_mirror_glass(), "cornell-mirror-glass.glb", "reference/cornell-mirror-glass.exr", &hierarchy_on());
-    m.assert_combined();
-    m.assert_diffuse();
-    assert!(m.combined_rmse <= 0.083, "combined relative RMSE {}", m.combined_rmse);
-    let caustic = m.caustic_ratio.expect("the sphere makes a caustic");
-    assert!((caustic - Vec3::ONE).abs().max_element() <= 0.08, "the caustic's summed radiance {caustic:?}");
+    // Measured 3.65% (patch and element 4.89%), the caustics 0.974.
+    m.within("cornell-mirror-glass, hierarchy", Measured { all: Some(0.0309), combined: Some(0.0365), combined_means: Some(5.81e-3), diffuse: Some(0.0389), diffuse_means: Some(9.19e-3), bright: Some(2.95e-4), caustic: Some(0.0259) });
 }
 
-/// Issue 13: the mirror-faced block solved by the hierarchy. Measured 5.5% against patch and
-/// element's 3.4%: short of issue 13's 1 percentage point, by the hierarchy's own error.
+/// Issue 13: the mirror-faced block solved by the hierarchy: within issue 13's 1 percentage
+/// point of patch and element (measured 3.63% against 3.49%; 5.5% when this test was
+/// written).
 #[test]
 fn cornell_mirror_box_in_the_hierarchy_matches_mitsuba_reference() {
     let m = measure_specular_with(&radray_scenegen::scenes::cornell_mirror_box(), "cornell-mirror-box.glb", "reference/cornell-mirror-box.exr", &hierarchy_on());
-    m.assert_combined();
-    m.assert_diffuse();
-    assert!(m.combined_rmse <= 0.06, "combined relative RMSE {}", m.combined_rmse);
-    assert!((m.combined_means - Vec3::ONE).abs().max_element() <= 0.02, "combined means {:?}", m.combined_means);
+    // Measured 3.63% (patch and element 3.49%).
+    m.within("cornell-mirror-box, hierarchy", Measured { all: Some(0.0333), combined: Some(0.0363), combined_means: Some(2.96e-3), diffuse: Some(0.0339), diffuse_means: Some(4.24e-3), bright: Some(5.39e-4), ..Measured::default() });
 }
 
 /// Issue 13: the rough metal panel solved by the hierarchy: within 1 percentage point of patch
@@ -257,8 +274,8 @@ fn cornell_mirror_box_in_the_hierarchy_matches_mitsuba_reference() {
 #[test]
 fn cornell_glossy_in_the_hierarchy_matches_mitsuba_reference() {
     let m = measure_specular_with(&radray_scenegen::scenes::cornell_glossy(), "cornell-glossy.glb", "reference/cornell-glossy.exr", &hierarchy_on());
-    m.assert_combined();
-    assert!(m.combined_rmse <= 0.05, "combined relative RMSE {}", m.combined_rmse);
+    // Measured 2.99% (patch and element 4.15%).
+    m.within("cornell-glossy, hierarchy", Measured { all: Some(0.0299), combined: Some(0.0299), combined_means: Some(2.30e-3), diffuse: Some(0.0298), diffuse_means: Some(1.70e-3), bright: Some(1.96e-4), ..Measured::default() });
 }
 
 /// Issue 13: the translucent screen solved by the hierarchy (its two faces coupled by tau, the
@@ -270,8 +287,8 @@ fn cornell_glossy_in_the_hierarchy_matches_mitsuba_reference() {
 #[test]
 fn translucent_screen_in_the_hierarchy_matches_mitsuba_reference() {
     let m = measure_specular_with(&radray_scenegen::scenes::translucent_screen(), "translucent-screen.glb", "reference/translucent-screen.exr", &hierarchy_on());
-    assert!(m.diffuse_rmse <= 0.0232, "radiosity relative RMSE on diffuse first hits {}", m.diffuse_rmse);
-    m.assert_diffuse();
+    // Measured 1.36%, means 1.004 to 1.006.
+    m.within("translucent-screen, hierarchy", Measured { diffuse: Some(0.0136), diffuse_means: Some(5.54e-3), ..Measured::default() });
 }
 
 /// Issue 3: a ceiling light above a translucent panel that hides it from the floor, against a
@@ -280,7 +297,8 @@ fn translucent_screen_in_the_hierarchy_matches_mitsuba_reference() {
 #[test]
 fn translucent_screen_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::translucent_screen(), "translucent-screen.glb", "reference/translucent-screen.exr");
-    m.assert_diffuse();
+    // Measured 1.29%, means 0.997 to 0.998.
+    m.within("translucent-screen", Measured { diffuse: Some(0.0129), diffuse_means: Some(2.76e-3), ..Measured::default() });
 }
 
 /// Issue 16: the Cornell box lit by a point light and a spot (`scenes/cornell-punctual.glb`)
@@ -290,16 +308,16 @@ fn translucent_screen_matches_mitsuba_reference() {
 #[test]
 fn cornell_punctual_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::cornell_punctual(), "cornell-punctual.glb", "reference/cornell-punctual.exr");
-    assert!(m.all_rmse <= 0.05, "relative RMSE over every block {}", m.all_rmse);
-    assert!((m.combined_means - Vec3::ONE).abs().max_element() <= 0.02, "combined means {:?}", m.combined_means);
+    // Measured 2.38% (target 5%), means 0.994 (target 2%).
+    m.within("cornell-punctual", Measured { all: Some(0.0238), combined_means: Some(5.93e-3), ..Measured::default() });
 }
 
 /// The same in the hierarchy: the lights' direct share per leaf, refined where they change.
 #[test]
 fn cornell_punctual_in_the_hierarchy_matches_mitsuba_reference() {
     let m = measure_specular_with(&radray_scenegen::scenes::cornell_punctual(), "cornell-punctual.glb", "reference/cornell-punctual.exr", &hierarchy_on());
-    assert!(m.all_rmse <= 0.05, "relative RMSE over every block {}", m.all_rmse);
-    assert!((m.combined_means - Vec3::ONE).abs().max_element() <= 0.02, "combined means {:?}", m.combined_means);
+    // Measured 2.77%, means 0.999 to 1.002.
+    m.within("cornell-punctual, hierarchy", Measured { all: Some(0.0277), combined_means: Some(1.75e-3), ..Measured::default() });
 }
 
 /// Issue 16: the window room lit by the sun through its pane (`scenes/sunlit-room.glb`)
@@ -311,6 +329,6 @@ fn cornell_punctual_in_the_hierarchy_matches_mitsuba_reference() {
 #[test]
 fn sunlit_room_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::sunlit_room(), "sunlit-room.glb", "reference/sunlit-room.exr");
-    assert!(m.diffuse_rmse <= 0.05, "relative RMSE on diffuse first hits {}", m.diffuse_rmse);
-    assert!((m.diffuse_means - Vec3::ONE).abs().max_element() <= 0.02, "diffuse means {:?}", m.diffuse_means);
+    // Measured 2.97% (target 5%), means 0.993 (target 2%).
+    m.within("sunlit-room", Measured { diffuse: Some(0.0297), diffuse_means: Some(7.50e-3), ..Measured::default() });
 }

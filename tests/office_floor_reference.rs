@@ -25,13 +25,14 @@ fn office_floor_matches_mitsuba_reference_within_six_percent() {
     let mask: Vec<bool> = frame.emitter_seen.iter().map(|e| !e).collect();
     let lamps = common::emitter_ratio(&frame, &reference);
     println!("office floor: the lamps' pixels' summed radiance ratio {lamps:?}");
-    assert!((lamps - Vec3::ONE).abs().max_element() <= 0.03, "the lamps {lamps:?}");
+    // Measured 0.9972 (the lamps seen directly).
+    common::bound::exact("office floor: the lamps' pixels", (lamps - Vec3::ONE).abs().max_element() as f64, 2.8e-3);
     let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
     println!("office floor: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links, {} leaves", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links, solution.leaves().len());
     // Measured: 5.4% with means 0.966, 0.972 and 0.980 (blocks that see the lamps themselves left
     // out; 5.3% and 0.971 to 0.984 before small receivers gathered by rays, 5.7% and 0.962 to
     // 0.978 with a gathering ray's hit taken at nodes as large as a quarter of its distance
     // instead of a tenth).
-    assert!(blocks.relative_rmse_all <= 0.06, "relative RMSE {}", blocks.relative_rmse_all);
-    assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.035, "mean ratio {:?}", blocks.mean_ratio);
+    common::bound::exact("office floor: blocks", blocks.relative_rmse_all as f64, 0.0539);
+    common::bound::exact("office floor: means", (blocks.mean_ratio - Vec3::ONE).abs().max_element() as f64, 0.0337);
 }

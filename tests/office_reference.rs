@@ -18,9 +18,10 @@ use glam::Vec3;
 use radray_image::metrics::{compare, difference_image};
 use radray_trace::RenderSettings;
 
-/// Each view: its camera, its reference, and the guards on blocks (today's figure with a
-/// margin) and on channel means (the 2%).
-const VIEWS: [(&str, &str, f32, f32); 3] = [("corner", "reference/office.exr", 0.042, 0.02), ("along", "reference/office-along.exr", 0.03, 0.02), ("last_room", "reference/office-last_room.exr", 0.021, 0.02)];
+/// Each view with what it measured when its bounds were set (tests/common/bound.rs): relative
+/// RMSE on 4x4 blocks, and the worst channel's mean ratio's distance from 1 (corner 3.98% and
+/// 0.0082, along 2.27% and 0.0030, last room 1.91% and 0.0055).
+const VIEWS: [(&str, &str, f64, f64); 3] = [("corner", "reference/office.exr", 0.0398, 8.2e-3), ("along", "reference/office-along.exr", 0.0227, 3.0e-3), ("last_room", "reference/office-last_room.exr", 0.0191, 5.5e-3)];
 
 #[test]
 fn office_matches_mitsuba_references_within_five_percent() {
@@ -29,23 +30,26 @@ fn office_matches_mitsuba_references_within_five_percent() {
     let (solution, accel) = common::solve(&scene, &settings);
     assert_eq!(solution.stats.strategy, "hierarchy", "auto solves a 15k-triangle diffuse office hierarchically");
     let mut failed = Vec::new();
-    for (name, file, max_blocks, max_mean) in VIEWS {
+    for (name, file, measured_blocks, measured_mean) in VIEWS {
         let camera = scene.cameras.iter().find(|c| c.name == name).unwrap_or_else(|| panic!("scenes/office.glb has no camera '{name}'"));
         let reference = radray_image::exr_io::read_layer(&common::repo_path(file), "").unwrap_or_else(|e| panic!("{file}: {e}"));
         let view = radray_trace::View::new(camera, 256, 256);
         let render = |final_gather: bool| radray_trace::render(&scene, &accel, &solution, &view, &RenderSettings { final_gather, ..RenderSettings::default() }, &radray_radiosity::NoProgress);
         let (frame, without) = (render(true), render(false));
-        // Every block but those holding a pixel whose camera path meets a lamp (chosen by
-        // geometry, not brightness); those pixels are judged by their summed radiance.
+        // No view shows a lamp (asserted, so that a view changed to show one gets its lamps'
+        // pixels judged, as the office floor's are): every block counts.
+        assert!(!frame.emitter_seen.iter().any(|e| *e), "office '{name}' shows a lamp: judge its pixels by their summed radiance (common::emitter_ratio)");
         let mask: Vec<bool> = frame.emitter_seen.iter().map(|e| !e).collect();
-        let lamps = common::emitter_ratio(&frame, &reference);
         let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
         let plain = compare(&without.combined, &reference, 4, Some(&mask)).unwrap();
         println!("office '{name}' with the final gather: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links);
-        println!("office '{name}' without it: relative RMSE {:.4}, mean ratio {:?}; the lamps' pixels' summed radiance ratio {lamps:?}", plain.relative_rmse_all, plain.mean_ratio);
-        assert!((lamps - Vec3::ONE).abs().max_element() <= 0.03, "office '{name}': the lamps {lamps:?}");
+        println!("office '{name}' without it: relative RMSE {:.4}, mean ratio {:?}", plain.relative_rmse_all, plain.mean_ratio);
         assert!(blocks.relative_rmse_all < plain.relative_rmse_all, "the final gather must make the office's '{name}' view better, not worse");
-        if blocks.relative_rmse_all > max_blocks || (blocks.mean_ratio - Vec3::ONE).abs().max_element() > max_mean {
+        let (max_blocks, max_mean) = (common::bound::of(measured_blocks, 0.0, common::bound::MARGIN), common::bound::of(measured_mean, 0.0, common::bound::MARGIN));
+        let (today, today_mean) = (blocks.relative_rmse_all as f64, (blocks.mean_ratio - Vec3::ONE).abs().max_element() as f64);
+        common::bound::report(&format!("office '{name}': blocks"), today, measured_blocks, max_blocks);
+        common::bound::report(&format!("office '{name}': means"), today_mean, measured_mean, max_mean);
+        if today > max_blocks || today_mean > max_mean {
             let dir = common::scratch(&format!("office_reference_failure_{name}"));
             radray_image::png::write(&dir.join("radray.png"), &frame.combined, 1.0).unwrap();
             radray_image::png::write(&dir.join("reference.png"), &reference, 1.0).unwrap();

@@ -148,14 +148,24 @@ fn sunlight_through_a_pane_lands_with_the_panes_transmittance_at_the_suns_angle(
 #[test]
 fn a_spot_and_a_directional_light_follow_their_rules() {
     let spot = LightDef { kind: "spot", cones: (0.3, 0.7), direction: [0.2, -1.0, 0.1], ..point(4.0) };
-    let s = radray_scene::Light { name: "s".into(), kind: radray_scene::LightKind::Spot { inner: 0.3, outer: 0.7 }, intensity: Vec3::from(spot.color) * spot.intensity, position: Vec3::from(spot.position), direction: Vec3::from(spot.direction).normalize(), range: None };
+    // The expected light, worked here from ../shared/SCENES.md's rule (not radray's Light):
+    // E = I a^2 cos(theta) / r^2 with a = clamp((c - cos outer) / max(0.001, cos inner - cos
+    // outer), 0, 1), c the cosine off the axis.
+    let (at, axis, intensity) = (Vec3::from(spot.position), Vec3::from(spot.direction).normalize(), Vec3::from(spot.color) * spot.intensity);
+    let spot_light = |p: Vec3| {
+        let d = p - at;
+        let r2 = d.length_squared();
+        let l = d / r2.sqrt();
+        let a = ((l.dot(axis) - 0.7f32.cos()) / (0.3f32.cos() - 0.7f32.cos()).max(0.001)).clamp(0.0, 1.0);
+        intensity * a * a * (-l.y).max(0.0) / r2
+    };
     // Near the outer cone the falloff a^2 halves within a tenth of a pixel's width at a = 0.1,
     // so a pixel's few samples and the 4x4 grid disagree there by tens of percent (the same
     // pixel integral, sampled apart). From a fifth of the peak on, measured 1.7% at worst, on
     // the inner cone's edge, where a^2 has a kink that pass two's pixels, the mean of their
     // corners where all four see one plain surface, interpolate across; 50 of 650 pixels are
     // over 0.5%.
-    let worst = worst_pixel(&plane_under(spot.clone()), 0.2, |p| s.irradiance_at(p, Vec3::Y).map_or(Vec3::ZERO, |(_, _, e)| e) * RHO / std::f32::consts::PI);
+    let worst = worst_pixel(&plane_under(spot.clone()), 0.2, |p| spot_light(p) * RHO / std::f32::consts::PI);
     println!("spot: worst pixel {:.3}% (above a fifth of the peak)", 100.0 * worst);
     assert!(worst < 0.025, "{worst}");
     let sun = LightDef { kind: "directional", intensity: 2.0, direction: [0.3, -1.0, -0.2], ..point(0.0) };

@@ -6,9 +6,20 @@ mod common;
 
 use glam::Vec3;
 use radray_radiosity::extended::MirrorMethod;
-use radray_optics::thin_slab;
 use radray_scenegen::{CameraDef, GltfBuilder, MaterialDef};
 use radray_trace::RenderSettings;
+
+/// A lossless thin slab's transmittance T' = (1 - R) / (1 + R) at incidence cosine `cos`, with
+/// R the unpolarised Fresnel reflectance of one interface of index `n`: ../shared/SCENES.md's
+/// rule, worked here from the Fresnel equations rather than taken from radray_optics.
+fn slab_transmittance(cos: f64, n: f64) -> f64 {
+    let sin_t = (1.0 - cos * cos).max(0.0).sqrt() / n;
+    let cos_t = (1.0 - sin_t * sin_t).sqrt();
+    let rs = ((cos - n * cos_t) / (cos + n * cos_t)).powi(2);
+    let rp = ((n * cos - cos_t) / (n * cos + cos_t)).powi(2);
+    let r = 0.5 * (rs + rp);
+    (1.0 - r) / (1.0 + r)
+}
 
 fn camera(b: &mut GltfBuilder, position: [f32; 3], forward: [f32; 3], yfov: f32) {
     b.camera(CameraDef { name: "camera".into(), position, forward, up: [0.0, 1.0, 0.0], yfov, aspect_ratio: 1.0 });
@@ -63,7 +74,7 @@ fn pane_shows_the_slab_transmittance() {
             for j in 0..8 {
                 for i in 0..8 {
                     let d = view.direction(x as f32 + (i as f32 + 0.5) / 8.0, y as f32 + (j as f32 + 0.5) / 8.0);
-                    expected += thin_slab(d.z.abs(), 1.5).1 / 64.0;
+                    expected += slab_transmittance(d.z.abs() as f64, 1.5) as f32 / 64.0;
                 }
             }
             worst = worst.max((frame.combined.get(x, y).x / expected - 1.0).abs());
@@ -94,9 +105,10 @@ fn lossless_glass_in_the_furnace_shows_the_furnace() {
     assert!(frame.combined.pixels.iter().all(|p| p.is_finite()));
     // Rays trapped in the faceted glass beyond the event cap, and the draft ray-cast noise, leave
     // a few silhouette pixels dark; the rest shows the furnace.
-    assert!((mean / 2.0 - 1.0).abs() < 0.01, "mean {mean}");
-    assert!(off * 100 < dev.len(), "{off} pixels off by more than 3%");
-    assert!(worst < 0.2, "{worst}");
+    // Measured: mean 1.9940, worst pixel 6.84%, 11 of 2304 pixels off by more than 3%.
+    common::bound::exact("lossless glass in the furnace: the mean off 2", (mean / 2.0 - 1.0).abs(), 3.0e-3);
+    common::bound::exact("lossless glass in the furnace: pixels off by more than 3%", off as f64, 11.0);
+    common::bound::exact("lossless glass in the furnace: worst pixel", worst as f64, 0.0684);
 }
 
 /// Window form factors: a pane between an emitter and a receiver passes the kernel-weighted mean
@@ -144,7 +156,7 @@ fn pane_between_plates_passes_the_mean_slab_transmittance() {
                 let r2 = (at(a) - at(c)).powi(2) + (at(b) - at(d)).powi(2) + gap * gap;
                 let cos = gap / r2.sqrt();
                 let k = cos * cos / r2;
-                num += k * thin_slab(cos as f32, 1.5).1 as f64;
+                num += k * slab_transmittance(cos, 1.5);
                 den += k;
             }
         }
@@ -167,9 +179,11 @@ fn pane_between_plates_passes_the_mean_slab_transmittance() {
 #[test]
 fn mirror_images_and_ray_cast_form_factors_agree() {
     let scene = common::scene_from(&radray_scenegen::scenes::cornell_mirror(), "cornell-mirror.glb");
-    // Measured 0.2% apart (256 rays per receiver point).
+    // Measured 1.8% apart in all (0.47141 by images, 0.46234 by rays; 256 rays per receiver
+    // point): the rays' own sampling error, as the per-surface figures (up to 9% on the floor,
+    // which sees the mirror at grazing angles) show.
     let (images, rays) = through_the_mirror(&scene, &["glass_sphere", "mirror"], 256);
-    assert!((rays / images - 1.0).abs() < 0.05, "{rays} vs {images}");
+    common::bound::exact("mirror images against ray-cast form factors: the power through the mirror", (rays / images - 1.0).abs(), 0.0179);
 }
 
 /// Issue 14: a mirror of many planar faces (the Cornell box's tall block, mirror-faced) is
@@ -327,7 +341,9 @@ fn glossy_metal_in_the_furnace_keeps_almost_everything() {
     let max = blocks.pixels.iter().map(|p| p.x).fold(0.0f32, f32::max);
     println!("{} metal pixels, mean {mean:.4}; brightest 2x2 block {max:.4}", metal_pixels.len());
     assert!(metal_pixels.len() > 100);
-    assert!(mean > 1.85 && mean < 2.0, "{mean}");
+    // Measured 1.9878: what GGX single scattering loses (1.2% here).
+    assert!(mean < 2.0, "{mean}");
+    common::bound::at_least("glossy metal in the furnace: the metal's mean", mean as f64, 2.0, 1.9878, 0.0);
     assert!(max < 2.06, "{max}");
 }
 

@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+pub mod bound;
+
 use std::path::PathBuf;
 
 use radray_accel::Accel;
@@ -44,9 +46,10 @@ pub fn scratch(name: &str) -> PathBuf {
 }
 
 /// The summed radiance of `frame`'s pixels that show an emitter (chosen by geometry:
-/// `Frame::emitter_seen`) against the reference's over the same pixels; 1 where none does.
+/// `Frame::emitter_seen`) against the reference's over the same pixels. A view that shows no
+/// emitter fails here: a check of the emitters' pixels needs some to judge.
 pub fn emitter_ratio(frame: &Frame, reference: &radray_image::Image) -> glam::Vec3 {
-    radray_image::metrics::summed_ratio(&frame.combined, reference, &frame.emitter_seen).unwrap_or(glam::Vec3::ONE)
+    radray_image::metrics::summed_ratio(&frame.combined, reference, &frame.emitter_seen).expect("the view shows an emitter (a pixel of Frame::emitter_seen) with light in the reference")
 }
 
 /// The surface the ray through the centre of pixel (x, y) meets first: its name and the point.

@@ -209,6 +209,25 @@ fn cosine_hemisphere_matches_its_density() {
     assert!(p >= SIGNIFICANCE, "p = {p}");
 }
 
+/// The density of GGX's visible-normal sampling (Heitz 2018), worked here in f64 from its
+/// formulas rather than taken from radray_optics: the half vector m = (wo + wi)/|wo + wi| is
+/// drawn with D_wo(m) = G1(wo) max(0, wo.m) D(m) / (wo.n), and the reflection's Jacobian is
+/// 1 / (4 wo.m), so pdf(wi) = G1(wo) D(m) / (4 wo.n), with D(m) = a^2 / (pi ((n.m)^2 (a^2 - 1)
+/// + 1)^2) and Smith's G1(v) = 2 / (1 + sqrt(1 + a^2 tan^2 theta_v)).
+fn ggx_density(n: DVec3, wo: DVec3, wi: DVec3, alpha: f64) -> f64 {
+    let (cos_o, cos_i) = (wo.dot(n), wi.dot(n));
+    if cos_o <= 0.0 || cos_i <= 0.0 {
+        return 0.0;
+    }
+    let m = (wo + wi).normalize();
+    let a2 = alpha * alpha;
+    let cm = m.dot(n);
+    let d = a2 / (PI * (cm * cm * (a2 - 1.0) + 1.0).powi(2));
+    let tan2 = (1.0 - cos_o * cos_o) / (cos_o * cos_o);
+    let g1 = 2.0 / (1.0 + (1.0 + a2 * tan2).sqrt());
+    g1 * d / (4.0 * cos_o)
+}
+
 #[test]
 fn ggx_lobe_matches_its_density() {
     let n = Vec3::new(0.1, 0.9, -0.2).normalize();
@@ -218,9 +237,18 @@ fn ggx_lobe_matches_its_density() {
         // Bins about the normal, so that the horizon, where the density drops to zero, is a
         // bin edge and the quadrature of each bin sees a smooth density.
         let hist = Histogram::new(n.as_dvec3(), 0.0, 24, 32);
-        let pdf = |d: DVec3| ggx_pdf(n, wo, d.as_vec3().normalize(), alpha) as f64;
+        let pdf = |d: DVec3| ggx_density(n.as_dvec3(), wo.as_dvec3(), d.normalize(), alpha as f64);
         let p = chi2_p_value(&hist, SAMPLES, |rng| sample_ggx(n, wo, alpha, rng.next_2d()).map(|(d, _)| d.as_dvec3()), &pdf);
         assert!(p >= SIGNIFICANCE, "alpha {alpha}, theta_o {theta_o}: p = {p}");
+        // And radray's own density, which weighs light sampled by direction against the lobe,
+        // is that one (to f32 rounding), over a grid of directions above the surface.
+        let (t, b) = frame(n);
+        for (i, j) in (0..24).flat_map(|i| (0..32).map(move |j| (i, j))) {
+            let (theta, phi) = ((i as f32 + 0.5) / 24.0 * std::f32::consts::FRAC_PI_2, (j as f32 + 0.5) / 32.0 * std::f32::consts::TAU);
+            let wi = (n * theta.cos() + (t * phi.cos() + b * phi.sin()) * theta.sin()).normalize();
+            let (ours, theirs) = (ggx_pdf(n, wo, wi, alpha) as f64, ggx_density(n.as_dvec3(), wo.as_dvec3(), wi.as_dvec3(), alpha as f64));
+            assert!((ours - theirs).abs() <= 1e-4 * theirs.max(1e-3), "alpha {alpha}, theta_o {theta_o}, wi {wi}: ggx_pdf {ours} against {theirs}");
+        }
     }
 }
 
@@ -235,6 +263,6 @@ fn a_sampler_with_the_wrong_density_is_rejected() {
     // And a GGX lobe judged against a rougher lobe's density.
     let wo = Vec3::new(0.5, 0.0, 0.8).normalize();
     let hist = Histogram::new(DVec3::Z, 0.0, 24, 32);
-    let p = chi2_p_value(&hist, SAMPLES, |rng| sample_ggx(Vec3::Z, wo, 0.3, rng.next_2d()).map(|(d, _)| d.as_dvec3()), &|d: DVec3| ggx_pdf(Vec3::Z, wo, d.as_vec3().normalize(), 0.36) as f64);
+    let p = chi2_p_value(&hist, SAMPLES, |rng| sample_ggx(Vec3::Z, wo, 0.3, rng.next_2d()).map(|(d, _)| d.as_dvec3()), &|d: DVec3| ggx_density(DVec3::Z, wo.as_dvec3(), d.normalize(), 0.36));
     assert!(p < 1e-6, "p = {p}");
 }

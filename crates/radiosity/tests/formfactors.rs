@@ -66,10 +66,13 @@ fn perpendicular_rectangles_match_howell_for_every_method() {
 
 #[test]
 fn plates_scenes_report_their_published_form_factors() {
-    for (builder, exact) in [(scenes::parallel_plates(), 0.199825), (scenes::perpendicular_plates(), 0.200044)] {
+    // Measured 0.026% (parallel) and 0.006% (perpendicular) from the published figures, whose
+    // six digits are their own noise (up to 2.5e-6 of them).
+    for (name, builder, exact, measured) in [("parallel", scenes::parallel_plates(), 0.199825, 2.60e-4), ("perpendicular", scenes::perpendicular_plates(), 0.200044, 6.0e-5)] {
         // Default settings, as `radray solve` runs them.
         let f = receiver_form_factor(&builder, &radray_radiosity::Settings::default());
-        assert!(rel(f, exact) < 0.01, "{f} vs {exact}");
+        println!("plates at defaults: {f:.6} against the published {exact:.6}");
+        bound::check(&format!("{name} plates at defaults against the published form factor"), rel(f, exact), measured, 2.5e-6, bound::MARGIN);
     }
 }
 

@@ -99,11 +99,11 @@ fn no_light_leaks_through_walls() {
     println!("lit {lit:.4}, dark {dark:.3e}, cellar {cellar:.3e}, {} links", sol.stats.links);
     assert!(lit > 0.1, "the lit room is lit: {lit}");
     assert!(dark <= 1e-4 * lit, "the dark room gets {dark} of the lit room's {lit}");
-    // Known and not yet met: the legs' faces run through the floor, and the elements that
-    // straddle it are lit above and shine below (about 2% of the lit room's radiosity reaches
-    // the cellar). Splitting polygons where they pierce others is the cure; until then the
-    // cellar is only held to stay far darker than the room.
-    assert!(cellar <= 0.05 * lit, "the cellar under the pierced floor gets {cellar} of {lit}");
+    // The legs' faces are split where they pierce the floor, so no element straddles it and is
+    // lit above and shines below (2% of the room reached the cellar before); what the cellar
+    // still gets is held to what it measured: 0.144% of the lit room's mean (6.250e-3 of
+    // 4.3479).
+    bound::exact("pierced floor: the cellar's light over the lit room's", cellar / lit, 1.44e-3);
 }
 
 #[test]

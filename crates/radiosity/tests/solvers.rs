@@ -53,7 +53,10 @@ fn near_lossless_furnace_converges_without_overshoot() {
             let max = solution.leaves().iter().map(|&e| solution.radiosity()[e as usize].max_element() as f64).fold(0.0, f64::max);
             println!("R = {reflectance}, {}: worst {worst:.2e}, {} iterations, converged {}", solver.label(), solution.stats.iterations, solution.stats.converged);
             assert!(solution.stats.converged);
-            assert!(worst < 0.005, "R = {reflectance} {}: {worst}", solver.label());
+            // The solvers stop at --tolerance 1e-4: measured worst 5.0e-5 (Gauss-Seidel) and
+            // 1.0e-4 (progressive) at both reflectances.
+            let measured = if solver == Solver::GaussSeidel { 5.02e-5 } else { 1.00e-4 };
+            bound::exact(&format!("near-lossless furnace R {reflectance}, {}: worst element", solver.label()), worst, measured);
             // Both solvers approach from below: never more than the exact value.
             assert!(max <= expected * (1.0 + 1e-6), "overshoot: {max} > {expected}");
         }

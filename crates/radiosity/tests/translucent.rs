@@ -120,10 +120,11 @@ fn the_hierarchy_keeps_the_furnace_uniform_with_a_translucent_panel() {
     }
     let (mean, panel) = (sum / area - 1.0, panel_sum / panel_area - 1.0);
     println!("hierarchy, furnace with a translucent panel: mean off by {mean:.5}, panel's mean off by {panel:.5}, worst leaf {worst:.4}");
-    assert!(mean.abs() < 5e-3, "mean off by {mean}");
+    // Measured: mean +0.246%, the panel's +0.128%, worst leaf 4.15%.
+    bound::exact("hierarchy furnace with a translucent panel: mean", mean.abs(), 2.46e-3);
     // Without the coupling the panel's faces would sit at half (they reflect 0.5 only).
-    assert!(panel.abs() < 5e-3, "the panel's mean off by {panel}");
-    assert!(worst < 0.2, "worst leaf off by {worst}");
+    bound::exact("hierarchy furnace with a translucent panel: the panel's mean", panel.abs(), 1.28e-3);
+    bound::exact("hierarchy furnace with a translucent panel: worst leaf", worst, 0.0415);
 }
 
 /// Issue 13: the closed room with a translucent partition conserves energy in the hierarchy.
@@ -137,7 +138,8 @@ fn the_hierarchy_conserves_energy_in_a_translucent_room() {
     assert_eq!(sol.stats.strategy, "hierarchy");
     let ratio = energy_ratio(&sol, r as f64);
     println!("hierarchy, translucent room: energy ratio {ratio:.5}");
-    assert!((ratio - 1.0).abs() < 0.01, "{ratio}");
+    // Measured 0.99340.
+    bound::exact("hierarchy translucent room: energy ratio off 1", (ratio - 1.0).abs(), 6.60e-3);
 }
 
 /// Issue 13: under a screen lit from above, the hierarchy splits the dark face wherever the lit

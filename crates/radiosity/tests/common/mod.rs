@@ -1,6 +1,11 @@
 //! Scenes and oracles shared by the radiosity tests.
 
+
 #![allow(dead_code)]
+
+/// Bounds set from measured figures (the root package's tests share it).
+#[path = "../../../../tests/common/bound.rs"]
+pub mod bound;
 
 use std::f64::consts::PI;
 
