@@ -21,7 +21,14 @@ fn every_pixel_of_the_furnace_is_two() {
             let (frame, _) = common::render(&scene, &s, 48, 48, &RenderSettings { samples: 2, edge_samples: 2, smooth: true, ..RenderSettings::default() });
             let worst = frame.combined.pixels.iter().map(|p| p.to_array().iter().map(|c| (c / 2.0 - 1.0).abs()).fold(0.0f32, f32::max)).fold(0.0f32, f32::max);
             println!("{} {}: worst pixel deviation {worst:.2e}", method.label(), solver.label());
-            assert!(worst < 0.005, "{} {}: a pixel is off by {worst}", method.label(), solver.label());
+            // Measured 4.95e-5 (Gauss-Seidel), 2.5e-4 (progressive: both stop at the solver's
+            // tolerance) and 0 (direct; held to f32 rounding, 1e-6), for every method.
+            let measured = match solver {
+                Solver::GaussSeidel => 4.95e-5,
+                Solver::Progressive => 2.57e-4,
+                Solver::Direct => 1e-6,
+            };
+            common::bound::exact(&format!("white furnace, {} {}: worst pixel", method.label(), solver.label()), worst as f64, measured);
         }
     }
 }
@@ -51,9 +58,9 @@ fn the_furnace_stays_two_with_lossless_translucent_pane_and_mirror() {
     let mean = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / frame.combined.pixels.len() as f64;
     println!("worst pixel deviation {worst:.2e}, mean {mean:.5}, {specular_pixels} specular pixels");
     // Sampled visibility through the mirror (one unfolded ray per receiver point and patch at
-    // this setting) leaves per-pixel noise of about 2%; the mean is within 0.3%.
-    assert!(worst < 0.025, "a pixel is off by {worst}");
-    assert!((mean / 2.0 - 1.0).abs() < 0.003, "mean {mean}");
+    // this setting) leaves per-pixel noise: measured worst 2.45%, the mean 2.00118.
+    common::bound::exact("lossless furnace with panel, pane and mirror: worst pixel", worst as f64, 0.0245);
+    common::bound::exact("lossless furnace with panel, pane and mirror: mean off 2", (mean / 2.0 - 1.0).abs(), 5.9e-4);
     // The final gather replaces pass one's direct share by shadow rays (the pane passing T',
     // the mirror and the panel blocking, as pass one's form factors do; what comes by the mirror
     // and the panel stays pass one's): the furnace still holds, with the shadow rays' noise
@@ -64,7 +71,9 @@ fn the_furnace_stays_two_with_lossless_translucent_pane_and_mirror() {
     let worst_fg = gathered.combined.pixels.iter().map(dev).fold(0.0f32, f32::max);
     let mean_fg = gathered.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / gathered.combined.pixels.len() as f64;
     println!("with the final gather: worst pixel deviation {worst_fg:.2e}, mean {mean_fg:.5}");
-    assert!(worst_fg < 0.06 && (mean_fg / 2.0 - 1.0).abs() < 0.005, "final gather: worst {worst_fg}, mean {mean_fg}");
+    // Measured: worst 4.70%, mean 2.00273.
+    common::bound::exact("lossless furnace with the final gather: worst pixel", worst_fg as f64, 0.0470);
+    common::bound::exact("lossless furnace with the final gather: mean off 2", (mean_fg / 2.0 - 1.0).abs(), 1.37e-3);
     // Without the mirror images the elements that see the mirror lose light: the test can fail.
     s.extended.mirror_images = false;
     let (frame, _) = common::render(&scene, &s, 64, 64, &plain);
@@ -96,8 +105,9 @@ fn the_hierarchy_keeps_the_furnace_with_lossless_translucent_pane_and_mirror() {
     let worst = frame.combined.pixels.iter().map(dev).fold(0.0f32, f32::max);
     let mean = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / frame.combined.pixels.len() as f64;
     println!("hierarchy: worst pixel deviation {worst:.2e}, mean {mean:.5}");
-    assert!((mean / 2.0 - 1.0).abs() < 0.008, "mean {mean}");
-    assert!(worst < 0.15, "a pixel is off by {worst}");
+    // Measured: worst 2.06%, mean 2.00783.
+    common::bound::exact("lossless furnace in the hierarchy: mean off 2", (mean / 2.0 - 1.0).abs(), 3.92e-3);
+    common::bound::exact("lossless furnace in the hierarchy: worst pixel", worst as f64, 0.0206);
     // Without the mirror images the walls that see the mirror lose light: the test can fail.
     s.extended.mirror_images = false;
     let (frame, _) = common::render(&scene, &s, 64, 64, &plain);
@@ -131,8 +141,9 @@ fn receivers_that_gather_by_rays_keep_the_furnace() {
     let worst = frame.combined.pixels.iter().map(dev).fold(0.0f32, f32::max);
     let mean = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / frame.combined.pixels.len() as f64;
     println!("gathering receivers: worst pixel deviation {worst:.2e}, mean {mean:.5}");
-    assert!((mean / 2.0 - 1.0).abs() < 0.004, "mean {mean}");
-    assert!(worst < 0.05, "a pixel is off by {worst}");
+    // Measured: worst 6.5e-6, mean 1.99999 (held to f32 rounding over the solve, 1e-5).
+    common::bound::exact("lossless furnace, receivers gathering by rays: mean off 2", (mean / 2.0 - 1.0).abs(), 1e-5);
+    common::bound::exact("lossless furnace, receivers gathering by rays: worst pixel", worst as f64, 1e-5);
     s.extended.mirror_images = false;
     let (frame, _) = common::render(&scene, &s, 64, 64, &plain);
     let mean_off = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / frame.combined.pixels.len() as f64;
