@@ -15,6 +15,11 @@ pub struct FileControl {
     /// `RADRAY_TEST_STOP_AFTER=N`: behave as if SIGINT came after N solver sweeps. For tests of
     /// resuming, which need an interruption at a known point.
     stop_after: Option<usize>,
+    /// `RADRAY_TEST_SWEEP_DELAY=SECONDS`: wait this long at each sweep, so that a signal a batch
+    /// scheduler sends (farm/slurm/test-local-cluster.sh) lands in the solver of a small scene.
+    /// A requeued job keeps its environment, so a pause until a signal (`RADRAY_TEST_PAUSE`)
+    /// would hold the resumed run forever there; the cargo tests use the pause.
+    sweep_delay: Option<Duration>,
     steps: AtomicUsize,
     error: Mutex<Option<String>>,
 }
@@ -25,7 +30,8 @@ impl FileControl {
             bail!("--checkpoint-interval {interval_s} must be zero or positive");
         }
         let stop_after = std::env::var("RADRAY_TEST_STOP_AFTER").ok().and_then(|v| v.parse().ok());
-        Ok(FileControl { path, interval: Duration::from_secs_f64(interval_s), last: Mutex::new(Instant::now()), stop_after, steps: AtomicUsize::new(0), error: Mutex::new(None) })
+        let sweep_delay = std::env::var("RADRAY_TEST_SWEEP_DELAY").ok().and_then(|v| v.parse::<f64>().ok()).filter(|s| s.is_finite() && *s >= 0.0).map(Duration::from_secs_f64);
+        Ok(FileControl { path, interval: Duration::from_secs_f64(interval_s), last: Mutex::new(Instant::now()), stop_after, sweep_delay, steps: AtomicUsize::new(0), error: Mutex::new(None) })
     }
 
     /// An error met while writing a checkpoint, reported once the solve returns.
@@ -40,6 +46,9 @@ impl FileControl {
 impl radray_radiosity::Control for FileControl {
     fn stop_requested(&self) -> bool {
         let steps = self.steps.fetch_add(1, Ordering::SeqCst) + 1;
+        if let Some(delay) = self.sweep_delay {
+            std::thread::sleep(delay);
+        }
         crate::signals::pause_for_test("solve");
         crate::signals::requested().is_some() || self.stop_after.is_some_and(|n| steps >= n)
     }

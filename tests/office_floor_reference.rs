@@ -3,10 +3,16 @@
 //! solved hierarchically by default and rendered with the final gather, against its Mitsuba 3
 //! reference (reference/office-floor.exr, two runs combined, 4x4-block noise in its JSON).
 //!
-//! The target is within 6% on blocks: measured 5.3%, means 1.6 to 2.9% low (7.0% and 3
+//! The target is within 6% on blocks: measured 5.39%, means 2.0 to 3.4% low (7.0% and 3
 //! to 5% before the leaf gather). The direct light is right (the final gather's layer is within
 //! 1% of a direct-only Mitsuba render in the mean) and what is left is in the hierarchy's
 //! indirect light.
+//!
+//! The reference was made before the doorways' lintels and thresholds were turned to face the
+//! right way (commit 4037d15): those quads are outside this camera's view, and radray's figure
+//! against it did not move with the fix (5.3% before and after), though the light they bounce
+//! into the view may differ a little. Rendering it again takes Mitsuba about 34 minutes on 2 cores
+//! (reference/office-floor.json); until then the bound is on today's figure against it.
 
 mod common;
 
