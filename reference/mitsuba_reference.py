@@ -633,6 +633,23 @@ def reuse_path_image(mi, path):
     return image, meta["seconds"], meta.get("noise_4x4_relative_rmse"), meta["spp"]
 
 
+def reversed_ply(mi, path):
+    """The faces of the PLY mesh at `path`, each with its own vertices, wound the other way and
+    moved 1e-5 of the mesh's size (at least 1e-6 m) behind its front: a copy whose front is
+    the original's back. Written beside it; returns its path."""
+    params = mi.traverse(mi.load_dict({"type": "ply", "filename": path, "face_normals": True}))
+    positions = np.array(params["vertex_positions"], dtype=np.float64).reshape(-1, 3)
+    faces = np.array(params["faces"], dtype=np.int64).reshape(-1, 3)
+    corners = positions[faces]
+    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-30)
+    offset = max(1e-5 * float(np.linalg.norm(positions.max(axis=0) - positions.min(axis=0))), 1e-6)
+    moved = corners[:, [0, 2, 1]] - offset * normals[:, None, :]
+    out = os.path.splitext(path)[0] + ".back.ply"
+    write_ply(out, moved.reshape(-1, 3), np.arange(3 * len(faces)).reshape(-1, 3))
+    return out
+
+
 def with_particles(mi, scene_dict, image, args):
     """Replaces the pixels of `image` whose every camera sample first meets a non-specular
     surface by Mitsuba's particle tracer's (`ptracer`: light paths from the emitters, each
@@ -641,7 +658,7 @@ def with_particles(mi, scene_dict, image, args):
     by a camera path's chance hit on a small lamp through the glass, so it carries no fireflies.
     Pixels that see a mirror, glass or metal anywhere in them keep the path tracer's value (a
     particle cannot reach the camera through a specular surface). Which pixels: a render in
-    which the specular surfaces emit 1 and nothing else emits or reflects, 256 samples a pixel,
+    which the specular surfaces emit 1 from both sides and nothing else emits or reflects, 256 samples a pixel,
     is exactly zero."""
     specular = ("dielectric", "thindielectric", "conductor", "roughconductor")
     mask_dict = {"type": "scene", "sensor": scene_dict["sensor"], "integrator": {"type": "path", "max_depth": 1}}
@@ -654,6 +671,10 @@ def with_particles(mi, scene_dict, image, args):
         masked["bsdf"] = with_mask_of(shape["bsdf"], black)
         if inner["type"] in specular:
             masked["emitter"] = {"type": "area", "radiance": rgb([1.0] * 3)}
+            # Mitsuba's area lights emit from their front only: a specular surface seen from
+            # behind (a pane's or a curved screen's back) must count too, so its faces emit
+            # again, reversed, a hair behind it (the front is met first from the front).
+            mask_dict[name + "_back"] = {"type": "ply", "filename": reversed_ply(mi, shape["filename"]), "face_normals": True, "bsdf": black, "emitter": {"type": "area", "radiance": rgb([1.0] * 3)}}
         mask_dict[name] = masked
     coverage = np.array(mi.render(mi.load_dict(mask_dict), spp=256, seed=args.seed), dtype=np.float64).max(axis=2)
     diffuse_first = coverage == 0.0
