@@ -76,8 +76,10 @@ impl Bar {
 
 impl radray_radiosity::Progress for Bar {
     fn cancelled(&self) -> bool {
-        let phase = self.phase.lock().unwrap().clone();
-        crate::signals::pause_for_test(&phase);
+        if crate::signals::test_pause().is_some() {
+            let phase = self.phase.lock().unwrap().clone();
+            crate::signals::pause_for_test(&phase);
+        }
         crate::signals::requested().is_some()
     }
 

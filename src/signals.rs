@@ -31,7 +31,7 @@ pub fn grace() -> Duration {
 /// every time, however fast or loaded the machine. Every thread that reaches the stage waits.
 pub fn pause_for_test(stage: &str) {
     static SAID: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-    if std::env::var("RADRAY_TEST_PAUSE").ok().as_deref() != Some(stage) {
+    if test_pause() != Some(stage) {
         return;
     }
     if requested().is_none() && !SAID.swap(true, Ordering::SeqCst) {
@@ -40,6 +40,12 @@ pub fn pause_for_test(stage: &str) {
     while requested().is_none() {
         std::thread::sleep(Duration::from_millis(5));
     }
+}
+
+/// The stage `RADRAY_TEST_PAUSE` names, read once; `None` in every run but a test's.
+pub fn test_pause() -> Option<&'static str> {
+    static STAGE: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
+    STAGE.get_or_init(|| std::env::var("RADRAY_TEST_PAUSE").ok()).as_deref()
 }
 
 /// The signal received, or 0.

@@ -8,6 +8,14 @@ use radray_radiosity::formfactor::Method;
 use radray_radiosity::solve::Solver;
 use radray_trace::RenderSettings;
 
+/// A furnace image's figures: its worst pixel's largest channel distance from 2 (relative), and
+/// the mean of its red channel.
+fn furnace_figures(image: &radray_image::Image) -> (f32, f64) {
+    let worst = image.pixels.iter().map(|p| p.to_array().iter().map(|c| (c / 2.0 - 1.0).abs()).fold(0.0f32, f32::max)).fold(0.0f32, f32::max);
+    let mean = image.pixels.iter().map(|p| p.x as f64).sum::<f64>() / image.pixels.len() as f64;
+    (worst, mean)
+}
+
 #[test]
 fn every_pixel_of_the_furnace_is_two() {
     let scene = common::scene_from(&radray_scenegen::scenes::furnace(0.5, 1.0), "furnace.glb");
@@ -19,7 +27,7 @@ fn every_pixel_of_the_furnace_is_two() {
             s.solve.ambient = false;
             s.sizes.element = 0.05;
             let (frame, _) = common::render(&scene, &s, 48, 48, &RenderSettings { samples: 2, edge_samples: 2, smooth: true, ..RenderSettings::default() });
-            let worst = frame.combined.pixels.iter().map(|p| p.to_array().iter().map(|c| (c / 2.0 - 1.0).abs()).fold(0.0f32, f32::max)).fold(0.0f32, f32::max);
+            let (worst, _) = furnace_figures(&frame.combined);
             println!("{} {}: worst pixel deviation {worst:.2e}", method.label(), solver.label());
             // Measured 4.95e-5 (Gauss-Seidel), 2.5e-4 (progressive: both stop at the solver's
             // tolerance) and 0 (direct; held to f32 rounding, 1e-6), for every method.
@@ -53,9 +61,7 @@ fn the_furnace_stays_two_with_lossless_translucent_pane_and_mirror() {
     assert!(solution.stats.plan.iter().any(|l| l.starts_with("diffuse transmission: on")));
     let specular_pixels = frame.specular_hit.iter().filter(|&&s| s).count();
     assert!(specular_pixels > 200, "the camera must see the pane and the mirror ({specular_pixels} pixels)");
-    let dev = |p: &glam::Vec3| p.to_array().iter().map(|c| (c / 2.0 - 1.0).abs()).fold(0.0f32, f32::max);
-    let worst = frame.combined.pixels.iter().map(dev).fold(0.0f32, f32::max);
-    let mean = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / frame.combined.pixels.len() as f64;
+    let (worst, mean) = furnace_figures(&frame.combined);
     println!("worst pixel deviation {worst:.2e}, mean {mean:.5}, {specular_pixels} specular pixels");
     // Sampled visibility through the mirror (one unfolded ray per receiver point and patch at
     // this setting) leaves per-pixel noise: measured worst 2.45%, the mean 2.00118.
@@ -68,8 +74,7 @@ fn the_furnace_stays_two_with_lossless_translucent_pane_and_mirror() {
     let view = radray_trace::View::new(&scene.cameras[0], 64, 64);
     let accel = common::accel_for(&scene);
     let gathered = radray_trace::render(&scene, &accel, &solution, &view, &RenderSettings { final_gather: true, ..plain }, &radray_radiosity::NoProgress);
-    let worst_fg = gathered.combined.pixels.iter().map(dev).fold(0.0f32, f32::max);
-    let mean_fg = gathered.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / gathered.combined.pixels.len() as f64;
+    let (worst_fg, mean_fg) = furnace_figures(&gathered.combined);
     println!("with the final gather: worst pixel deviation {worst_fg:.2e}, mean {mean_fg:.5}");
     // Measured: worst 4.70%, mean 2.00273.
     common::bound::exact("lossless furnace with the final gather: worst pixel", worst_fg as f64, 0.0470);
@@ -77,7 +82,7 @@ fn the_furnace_stays_two_with_lossless_translucent_pane_and_mirror() {
     // Without the mirror images the elements that see the mirror lose light: the test can fail.
     s.extended.mirror_images = false;
     let (frame, _) = common::render(&scene, &s, 64, 64, &plain);
-    let worst_off = frame.combined.pixels.iter().map(dev).fold(0.0f32, f32::max);
+    let (worst_off, _) = furnace_figures(&frame.combined);
     println!("without mirror images: worst deviation {worst_off:.2e}");
     assert!(worst_off > 0.05);
 }
@@ -101,9 +106,7 @@ fn the_hierarchy_keeps_the_furnace_with_lossless_translucent_pane_and_mirror() {
     let plain = RenderSettings { samples: 2, edge_samples: 2, smooth: true, raytrace: false, final_gather: false, ..RenderSettings::default() };
     let (frame, solution) = common::render(&scene, &s, 64, 64, &plain);
     assert_eq!(solution.stats.strategy, "hierarchy");
-    let dev = |p: &glam::Vec3| p.to_array().iter().map(|c| (c / 2.0 - 1.0).abs()).fold(0.0f32, f32::max);
-    let worst = frame.combined.pixels.iter().map(dev).fold(0.0f32, f32::max);
-    let mean = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / frame.combined.pixels.len() as f64;
+    let (worst, mean) = furnace_figures(&frame.combined);
     println!("hierarchy: worst pixel deviation {worst:.2e}, mean {mean:.5}");
     // Measured: worst 2.06%, mean 2.00783.
     common::bound::exact("lossless furnace in the hierarchy: mean off 2", (mean / 2.0 - 1.0).abs(), 3.92e-3);
@@ -111,7 +114,7 @@ fn the_hierarchy_keeps_the_furnace_with_lossless_translucent_pane_and_mirror() {
     // Without the mirror images the walls that see the mirror lose light: the test can fail.
     s.extended.mirror_images = false;
     let (frame, _) = common::render(&scene, &s, 64, 64, &plain);
-    let mean_off = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / frame.combined.pixels.len() as f64;
+    let (_, mean_off) = furnace_figures(&frame.combined);
     println!("hierarchy without mirror images: mean {mean_off:.5}");
     assert!((mean_off / 2.0 - 1.0).abs() > 0.01, "mean without mirror images {mean_off}");
 }
@@ -137,16 +140,14 @@ fn receivers_that_gather_by_rays_keep_the_furnace() {
     let [gathered, whole] = solution.stats.gathered_receivers;
     println!("{gathered} receivers gathered, {whole} the whole scene; {} links", solution.stats.links);
     assert!(gathered > 0 && whole > 0, "the receivers must gather: {gathered}, {whole}");
-    let dev = |p: &glam::Vec3| p.to_array().iter().map(|c| (c / 2.0 - 1.0).abs()).fold(0.0f32, f32::max);
-    let worst = frame.combined.pixels.iter().map(dev).fold(0.0f32, f32::max);
-    let mean = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / frame.combined.pixels.len() as f64;
+    let (worst, mean) = furnace_figures(&frame.combined);
     println!("gathering receivers: worst pixel deviation {worst:.2e}, mean {mean:.5}");
     // Measured: worst 6.5e-6, mean 1.99999 (held to f32 rounding over the solve, 1e-5).
     common::bound::exact("lossless furnace, receivers gathering by rays: mean off 2", (mean / 2.0 - 1.0).abs(), 1e-5);
     common::bound::exact("lossless furnace, receivers gathering by rays: worst pixel", worst as f64, 1e-5);
     s.extended.mirror_images = false;
     let (frame, _) = common::render(&scene, &s, 64, 64, &plain);
-    let mean_off = frame.combined.pixels.iter().map(|p| p.x as f64).sum::<f64>() / frame.combined.pixels.len() as f64;
+    let (_, mean_off) = furnace_figures(&frame.combined);
     println!("gathering without mirror images: mean {mean_off:.5}");
     assert!((mean_off / 2.0 - 1.0).abs() > 0.01, "mean without mirror images {mean_off}");
 }

@@ -15,9 +15,10 @@ use glam::Vec3;
 use radray_image::metrics::compare;
 use radray_trace::RenderSettings;
 
-/// Renders scenes/NAME.glb at defaults and returns (relative RMSE on 4x4 blocks outside the
-/// emitters' pixels, mean ratio there).
-fn against_reference(name: &str) -> (f32, Vec3) {
+/// Renders scenes/NAME.glb at defaults and asserts its relative RMSE on 4x4 blocks outside the
+/// emitters' pixels within `max_blocks`, and each channel's mean ratio there within `max_means`
+/// of 1.
+fn within_reference(name: &str, max_blocks: f32, max_means: f32) {
     let scene = radray_scene::load(&common::repo_path(&format!("scenes/{name}.glb"))).expect("the scene");
     let reference = radray_image::exr_io::read_layer(&common::repo_path(&format!("reference/{name}.exr")), "").expect("its reference");
     let (frame, solution) = common::render(&scene, &radray_radiosity::Settings::default(), 256, 256, &RenderSettings::default());
@@ -31,7 +32,8 @@ fn against_reference(name: &str) -> (f32, Vec3) {
         let dir = common::scratch("public_interiors");
         radray_image::png::write(&dir.join(format!("{name}.png")), &frame.combined, 0.3).unwrap();
     }
-    (blocks.relative_rmse_all, blocks.mean_ratio)
+    assert!(blocks.relative_rmse_all <= max_blocks, "{name}: relative RMSE {}", blocks.relative_rmse_all);
+    assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= max_means, "{name}: mean ratio {:?}", blocks.mean_ratio);
 }
 
 /// 'The Grey & White Room' under its sky box (143,000 triangles, 159,641 after the pierced
@@ -40,9 +42,7 @@ fn against_reference(name: &str) -> (f32, Vec3) {
 #[test]
 #[ignore = "about 13 minutes and 20 GB on 2 cores: cargo test --release --test public_interiors -- --ignored"]
 fn living_room_against_its_reference() {
-    let (blocks, means) = against_reference("living-room");
-    assert!(blocks <= BOUND_LIVING_BLOCKS, "relative RMSE {blocks}");
-    assert!((means - Vec3::ONE).abs().max_element() <= BOUND_LIVING_MEANS, "mean ratio {means:?}");
+    within_reference("living-room", BOUND_LIVING_BLOCKS, BOUND_LIVING_MEANS);
 }
 
 /// 'Japanese Classroom' lit by a sun through its open windows and a sky box, on a 221 m ground
@@ -50,9 +50,7 @@ fn living_room_against_its_reference() {
 #[test]
 #[ignore = "about 15 minutes on 2 cores: cargo test --release --test public_interiors -- --ignored"]
 fn classroom_against_its_reference() {
-    let (blocks, means) = against_reference("classroom");
-    assert!(blocks <= BOUND_CLASSROOM_BLOCKS, "relative RMSE {blocks}");
-    assert!((means - Vec3::ONE).abs().max_element() <= BOUND_CLASSROOM_MEANS, "mean ratio {means:?}");
+    within_reference("classroom", BOUND_CLASSROOM_BLOCKS, BOUND_CLASSROOM_MEANS);
 }
 
 // Measured at 256x256: 35.4% on blocks, means 1.188 / 1.125 / 1.095 outside the sky's pixels

@@ -21,7 +21,7 @@ pub const MARGIN: f64 = 0.25;
 
 /// The bound for an error measured at `measured` against an oracle with `noise` of its own.
 pub fn of(measured: f64, noise: f64, margin: f64) -> f64 {
-    assert!(measured >= 0.0 && noise >= 0.0 && (0.0..=1.0).contains(&margin), "a bound is set from a measured figure, a noise and a margin, all at least 0");
+    assert!(measured >= 0.0 && noise >= 0.0 && (0.0..=0.5).contains(&margin), "a bound is set from a measured figure and a noise, both at least 0, and a margin of at most 0.5 (so that a doubled error fails)");
     measured * (1.0 + margin) + noise
 }
 
