@@ -87,6 +87,17 @@ fn the_furnace_stays_two_with_lossless_translucent_pane_and_mirror() {
     assert!(worst_off > 0.05);
 }
 
+/// The specular furnace's settings in the hierarchy at `link_threshold` (ambient off, a tight
+/// tolerance), and pass one's radiosity rendered alone.
+fn hierarchy_furnace(link_threshold: f64) -> (radray_radiosity::Settings, RenderSettings) {
+    let mut s = radray_radiosity::Settings::default();
+    s.solve.ambient = false;
+    s.solve.tolerance = 1e-5;
+    s.hierarchy.mode = radray_radiosity::HierarchyMode::On;
+    s.hierarchy.link_threshold = link_threshold;
+    (s, RenderSettings { samples: 2, edge_samples: 2, smooth: true, raytrace: false, final_gather: false, ..RenderSettings::default() })
+}
+
 /// Issue 13: the same furnace solved by the hierarchy: the panel by its two faces' coupling,
 /// the pane by T'(theta) in every link ray and R' in its leaves' mirror-image rows, the mirror
 /// by those rows. The hierarchy renormalises nothing and pushes each link's mean irradiance
@@ -98,12 +109,7 @@ fn the_furnace_stays_two_with_lossless_translucent_pane_and_mirror() {
 #[test]
 fn the_hierarchy_keeps_the_furnace_with_lossless_translucent_pane_and_mirror() {
     let scene = common::scene_from(&radray_scenegen::scenes::specular_furnace(), "specular-furnace.glb");
-    let mut s = radray_radiosity::Settings::default();
-    s.solve.ambient = false;
-    s.solve.tolerance = 1e-5;
-    s.hierarchy.mode = radray_radiosity::HierarchyMode::On;
-    s.hierarchy.link_threshold = 4e-5;
-    let plain = RenderSettings { samples: 2, edge_samples: 2, smooth: true, raytrace: false, final_gather: false, ..RenderSettings::default() };
+    let (mut s, plain) = hierarchy_furnace(4e-5);
     let (frame, solution) = common::render(&scene, &s, 64, 64, &plain);
     assert_eq!(solution.stats.strategy, "hierarchy");
     let (worst, mean) = furnace_figures(&frame.combined);
@@ -130,12 +136,7 @@ fn the_hierarchy_keeps_the_furnace_with_lossless_translucent_pane_and_mirror() {
 #[test]
 fn receivers_that_gather_by_rays_keep_the_furnace() {
     let scene = common::scene_from(&radray_scenegen::scenes::specular_furnace(), "specular-furnace.glb");
-    let mut s = radray_radiosity::Settings::default();
-    s.solve.ambient = false;
-    s.solve.tolerance = 1e-5;
-    s.hierarchy.mode = radray_radiosity::HierarchyMode::On;
-    s.hierarchy.link_threshold = 0.5;
-    let plain = RenderSettings { samples: 2, edge_samples: 2, smooth: true, raytrace: false, final_gather: false, ..RenderSettings::default() };
+    let (mut s, plain) = hierarchy_furnace(0.5);
     let (frame, solution) = common::render(&scene, &s, 64, 64, &plain);
     let [gathered, whole] = solution.stats.gathered_receivers;
     println!("{gathered} receivers gathered, {whole} the whole scene; {} links", solution.stats.links);
