@@ -16,7 +16,9 @@ thin windows (`thindielectric`) and glass (`dielectric`); and `KHR_lights_punctu
 reproduced exactly by Mitsuba's `spot` with its linear transition shrunk to nothing and a
 projected texture of a^2 (`spot_falloff_texture`). `range` is refused (Mitsuba has no window).
 A light behind a thin pane is reached only by particles (the path tracer's shadow rays stop
-at a delta surface): render such scenes with `--ptracer-spp`.
+at a delta surface): render such scenes with `--ptracer-spp`. Shadow rays stop at alpha masks
+too, so in a scene with one the path tracer sees point lights and suns as tiny area lights
+(`for_path_tracer`).
 
 Usage:
   python3 reference/mitsuba_reference.py scenes/cornell.glb reference/cornell.exr \
@@ -461,6 +463,67 @@ def light_dict(doc, index, world, workdir):
     }
 
 
+# The point light's sphere and the sun's disk, when a mask makes them area lights: small enough
+# that the light they give differs from the delta light's by well under the references' noise
+# (a sphere of radius r at distance d from a wall: about (r/d)^2, 1e-4 at 2 cm).
+POINT_RADIUS = 2e-4
+SUN_HALF_ANGLE = math.radians(0.05)
+
+
+def for_path_tracer(scene):
+    """`scene` as the path tracer renders it: its own if it has no alpha mask, else a copy with
+    its point lights and suns replaced by a tiny emitting sphere and a far emitting
+    disk of the same intensity and irradiance. Mitsuba's shadow rays do not pass through a `mask`
+    BSDF: its path tracer's next-event estimate of a point light or a sun behind a cut-out is 0
+    (measured: a sun over a mask of opacity 0 lights the floor below 0.159 without the mask, 0.0
+    with it, while the ptracer gives 0.151). A path that passes the hole by BSDF sampling and meets
+    an area light counts in full (the null vertex is a delta one, so its MIS weight is 1), so area
+    lights are right through masks; delta lights can only be met that way as area lights. A spot
+    has no area form here: its light through a mask reaches only the particle tracer's pixels,
+    and the script says so. The particle tracer keeps the delta lights: it carries them through
+    masks, and would waste nearly every particle of a far disk."""
+    if not any(isinstance(v, dict) and v.get("bsdf", {}).get("type") == "mask" for v in scene.values()):
+        return scene
+    scene = dict(scene)
+    meshes = [ply_positions(v["filename"]) for v in scene.values() if isinstance(v, dict) and v.get("type") == "ply"]
+    lo, hi = np.min([m.min(axis=0) for m in meshes], axis=0), np.max([m.max(axis=0) for m in meshes], axis=0)
+    lights = [k for k, v in scene.items() if isinstance(v, dict) and v.get("type") in ("point", "directional", "spot")]
+    black = {"type": "diffuse", "reflectance": rgb([0.0] * 3)}
+    centre, radius = (lo + hi) / 2.0, max(float(np.linalg.norm(hi - lo)) / 2.0, 1.0)
+    for name in lights:
+        light = scene[name]
+        if light["type"] == "point":
+            intensity = np.array(light["intensity"]["value"])
+            scene[name] = {"type": "sphere", "center": light["position"], "radius": POINT_RADIUS, "bsdf": black,
+                           "emitter": {"type": "area", "radiance": rgb(intensity / (math.pi * POINT_RADIUS ** 2))}}
+        elif light["type"] == "directional":
+            import mitsuba as mi
+            axis = np.array(light["direction"], dtype=np.float64)
+            axis /= np.linalg.norm(axis)
+            distance = 1e3 * radius
+            where = centre - axis * distance
+            up = [0.0, 1.0, 0.0] if abs(axis[1]) < 0.9 else [1.0, 0.0, 0.0]
+            irradiance = np.array(light["irradiance"]["value"])
+            # A disk of half-angle a seen face on gives E = L pi sin^2 a.
+            size = distance * math.tan(SUN_HALF_ANGLE)
+            scene[name] = {"type": "disk", "bsdf": black,
+                           "to_world": mi.ScalarTransform4f().look_at(origin=where.tolist(), target=centre.tolist(), up=up) @ mi.ScalarTransform4f().scale([size, size, 1.0]),
+                           "emitter": {"type": "area", "radiance": rgb(irradiance / (math.pi * math.sin(SUN_HALF_ANGLE) ** 2))}}
+        else:
+            print(f"reference: {name} is a spot light and the scene has an alpha mask: the path tracer does not carry its light through the mask's holes (the particle tracer's pixels do)", file=sys.stderr)
+    return scene
+
+
+def ply_positions(path):
+    """The vertex positions of a PLY file written by `write_ply`."""
+    data = open(path, "rb").read()
+    end = data.index(b"end_header\n") + len(b"end_header\n")
+    header = data[:end].decode().split("\n")
+    count = int(next(line.split()[2] for line in header if line.startswith("element vertex")))
+    columns = sum(1 for line in header if line.startswith("property float"))
+    return np.frombuffer(data, dtype="<f4", count=count * columns, offset=end).reshape(count, columns)[:, :3].astype(np.float64)
+
+
 def build_scene_dict(doc, binary, workdir, width, height, max_depth=-1, camera_name=None):
     import mitsuba as mi
     scene = {"type": "scene"}
@@ -572,7 +635,7 @@ def main():
             image, elapsed, noise, spp = reuse_path_image(mi, args.path_image)
             per_pass, args.passes = spp, 1
         else:
-            image, halves = render_passes(mi, mi.load_dict(scene_dict), per_pass, args.passes, args.seed, "path")
+            image, halves = render_passes(mi, mi.load_dict(for_path_tracer(scene_dict)), per_pass, args.passes, args.seed, "path")
             elapsed = time.time() - start
             # The noise of the average on 4x4 blocks: half the relative difference of its two
             # independent halves (even and odd passes), directly seen emitters left out as the
@@ -656,9 +719,10 @@ def with_particles(mi, scene_dict, image, args):
     vertex connected to the camera). For those pixels it estimates the same light as the path
     tracer, caustics included, but finds a caustic by following the light into it rather than
     by a camera path's chance hit on a small lamp through the glass, so it carries no fireflies.
-    Pixels that see a mirror, glass or metal anywhere in them keep the path tracer's value (a
-    particle cannot reach the camera through a specular surface). Which pixels: a render in
-    which the specular surfaces emit 1 from both sides and nothing else emits or reflects, 256 samples a pixel,
+    Pixels that see a mirror, glass, metal or a surface with an alpha mask anywhere in them keep
+    the path tracer's value (a particle cannot reach the camera through a specular surface, nor
+    through a mask's hole: Mitsuba's shadow rays stop at a mask). Which pixels: a render in which
+    those surfaces emit 1 from both sides and nothing else emits or reflects, 256 samples a pixel,
     is exactly zero."""
     specular = ("dielectric", "thindielectric", "conductor", "roughconductor")
     mask_dict = {"type": "scene", "sensor": scene_dict["sensor"], "integrator": {"type": "path", "max_depth": 1}}
@@ -669,7 +733,12 @@ def with_particles(mi, scene_dict, image, args):
         inner = core_bsdf(shape["bsdf"])
         masked = {k: v for k, v in shape.items() if k not in ("bsdf", "emitter")}
         masked["bsdf"] = with_mask_of(shape["bsdf"], black)
-        if inner["type"] in specular:
+        # A surface with an alpha mask counts as well, holes and all: a camera path through a
+        # hole passes a null vertex, and the ptracer's connections to the camera (shadow rays)
+        # stop at a mask, so what lies behind it would take the particle tracer's black.
+        cut_out = shape["bsdf"]["type"] == "mask"
+        if inner["type"] in specular or cut_out:
+            masked["bsdf"] = black
             masked["emitter"] = {"type": "area", "radiance": rgb([1.0] * 3)}
             # Mitsuba's area lights emit from their front only: a specular surface seen from
             # behind (a pane's or a curved screen's back) must count too, so its faces emit
@@ -749,7 +818,7 @@ def error_curve(args, doc, binary):
     with tempfile.TemporaryDirectory() as workdir:
         scene_dict = build_scene_dict(doc, binary, workdir, reference.shape[1], reference.shape[0], camera_name=args.camera)
         exclude = emitter_mask(mi, scene_dict)
-        scene = mi.load_dict(scene_dict)
+        scene = mi.load_dict(for_path_tracer(scene_dict))
         np.array(mi.render(scene, spp=1, seed=999))  # JIT warm-up, not timed
         if args.measure:
             test = np.array(mi.Bitmap(args.measure), dtype=np.float64)[:, :, :3]
