@@ -208,6 +208,11 @@ impl GltfBuilder {
         self.materials.len() - 1
     }
 
+    /// Makes material `index` double-sided.
+    pub fn set_double_sided(&mut self, index: usize) {
+        self.materials[index].double_sided = true;
+    }
+
     /// Adds a named mesh (one node, one primitive) of indexed triangles.
     pub fn mesh(&mut self, name: &str, positions: Vec<[f32; 3]>, indices: Vec<u32>, material: Option<usize>) {
         self.meshes.push(MeshDef { name: name.to_string(), positions, uvs: None, normals: None, indices, material });

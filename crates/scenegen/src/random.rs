@@ -17,7 +17,7 @@ pub const FEATURES: &[(&str, &str)] = &[
     ("coincident", "a rug coincident with the floor and a poster coincident with a wall"),
     ("overlap", "two coplanar wall panels that partly overlap"),
     ("partition", "a free-standing zero-thickness double-sided panel"),
-    ("pierce", "a lit basement under the floor: a table's legs pierce the floor into it, its ceiling is coincident with the floor, and the camera may be down there"),
+    ("pierce", "a lit basement under the floor: a table's legs pierce the floor into it, its ceiling coincident with the floor (the same material, double-sided), and the camera may be down there"),
     ("shelf_through_wall", "a board that pierces the west wall"),
     ("ceiling_lamp", "an emitting panel under the ceiling"),
     ("reflecting_emitter", "the emitters reflect as well (base colour 0.7)"),
@@ -119,6 +119,10 @@ struct Room<'a> {
     /// The material of both copies of a duplicated partition.
     partition_material: usize,
     floor_material: usize,
+    /// The floor's material and texture coordinates, and its quad (the basement's ceiling
+    /// repeats them).
+    floor: (usize, Option<Vec<[f32; 2]>>),
+    floor_quad: Quad,
     wall_material: usize,
 }
 
@@ -128,7 +132,7 @@ impl<'a> Room<'a> {
         let (w, d, h) = (rng.range(1.6, 2.8), rng.range(1.6, 2.8), rng.range(2.4, 3.2));
         let ww = rng.range(0.5, 0.9).min(w - 0.4);
         let window = [-ww, ww, rng.range(0.7, 1.0), rng.range(1.8, 2.1).min(h - 0.3)];
-        Room { rng, on, b: GltfBuilder::new(), w, d, h, window, targets: Vec::new(), partition_material: 0, floor_material: 0, wall_material: 0 }
+        Room { rng, on, b: GltfBuilder::new(), w, d, h, window, targets: Vec::new(), partition_material: 0, floor_material: 0, floor: (0, None), floor_quad: [[0.0; 3]; 4], wall_material: 0 }
     }
 
     fn has(&self, f: &str) -> bool {
@@ -172,13 +176,19 @@ impl<'a> Room<'a> {
                     rgb.extend_from_slice(&v);
                 }
             }
-            let two = self.has("double_sided");
+            let two = self.has("double_sided") || self.has("pierce");
             let m = self.b.material(MaterialDef { texture: Some(TextureDef { width: n, height: n, rgb }), double_sided: two, ..MaterialDef::diffuse("checker_floor", [1.0; 3]) });
-            let uvs = floor_quad.iter().map(|p| [(p[0] + w) / 1.5, (p[2] + d) / 1.5]).collect();
-            self.b.mesh_with("floor", floor_quad.to_vec(), None, Some(uvs), vec![0, 1, 2, 0, 2, 3], Some(m));
+            let uvs: Vec<[f32; 2]> = floor_quad.iter().map(|p| [(p[0] + w) / 1.5, (p[2] + d) / 1.5]).collect();
+            self.b.mesh_with("floor", floor_quad.to_vec(), None, Some(uvs.clone()), vec![0, 1, 2, 0, 2, 3], Some(m));
+            self.floor = (m, Some(uvs));
         } else {
+            if self.has("pierce") {
+                self.b.set_double_sided(floor_colour);
+            }
             self.b.quads("floor", &[floor_quad], Some(floor_colour));
+            self.floor = (floor_colour, None);
         }
+        self.floor_quad = floor_quad;
         self.b.quads("ceiling", &[facing([[-w, h, -d], [w, h, -d], [w, h, d], [-w, h, d]], centre)], Some(ceiling));
         // North wall, with the window's opening where one is needed.
         let hole = self.needs_window().then_some(self.window);
@@ -380,8 +390,21 @@ impl<'a> Room<'a> {
             let depth = 2.3;
             let c2 = [0.0, -depth / 2.0, 0.0];
             let basement = self.diffuse("basement", 0.4, 0.8);
-            let quads: Vec<Quad> = box_quads([-w, -depth, -d], [w, 0.0, d]).into_iter().map(|q| facing(q, c2)).collect();
+            let quads: Vec<Quad> = box_quads([-w, -depth, -d], [w, 0.0, d]).into_iter().map(|q| facing(q, c2)).filter(|q| q.iter().any(|p| p[1] != 0.0)).collect();
             self.b.quads("basement", &quads, Some(basement));
+            // Its ceiling is the floor again, wound the other way: the same material (made
+            // double-sided for it), so the sheet is one whichever face a ray meets, as
+            // SCENES.md's rule needs to be unambiguous. (Faces of different materials, or
+            // one-sided faces back to back, make which one shows arbitrary: a reference could
+            // not judge the floor.)
+            let (material, uvs) = self.floor.clone();
+            let mut ceiling = self.floor_quad;
+            ceiling.reverse();
+            let uvs = uvs.map(|mut uv| {
+                uv.reverse();
+                uv
+            });
+            self.b.mesh_with("basement_ceiling", ceiling.to_vec(), None, uvs, vec![0, 1, 2, 0, 2, 3], Some(material));
             let lamp = self.emitter("basement_lamp", [6.0, 6.0, 6.0]);
             let y = -0.01;
             let (x, z) = (0.3 * w, 0.3 * d);
