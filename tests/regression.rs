@@ -342,12 +342,12 @@ fn the_final_gather_sees_a_sky_box_only_through_the_window() {
     let not_sky: Vec<bool> = frame.emitter_seen.iter().map(|e| !e).collect();
     let blocks = radray_image::metrics::compare(&frame.combined, &reference, 4, Some(&not_sky)).unwrap();
     println!("sky-box room against Mitsuba: relative RMSE {:.4} on {} blocks, mean ratio {:?}", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio);
-    // Measured: 21.5% on blocks, means 0.829 (3.5 times too bright before). Not yet the 8% and
-    // 3% of issue 32: the final gather's direct light here agrees with cosine rays within their
-    // noise at 4096 rays a point, so what is left is pass one's indirect light from the sky
-    // through the window, and the ratio estimator's bias at 16 rays a point (its mean over 400
-    // draws 13% off at single points, either way). A known limitation, bounded here near what
-    // is measured so that it cannot get worse unseen.
-    assert!(blocks.relative_rmse_all <= 0.235, "relative RMSE {}", blocks.relative_rmse_all);
-    assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= 0.19, "mean ratio {:?}", blocks.mean_ratio);
+    // Measured: 21.15% on blocks, means 0.807 (3.5 times too bright before the rays were drawn
+    // in front; 21.5% and 0.829 with the ratio estimator, since replaced by an unbiased one that
+    // agrees with cosine rays at points of a room like this one: radray-trace's
+    // direct_light_agrees_with_cosine_rays). Not yet the 8% and 3% of issue 32: what is left is
+    // pass one's indirect light from the sky through the window. A known limitation, bounded
+    // here near what is measured so that it cannot get worse unseen.
+    common::bound::check("sky-box room: blocks", blocks.relative_rmse_all as f64, 0.2115, 0.0, 0.1);
+    common::bound::check("sky-box room: means", (blocks.mean_ratio - Vec3::ONE).abs().max_element() as f64, 0.193, 0.0, 0.1);
 }

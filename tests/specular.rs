@@ -105,10 +105,12 @@ fn lossless_glass_in_the_furnace_shows_the_furnace() {
     assert!(frame.combined.pixels.iter().all(|p| p.is_finite()));
     // Rays trapped in the faceted glass beyond the event cap, and the draft ray-cast noise, leave
     // a few silhouette pixels dark; the rest shows the furnace.
-    // Measured: mean 1.9940, worst pixel 6.84%, 11 of 2304 pixels off by more than 3%.
-    common::bound::exact("lossless glass in the furnace: the mean off 2", (mean / 2.0 - 1.0).abs(), 3.0e-3);
-    common::bound::exact("lossless glass in the furnace: pixels off by more than 3%", off as f64, 11.0);
-    common::bound::exact("lossless glass in the furnace: worst pixel", worst as f64, 0.0684);
+    // Measured: mean 1.9962, worst pixel 7.40%, 15 of 2304 pixels off by more than 3% (with
+    // the final gather's unbiased estimate, whose noise shows where glass hides part of an
+    // emitter; the ratio estimator before it gave 1.9940, 6.84% and 11).
+    common::bound::exact("lossless glass in the furnace: the mean off 2", (mean / 2.0 - 1.0).abs(), 1.9e-3);
+    common::bound::exact("lossless glass in the furnace: pixels off by more than 3%", off as f64, 15.0);
+    common::bound::exact("lossless glass in the furnace: worst pixel", worst as f64, 0.0740);
 }
 
 /// Window form factors: a pane between an emitter and a receiver passes the kernel-weighted mean

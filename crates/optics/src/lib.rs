@@ -26,5 +26,5 @@ pub mod scatter;
 
 pub use dielectric::{fresnel_dielectric, reflect, refract, thin_slab};
 pub use ggx::{ggx_cos_weighted, ggx_pdf, sample_ggx};
-pub use sampling::{frame, stratified, Rng};
+pub use sampling::{frame, spherical_triangle_sample, spherical_triangle_solid_angle, stratified, Rng};
 pub use scatter::{sample_shaded, scatter, scatter_shaded, Scatter, Transport};

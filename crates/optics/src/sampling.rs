@@ -100,6 +100,50 @@ pub fn cosine_hemisphere(axis: DVec3, u1: f64, u2: f64) -> DVec3 {
     t1 * (sr * phi.cos()) + t2 * (sr * phi.sin()) + axis * (1.0 - u1).max(0.0).sqrt()
 }
 
+/// The solid angle (sr) the triangle `corners` subtends from `from` (Van Oosterom & Strackee
+/// 1983, accurate for small triangles).
+pub fn spherical_triangle_solid_angle(from: DVec3, corners: [DVec3; 3]) -> f64 {
+    let [a, b, c] = corners.map(|p| (p - from).normalize_or_zero());
+    let triple = a.dot(b.cross(c)).abs();
+    let omega = 2.0 * triple.atan2(1.0 + a.dot(b) + b.dot(c) + c.dot(a));
+    if omega.is_finite() { omega } else { 0.0 }
+}
+
+/// A direction drawn uniformly over the solid angle that the triangle `corners` subtends from
+/// `from`, by `u` in the unit square (Arvo 1995, "Stratified sampling of spherical triangles":
+/// `u.x` picks the sub-triangle of that share of the area, `u.y` the point along its far arc),
+/// with the solid angle (sr). `None` for a triangle too small or too thin to sample this way
+/// (under 1e-9 sr, or degenerate): the caller draws on its area instead.
+pub fn spherical_triangle_sample(from: DVec3, corners: [DVec3; 3], u: DVec2) -> Option<(DVec3, f64)> {
+    let [a, b, c] = corners.map(|p| (p - from).normalize_or_zero());
+    if a == DVec3::ZERO || b == DVec3::ZERO || c == DVec3::ZERO {
+        return None;
+    }
+    let omega = spherical_triangle_solid_angle(from, corners);
+    if !(omega > 1e-9) {
+        return None;
+    }
+    // The angle at A between the arcs to B and to C.
+    let tangent = |from: DVec3, to: DVec3| (to - from * from.dot(to)).normalize_or_zero();
+    let (tb, tc) = (tangent(a, b), tangent(a, c));
+    if tb == DVec3::ZERO || tc == DVec3::ZERO {
+        return None;
+    }
+    let alpha = tb.dot(tc).clamp(-1.0, 1.0).acos();
+    let cos_c = a.dot(b);
+    // The sub-triangle A B C' of area u.x Omega.
+    let area = u.x * omega;
+    let (s, t) = (area - alpha).sin_cos();
+    let (uu, v) = (t - alpha.cos(), s + alpha.sin() * cos_c);
+    let q = (((v * t - uu * s) * alpha.cos() - v) / ((v * s + uu * t) * alpha.sin())).clamp(-1.0, 1.0);
+    let c_hat = a * q + tangent(a, c) * (1.0 - q * q).max(0.0).sqrt();
+    // A point on the arc from B to C', uniform in the area it sweeps.
+    let z = 1.0 - u.y * (1.0 - c_hat.dot(b));
+    let dir = b * z + tangent(b, c_hat) * (1.0 - z * z).max(0.0).sqrt();
+    let dir = dir.normalize_or_zero();
+    (dir != DVec3::ZERO && dir.is_finite()).then_some((dir, omega))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -120,6 +164,49 @@ mod tests {
         for k in 0..64 {
             let d = cone_direction(axis, 0.1, k % 8, 8, rng.next_2d());
             assert!(d.dot(axis) >= 0.1f32.cos() - 1e-6);
+        }
+    }
+
+    /// Where the ray from `from` along `d` crosses triangle `t` (Moller-Trumbore), as the
+    /// barycentric weights of its vertices 1 and 2.
+    fn crossing(from: DVec3, d: DVec3, t: [DVec3; 3]) -> Option<(f64, f64)> {
+        let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
+        let p = d.cross(e2);
+        let det = e1.dot(p);
+        let s = from - t[0];
+        let (v, q) = (s.dot(p) / det, s.cross(e1));
+        let w = d.dot(q) / det;
+        (e2.dot(q) / det > 0.0 && v >= -1e-9 && w >= -1e-9 && v + w <= 1.0 + 1e-9).then_some((v, w))
+    }
+
+    /// Uniform over the solid angle: every direction meets the triangle, and each quarter of
+    /// it (split at its edges' midpoints) gets its own solid angle's share of 400k draws,
+    /// within 4.5 standard deviations of the binomial count; a wide, near, obtuse triangle.
+    #[test]
+    fn spherical_triangle_samples_are_uniform_in_solid_angle() {
+        let from = DVec3::new(0.1, -0.2, 0.0);
+        let t = [DVec3::new(-1.5, -1.0, 0.4), DVec3::new(2.0, -0.5, 0.7), DVec3::new(0.3, 1.8, 0.3)];
+        let m = [(t[0] + t[1]) / 2.0, (t[1] + t[2]) / 2.0, (t[2] + t[0]) / 2.0];
+        let quarters = [[t[0], m[0], m[2]], [m[0], t[1], m[1]], [m[2], m[1], t[2]], [m[0], m[1], m[2]]];
+        let omega = |c: [DVec3; 3]| spherical_triangle_sample(from, c, DVec2::splat(0.5)).unwrap().1;
+        let whole = omega(t);
+        let parts: f64 = quarters.iter().map(|&q| omega(q)).sum();
+        assert!((parts / whole - 1.0).abs() < 1e-12, "{parts} vs {whole}");
+        let n = 400_000;
+        let mut counts = [0usize; 4];
+        let mut rng = Rng::new(5, 6, 7);
+        for _ in 0..n {
+            let (d, _) = spherical_triangle_sample(from, t, DVec2::new(rng.next_f64(), rng.next_f64())).unwrap();
+            assert!(crossing(from, d, t).is_some(), "{d} misses the triangle");
+            let k = quarters.iter().position(|&q| crossing(from, d, q).is_some()).unwrap();
+            counts[k] += 1;
+        }
+        for (k, &q) in quarters.iter().enumerate() {
+            let p = omega(q) / whole;
+            let sigma = (n as f64 * p * (1.0 - p)).sqrt();
+            let off = (counts[k] as f64 - n as f64 * p) / sigma;
+            println!("quarter {k}: share {p:.4}, drawn {:.4}, {off:.2} sigma", counts[k] as f64 / n as f64);
+            assert!(off.abs() < 4.5, "quarter {k}: {off} sigma");
         }
     }
 }

@@ -1,8 +1,9 @@
 //! Direct light from the emitters, with shadow rays that thin panes attenuate by T'(theta) and
-//! every other surface blocks. Where there are few emitters (at most `MAX_GROUPS` groups of
-//! `MAX_EXACT` triangles) each triangle's unoccluded irradiance is exact and only each group's
-//! visibility is estimated; else the triangles are sampled by power. The `raytrace` layer takes
-//! one ray per hit; the final gather takes `RenderSettings::direct_rays`.
+//! every other surface blocks, each drawn uniformly over the solid angle of its emitting
+//! triangle. Where there are few emitters (at most `MAX_GROUPS` groups of `MAX_EXACT`
+//! triangles) the rays are shared out by each triangle's exact unoccluded irradiance at the
+//! point, one at least to every group that gives it any; else by power. The `raytrace` layer
+//! takes one ray per hit; the final gather takes `RenderSettings::direct_rays`.
 
 use glam::Vec3;
 use radray_accel::Accel;
@@ -55,9 +56,10 @@ impl Emitters {
         // Groups: greedily, triangles of one surface whose centroids lie within GROUP_REACH of
         // the diagonal of the group's first. Past MAX_EXACT triangles they are sampled by power
         // alone, need no groups or shapes, and the quadratic grouping is skipped.
-        // Emitters whose emission varies over them (an emissive texture, a mask) are sampled, each
-        // ray carrying the emission where it lands: the exact shares assume it constant.
-        let exact = emitting.len() <= MAX_EXACT && !emitting.iter().any(|&i| scene.varies_over(&scene.triangles[i as usize]));
+        // Emitters whose emission varies over them (an emissive texture, a mask) take their
+        // exact shares at the material's emission (they only share the rays out), and each ray
+        // carries the emission where it lands ([`Emitters::irradiance`]).
+        let exact = emitting.len() <= MAX_EXACT;
         let (mut triangles, mut group) = (Vec::with_capacity(emitting.len()), Vec::with_capacity(emitting.len()));
         let mut groups = 0;
         if exact {
@@ -153,11 +155,9 @@ impl Emitters {
     /// An estimate from `rays` shadow rays of the irradiance at `point` (normal `normal`)
     /// straight from the emitters' front faces; `skip` is the triangle the point is on.
     ///
-    /// Where there are few emitters, each triangle's unoccluded irradiance is exact (the
-    /// contour integral, so a point beside an emitter is no harder than one far from it) and
-    /// only each group's visibility is estimated, by rays shared out in proportion to those
-    /// exact shares: the ratio of the kernel-weighted rays that get through. Else the triangles
-    /// are sampled by power.
+    /// Where there are few emitters, the rays are shared out in proportion to each triangle's
+    /// exact unoccluded irradiance here (the contour integral), so a lamp in the next room gets
+    /// few and the one beside the point most. Else the triangles are sampled by power.
     #[allow(clippy::too_many_arguments)]
     pub fn irradiance(&self, scene: &Scene, accel: &Accel, point: Vec3, normal: Vec3, skip: u32, rays: u32, rng: &mut Rng) -> Vec3 {
         if self.triangles.is_empty() || rays == 0 {
@@ -192,43 +192,71 @@ impl Emitters {
         if total <= 0.0 {
             return Vec3::ZERO;
         }
-        // Per group: its exact unoccluded irradiance, and the kernel weights of its rays sent
-        // and got through. Every group that gives the point anything gets one ray, to its
-        // brightest triangle here (a light in the next room, behind a wall, must be seen to be
-        // hidden); the rest are shared out by the exact shares.
-        let mut exact = vec![glam::DVec3::ZERO; self.groups];
-        let mut brightest = vec![(0.0f64, usize::MAX); self.groups];
+        // The exact shares only share the rays out: each ray, drawn by the receiver's cosine
+        // over its triangle's solid angle ([`Emitters::sample`]), counts L T times the
+        // triangle's projected solid angle over its chance of being drawn. So the estimate is
+        // unbiased, never negative, and exact wherever nothing is in the way. Scaling the exact
+        // value by the ratio of kernel-weighted rays through, as before, was biased by as much
+        // as visibility and the kernel vary together over a few rays (measured: a room lit
+        // through a pane 5% too dark at the final gather's 2 rays a sample, right at 256; a wall
+        // lit in a sixteenth of its emissive texture 1.85 times too bright, when the texture
+        // was read through that ratio); subtracting an estimate of the blocked light from the
+        // exact value went below zero where most was blocked.
+        // Every group that gives the point anything gets one ray of its own (a light in the
+        // next room, behind a wall, must be seen to be hidden), to a triangle drawn by the
+        // shares within it, counting for the whole group; the rest are shared out over all the
+        // triangles by the exact shares; a group's two estimates are weighed by how many rays
+        // each stands for.
+        let mut group_share = vec![0.0f64; self.groups];
         for (i, e) in open.iter().enumerate() {
-            let g = self.group[i] as usize;
-            exact[g] += *e;
-            if e.element_sum() > brightest[g].0 {
-                brightest[g] = (e.element_sum(), i);
-            }
+            group_share[self.group[i] as usize] += e.element_sum() / total;
         }
-        let mut weight = vec![(0.0f64, 0.0f64); self.groups];
-        let mut tally = |i: usize, ray: Ray| {
-            let g = self.group[i] as usize;
-            weight[g].0 += ray.kernel as f64;
-            weight[g].1 += (ray.kernel * ray.through) as f64;
-        };
+        // Per ray: the light it brings, L T times its kernel (exact unoccluded), over its
+        // chance of being drawn.
+        let light = |ray: &Ray| ray.radiance.as_dvec3() * (ray.kernel as f64 * ray.through as f64);
+        let share_of = |i: usize| (cdf[i] - if i > 0 { cdf[i - 1] } else { 0.0 }) / total;
         let shift = rng.next_2d();
-        let mut lit = 0;
-        for &(_, i) in brightest.iter().filter(|(e, _)| *e > 0.0) {
-            tally(i, self.sample(scene, accel, point, normal, skip, self.triangles[i], shift));
-            lit += 1;
+        let mut lone = vec![glam::DVec3::ZERO; self.groups];
+        let mut sent = 0u32;
+        let mut first = 0;
+        while first < self.triangles.len() {
+            let g = self.group[first] as usize;
+            let mut end = first;
+            while end < self.triangles.len() && self.group[end] as usize == g {
+                end += 1;
+            }
+            if group_share[g] > 0.0 {
+                let mut at = rng.next_f64() * group_share[g];
+                let mut pick = end - 1;
+                for i in first..end {
+                    at -= share_of(i);
+                    if at < 0.0 && share_of(i) > 0.0 {
+                        pick = i;
+                        break;
+                    }
+                }
+                let p = share_of(pick) / group_share[g];
+                if p > 0.0 {
+                    lone[g] = light(&self.sample(scene, accel, point, normal, skip, self.triangles[pick], shift)) / p;
+                    sent += 1;
+                }
+            }
+            first = end;
         }
-        if rays > lit {
-            self.sampled(scene, accel, point, normal, skip, rays - lit, &cdf, rng, |i, ray, _| {
-                tally(i, ray);
+        let extra = rays.saturating_sub(sent);
+        let mut shared = vec![glam::DVec3::ZERO; self.groups];
+        if extra > 0 {
+            self.sampled(scene, accel, point, normal, skip, extra, &cdf, rng, |i, ray, share| {
+                shared[self.group[i] as usize] += light(&ray) / (share * extra as f64);
                 Vec3::ZERO
             });
         }
         let mut sum = glam::DVec3::ZERO;
-        for (e, &(sent, through)) in exact.iter().zip(&weight) {
-            // A group none of whose rays had a kernel (each drawn where it faces away from the
-            // point, [`in_front_part`] having kept them in front of the point's plane) is taken
-            // as seen.
-            sum += *e * if sent > 0.0 { through / sent } else { 1.0 };
+        for g in 0..self.groups {
+            if group_share[g] > 0.0 {
+                let w = 1.0 / (1.0 + extra as f64 * group_share[g]);
+                sum += w * lone[g] + (1.0 - w) * shared[g];
+            }
         }
         sum.as_vec3()
     }
@@ -265,10 +293,28 @@ impl Emitters {
         sum / rays as f32
     }
 
-    /// One ray to the point at `u` of the unit square mapped uniformly onto triangle `id`.
+    /// One ray from `point` to triangle `id`, `u` in the unit square: drawn by the receiver's
+    /// cosine over the solid angle of the triangle's part in front of the point's plane, its
+    /// `kernel` (the estimate of that cosine's integral over the part) then exact
+    /// ([`toward_front_part`]); uniformly over that part's area where it subtends too little
+    /// for that.
     #[allow(clippy::too_many_arguments)]
     fn sample(&self, scene: &Scene, accel: &Accel, point: Vec3, normal: Vec3, skip: u32, id: u32, u: glam::Vec2) -> Ray {
         let tri = &scene.triangles[id as usize];
+        if let Some((dir, projected)) = toward_front_part(tri, point, normal, u) {
+            let n = tri.cross().as_dvec3();
+            let x = point.as_dvec3();
+            let t = n.dot(tri.positions[0].as_dvec3() - x) / n.dot(dir);
+            let cos_x = normal.as_dvec3().dot(dir);
+            if n.dot(dir) >= 0.0 {
+                return Ray::NONE;
+            }
+            if t > 0.0 && t.is_finite() && cos_x > 0.0 {
+                let y = x + dir * t;
+                let through = transmittance(accel, &self.panes, point, y.as_vec3(), skip, id, true);
+                return Ray { kernel: projected as f32, through, radiance: emitted_at(scene, tri, barycentric(tri, y)) };
+            }
+        }
         // Only the part in front of the point's plane can light it: the point is drawn there.
         let Some((w, part)) = in_front_part(tri, point, normal, u) else { return Ray::NONE };
         let [a, b, c] = tri.positions;
@@ -290,6 +336,118 @@ impl Emitters {
         let through = transmittance(accel, &self.panes, point, y, skip, id, true);
         Ray { kernel, through, radiance: emitted_at(scene, tri, w) }
     }
+}
+
+/// A direction drawn (by `u`) with density proportional to the receiver's cosine over the solid
+/// angle that the part of `tri` in front of the plane through `point` of unit normal `normal`
+/// subtends, and that part's projected solid angle (pi times its form factor from the point,
+/// the contour integral): so one ray's estimate of the irradiance, L T times it, is exact
+/// wherever nothing is in the way, whatever the triangle's size or distance. Uniform in solid
+/// angle (Arvo's mapping of `u`, stratified), kept with chance cos / (the most the cosine
+/// reaches over the part); the further tries are drawn from a stream seeded by `u`. `None`
+/// where no part is in front or it subtends under 1e-9 sr.
+fn toward_front_part(tri: &radray_scene::Triangle, point: Vec3, normal: Vec3, u: glam::Vec2) -> Option<(glam::DVec3, f64)> {
+    use glam::DVec3;
+    let (x, n) = (point.as_dvec3(), normal.as_dvec3());
+    let corners = tri.positions.map(|p| p.as_dvec3());
+    let h = corners.map(|p| n.dot(p - x));
+    let mut poly: Vec<DVec3> = Vec::with_capacity(4);
+    for i in 0..3 {
+        let j = (i + 1) % 3;
+        if h[i] > 0.0 {
+            poly.push(corners[i]);
+        }
+        if (h[i] > 0.0) != (h[j] > 0.0) {
+            poly.push(corners[i] + (corners[j] - corners[i]) * (h[i] / (h[i] - h[j])));
+        }
+    }
+    if poly.len() < 3 {
+        return None;
+    }
+    let fan: Vec<([DVec3; 3], f64)> = (1..poly.len() - 1)
+        .map(|k| {
+            let part = [poly[0], poly[k], poly[k + 1]];
+            (part, radray_optics::spherical_triangle_solid_angle(x, part))
+        })
+        .collect();
+    let total: f64 = fan.iter().map(|f| f.1).sum();
+    if !(total > 1e-9) {
+        return None;
+    }
+    let projected = std::f64::consts::PI * point_polygon_form_factor(x, n, &poly);
+    if !(projected > 0.0) {
+        return None;
+    }
+    let top = max_cosine(x, n, &poly);
+    let draw = |u: glam::DVec2| -> Option<DVec3> {
+        let mut at = u.x * total;
+        let mut chosen = fan[fan.len() - 1];
+        for part in &fan {
+            if at < part.1 {
+                chosen = *part;
+                break;
+            }
+            at -= part.1;
+        }
+        let ux = (at / chosen.1).clamp(0.0, 1.0 - f64::EPSILON);
+        radray_optics::spherical_triangle_sample(x, chosen.0, glam::DVec2::new(ux, u.y)).map(|(d, _)| d)
+    };
+    let mut rng = Rng::new(u.x.to_bits() as u64, u.y.to_bits() as u64, 0x636f_7369_6e65);
+    let mut try_at = u.as_dvec2();
+    let mut last = None;
+    for _ in 0..MAX_TRIES {
+        if let Some(d) = draw(try_at) {
+            last = Some(d);
+            if rng.next_f64() * top <= n.dot(d) {
+                return Some((d, projected));
+            }
+        }
+        try_at = glam::DVec2::new(rng.next_f64(), rng.next_f64());
+    }
+    last.map(|d| (d, projected))
+}
+
+/// Tries at drawing a direction by the cosine before the last one drawn is taken (the chance
+/// of a try is at least the mean cosine over the most, so this is never reached in practice).
+const MAX_TRIES: usize = 256;
+
+/// The most `n . d` reaches over the directions `d` from `x` to the convex polygon `poly`: 1
+/// where `n` points into it, else the most along its edges' arcs.
+fn max_cosine(x: glam::DVec3, n: glam::DVec3, poly: &[glam::DVec3]) -> f64 {
+    let d: Vec<glam::DVec3> = poly.iter().map(|p| (*p - x).normalize_or_zero()).collect();
+    let m = d.len();
+    let orientation: f64 = (0..m).map(|i| d[i].cross(d[(i + 1) % m]).dot(d[0] + d[1] + d[m - 1])).sum();
+    let inside = (0..m).all(|i| n.dot(d[i].cross(d[(i + 1) % m])) * orientation.signum() >= 0.0);
+    if inside {
+        return 1.0;
+    }
+    let mut best = d.iter().map(|v| n.dot(*v)).fold(f64::MIN, f64::max);
+    for i in 0..m {
+        let (a, b) = (d[i], d[(i + 1) % m]);
+        let axis = a.cross(b).normalize_or_zero();
+        let p = n - axis * n.dot(axis);
+        let q = p.normalize_or_zero();
+        if q != glam::DVec3::ZERO && a.cross(q).dot(axis) >= 0.0 && q.cross(b).dot(axis) >= 0.0 {
+            best = best.max(n.dot(q));
+        }
+    }
+    (best * (1.0 + 1e-9)).min(1.0)
+}
+
+/// The barycentric weights (of vertices 1 and 2) of `y`, a point in `tri`'s plane, clamped
+/// into the triangle.
+fn barycentric(tri: &radray_scene::Triangle, y: glam::DVec3) -> glam::Vec2 {
+    let [a, b, c] = tri.positions.map(|p| p.as_dvec3());
+    let (e1, e2, r) = (b - a, c - a, y - a);
+    let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+    let (r1, r2) = (r.dot(e1), r.dot(e2));
+    let det = d11 * d22 - d12 * d12;
+    if !(det > 0.0) {
+        return glam::Vec2::splat(1.0 / 3.0);
+    }
+    let v = ((d22 * r1 - d12 * r2) / det).clamp(0.0, 1.0);
+    let w = ((d11 * r2 - d12 * r1) / det).clamp(0.0, 1.0 - v);
+    glam::Vec2::new(v as f32, w as f32)
 }
 
 /// A point drawn uniformly (by `u`, stratified as [`point_on`]'s) on the part of `tri` in front
@@ -457,4 +615,146 @@ impl Ray {
 /// The base-2 radical inverse of `j` (van der Corput), in [0, 1).
 fn radical_inverse(j: u32) -> f32 {
     (j.reverse_bits() as f64 / 4_294_967_296.0) as f32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use radray_scenegen::{CameraDef, GltfBuilder, MaterialDef};
+
+    /// A room open to a sky box through a window in its north wall (every sky face straddles
+    /// every wall point's horizon), with a lamp panel 2 cm from the west wall (near contact)
+    /// and a striped emissive panel on the east wall (emission that varies over it).
+    fn sky_room(striped_panel: bool) -> Scene {
+        let mut b = GltfBuilder::new();
+        let white = b.material(MaterialDef::diffuse("white", [0.7; 3]).double_sided());
+        let (w, h) = (1.5f32, 2.4f32);
+        let q = |a: [f32; 3], b: [f32; 3], c: [f32; 3], d: [f32; 3]| [a, b, c, d];
+        // A quad wound to face `towards`.
+        let facing = |mut quad: [[f32; 3]; 4], towards: [f32; 3]| {
+            let [a, b, c] = [0, 1, 2].map(|k| Vec3::from(quad[k]));
+            if (b - a).cross(c - a).dot(Vec3::from(towards) - a) < 0.0 {
+                quad.reverse();
+            }
+            quad
+        };
+        let centre = [0.0, 1.2, 0.0];
+        let mut walls = vec![
+            q([-w, 0.0, -w], [w, 0.0, -w], [w, 0.0, w], [-w, 0.0, w]),
+            q([-w, h, -w], [w, h, -w], [w, h, w], [-w, h, w]),
+            q([-w, 0.0, w], [w, 0.0, w], [w, h, w], [-w, h, w]),
+            q([-w, 0.0, -w], [-w, 0.0, w], [-w, h, w], [-w, h, -w]),
+            q([w, 0.0, -w], [w, 0.0, w], [w, h, w], [w, h, -w]),
+        ];
+        // The north wall (z = -w) around a window from x -0.5..0.5, y 0.8..1.8.
+        for (x0, x1, y0, y1) in [(-w, -0.5, 0.0, h), (0.5, w, 0.0, h), (-0.5, 0.5, 0.0, 0.8), (-0.5, 0.5, 1.8, h)] {
+            walls.push(q([x0, y0, -w], [x1, y0, -w], [x1, y1, -w], [x0, y1, -w]));
+        }
+        b.quads("walls", &walls, Some(white));
+        let sky = b.material(MaterialDef::emitter("sky", [0.0; 3], [3.0, 3.5, 4.0]));
+        let s = 10.0f32;
+        let sky_box = vec![
+            q([-s, -s, -s], [-s, s, -s], [s, s, -s], [s, -s, -s]),
+            q([-s, -s, s], [s, -s, s], [s, s, s], [-s, s, s]),
+            q([-s, -s, -s], [-s, -s, s], [-s, s, s], [-s, s, -s]),
+            q([s, -s, -s], [s, s, -s], [s, s, s], [s, -s, s]),
+            q([-s, -s, -s], [s, -s, -s], [s, -s, s], [-s, -s, s]),
+            q([-s, s, -s], [-s, s, s], [s, s, s], [s, s, -s]),
+        ];
+        let sky_box: Vec<_> = sky_box.into_iter().map(|quad| facing(quad, centre)).collect();
+        b.quads("sky", &sky_box, Some(sky));
+        let lamp = b.material(MaterialDef::emitter("lamp", [0.0; 3], [8.0; 3]));
+        let x = -w + 0.02;
+        b.quads("lamp", &[facing(q([x, 1.0, -0.3], [x, 1.0, 0.3], [x, 1.4, 0.3], [x, 1.4, -0.3]), centre)], Some(lamp));
+        if !striped_panel {
+            return radray_scene::load_slice(&b.to_glb(), "sky-room.glb", None).unwrap();
+        }
+        let mut rgb = Vec::new();
+        for _y in 0..8 {
+            for x in 0..8 {
+                let v = if x % 4 == 0 { 255u8 } else { 0 };
+                rgb.extend_from_slice(&[v, v, v]);
+            }
+        }
+        let striped = b.material(MaterialDef { texture: Some(radray_scenegen::TextureDef { width: 8, height: 8, rgb }), ..MaterialDef::emitter("striped", [0.0; 3], [6.0; 3]) });
+        let x = w - 0.01;
+        b.mesh_with_uvs("striped", vec![[x, 0.6, -0.4], [x, 1.2, -0.4], [x, 1.2, 0.4], [x, 0.6, 0.4]], vec![[0.0, 1.0], [0.0, 0.0], [1.0, 0.0], [1.0, 1.0]], vec![0, 2, 1, 0, 3, 2], Some(striped));
+        b.camera(CameraDef { name: "camera".into(), position: [0.0, 1.2, 1.0], forward: [0.0, 0.0, -1.0], up: [0.0, 1.0, 0.0], yfov: 1.0, aspect_ratio: 1.0 });
+        let (mut doc, bin) = b.to_json_and_bin();
+        let m = doc["materials"].as_array().unwrap().iter().position(|m| m["name"] == "striped").unwrap();
+        let info = doc["materials"][m]["pbrMetallicRoughness"].as_object_mut().unwrap().remove("baseColorTexture").unwrap();
+        doc["materials"][m]["emissiveTexture"] = info;
+        radray_scene::load_slice(&radray_scenegen::glb_from_parts(&doc, &bin), "sky-room.glb", None).unwrap()
+    }
+
+    /// The irradiance at `point` by cosine-weighted rays over its hemisphere, each taking the
+    /// emission of the emitter front it first meets, and its standard error (green channel):
+    /// an oracle that shares nothing with the estimator but the scene and the ray caster.
+    fn by_cosine_rays(scene: &Scene, accel: &Accel, point: Vec3, normal: Vec3, skip: u32, n: u32) -> (glam::DVec3, f64) {
+        let mut rng = Rng::new(11, 12, 13);
+        let (mut sum, mut squares) = (glam::DVec3::ZERO, 0.0);
+        for _ in 0..n {
+            let d = radray_optics::sampling::cosine_hemisphere(normal.as_dvec3(), rng.next_f64(), rng.next_f64()).as_vec3();
+            let Some(hit) = accel.intersect(point, d, f32::INFINITY, |t| t != skip) else { continue };
+            let tri = &scene.triangles[hit.triangle as usize];
+            if scene.emits(tri) && tri.cross().dot(d) < 0.0 {
+                let e = emitted_at(scene, tri, hit.barycentric).as_dvec3() * std::f64::consts::PI;
+                sum += e;
+                squares += e.y * e.y;
+            }
+        }
+        let mean = sum / n as f64;
+        (mean, ((squares / n as f64 - mean.y * mean.y).max(0.0) / n as f64).sqrt())
+    }
+
+    /// The final gather's direct light, averaged over many calls at 2 rays (what each of a
+    /// pixel's 9 samples spends) and at 16, agrees with cosine rays at points on the floor,
+    /// the ceiling, the walls beside the lamps and around the window: within 4 standard
+    /// errors of the two estimates together (green channel). The ratio estimator it replaced
+    /// was 5-13% off at single points.
+    #[test]
+    fn direct_light_agrees_with_cosine_rays() {
+        for striped_panel in [false, true] {
+            direct_light_at_points(striped_panel);
+        }
+    }
+
+    fn direct_light_at_points(striped_panel: bool) {
+        let scene = sky_room(striped_panel);
+        let accel = radray_radiosity::accel_for(&scene);
+        let emitters = Emitters::new(&scene);
+        let points = [
+            (Vec3::new(0.2, 0.0, 0.3), Vec3::Y),
+            (Vec3::new(-1.2, 0.0, -1.0), Vec3::Y),
+            (Vec3::new(-1.5, 0.8, 0.0), Vec3::X),
+            (Vec3::new(-1.5, 1.2, 0.35), Vec3::X),
+            (Vec3::new(1.5, 1.5, 0.0), -Vec3::X),
+            (Vec3::new(0.0, 2.4, 0.0), -Vec3::Y),
+            (Vec3::new(0.9, 1.0, 1.5), -Vec3::Z),
+            (Vec3::new(0.0, 0.5, 1.5), -Vec3::Z),
+        ];
+        let mut worst: f64 = 0.0;
+        for (k, &(p, n)) in points.iter().enumerate() {
+            let skip = accel.intersect(p + n * 0.01, -n, 0.02, |_| true).map_or(u32::MAX, |h| h.triangle);
+            let x = p + n * 1e-4;
+            let (oracle, oracle_error) = by_cosine_rays(&scene, &accel, x, n, skip, 1_000_000);
+            assert!(oracle.y > 0.01, "point {k} sees an emitter");
+            for rays in [2u32, 16] {
+                let calls = 40_000 / rays;
+                let mut rng = Rng::new(k as u64, rays as u64, 99);
+                let (mut sum, mut squares) = (glam::DVec3::ZERO, 0.0);
+                for _ in 0..calls {
+                    let e = emitters.irradiance(&scene, &accel, x, n, skip, rays, &mut rng).as_dvec3();
+                    sum += e;
+                    squares += e.y * e.y;
+                }
+                let mean = sum / calls as f64;
+                let error = ((squares / calls as f64 - mean.y * mean.y).max(0.0) / calls as f64).sqrt();
+                let sigmas = (mean.y - oracle.y).abs() / (oracle_error * oracle_error + error * error).sqrt();
+                println!("striped panel {striped_panel}: point {k} at {rays} rays: {:.5} vs cosine rays {:.5} ({:+.2}%, {sigmas:.2} standard errors)", mean.y, oracle.y, 100.0 * (mean.y / oracle.y - 1.0));
+                worst = worst.max(sigmas);
+            }
+        }
+        assert!(worst < 4.0, "the final gather's direct light is {worst:.1} standard errors from cosine rays at a point");
+    }
 }
