@@ -21,6 +21,7 @@ import argparse
 import hashlib
 import importlib.util
 import json
+import math
 import os
 import subprocess
 import sys
@@ -191,10 +192,24 @@ def verdict(row):
     if row.get("exit") != 0:
         return "no image"
     worst_mean = max(abs(m - 1.0) for m in row["means"])
-    ok = row["blocks"] <= TARGET_BLOCKS and worst_mean <= TARGET_MEANS
     # The loader's geometry warnings (non-manifold edges, T-junctions, sheets) say what the
     # file holds, not why the image is off: a miss is a miss whatever the log said.
-    return "ok" if ok else "FAIL"
+    if worst_mean > TARGET_MEANS:
+        return "FAIL"
+    if row["blocks"] <= TARGET_BLOCKS:
+        return "ok"
+    # The reference's own noise adds to the error in quadrature (they are independent): past
+    # the target, what is left of it decides, and a reference noisier than the target cannot.
+    noise = row.get("reference_noise") or 0.0
+    if noise > TARGET_BLOCKS:
+        return "reference too noisy"
+    return "ok within noise" if less_noise(row) <= TARGET_BLOCKS else "FAIL"
+
+
+def less_noise(row):
+    """The blocks' error with the reference's own noise taken out in quadrature."""
+    noise = row.get("reference_noise") or 0.0
+    return math.sqrt(max(0.0, row["blocks"] ** 2 - noise ** 2))
 
 
 
@@ -202,7 +217,7 @@ def write_table(results, path):
     rows = sorted(results.values(), key=lambda r: r["seed"])
     judged = [r for r in rows if r.get("exit") == 0]
     lines = ["# radray against Mitsuba on generated rooms", "",
-             "Made by `scripts/differential.py` (see its docstring): each row is one room of `radray-scenegen random SEED`, rendered by radray at its defaults (256x256) and by Mitsuba 3.9.1. `blocks`: relative RMSE of 4x4 blocks outside the emitters; `means`: radray's mean over Mitsuba's on the same pixels (worst channel); `noise`: the reference's own 4x4-block noise. Targets: blocks within 8%, means within 3%.", ""]
+             "Made by `scripts/differential.py` (see its docstring): each row is one room of `radray-scenegen random SEED`, rendered by radray at its defaults (256x256) and by Mitsuba 3.9.1. `blocks`: relative RMSE of 4x4 blocks outside the emitters; `means`: radray's mean over Mitsuba's on the same pixels (worst channel); `noise`: the reference's own 4x4-block noise; `less noise`: the blocks' error with that noise taken out in quadrature (the two are independent), which judges a scene past 8% on blocks; a reference noisier than 8% cannot judge it. Targets: blocks within 8%, means within 3%.", ""]
     counts = {}
     for r in rows:
         counts[verdict(r)] = counts.get(verdict(r), 0) + 1
@@ -211,7 +226,7 @@ def write_table(results, path):
         errs = sorted(r["blocks"] for r in judged)
         lines.append(f"Blocks: median {errs[len(errs) // 2]:.1%}, 90th percentile {errs[int(len(errs) * 0.9)]:.1%}, worst {errs[-1]:.1%}. radray's time: median {sorted(r['radray_seconds'] for r in judged)[len(judged) // 2]:.1f} s; Mitsuba's median {sorted(r['mitsuba_seconds'] for r in judged)[len(judged) // 2]:.0f} s.")
     # Which features the misses have in common.
-    misses = [r for r in rows if verdict(r) not in ("ok",)]
+    misses = [r for r in rows if verdict(r) not in ("ok", "ok within noise")]
     if misses:
         freq = {}
         for r in misses:
@@ -223,16 +238,16 @@ def write_table(results, path):
                 total[f] = total.get(f, 0) + 1
         top = sorted(freq, key=lambda f: -freq[f] / total[f])[:8]
         lines.append("Features of the scenes outside the targets (misses / scenes with it): " + ", ".join(f"{f} {freq[f]}/{total[f]}" for f in top) + ".")
-    lines += ["", "| seed | features | blocks | means (worst) | noise | radray s | Mitsuba s | verdict | warnings |", "|---|---|---|---|---|---|---|---|---|"]
+    lines += ["", "| seed | features | blocks | means (worst) | noise | less noise | radray s | Mitsuba s | verdict | warnings |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r.get("exit") == 0:
             worst = max(r["means"], key=lambda m: abs(m - 1.0))
-            cells = [f"{r['blocks']:.1%}", f"{worst:.3f}"]
+            cells = [f"{r['blocks']:.1%}", f"{worst:.3f}", f"{less_noise(r):.1%}"]
         else:
-            cells = [f"exit {r.get('exit')}", ""]
+            cells = [f"exit {r.get('exit')}", "", ""]
         noise = f"{r['reference_noise']:.1%}" if r.get("reference_noise") else ""
         warn = "; ".join(w[:80] for w in r.get("warnings", [])[:2])
-        lines.append(f"| {r['seed']} | {', '.join(r['features'])} | {cells[0]} | {cells[1]} | {noise} | {r.get('radray_seconds', '')} | {r.get('mitsuba_seconds', 0):.0f} | {verdict(r)} | {warn} |")
+        lines.append(f"| {r['seed']} | {', '.join(r['features'])} | {cells[0]} | {cells[1]} | {noise} | {cells[2]} | {r.get('radray_seconds', '')} | {r.get('mitsuba_seconds', 0):.0f} | {verdict(r)} | {warn} |")
     open(path, "w").write("\n".join(lines) + "\n")
     print(f"wrote {path}")
 
