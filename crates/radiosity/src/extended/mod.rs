@@ -157,8 +157,6 @@ struct Ctx<'a> {
     accel: &'a Accel,
     /// The shafts of the mirror images' straight legs.
     legs: &'a Legs,
-    /// Per chain, the patches it can show ([`mirror_images::ChainSources`]).
-    chain_sources: &'a [ChainSources],
     counters: &'a ExtendedCounters,
     receiver_samples: u32,
     source_samples: u32,
@@ -240,14 +238,37 @@ fn rows_over(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &
         return vec![ExtRow::default(); elements.len()];
     }
     let legs = if nodes.is_some() { Legs::none() } else { Legs::new(plan, mesh, accel) };
-    let chain_sources: Vec<ChainSources> = plan.chains.par_iter().map(|c| ChainSources::new(plan, mesh, c)).collect();
-    let cx = Ctx { plan, scene, mesh, accel, legs: &legs, chain_sources: &chain_sources, counters, receiver_samples, source_samples, nodes, draw };
-    progress.start("extended form factors", elements.len() as u64);
-    let rows = elements
-        .par_iter()
+    let cx = Ctx { plan, scene, mesh, accel, legs: &legs, counters, receiver_samples, source_samples, nodes, draw };
+    // Chain by chain, a batch at a time: each chain's virtual patches are a copy of every patch
+    // in front of its last reflector, and all of a living room's 898 chains at once took 12 GB.
+    let batch = chain_batch(mesh.patches.len(), plan.chains.len());
+    let batches = plan.chains.len().div_ceil(batch.max(1));
+    progress.start("extended form factors", (elements.len() * (batches + 1)) as u64);
+    let receivers: Vec<Option<(DVec3, Vec<(DVec3, f64)>)>> = elements.par_iter().map(|&e| receiver_of(&cx, e)).collect();
+    let mut gathered: Vec<BTreeMap<u32, DVec3>> = vec![BTreeMap::new(); elements.len()];
+    for chains in plan.chains.chunks(batch.max(1)) {
+        let sources: Vec<ChainSources> = chains.par_iter().map(|c| ChainSources::new(plan, mesh, c)).collect();
+        gathered.par_iter_mut().enumerate().for_each(|(k, acc)| {
+            if let Some((n, recv)) = &receivers[k] {
+                if !without_chains.is_some_and(|w| w[k]) {
+                    let mut points = Vec::new();
+                    for (chain, chain_sources) in chains.iter().zip(&sources) {
+                        mirror_images::add(&cx, elements[k], *n, recv, chain, chain_sources, &mut points, acc);
+                    }
+                }
+            }
+            progress.advance(1);
+        });
+    }
+    let rows = gathered
+        .into_par_iter()
+        .zip(receivers.into_par_iter())
         .enumerate()
-        .map(|(k, &e)| {
-            let r = element_row(&cx, e, without_chains.is_some_and(|w| w[k]));
+        .map(|(k, (acc, receiver))| {
+            let r = match receiver {
+                Some((n, recv)) => element_row(&cx, elements[k], n, &recv, acc),
+                None => ExtRow::default(),
+            };
             progress.advance(1);
             r
         })
@@ -256,26 +277,41 @@ fn rows_over(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, elements: &
     rows
 }
 
+/// How many chains' virtual patches are held at once: as many as fit in `CHAIN_MEMORY` at
+/// about `CHAIN_PATCH_BYTES` a patch, at least one.
+fn chain_batch(patches: usize, chains: usize) -> usize {
+    let per_chain = (patches as u64 * CHAIN_PATCH_BYTES).max(1);
+    ((CHAIN_MEMORY / per_chain) as usize).clamp(1, chains.max(1))
+}
+
+/// The memory the chains' virtual patches of one batch may take (bytes).
+const CHAIN_MEMORY: u64 = 512 << 20;
+/// A virtual patch's bytes: its polygon (a heap vector of corners), normal, sphere and
+/// index, and its node in the chain's sphere tree.
+const CHAIN_PATCH_BYTES: u64 = 200;
+
 const SALT_EXTENDED: u64 = 0x5EED_0E01;
 
-/// Element `e`'s extended row; without the mirror images' chains where `without_chains` (its
-/// receiver gathered what they carry by rays).
-fn element_row(cx: &Ctx, e: u32, without_chains: bool) -> ExtRow {
+/// Element `e`'s unit normal and receiver points, or `None` for an element of a specular
+/// polygon (it has no extended row).
+fn receiver_of(cx: &Ctx, e: u32) -> Option<(DVec3, Vec<(DVec3, f64)>)> {
+    let el = &cx.mesh.elements[e as usize];
+    let poly = &cx.mesh.polygons[el.polygon as usize];
+    if poly.specular {
+        return None;
+    }
+    let salt = SALT_EXTENDED ^ (cx.draw << 40);
+    Some((poly.normal, receiver_points(cx.mesh, e, cx.receiver_samples, salt)))
+}
+
+/// Element `e`'s extended row, from what the mirror images' chains gave it (`acc`, by source)
+/// and the ray-cast objects' paths from its receiver points `recv` (normal `n`).
+fn element_row(cx: &Ctx, e: u32, n: DVec3, recv: &[(DVec3, f64)], mut acc: BTreeMap<u32, DVec3>) -> ExtRow {
     let Ctx { plan, mesh, receiver_samples, .. } = *cx;
     let el = &mesh.elements[e as usize];
     let poly = &mesh.polygons[el.polygon as usize];
-    if poly.specular {
-        return ExtRow::default();
-    }
-    let n = poly.normal;
     let salt = SALT_EXTENDED ^ (cx.draw << 40);
-    let recv = receiver_points(mesh, e, receiver_samples, salt);
-    let mut acc: BTreeMap<u32, DVec3> = BTreeMap::new();
     let mut shot = DVec3::ZERO;
-    let mut points = Vec::new();
-    for (chain, sources) in plan.chains.iter().zip(cx.chain_sources).filter(|_| !without_chains) {
-        mirror_images::add(cx, e, n, &recv, chain, sources, &mut points, &mut acc);
-    }
     if !plan.objects.is_empty() {
         // The receiver points' strata (row-major, as `receiver_points` draws them), each
         // weighed as its point is; every ray-cast ray leaves from a point of its own in one.
