@@ -209,7 +209,8 @@ pub struct Stats {
     /// Hierarchy: links the memory budget left coarser than the threshold asked, the power
     /// they carry together as a share of the emitted power (at most: links stopped before their
     /// visibility was measured count unoccluded), and the estimated bytes the
-    /// hierarchy took (what the budget is held to).
+    /// hierarchy took (its links, nodes and elements, what the budget is held to, and the
+    /// leaves' extended rows).
     pub budget_stopped_links: usize,
     pub budget_stopped_power: f64,
     pub footprint_bytes: u64,

@@ -1241,7 +1241,9 @@ impl Strategy for Hierarchy {
         stats.budget_stopped_links = self.stopped;
         stats.threshold_raised = self.coarsened;
         stats.budget_stopped_power = if self.power > 0.0 { self.stopped_power / self.power } else { 0.0 };
-        stats.footprint_bytes = footprint(link_equivalents(self.links.len(), self.hidden.len()), self.tree.nodes.len(), self.mesh.elements.len());
+        // With the leaves' extended rows (their sources' heap vectors and the rows themselves).
+        let rows: u64 = self.extended.iter().flatten().map(|r| (r.sources.capacity() * std::mem::size_of::<(u32, glam::Vec3)>()) as u64).sum::<u64>() + (self.extended.len() * std::mem::size_of::<Option<crate::extended::ExtRow>>()) as u64;
+        stats.footprint_bytes = footprint(link_equivalents(self.links.len(), self.hidden.len()), self.tree.nodes.len(), self.mesh.elements.len()) + rows;
         stats.hidden_links = self.hidden.len();
         stats.gathered_receivers = [self.gathered, self.mirrored.len()];
         {
