@@ -713,17 +713,10 @@ def reversed_ply(mi, path):
     return out
 
 
-def with_particles(mi, scene_dict, image, args):
-    """Replaces the pixels of `image` whose every camera sample first meets a non-specular
-    surface by Mitsuba's particle tracer's (`ptracer`: light paths from the emitters, each
-    vertex connected to the camera). For those pixels it estimates the same light as the path
-    tracer, caustics included, but finds a caustic by following the light into it rather than
-    by a camera path's chance hit on a small lamp through the glass, so it carries no fireflies.
-    Pixels that see a mirror, glass, metal or a surface with an alpha mask anywhere in them keep
-    the path tracer's value (a particle cannot reach the camera through a specular surface, nor
-    through a mask's hole: Mitsuba's shadow rays stop at a mask). Which pixels: a render in which
-    those surfaces emit 1 from both sides and nothing else emits or reflects, 256 samples a pixel,
-    is exactly zero."""
+def specular_pixels(mi, scene_dict, seed=0):
+    """The pixels that see a mirror, glass, metal or a surface with an alpha mask anywhere in
+    them (directly or through one another): a render in which those surfaces emit 1 from both
+    sides and nothing else emits or reflects, 256 samples a pixel, is not zero there."""
     specular = ("dielectric", "thindielectric", "conductor", "roughconductor")
     mask_dict = {"type": "scene", "sensor": scene_dict["sensor"], "integrator": {"type": "path", "max_depth": 1}}
     black = {"type": "diffuse", "reflectance": rgb([0.0] * 3)}
@@ -745,8 +738,22 @@ def with_particles(mi, scene_dict, image, args):
             # again, reversed, a hair behind it (the front is met first from the front).
             mask_dict[name + "_back"] = {"type": "ply", "filename": reversed_ply(mi, shape["filename"]), "face_normals": True, "bsdf": black, "emitter": {"type": "area", "radiance": rgb([1.0] * 3)}}
         mask_dict[name] = masked
-    coverage = np.array(mi.render(mi.load_dict(mask_dict), spp=256, seed=args.seed), dtype=np.float64).max(axis=2)
-    diffuse_first = coverage == 0.0
+    coverage = np.array(mi.render(mi.load_dict(mask_dict), spp=256, seed=seed), dtype=np.float64).max(axis=2)
+    return coverage > 0.0
+
+
+def with_particles(mi, scene_dict, image, args):
+    """Replaces the pixels of `image` whose every camera sample first meets a non-specular
+    surface by Mitsuba's particle tracer's (`ptracer`: light paths from the emitters, each
+    vertex connected to the camera). For those pixels it estimates the same light as the path
+    tracer, caustics included, but finds a caustic by following the light into it rather than
+    by a camera path's chance hit on a small lamp through the glass, so it carries no fireflies.
+    Pixels that see a mirror, glass, metal or a surface with an alpha mask anywhere in them keep
+    the path tracer's value (a particle cannot reach the camera through a specular surface, nor
+    through a mask's hole: Mitsuba's shadow rays stop at a mask). Which pixels: a render in which
+    those surfaces emit 1 from both sides and nothing else emits or reflects, 256 samples a pixel,
+    is exactly zero."""
+    diffuse_first = ~specular_pixels(mi, scene_dict, args.seed)
     particles = dict(scene_dict)
     particles["integrator"] = {"type": "ptracer", "max_depth": args.max_depth}
     passes = max(2, args.passes)

@@ -97,6 +97,22 @@ def reference(args, seed, scene, features):
     return out, meta, mask
 
 
+def specular_mask(seed, scene, ref_path):
+    """The pixels of `scene` that see a specular surface or a mask (the reference script's
+    `specular_pixels`), cached beside its reference."""
+    path = os.path.splitext(ref_path)[0] + ".specular.npy"
+    if os.path.exists(path) and os.path.getmtime(path) >= os.path.getmtime(ref_path):
+        return np.load(path)
+    ref = reference_module()
+    import mitsuba as mi
+    import tempfile
+    doc, binary = ref.read_glb(scene)
+    with tempfile.TemporaryDirectory() as work:
+        pixels = ref.specular_pixels(mi, ref.build_scene_dict(doc, binary, work, 256, 256))
+    np.save(path, pixels)
+    return pixels
+
+
 def render(args, seed, scene):
     out = os.path.join(args.dir, "radray", f"{seed:04d}.exr")
     os.makedirs(os.path.dirname(out), exist_ok=True)
@@ -178,6 +194,12 @@ def main():
         if meta.get("ptracer"):
             noise = max(noise or 0.0, meta["ptracer"].get("noise_4x4_relative_rmse") or 0.0)
         row.update({"radray_seconds": round(seconds, 1), "exit": code, "warnings": warnings, "mitsuba_seconds": meta.get("seconds", 0) + (meta.get("ptracer") or {}).get("seconds", 0), "reference_noise": noise, "spp": meta.get("spp")})
+        if DELTA_LIGHTS & set(features) and SPECULAR & set(features):
+            # The reference cannot be trusted where a pixel sees a mirror, pane, glass or
+            # metal here: what it shows may be lit by a point, spot or sun through a specular
+            # surface (a caustic), which the path tracer cannot find and the particle tracer
+            # cannot bring to the camera through the specular surface in front. Left out.
+            mask = mask | specular_mask(seed, scene, ref_path)
         if code == 0:
             err, ratio, kept = judge(read_rgb(out), read_rgb(ref_path), mask)
             row.update({"blocks": round(err, 4), "means": [round(r, 4) for r in ratio], "kept": round(kept, 3)})
@@ -217,7 +239,7 @@ def write_table(results, path):
     rows = sorted(results.values(), key=lambda r: r["seed"])
     judged = [r for r in rows if r.get("exit") == 0]
     lines = ["# radray against Mitsuba on generated rooms", "",
-             "Made by `scripts/differential.py` (see its docstring): each row is one room of `radray-scenegen random SEED`, rendered by radray at its defaults (256x256) and by Mitsuba 3.9.1. `blocks`: relative RMSE of 4x4 blocks outside the emitters; `means`: radray's mean over Mitsuba's on the same pixels (worst channel); `noise`: the reference's own 4x4-block noise; `less noise`: the blocks' error with that noise taken out in quadrature (the two are independent), which judges a scene past 8% on blocks; a reference noisier than 8% cannot judge it. Targets: blocks within 8%, means within 3%.", ""]
+             "Made by `scripts/differential.py` (see its docstring): each row is one room of `radray-scenegen random SEED`, rendered by radray at its defaults (256x256) and by Mitsuba 3.9.1. `blocks`: relative RMSE of 4x4 blocks outside the emitters; `means`: radray's mean over Mitsuba's on the same pixels (worst channel); `noise`: the reference's own 4x4-block noise; `less noise`: the blocks' error with that noise taken out in quadrature (the two are independent), which judges a scene past 8% on blocks; a reference noisier than 8% cannot judge it. Where a point, spot or sun shares a room with a specular surface, the pixels that see a specular surface are left out (`kept`: the share of blocks judged): what they show may be lit through a specular surface, which neither of Mitsuba's tracers brings to the camera through the specular surface in front. Targets: blocks within 8%, means within 3%.", ""]
     counts = {}
     for r in rows:
         counts[verdict(r)] = counts.get(verdict(r), 0) + 1
@@ -238,16 +260,16 @@ def write_table(results, path):
                 total[f] = total.get(f, 0) + 1
         top = sorted(freq, key=lambda f: -freq[f] / total[f])[:8]
         lines.append("Features of the scenes outside the targets (misses / scenes with it): " + ", ".join(f"{f} {freq[f]}/{total[f]}" for f in top) + ".")
-    lines += ["", "| seed | features | blocks | means (worst) | noise | less noise | radray s | Mitsuba s | verdict | warnings |", "|---|---|---|---|---|---|---|---|---|---|"]
+    lines += ["", "| seed | features | blocks | means (worst) | noise | less noise | kept | radray s | Mitsuba s | verdict | warnings |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r.get("exit") == 0:
             worst = max(r["means"], key=lambda m: abs(m - 1.0))
-            cells = [f"{r['blocks']:.1%}", f"{worst:.3f}", f"{less_noise(r):.1%}"]
+            cells = [f"{r['blocks']:.1%}", f"{worst:.3f}", f"{less_noise(r):.1%}", f"{r.get('kept', 1.0):.0%}"]
         else:
-            cells = [f"exit {r.get('exit')}", "", ""]
+            cells = [f"exit {r.get('exit')}", "", "", ""]
         noise = f"{r['reference_noise']:.1%}" if r.get("reference_noise") else ""
         warn = "; ".join(w[:80] for w in r.get("warnings", [])[:2])
-        lines.append(f"| {r['seed']} | {', '.join(r['features'])} | {cells[0]} | {cells[1]} | {noise} | {cells[2]} | {r.get('radray_seconds', '')} | {r.get('mitsuba_seconds', 0):.0f} | {verdict(r)} | {warn} |")
+        lines.append(f"| {r['seed']} | {', '.join(r['features'])} | {cells[0]} | {cells[1]} | {noise} | {cells[2]} | {cells[3]} | {r.get('radray_seconds', '')} | {r.get('mitsuba_seconds', 0):.0f} | {verdict(r)} | {warn} |")
     open(path, "w").write("\n".join(lines) + "\n")
     print(f"wrote {path}")
 
