@@ -40,7 +40,7 @@ fn within_reference(name: &str, max_blocks: f32, max_means: f32) {
 /// ones are split: sofas of ten thousand triangles, a mirror, a fireplace's glass, glossy
 /// metal, a masked plant).
 #[test]
-#[ignore = "about 13 minutes and 20 GB on 2 cores: cargo test --release --test public_interiors -- --ignored"]
+#[ignore = "about 7 minutes and 2 GB on 2 cores: cargo test --release --test public_interiors -- --ignored"]
 fn living_room_against_its_reference() {
     within_reference("living-room", BOUND_LIVING_BLOCKS, BOUND_LIVING_MEANS);
 }
@@ -48,19 +48,22 @@ fn living_room_against_its_reference() {
 /// 'Japanese Classroom' lit by a sun through its open windows and a sky box, on a 221 m ground
 /// plane (104,000 triangles).
 #[test]
-#[ignore = "about 15 minutes on 2 cores: cargo test --release --test public_interiors -- --ignored"]
+#[ignore = "about 7 minutes on 2 cores: cargo test --release --test public_interiors -- --ignored"]
 fn classroom_against_its_reference() {
     within_reference("classroom", BOUND_CLASSROOM_BLOCKS, BOUND_CLASSROOM_MEANS);
 }
 
-// Measured at 256x256: 35.4% on blocks, means 1.188 / 1.125 / 1.095 outside the sky's pixels
-// (every pixel: 12.9%, means 1.07 / 1.04 / 1.03; before the gathering rays took a pane's R',
-// 1.20 / 1.15 / 1.13 over every pixel, and before small receivers gathered by rays it did not
-// finish in an hour). Not issue 32's 8% and 3%: a known limitation, bounded near what is
-// measured so that it cannot get worse unseen.
-const BOUND_LIVING_BLOCKS: f32 = 0.37;
-const BOUND_LIVING_MEANS: f32 = 0.20;
-// Measured at 256x256: 35.7% on blocks, means 0.744 / 0.978 / 1.321 (too little of the warm
+// Measured at 256x256: 39.7% on blocks, means 1.249 / 1.185 / 1.155 outside the sky's pixels,
+// since the final gather's direct light is unbiased (35.4% and 1.188 / 1.125 / 1.095 with the
+// ratio estimator before it, which was biased either way by up to 30% at single points, here
+// dark: it hid part of pass one's excess). Before the gathering rays took a pane's R', 1.20 /
+// 1.15 / 1.13 over every pixel, and before small receivers gathered by rays it did not finish
+// in an hour. Not issue 32's 8% and 3%: a known limitation (pass one's light from the sky box
+// through the window bays, too bright), bounded near what is measured so that it cannot get
+// worse unseen.
+const BOUND_LIVING_BLOCKS: f32 = 0.41;
+const BOUND_LIVING_MEANS: f32 = 0.26;
+// Measured at 256x256: 35.7% on blocks, means 0.742 / 0.976 / 1.317 (too little of the warm
 // sun, too much of the blue sky). Not issue 32's 8% and 3%: a known limitation, bounded near
 // what is measured so that it cannot get worse unseen.
 const BOUND_CLASSROOM_BLOCKS: f32 = 0.37;

@@ -757,4 +757,42 @@ mod tests {
         }
         assert!(worst < 4.0, "the final gather's direct light is {worst:.1} standard errors from cosine rays at a point");
     }
+
+    /// `max_cosine` is the most the cosine reaches over a polygon: never below what any of
+    /// 20,000 directions drawn over it, or 6,000 points along its edges, reach (it is a bound
+    /// the rejection relies on), and within 0.002 of the most they reach where that is
+    /// positive, for polygons beside, around and away from the normal.
+    #[test]
+    fn max_cosine_bounds_the_cosine_over_the_polygon() {
+        let mut rng = Rng::new(3, 4, 5);
+        for case in 0..200 {
+            let x = glam::DVec3::ZERO;
+            let n = glam::DVec3::new(rng.next_f64() - 0.5, rng.next_f64() - 0.5, rng.next_f64() - 0.5).normalize();
+            let centre = glam::DVec3::new(rng.next_f64() - 0.5, rng.next_f64() - 0.5, rng.next_f64() - 0.5).normalize() * 2.0;
+            let axis = centre.normalize();
+            let t = axis.cross(if axis.x.abs() < 0.9 { glam::DVec3::X } else { glam::DVec3::Y }).normalize();
+            let b = axis.cross(t);
+            let size = 0.2 + 2.0 * rng.next_f64();
+            let corners = [centre + t * size, centre + b * size, centre - t * size * 0.7 - b * size * 0.5];
+            let top = max_cosine(x, n, &corners);
+            let mut most = f64::MIN;
+            for _ in 0..20_000 {
+                let Some((d, _)) = radray_optics::spherical_triangle_sample(x, corners, glam::DVec2::new(rng.next_f64(), rng.next_f64())) else { continue };
+                most = most.max(n.dot(d));
+            }
+            assert!(most <= top + 1e-9, "case {case}: a direction reaches {most}, over the bound {top}");
+            // And densely along the edges, where the most lies unless the normal points inside.
+            for k in 0..3 {
+                for j in 0..=2000 {
+                    let p = corners[k].lerp(corners[(k + 1) % 3], j as f64 / 2000.0);
+                    most = most.max(n.dot((p - x).normalize()));
+                }
+            }
+            assert!(most <= top + 1e-9, "case {case}: an edge reaches {most}, over the bound {top}");
+            // Only polygons in front matter (the part behind is clipped away before).
+            if most > 0.05 {
+                assert!(top - most <= 2e-3, "case {case}: bound {top}, most found {most}");
+            }
+        }
+    }
 }
