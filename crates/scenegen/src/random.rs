@@ -119,10 +119,8 @@ struct Room<'a> {
     /// The material of both copies of a duplicated partition.
     partition_material: usize,
     floor_material: usize,
-    /// The floor's material and texture coordinates, and its quad (the basement's ceiling
-    /// repeats them).
+    /// The floor's material and texture coordinates (the basement's ceiling repeats them).
     floor: (usize, Option<Vec<[f32; 2]>>),
-    floor_quad: Quad,
     wall_material: usize,
 }
 
@@ -132,7 +130,7 @@ impl<'a> Room<'a> {
         let (w, d, h) = (rng.range(1.6, 2.8), rng.range(1.6, 2.8), rng.range(2.4, 3.2));
         let ww = rng.range(0.5, 0.9).min(w - 0.4);
         let window = [-ww, ww, rng.range(0.7, 1.0), rng.range(1.8, 2.1).min(h - 0.3)];
-        Room { rng, on, b: GltfBuilder::new(), w, d, h, window, targets: Vec::new(), partition_material: 0, floor_material: 0, floor: (0, None), floor_quad: [[0.0; 3]; 4], wall_material: 0 }
+        Room { rng, on, b: GltfBuilder::new(), w, d, h, window, targets: Vec::new(), partition_material: 0, floor_material: 0, floor: (0, None), wall_material: 0 }
     }
 
     fn has(&self, f: &str) -> bool {
@@ -158,6 +156,12 @@ impl<'a> Room<'a> {
         self.b.material(MaterialDef { double_sided: two, ..MaterialDef::emitter(name, base, radiance) })
     }
 
+    /// The floor, facing into the room.
+    fn floor_quad(&self) -> Quad {
+        let (w, d) = (self.w, self.d);
+        facing([[-w, 0.0, -d], [w, 0.0, -d], [w, 0.0, d], [-w, 0.0, d]], [0.0, self.h / 2.0, 0.0])
+    }
+
     fn build(mut self) -> GltfBuilder {
         let (w, d, h) = (self.w, self.d, self.h);
         let centre = [0.0, h / 2.0, 0.0];
@@ -166,7 +170,7 @@ impl<'a> Room<'a> {
         let ceiling = self.diffuse("ceiling", 0.6, 0.85);
         (self.floor_material, self.wall_material) = (floor_colour, wall);
         // Floor, textured or plain.
-        let floor_quad = facing([[-w, 0.0, -d], [w, 0.0, -d], [w, 0.0, d], [-w, 0.0, d]], centre);
+        let floor_quad = self.floor_quad();
         if self.has("textured") {
             let n = 16u32;
             let mut rgb = Vec::new();
@@ -188,7 +192,6 @@ impl<'a> Room<'a> {
             self.b.quads("floor", &[floor_quad], Some(floor_colour));
             self.floor = (floor_colour, None);
         }
-        self.floor_quad = floor_quad;
         self.b.quads("ceiling", &[facing([[-w, h, -d], [w, h, -d], [w, h, d], [-w, h, d]], centre)], Some(ceiling));
         // North wall, with the window's opening where one is needed.
         let hole = self.needs_window().then_some(self.window);
@@ -398,7 +401,7 @@ impl<'a> Room<'a> {
             // one-sided faces back to back, make which one shows arbitrary: a reference could
             // not judge the floor.)
             let (material, uvs) = self.floor.clone();
-            let mut ceiling = self.floor_quad;
+            let mut ceiling = self.floor_quad();
             ceiling.reverse();
             let uvs = uvs.map(|mut uv| {
                 uv.reverse();

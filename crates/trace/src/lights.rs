@@ -1,6 +1,6 @@
 //! Direct light from the emitters, with shadow rays that thin panes attenuate by T'(theta) and
-//! every other surface blocks, each drawn uniformly over the solid angle of its emitting
-//! triangle. Where there are few emitters (at most `MAX_GROUPS` groups of `MAX_EXACT`
+//! every other surface blocks, each drawn by the receiver's cosine over the solid angle of its
+//! emitting triangle. Where there are few emitters (at most `MAX_GROUPS` groups of `MAX_EXACT`
 //! triangles) the rays are shared out by each triangle's exact unoccluded irradiance at the
 //! point, one at least to every group that gives it any; else by power. The `raytrace` layer
 //! takes one ray per hit; the final gather takes `RenderSettings::direct_rays`.
@@ -30,9 +30,11 @@ pub struct Emitters {
     /// two halves) are consecutive.
     triangles: Vec<u32>,
     cumulative: Vec<f64>,
-    /// Each triangle's group (consecutive), and how many groups.
+    /// Each triangle's group (consecutive), how many groups, and where each group's triangles
+    /// start in `triangles` (with the end of the last after them).
     group: Vec<u32>,
     groups: usize,
+    group_start: Vec<usize>,
     /// Each triangle's shape, for its unoccluded share.
     geometry: Vec<Shape>,
     /// The squared distance below which the kernel's 1 / r^2 is held (near contact with an
@@ -112,7 +114,9 @@ impl Emitters {
         for (k, &t) in triangles.iter().enumerate() {
             slot[t as usize] = k as u32;
         }
-        Emitters { triangles, cumulative, group, groups, geometry, min_r2: guard * guard, slot, panes: radray_radiosity::extended::windows::panes(scene, &radray_radiosity::extended::ExtendedSettings::default()) }
+        let mut group_start: Vec<usize> = (0..group.len()).filter(|&k| k == 0 || group[k] != group[k - 1]).collect();
+        group_start.push(group.len());
+        Emitters { triangles, cumulative, group, groups, group_start, geometry, min_r2: guard * guard, slot, panes: radray_radiosity::extended::windows::panes(scene, &radray_radiosity::extended::ExtendedSettings::default()) }
     }
 
     /// One point of the emitters, its triangle drawn by power (`pick` in [0, 1)) and the point
@@ -207,41 +211,29 @@ impl Emitters {
         // shares within it, counting for the whole group; the rest are shared out over all the
         // triangles by the exact shares; a group's two estimates are weighed by how many rays
         // each stands for.
-        let mut group_share = vec![0.0f64; self.groups];
-        for (i, e) in open.iter().enumerate() {
-            group_share[self.group[i] as usize] += e.element_sum() / total;
-        }
         // Per ray: the light it brings, L T times its kernel (exact unoccluded), over its
         // chance of being drawn.
         let light = |ray: &Ray| ray.radiance.as_dvec3() * (ray.kernel as f64 * ray.through as f64);
-        let share_of = |i: usize| (cdf[i] - if i > 0 { cdf[i - 1] } else { 0.0 }) / total;
+        let before = |i: usize| if i > 0 { cdf[i - 1] } else { 0.0 };
         let shift = rng.next_2d();
+        let mut group_share = vec![0.0f64; self.groups];
         let mut lone = vec![glam::DVec3::ZERO; self.groups];
         let mut sent = 0u32;
-        let mut first = 0;
-        while first < self.triangles.len() {
-            let g = self.group[first] as usize;
-            let mut end = first;
-            while end < self.triangles.len() && self.group[end] as usize == g {
-                end += 1;
-            }
-            if group_share[g] > 0.0 {
-                let mut at = rng.next_f64() * group_share[g];
-                let mut pick = end - 1;
-                for i in first..end {
-                    at -= share_of(i);
-                    if at < 0.0 && share_of(i) > 0.0 {
-                        pick = i;
-                        break;
-                    }
-                }
-                let p = share_of(pick) / group_share[g];
+        for g in 0..self.groups {
+            let (first, end) = (self.group_start[g], self.group_start[g + 1]);
+            let (low, high) = (before(first), cdf[end - 1]);
+            group_share[g] = (high - low) / total;
+            if high > low {
+                // The group's triangle drawn by its share: where the draw falls in the group's
+                // stretch of the cumulative shares.
+                let at = low + rng.next_f64() * (high - low);
+                let pick = (first + cdf[first..end].partition_point(|&c| c <= at)).min(end - 1);
+                let p = (cdf[pick] - before(pick)) / (high - low);
                 if p > 0.0 {
                     lone[g] = light(&self.sample(scene, accel, point, normal, skip, self.triangles[pick], shift)) / p;
                     sent += 1;
                 }
             }
-            first = end;
         }
         let extra = rays.saturating_sub(sent);
         let mut shared = vec![glam::DVec3::ZERO; self.groups];
@@ -380,17 +372,8 @@ fn toward_front_part(tri: &radray_scene::Triangle, point: Vec3, normal: Vec3, u:
     }
     let top = max_cosine(x, n, &poly);
     let draw = |u: glam::DVec2| -> Option<DVec3> {
-        let mut at = u.x * total;
-        let mut chosen = fan[fan.len() - 1];
-        for part in &fan {
-            if at < part.1 {
-                chosen = *part;
-                break;
-            }
-            at -= part.1;
-        }
-        let ux = (at / chosen.1).clamp(0.0, 1.0 - f64::EPSILON);
-        radray_optics::spherical_triangle_sample(x, chosen.0, glam::DVec2::new(ux, u.y)).map(|(d, _)| d)
+        let (part, ux) = pick_part(&fan, total, u.x);
+        radray_optics::spherical_triangle_sample(x, part, glam::DVec2::new(ux, u.y)).map(|(d, _)| d)
     };
     let mut rng = Rng::new(u.x.to_bits() as u64, u.y.to_bits() as u64, 0x636f_7369_6e65);
     let mut try_at = u.as_dvec2();
@@ -480,26 +463,31 @@ fn in_front_part(tri: &radray_scene::Triangle, point: Vec3, normal: Vec3, u: gla
             poly.push(corners[i] + (corners[j] - corners[i]) * t);
         }
     }
-    let area = |p: glam::Vec2, q: glam::Vec2, r: glam::Vec2| 0.5 * (q - p).perp_dot(r - p).abs();
-    let parts: Vec<(glam::Vec2, glam::Vec2, glam::Vec2, f32)> = (1..poly.len() - 1).map(|k| (poly[0], poly[k], poly[k + 1], area(poly[0], poly[k], poly[k + 1]))).collect();
-    let total: f32 = parts.iter().map(|p| p.3).sum();
+    let area = |p: glam::Vec2, q: glam::Vec2, r: glam::Vec2| 0.5 * (q - p).perp_dot(r - p).abs() as f64;
+    let parts: Vec<([glam::Vec2; 3], f64)> = (1..poly.len() - 1).map(|k| ([poly[0], poly[k], poly[k + 1]], area(poly[0], poly[k], poly[k + 1]))).collect();
+    let total: f64 = parts.iter().map(|p| p.1).sum();
     if !(total > 0.0) {
         return None;
     }
     // The sub-triangle by area, `u.x` stretched over it.
-    let mut x = u.x * total;
+    let ([p, q, r], ux) = pick_part(&parts, total, u.x as f64);
+    let w = on_triangle(glam::Vec2::new((ux as f32).min(1.0 - f32::EPSILON), u.y));
+    Some((p * (1.0 - w.x - w.y) + q * w.x + r * w.y, (total / 0.5) as f32))
+}
+
+/// The part of `parts` (each with its weight, `total` their sum) that `u` in [0, 1) falls in
+/// when laid end to end by weight, and `u` stretched over that part's own weight, in [0, 1).
+fn pick_part<T: Copy>(parts: &[(T, f64)], total: f64, u: f64) -> (T, f64) {
+    let mut at = u * total;
     let mut chosen = parts[parts.len() - 1];
-    for part in &parts {
-        if x < part.3 {
+    for part in parts {
+        if at < part.1 {
             chosen = *part;
             break;
         }
-        x -= part.3;
+        at -= part.1;
     }
-    let ux = (x / chosen.3).clamp(0.0, 1.0 - f32::EPSILON);
-    let w = on_triangle(glam::Vec2::new(ux, u.y));
-    let (p, q, r, _) = chosen;
-    Some((p * (1.0 - w.x - w.y) + q * w.x + r * w.y, total / 0.5))
+    (chosen.0, (at / chosen.1).clamp(0.0, 1.0 - f64::EPSILON))
 }
 
 /// The irradiance the punctual lights give `point` (unit normal `normal`, on triangle `skip`):
