@@ -114,8 +114,9 @@ impl Plan {
         // A flat surface: its faces in at most MAX_MIRROR_PLANES planes, each shaded flat.
         let flat = super::windows::flat_planes(scene);
         let planes = |s: u32| flat[s as usize];
-        // The flat panes: windows (a curved surface of panes is ray-cast, below).
-        let panes: Vec<u32> = (0..scene.surfaces.len() as u32).filter(|&s| matches!(kind_of(s), MaterialKind::ThinWindow { .. }) && planes(s).is_some()).collect();
+        // The panes, flat or curved: light passes them by window form factors (a curved
+        // surface of panes has its reflection ray-cast, below).
+        let panes: Vec<u32> = (0..scene.surfaces.len() as u32).filter(|&s| matches!(kind_of(s), MaterialKind::ThinWindow { .. })).collect();
         let (mut curved_panes, mut over_cap): (Vec<String>, Vec<String>) = (Vec::new(), Vec::new());
         let diffuse_polys: Vec<&crate::mesh::Polygon> = mesh.polygons.iter().filter(|p| !p.specular).collect();
         let faces_something = |corners: &[DVec3], normal: DVec3| diffuse_polys.iter().any(|p| in_front(&p.corners, corners[0], normal, eps));
@@ -225,7 +226,7 @@ impl Plan {
             )
         });
         if !curved_panes.is_empty() {
-            plan.lines.push(format!("curved panes: {} (more than {MAX_MIRROR_PLANES} planes or bent NORMALs) ray-cast as glass is, not as windows", curved_panes.join(", ")));
+            plan.lines.push(format!("curved panes: {} (more than {MAX_MIRROR_PLANES} planes or bent NORMALs) light through them by window form factors, their reflection ray-cast as glass is", curved_panes.join(", ")));
         }
         if !over_cap.is_empty() {
             plan.lines.push(format!("reflector cap: {MAX_REFLECTOR_FACES} flat mirror and pane faces imaged at most, fewest-faced surfaces first; beyond it: {}", over_cap.join(", ")));

@@ -12,7 +12,7 @@ use glam::{DVec3, Vec2, Vec3};
 use radray_accel::Accel;
 use radray_optics::sampling::{cosine_hemisphere, uniform_cone};
 use radray_optics::{sample_shaded, Rng, Transport};
-use radray_scene::Scene;
+use radray_scene::{MaterialKind, Scene};
 
 use super::{Ctx, Plan, RayObject};
 use crate::mesh::{Face, Mesh};
@@ -120,11 +120,18 @@ pub(super) struct PathEnd {
 /// by Russian roulette at each event ([`sample_shaded`]), to the first diffuse surface. Both
 /// directions of pass one's specular paths walk here: gathering radiance from a receiver
 /// (`Transport::Radiance`) and shooting power from an emitter (`Transport::Power`).
+///
+/// A path that only went straight through thin panes is no specular path: visibility passes
+/// every pane, flat or curved, with T'(theta) ([`super::windows::panes`]), so the form factors
+/// already carry it, and it ends here as `None`.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn follow(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, mut origin: Vec3, mut dir: Vec3, mut hit: radray_accel::Hit, rng: &mut Rng, transport: Transport) -> Option<PathEnd> {
     let eps = mesh.diagonal as f32 * 1e-5;
     let mut colour = Vec3::ONE;
     let mut met = false;
+    // Whether the path has turned (a reflection or refraction, not a pane's straight
+    // transmission).
+    let mut turned = false;
     // Total internal reflections do not spend the depth (as in pass two); the event cap ends
     // every path.
     let mut bounces = 0;
@@ -141,11 +148,15 @@ pub(super) fn follow(plan: &Plan, scene: &Scene, mesh: &Mesh, accel: &Accel, mut
         let nf = if face == Face::Front { ng } else { -ng };
         let point = origin + dir * hit.t;
         if !material.kind.is_specular() {
+            if !turned {
+                return None;
+            }
             let polygon = mesh.polygon_of(hit.triangle, face)?;
             return Some(PathEnd { polygon, point, colour, met });
         }
         let u = Vec2::new(rng.next_f64() as f32, rng.next_f64() as f32);
         let (new_dir, weight, spends_depth) = sample_shaded(material, face, dir, nf, tri.shading_normal(hit.barycentric, nf), u, transport)?;
+        turned |= !(matches!(material.kind, MaterialKind::ThinWindow { .. }) && new_dir == dir);
         colour *= weight;
         if colour.max_element() <= 0.0 || !colour.is_finite() {
             return None;

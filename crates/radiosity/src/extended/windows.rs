@@ -1,7 +1,8 @@
 //! Window form factors (after Wallace, Cohen & Greenberg 1987): thin panes pass light straight
 //! through with the slab transmittance T'(theta) = (1-R)/(1+R), in every visibility ray of pass
-//! one ([`crate::visibility::segment_pass`]); their reflection R'(theta) is a mirror image. This
-//! file decides which triangles are such panes.
+//! one ([`crate::visibility::segment_pass`]); their reflection R'(theta) is a mirror image where
+//! the pane is flat, and ray-cast where it is curved. This file decides which triangles are
+//! panes.
 
 use glam::DVec3;
 use radray_scene::{MaterialKind, Scene};
@@ -11,19 +12,18 @@ use super::ExtendedSettings;
 use crate::visibility::Panes;
 
 /// The panes of `scene` that visibility passes through: every triangle of a thin-window
-/// material on a flat surface ([`flat_planes`]), unless windows are forced off (then panes block
-/// light in pass one). A curved surface of panes (a ball, a vase) is ray-cast as glass is, and
-/// blocks visibility: its light is in the ray-cast rows. Pass two's shadow rays pass the same
-/// panes, so that the final gather's direct light and pass one's direct share agree.
+/// material, unless windows are forced off (then panes block light in pass one). A slab's
+/// transmission keeps a ray's direction whatever the pane's shape, so a curved surface of panes
+/// (a bay window, a ball, a vase) passes light as a flat one does; only its reflection is
+/// ray-cast, as glass is (the ray-cast rows leave out paths that only went straight through
+/// panes: [`super::ray_cast::follow`]). Pass two's shadow rays pass the same panes, so that the
+/// final gather's direct light and pass one's direct share agree.
 pub fn panes(scene: &Scene, settings: &ExtendedSettings) -> Panes {
     let mut panes = Panes::none(scene.triangles.len());
     if settings.windows {
-        let flat = flat_planes(scene);
         for (t, tri) in scene.triangles.iter().enumerate() {
             if let MaterialKind::ThinWindow { ior } = scene.material_of(tri).kind {
-                if flat[tri.surface as usize].is_some() {
-                    panes.ior[t] = ior;
-                }
+                panes.ior[t] = ior;
             }
         }
     }
