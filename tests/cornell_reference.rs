@@ -226,9 +226,10 @@ fn cornell_glossy_matches_mitsuba_reference() {
 #[test]
 fn window_room_matches_mitsuba_reference() {
     let m = measure_specular(&radray_scenegen::scenes::window_room(), "window-room.glb", "reference/window-room.exr");
-    // Measured: 1.53% on every block (target 10%), 2.70% outside the sky, means 0.998 to
-    // 0.999, the sky through the pane 1.0004 (target 3%).
-    m.within("window-room", Measured { all: Some(0.0153), combined: Some(0.0270), combined_means: Some(2.26e-3), diffuse: Some(0.0270), diffuse_means: Some(7.22e-3), bright: Some(4.08e-4), ..Measured::default() });
+    // Measured: 1.62% on every block (target 10%), 3.22% outside the sky (2.70% before the
+    // final gather's direct light was made unbiased, which this bound had not followed), means
+    // 0.998 to 0.999, the sky through the pane 1.0005 (target 3%).
+    m.within("window-room", Measured { all: Some(0.0162), combined: Some(0.0322), combined_means: Some(2.30e-3), diffuse: Some(0.0322), diffuse_means: Some(7.22e-3), bright: Some(4.08e-4), ..Measured::default() });
 }
 
 /// The default settings with the hierarchy forced on.
@@ -245,7 +246,7 @@ fn window_room_in_the_hierarchy_matches_mitsuba_reference() {
     let m = measure_specular_with(&radray_scenegen::scenes::window_room(), "window-room.glb", "reference/window-room.exr", &hierarchy_on());
     // Issue 13's target: within 1 percentage point of patch and element. Measured 2.70% as
     // patch and element, pass one's means 1.010 to 1.011.
-    m.within("window-room, hierarchy", Measured { all: Some(0.0154), combined: Some(0.0270), combined_means: Some(3.59e-3), diffuse: Some(0.0270), diffuse_means: Some(0.0111), bright: Some(4.58e-4), ..Measured::default() });
+    m.within("window-room, hierarchy", Measured { all: Some(0.0164), combined: Some(0.0325), combined_means: Some(3.37e-3), diffuse: Some(0.0325), diffuse_means: Some(0.0111), bright: Some(4.58e-4), ..Measured::default() });
 }
 
 /// Issue 13: the Cornell box with a mirror and a glass sphere solved by the hierarchy: mirror
@@ -275,7 +276,7 @@ fn cornell_mirror_box_in_the_hierarchy_matches_mitsuba_reference() {
 fn cornell_glossy_in_the_hierarchy_matches_mitsuba_reference() {
     let m = measure_specular_with(&radray_scenegen::scenes::cornell_glossy(), "cornell-glossy.glb", "reference/cornell-glossy.exr", &hierarchy_on());
     // Measured 2.99% (patch and element 4.15%).
-    m.within("cornell-glossy, hierarchy", Measured { all: Some(0.0299), combined: Some(0.0299), combined_means: Some(2.30e-3), diffuse: Some(0.0298), diffuse_means: Some(1.70e-3), bright: Some(1.96e-4), ..Measured::default() });
+    m.within("cornell-glossy, hierarchy", Measured { all: Some(0.0299), combined: Some(0.0299), combined_means: Some(2.30e-3), diffuse: Some(0.0298), diffuse_means: Some(1.28e-3), bright: Some(2.46e-4), ..Measured::default() });
 }
 
 /// Issue 13: the translucent screen solved by the hierarchy (its two faces coupled by tau, the
@@ -316,8 +317,9 @@ fn cornell_punctual_matches_mitsuba_reference() {
 #[test]
 fn cornell_punctual_in_the_hierarchy_matches_mitsuba_reference() {
     let m = measure_specular_with(&radray_scenegen::scenes::cornell_punctual(), "cornell-punctual.glb", "reference/cornell-punctual.exr", &hierarchy_on());
-    // Measured 2.77%, means 0.999 to 1.002.
-    m.within("cornell-punctual, hierarchy", Measured { all: Some(0.0277), combined_means: Some(1.75e-3), ..Measured::default() });
+    // Measured 3.01%, means within 0.04% (2.77% and 0.18% while link pairs no ray could test
+    // were taken as wholly seen).
+    m.within("cornell-punctual, hierarchy", Measured { all: Some(0.0301), combined_means: Some(3.8e-4), ..Measured::default() });
 }
 
 /// Issue 16: the window room lit by the sun through its pane (`scenes/sunlit-room.glb`)

@@ -114,9 +114,10 @@ fn the_hierarchy_keeps_the_furnace_with_lossless_translucent_pane_and_mirror() {
     assert_eq!(solution.stats.strategy, "hierarchy");
     let (worst, mean) = furnace_figures(&frame.combined);
     println!("hierarchy: worst pixel deviation {worst:.2e}, mean {mean:.5}");
-    // Measured: worst 2.06%, mean 2.00783.
+    // Measured: worst 2.70%, mean 2.00783 (worst 2.06% while a link whose rays all fell behind
+    // their receiver points was taken as wholly seen, which let light through closed rooms).
     common::bound::exact("lossless furnace in the hierarchy: mean off 2", (mean / 2.0 - 1.0).abs(), 3.92e-3);
-    common::bound::exact("lossless furnace in the hierarchy: worst pixel", worst as f64, 0.0206);
+    common::bound::exact("lossless furnace in the hierarchy: worst pixel", worst as f64, 0.0270);
     // Without the mirror images the walls that see the mirror lose light: the test can fail.
     s.extended.mirror_images = false;
     let (frame, _) = common::render(&scene, &s, 64, 64, &plain);

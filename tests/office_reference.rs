@@ -20,9 +20,12 @@ use radray_trace::RenderSettings;
 
 /// Each view with what it measured when its bounds were set (tests/common/bound.rs): relative
 /// RMSE on 4x4 blocks, and the worst channel's mean ratio's distance from 1 (corner 3.71% and
-/// 0.0109, along 2.27% and 0.0031, last room 1.70% and 0.0060: the final gather's estimate
-/// unbiased since; with the ratio estimator before, 3.98/0.0082, 2.27/0.0030, 1.91/0.0055).
-const VIEWS: [(&str, &str, f64, f64); 3] = [("corner", "reference/office.exr", 0.0371, 1.09e-2), ("along", "reference/office-along.exr", 0.0227, 3.1e-3), ("last_room", "reference/office-last_room.exr", 0.0170, 6.0e-3)];
+/// 0.0109, along 2.29% and 0.0053, last room 1.95% and 0.0080, since the hierarchy's link rays
+/// go to the part of a source in front of their receiver point and a pair none could test
+/// carries nothing: 2.27/0.0031 and 1.70/0.0060 while such pairs were taken as wholly seen, a
+/// leak through closed rooms; with the final gather's old ratio estimator, 3.98/0.0082,
+/// 2.27/0.0030, 1.91/0.0055).
+const VIEWS: [(&str, &str, f64, f64); 3] = [("corner", "reference/office.exr", 0.0371, 1.09e-2), ("along", "reference/office-along.exr", 0.0229, 5.3e-3), ("last_room", "reference/office-last_room.exr", 0.0195, 8.0e-3)];
 
 #[test]
 fn office_matches_mitsuba_references_within_five_percent() {

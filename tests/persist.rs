@@ -76,7 +76,7 @@ fn an_interrupted_solve_resumes_to_the_same_result() {
     // also with a translucent screen (whose faces' matching splits are saved with the rest) and
     // light through a pane (issue 13).
     let hierarchy = ["--hierarchy", "on"];
-    for (name, stops) in [("cornell", ["3", "11"]), ("translucent-screen", ["5", "25"]), ("window-room", ["5", "15"])] {
+    for (name, stops) in [("cornell", ["3", "11"]), ("translucent-screen", ["5", "20"]), ("window-room", ["5", "15"])] {
         let scene = common::repo_path(&format!("scenes/{name}.glb"));
         let whole = dir.join(format!("whole-hierarchy-{name}.json"));
         let (code, err) = run(radray().arg("solve").arg(&scene).args(hierarchy).arg("--report").arg(&whole));

@@ -15,10 +15,11 @@ use glam::Vec3;
 use radray_image::metrics::compare;
 use radray_trace::RenderSettings;
 
-/// Renders scenes/NAME.glb at defaults and asserts its relative RMSE on 4x4 blocks outside the
-/// emitters' pixels within `max_blocks`, and each channel's mean ratio there within `max_means`
-/// of 1.
-fn within_reference(name: &str, max_blocks: f32, max_means: f32) {
+/// Renders scenes/NAME.glb at defaults and judges its relative RMSE on 4x4 blocks outside the
+/// emitters' pixels, and the worst channel's mean ratio's distance from 1 there, by the bounds
+/// set from `measured` (tests/common/bound.rs; the references are committed images, so their
+/// noise is in the measured figures).
+fn within_reference(name: &str, measured_blocks: f64, measured_means: f64) {
     let scene = radray_scene::load(&common::repo_path(&format!("scenes/{name}.glb"))).expect("the scene");
     let reference = radray_image::exr_io::read_layer(&common::repo_path(&format!("reference/{name}.exr")), "").expect("its reference");
     let (frame, solution) = common::render(&scene, &radray_radiosity::Settings::default(), 256, 256, &RenderSettings::default());
@@ -32,8 +33,8 @@ fn within_reference(name: &str, max_blocks: f32, max_means: f32) {
         let dir = common::scratch("public_interiors");
         radray_image::png::write(&dir.join(format!("{name}.png")), &frame.combined, 0.3).unwrap();
     }
-    assert!(blocks.relative_rmse_all <= max_blocks, "{name}: relative RMSE {}", blocks.relative_rmse_all);
-    assert!((blocks.mean_ratio - Vec3::ONE).abs().max_element() <= max_means, "{name}: mean ratio {:?}", blocks.mean_ratio);
+    common::bound::check(&format!("{name}: blocks"), blocks.relative_rmse_all as f64, measured_blocks, 0.0, common::bound::MARGIN);
+    common::bound::check(&format!("{name}: means"), (blocks.mean_ratio - Vec3::ONE).abs().max_element() as f64, measured_means, 0.0, common::bound::MARGIN);
 }
 
 /// 'The Grey & White Room' under its sky box (143,000 triangles, 159,641 after the pierced
@@ -42,7 +43,7 @@ fn within_reference(name: &str, max_blocks: f32, max_means: f32) {
 #[test]
 #[ignore = "about 7 minutes and 2 GB on 2 cores: cargo test --release --test public_interiors -- --ignored"]
 fn living_room_against_its_reference() {
-    within_reference("living-room", BOUND_LIVING_BLOCKS, BOUND_LIVING_MEANS);
+    within_reference("living-room", LIVING_BLOCKS, LIVING_MEANS);
 }
 
 /// 'Japanese Classroom' lit by a sun through its open windows and a sky box, on a 221 m ground
@@ -50,21 +51,21 @@ fn living_room_against_its_reference() {
 #[test]
 #[ignore = "about 7 minutes on 2 cores: cargo test --release --test public_interiors -- --ignored"]
 fn classroom_against_its_reference() {
-    within_reference("classroom", BOUND_CLASSROOM_BLOCKS, BOUND_CLASSROOM_MEANS);
+    within_reference("classroom", CLASSROOM_BLOCKS, CLASSROOM_MEANS);
 }
 
-// Measured at 256x256: 39.7% on blocks, means 1.249 / 1.185 / 1.155 outside the sky's pixels,
-// since the final gather's direct light is unbiased (35.4% and 1.188 / 1.125 / 1.095 with the
-// ratio estimator before it, which was biased either way by up to 30% at single points, here
-// dark: it hid part of pass one's excess). Before the gathering rays took a pane's R', 1.20 /
-// 1.15 / 1.13 over every pixel, and before small receivers gathered by rays it did not finish
-// in an hour. Not issue 32's 8% and 3%: a known limitation (pass one's light from the sky box
-// through the window bays, too bright), bounded near what is measured so that it cannot get
-// worse unseen.
-const BOUND_LIVING_BLOCKS: f32 = 0.41;
-const BOUND_LIVING_MEANS: f32 = 0.26;
-// Measured at 256x256: 35.7% on blocks, means 0.742 / 0.976 / 1.317 (too little of the warm
-// sun, too much of the blue sky). Not issue 32's 8% and 3%: a known limitation, bounded near
-// what is measured so that it cannot get worse unseen.
-const BOUND_CLASSROOM_BLOCKS: f32 = 0.37;
-const BOUND_CLASSROOM_MEANS: f32 = 0.33;
+// Measured at 256x256: 13.05% on blocks, means 0.984 / 0.991 / 0.995 outside the sky's pixels,
+// since the hierarchy's link rays go to the part of a source in front of their receiver point
+// (a pair whose rays all fell behind, as a sky box straddles every face's horizon, was taken as
+// wholly seen: 39.7% and 1.249 / 1.185 / 1.155, the ceiling three times too bright in its
+// indirect light) and clusters send what their faces turned towards a receiver give. Within
+// issue 32's 3% on the means; the blocks are the final gather's noise (a sky box seen through
+// the windows by 16 shadow rays a hit, most of them blocked), not yet its 8%.
+const LIVING_BLOCKS: f64 = 0.1305;
+const LIVING_MEANS: f64 = 0.0158;
+// Measured at 256x256: 35.6% on blocks, means 0.737 / 0.968 / 1.307 (too little of the warm
+// sun, too much of the blue sky, in the indirect light: the direct light agrees with Mitsuba's
+// to 0.5%). Not issue 32's 8% and 3%: a known limitation, bounded near what is measured so that
+// it cannot get worse unseen.
+const CLASSROOM_BLOCKS: f64 = 0.3561;
+const CLASSROOM_MEANS: f64 = 0.307;

@@ -219,10 +219,11 @@ fn a_ball_of_thin_panes_is_ray_cast_and_keeps_the_furnace() {
     assert!(off * 50 < frame.combined.pixels.len(), "{off} pixels off by more than 3%");
 }
 
-/// A room lit only through a bay window of curved thin panes by a panel outside it: pass one
-/// ray-casts the curved panes (their light is indirect there), so pass two's shadow rays must
-/// not pass them, or the final gather adds that light a second time. With the final gather on
-/// and off, the room's mean agrees.
+/// A room lit only through a bay window of curved thin panes by a panel outside it: a slab
+/// keeps a ray's direction whatever its shape, so pass one's visibility and pass two's shadow
+/// rays pass the curved panes with T'(theta) as they do flat ones, and the ray-cast rows carry
+/// only the panes' reflection (a path straight through counted there too would count the light
+/// twice). With the final gather on and off, the room's mean agrees.
 #[test]
 fn the_final_gather_and_pass_one_agree_on_light_through_curved_panes() {
     let mut b = GltfBuilder::new();
@@ -350,4 +351,77 @@ fn the_final_gather_sees_a_sky_box_only_through_the_window() {
     // here near what is measured so that it cannot get worse unseen.
     common::bound::check("sky-box room: blocks", blocks.relative_rmse_all as f64, 0.2115, 0.0, 0.1);
     common::bound::check("sky-box room: means", (blocks.mean_ratio - Vec3::ONE).abs().max_element() as f64, 0.193, 0.0, 0.1);
+}
+
+/// A closed room of double-sided sheets (walls, floor and ceiling each one quad thick, as the
+/// public living room is modelled) inside a sky box: no light gets in, so every face inside
+/// stays black in pass one, whichever strategy solves it. The hierarchy's clusters hold faces of
+/// both sides of a sheet; light gathered at a cluster from the sky must not reach the faces
+/// that look into the room.
+#[test]
+fn a_closed_room_of_double_sided_sheets_in_a_sky_box_stays_dark() {
+    let mut b = GltfBuilder::new();
+    let (w, d, h) = (2.0f32, 1.5f32, 2.5f32);
+    let inside = [0.0, h / 2.0, 0.0];
+    let white = b.material(MaterialDef::diffuse("white", [0.8; 3]).double_sided());
+    let sky = b.material(MaterialDef::emitter("sky", [0.0; 3], [5.0, 6.0, 7.0]));
+    let shell = [
+        facing([[-w, 0.0, -d], [w, 0.0, -d], [w, 0.0, d], [-w, 0.0, d]], inside),
+        facing([[-w, h, -d], [w, h, -d], [w, h, d], [-w, h, d]], inside),
+        facing([[-w, 0.0, -d], [-w, 0.0, d], [-w, h, d], [-w, h, -d]], inside),
+        facing([[w, 0.0, -d], [w, 0.0, d], [w, h, d], [w, h, -d]], inside),
+        facing([[-w, 0.0, d], [w, 0.0, d], [w, h, d], [-w, h, d]], inside),
+        facing([[-w, 0.0, -d], [w, 0.0, -d], [w, h, -d], [-w, h, -d]], inside),
+    ];
+    b.quads("room", &shell, Some(white));
+    // Furniture, so that the room's clusters hold more than its shell.
+    let mut boxes = Vec::new();
+    for k in 0..6 {
+        let x = -1.6 + 0.6 * k as f32;
+        boxes.extend(radray_scenegen::office::box_faces([x, 0.02, -0.4], [x + 0.3, 0.4 + 0.2 * k as f32, 0.1]));
+    }
+    // And small cubes, small enough to gather the clusters around them by rays: a ray's hit
+    // stands for a node small as seen, which may be a cluster of both faces of a sheet.
+    for i in 0..10 {
+        for j in 0..12 {
+            let (x, z) = (-1.8 + 0.36 * i as f32, -1.3 + 0.22 * j as f32);
+            let y = 1.2 + 0.05 * ((i + j) % 3) as f32;
+            boxes.extend(radray_scenegen::office::box_faces([x, y, z], [x + 0.04, y + 0.04, z + 0.04]));
+        }
+    }
+    b.quads("boxes", &boxes, Some(white));
+    let s = 6.0f32;
+    let sky_box = [
+        facing([[-s, -s, -s], [s, -s, -s], [s, -s, s], [-s, -s, s]], inside),
+        facing([[-s, s, -s], [s, s, -s], [s, s, s], [-s, s, s]], inside),
+        facing([[-s, -s, -s], [-s, -s, s], [-s, s, s], [-s, s, -s]], inside),
+        facing([[s, -s, -s], [s, -s, s], [s, s, s], [s, s, -s]], inside),
+        facing([[-s, -s, s], [s, -s, s], [s, s, s], [-s, s, s]], inside),
+        facing([[-s, -s, -s], [s, -s, -s], [s, s, -s], [-s, s, -s]], inside),
+    ];
+    b.quads("sky", &sky_box, Some(sky));
+    let scene = common::scene_from(&b, "closed-room-in-sky.glb");
+    for (name, settings) in [("patch and element", Settings::default()), ("hierarchy", hierarchy())] {
+        let (solution, _) = common::solve(&scene, &settings);
+        let surface = |n: &str| scene.surfaces.iter().position(|s| s.name == n).unwrap() as u32;
+        let (room, boxes) = (surface("room"), surface("boxes"));
+        // Every face looking into the room: the fronts of the shell (inward) and both faces of
+        // the furniture; the shell's backs look out at the sky.
+        let (mut brightest, mut outside) = (0.0f32, 0.0f32);
+        for (t, tri) in scene.triangles.iter().enumerate() {
+            let centroid = tri.positions.iter().copied().sum::<Vec3>() / 3.0;
+            for face in [radray_scene::Face::Front, radray_scene::Face::Back] {
+                let Some(point) = solution.surface(t as u32, centroid, face, false) else { continue };
+                let b = point.radiosity.max_element();
+                if tri.surface == boxes || (tri.surface == room && face == radray_scene::Face::Front) {
+                    brightest = brightest.max(b);
+                } else if tri.surface == room {
+                    outside = outside.max(b);
+                }
+            }
+        }
+        println!("{name}: brightest face inside {brightest:.3e}, outside {outside:.3}; {:?} receivers gathered by rays", solution.stats.gathered_receivers);
+        assert!(outside > 1.0, "{name}: the outside is lit");
+        assert!(brightest <= 1e-6 * outside, "{name}: light inside a closed room, {brightest} (outside {outside})");
+    }
 }

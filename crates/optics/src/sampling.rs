@@ -100,6 +100,46 @@ pub fn cosine_hemisphere(axis: DVec3, u1: f64, u2: f64) -> DVec3 {
     t1 * (sr * phi.cos()) + t2 * (sr * phi.sin()) + axis * (1.0 - u1).max(0.0).sqrt()
 }
 
+/// The part of `parts` (each with its weight, `total` their sum) that `u` in [0, 1) falls in
+/// when laid end to end by weight, and `u` stretched over that part's own weight, in [0, 1):
+/// one number picks a piece by weight and still places a point within it.
+pub fn pick_part<T: Copy>(parts: &[(T, f64)], total: f64, u: f64) -> (T, f64) {
+    let mut at = u * total;
+    let mut chosen = parts[parts.len() - 1];
+    for part in parts {
+        if at < part.1 {
+            chosen = *part;
+            break;
+        }
+        at -= part.1;
+    }
+    (chosen.0, (at / chosen.1).clamp(0.0, 1.0 - f64::EPSILON))
+}
+
+/// A point of the convex planar polygon `corners` uniform by area, from `(u, w)` in [0, 1)^2:
+/// a triangle of its fan from the first corner picked by area with `u`, then a point of it.
+/// `None` for a polygon of no area.
+pub fn polygon_point(corners: &[DVec3], u: f64, w: f64) -> Option<DVec3> {
+    if corners.len() < 3 {
+        return None;
+    }
+    let mut parts = [(0usize, 0.0f64); 8];
+    let count = (corners.len() - 2).min(parts.len());
+    let mut total = 0.0;
+    for (k, part) in parts.iter_mut().enumerate().take(count) {
+        let area = 0.5 * (corners[k + 1] - corners[0]).cross(corners[k + 2] - corners[0]).length();
+        *part = (k, area);
+        total += area;
+    }
+    if !(total > 0.0) {
+        return None;
+    }
+    let (k, u) = pick_part(&parts[..count], total, u);
+    let su = u.sqrt();
+    let (a, b, c) = (corners[0], corners[k + 1], corners[k + 2]);
+    Some(a + (b - a) * (su * (1.0 - w)) + (c - a) * (su * w))
+}
+
 /// The solid angle (sr) the triangle `corners` subtends from `from` (Van Oosterom & Strackee
 /// 1983, accurate for small triangles).
 pub fn spherical_triangle_solid_angle(from: DVec3, corners: [DVec3; 3]) -> f64 {
@@ -165,6 +205,39 @@ mod tests {
             let d = cone_direction(axis, 0.1, k % 8, 8, rng.next_2d());
             assert!(d.dot(axis) >= 0.1f32.cos() - 1e-6);
         }
+    }
+
+    /// Uniform by area over a convex pentagon (a quad clipped by a plane, as the hierarchy's
+    /// link rays draw the part of a source in front of a receiver point): every point inside,
+    /// and the part on each side of a line through it gets its area's share of 200k draws,
+    /// within 4.5 standard deviations of the binomial count.
+    #[test]
+    fn polygon_points_are_uniform_by_area() {
+        let p = [DVec3::new(0.0, 0.0, 0.0), DVec3::new(2.0, 0.0, 0.0), DVec3::new(2.5, 1.0, 0.0), DVec3::new(1.0, 2.0, 0.0), DVec3::new(-0.3, 1.2, 0.0)];
+        let area: f64 = (1..4).map(|k| 0.5 * (p[k] - p[0]).cross(p[k + 1] - p[0]).length()).sum();
+        // The part with x < 1 (exact: the pentagon clipped by the line, by the shoelace formula).
+        let mut left = Vec::new();
+        for i in 0..5 {
+            let (a, b) = (p[i], p[(i + 1) % 5]);
+            if a.x < 1.0 {
+                left.push(a);
+            }
+            if (a.x < 1.0) != (b.x < 1.0) {
+                left.push(a + (b - a) * ((1.0 - a.x) / (b.x - a.x)));
+            }
+        }
+        let left_area = 0.5 * (0..left.len()).map(|i| left[i].x * left[(i + 1) % left.len()].y - left[(i + 1) % left.len()].x * left[i].y).sum::<f64>().abs();
+        let (n, mut rng, mut count) = (200_000, Rng::new(4, 5, 6), 0);
+        for _ in 0..n {
+            let y = polygon_point(&p, rng.next_f64(), rng.next_f64()).unwrap();
+            let inside = (0..5).all(|i| (p[(i + 1) % 5] - p[i]).cross(y - p[i]).z >= -1e-12);
+            assert!(inside && y.z == 0.0, "{y:?} outside");
+            count += (y.x < 1.0) as usize;
+        }
+        let share = left_area / area;
+        let sigma = (n as f64 * share * (1.0 - share)).sqrt();
+        assert!((count as f64 - n as f64 * share).abs() < 4.5 * sigma, "{count} of {n} on the left, expected {}", n as f64 * share);
+        assert!(polygon_point(&p[..2], 0.5, 0.5).is_none());
     }
 
     /// Where the ray from `from` along `d` crosses triangle `t` (Moller-Trumbore), as the

@@ -7,6 +7,7 @@
 
 use glam::Vec3;
 use radray_accel::Accel;
+use radray_optics::sampling::pick_part;
 use radray_optics::thin_slab;
 use radray_radiosity::formfactor::point_polygon_form_factor;
 use radray_radiosity::punctual::VirtualLight;
@@ -475,20 +476,6 @@ fn in_front_part(tri: &radray_scene::Triangle, point: Vec3, normal: Vec3, u: gla
     Some((p * (1.0 - w.x - w.y) + q * w.x + r * w.y, (total / 0.5) as f32))
 }
 
-/// The part of `parts` (each with its weight, `total` their sum) that `u` in [0, 1) falls in
-/// when laid end to end by weight, and `u` stretched over that part's own weight, in [0, 1).
-fn pick_part<T: Copy>(parts: &[(T, f64)], total: f64, u: f64) -> (T, f64) {
-    let mut at = u * total;
-    let mut chosen = parts[parts.len() - 1];
-    for part in parts {
-        if at < part.1 {
-            chosen = *part;
-            break;
-        }
-        at -= part.1;
-    }
-    (chosen.0, (at / chosen.1).clamp(0.0, 1.0 - f64::EPSILON))
-}
 
 /// The irradiance the punctual lights give `point` (unit normal `normal`, on triangle `skip`):
 /// each light's by ../shared/SCENES.md ([`radray_scene::Light::irradiance_at`]) times what one

@@ -28,7 +28,7 @@ pub fn point_polygon_form_factor(x: DVec3, n: DVec3, poly: &[DVec3]) -> f64 {
 
 /// Clips `poly` to n . (p - x) >= 0 (Sutherland-Hodgman against one plane) into `out` (room for
 /// twice the corners); returns the clipped corner count.
-fn clip_to_hemisphere(x: DVec3, n: DVec3, poly: &[DVec3], out: &mut [DVec3]) -> usize {
+pub(crate) fn clip_to_hemisphere(x: DVec3, n: DVec3, poly: &[DVec3], out: &mut [DVec3]) -> usize {
     let mut len = 0;
     for i in 0..poly.len() {
         let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);

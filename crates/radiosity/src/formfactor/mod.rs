@@ -31,6 +31,7 @@ use crate::visibility::{count_ray, report_rays, segment_pass, shaft_between, Pan
 
 pub use crate::visibility::Shaft;
 pub use analytic::{point_polygon_form_factor, FAR_RATIO as ANALYTIC_FAR_RATIO};
+pub(crate) use analytic::clip_to_hemisphere;
 pub use hemicube::HemicubeTables;
 
 /// How form factors are computed.

@@ -725,8 +725,19 @@ impl Probe<'_> {
                 }
                 let te = &mesh.elements[target_element as usize];
                 let tpoly = &mesh.polygons[te.polygon as usize];
+                // A point of the target's part in front of x: one behind x's plane tests nothing,
+                // and a link whose rays all fell there was taken as wholly seen (a sky box around
+                // a room straddles every face's horizon; a closed room of sheets inside one
+                // glowed at 1% of the sky, 8% in places).
                 let [s0, t0, s1, t1] = mesh.uv_rect(te.polygon, te.rect);
-                let y = tpoly.point(s0 + u * (s1 - s0), t0 + w * (t1 - t0));
+                let corners = mesh.rect_corners(te.polygon, te.rect);
+                let (y, u, w) = if corners.iter().all(|c| pn.normal.dot(*c - x) > 0.0) {
+                    (tpoly.point(s0 + u * (s1 - s0), t0 + w * (t1 - t0)), u, w)
+                } else {
+                    let Some(y) = front_point(&corners, x, pn.normal, u, w) else { continue };
+                    let at = tpoly.uv_of(y);
+                    (y, ((at.x - s0) / (s1 - s0)).clamp(0.0, 1.0 - f64::EPSILON), ((at.y - t0) / (t1 - t0)).clamp(0.0, 1.0 - f64::EPSILON))
+                };
                 // Weighted by the point-to-point kernel: a target behind the receiver, or a
                 // receiver point behind the target, exchanges nothing and must not count as
                 // blocked.
@@ -752,7 +763,9 @@ impl Probe<'_> {
                 }
             }
         }
-        let (visible, clear) = if weight > 0.0 { (through / weight, clear / weight) } else { (1.0, 1.0) };
+        // No ray could test the pair (every receiver point behind the source, or seeing none
+        // of it): what it could carry is a sliver's, counted unseen, never a leak.
+        let (visible, clear) = if weight > 0.0 { (through / weight, clear / weight) } else { (0.0, 0.0) };
         Transfer { open, seen: open * visible, clear, spread, children: quantize(children) }
     }
 }
@@ -831,6 +844,15 @@ pub(crate) fn unoccluded(tree: &Tree, mesh: &Mesh, p: u32, source: &Source) -> (
         }
     }
     (open, hi - lo)
+}
+
+/// A point of the convex planar polygon `corners` in front of the plane through `x` of unit
+/// normal `n`, uniform by area over that part, from `(u, w)` in [0, 1)^2; `None` where none of
+/// it is in front.
+fn front_point(corners: &[DVec3; 4], x: DVec3, n: DVec3, u: f64, w: f64) -> Option<DVec3> {
+    let mut clipped = [DVec3::ZERO; 8];
+    let len = crate::formfactor::clip_to_hemisphere(x, n, corners, &mut clipped);
+    radray_optics::sampling::polygon_point(&clipped[..len], u, w)
 }
 
 /// The bins' weights in 4 bits each, scaled so the largest is 15 (see [`Link::children`]).

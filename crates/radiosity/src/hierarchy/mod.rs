@@ -752,44 +752,54 @@ impl Hierarchy {
 
     /// What every node gathers over its links from per-node radiosity `b`.
     fn gather_links(&self, b: &[DVec3]) -> Vec<DVec3> {
+        let facing = tree::Facing::new(&self.tree, b);
         (0..self.tree.nodes.len())
             .into_par_iter()
             .map(|n| {
                 let (s, e) = self.ranges[n];
-                self.links[s as usize..e as usize].iter().map(|l| self.seen_radiosity(l, b) * l.factor as f64).sum()
+                self.links[s as usize..e as usize].iter().map(|l| self.seen_radiosity(l, b, &facing) * l.factor as f64).sum()
             })
             .collect()
     }
 
     /// The radiosity link `l` carries: its source's children's, weighted by how its visible
-    /// rays fell over them, where the source has children; else the source's own.
-    fn seen_radiosity(&self, l: &Link, b: &[DVec3]) -> DVec3 {
-        self.binned_radiosity(l.source, &l.children, b)
+    /// rays fell over them, where the source has children; else the source's own. A cluster's
+    /// is what its faces turned towards the receiver give ([`tree::Facing`]).
+    fn seen_radiosity(&self, l: &Link, b: &[DVec3], facing: &tree::Facing) -> DVec3 {
+        self.binned_radiosity(l.source, &l.children, b, facing, self.tree.nodes[l.receiver as usize].centre)
     }
 
-    /// Source `source`'s radiosity weighted by the visible shares `children` (see
-    /// [`Link::children`]): its own where they are all zero.
-    fn binned_radiosity(&self, source: u32, children: &[u8; 8], b: &[DVec3]) -> DVec3 {
+    /// Source `source`'s radiosity seen from `at`, weighted by the visible shares `children`
+    /// (see [`Link::children`]): its own where they are all zero. A cluster's (and a
+    /// cluster child's) is the radiosity of its faces turned towards `at` ([`tree::Facing`]),
+    /// not its mean over every face: a sheet's two faces are one cluster, and the one lit by
+    /// the sky outside must not light the room inside.
+    fn binned_radiosity(&self, source: u32, children: &[u8; 8], b: &[DVec3], facing: &tree::Facing, at: DVec3) -> DVec3 {
         let q = &self.tree.nodes[source as usize];
+        let seen = |n: u32| facing.towards(&self.tree, n, b, at);
         let (mut sum, mut w) = (DVec3::ZERO, 0.0);
         for (k1, &c1) in q.children().iter().enumerate() {
             let shares: [u8; 4] = std::array::from_fn(|k2| links::share(children, 4 * k1 + k2));
             let n1 = &self.tree.nodes[c1 as usize];
             if n1.child_count > 0 {
                 for (k2, &c2) in n1.children().iter().enumerate() {
-                    sum += b[c2 as usize] * shares[k2] as f64;
-                    w += shares[k2] as f64;
+                    if shares[k2] > 0 {
+                        sum += seen(c2) * shares[k2] as f64;
+                        w += shares[k2] as f64;
+                    }
                 }
             } else {
                 let share: f64 = shares.iter().map(|&v| v as f64).sum();
-                sum += b[c1 as usize] * share;
-                w += share;
+                if share > 0.0 {
+                    sum += seen(c1) * share;
+                    w += share;
+                }
             }
         }
         if w > 0.0 {
             sum / w
         } else {
-            b[source as usize]
+            seen(source)
         }
     }
 
@@ -858,6 +868,7 @@ impl Hierarchy {
     /// it more than [`HIDDEN_SHARE`]. What the corrections would emit again is second order
     /// and not fed back.
     fn leaf_shares(&self, probe: &links::Probe) -> Vec<Vec<LeafShare>> {
+        let facing = tree::Facing::new(&self.tree, &self.b);
         let receivers: Vec<u32> = (0..self.tree.nodes.len() as u32)
             .filter(|&n| {
                 let node = &self.tree.nodes[n as usize];
@@ -866,12 +877,12 @@ impl Hierarchy {
                 !node.is_cluster() && node.child_count > 0 && (e > s || he > hs)
             })
             .collect();
-        receivers.par_iter().map(|&a| self.leaf_shares_below(probe, a)).collect()
+        receivers.par_iter().map(|&a| self.leaf_shares_below(probe, a, &facing)).collect()
     }
 
     /// The leaf gather's factors for the leaves below surface node `a` from `a`'s links (see
     /// [`Hierarchy::leaf_shares`]); each link's source is set up once for all of them.
-    fn leaf_shares_below(&self, probe: &links::Probe, a: u32) -> Vec<LeafShare> {
+    fn leaf_shares_below(&self, probe: &links::Probe, a: u32, facing: &tree::Facing) -> Vec<LeafShare> {
         let mut below = Vec::new();
         let mut stack = vec![a];
         while let Some(n) = stack.pop() {
@@ -890,7 +901,7 @@ impl Hierarchy {
             if !(open > 0.0) || (spread <= LEAF_GATHER_SPREAD * open && !partial) {
                 continue;
             }
-            let seen = luminance(self.seen_radiosity(l, &self.b));
+            let seen = luminance(self.seen_radiosity(l, &self.b, facing));
             // The most the leaf's share can differ from the link's: its factor's spread, or,
             // partly occluded, all of what the link carries and what its occluders hide.
             let bound = if partial { seen * (open + spread) } else { seen * spread * l.factor as f64 / open };
@@ -949,11 +960,12 @@ impl Hierarchy {
     /// thread count.
     fn leaf_gather(&self, shares: &[Vec<LeafShare>], b: &[DVec3], h: &[DVec3]) -> Vec<DVec3> {
         let mut out = h.to_vec();
+        let facing = tree::Facing::new(&self.tree, b);
         for s in shares.iter().flatten() {
-            out[s.leaf as usize] += self.binned_radiosity(s.source, &s.bins, b) * s.factor;
+            out[s.leaf as usize] += self.binned_radiosity(s.source, &s.bins, b, &facing, self.tree.nodes[s.leaf as usize].centre) * s.factor;
             if s.link != NONE {
                 let l = &self.links[s.link as usize];
-                out[s.leaf as usize] -= self.seen_radiosity(l, b) * l.factor as f64;
+                out[s.leaf as usize] -= self.seen_radiosity(l, b, &facing) * l.factor as f64;
             }
         }
         for v in &mut out {

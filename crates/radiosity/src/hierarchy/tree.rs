@@ -362,3 +362,82 @@ impl Tree {
         crate::quadrature::patch_polygon(&mesh.rect_corners(el.polygon, el.rect))
     }
 }
+
+/// The six axis directions of [`Facing`]: +x, -x, +y, -y, +z, -z.
+const AXES: [DVec3; 6] = [DVec3::X, DVec3::NEG_X, DVec3::Y, DVec3::NEG_Y, DVec3::Z, DVec3::NEG_Z];
+
+/// Each cluster's radiosity by the way its faces turn: per axis direction a, the sums over its
+/// surface children (and its clusters' sums) of w max(0, n . a) B and of w max(0, n . a), w
+/// the child's weight ([`Tree::weight`]). What a cluster sends towards a point is then these
+/// sums mixed by the direction's squared components (each axis of the side the direction
+/// lies on), so a face turned away from the point gives nothing of its radiosity: the two
+/// faces of a sheet (a ceiling under a roof lit by the sky) are one cluster, and the mean of
+/// both, taken for what the room sees, let the sky's light through the sheet.
+pub(crate) struct Facing {
+    /// Per node, its index in `sums`, or [`NONE`] for a surface node.
+    slot: Vec<u32>,
+    sums: Vec<([DVec3; 6], [f64; 6])>,
+}
+
+impl Facing {
+    /// The sums for per-node radiosity `b`, in one pass in node order (a cluster is built
+    /// after its children, so its id is larger).
+    pub fn new(tree: &Tree, b: &[DVec3]) -> Facing {
+        let mut slot = vec![NONE; tree.nodes.len()];
+        let mut sums: Vec<([DVec3; 6], [f64; 6])> = Vec::new();
+        for (k, node) in tree.nodes.iter().enumerate() {
+            if !node.is_cluster() {
+                continue;
+            }
+            let (mut s, mut w) = ([DVec3::ZERO; 6], [0.0f64; 6]);
+            for &c in node.children() {
+                let child = &tree.nodes[c as usize];
+                if child.is_cluster() {
+                    let (cs, cw) = &sums[slot[c as usize] as usize];
+                    for a in 0..6 {
+                        s[a] += cs[a];
+                        w[a] += cw[a];
+                    }
+                } else {
+                    let weight = tree.weight(c);
+                    let value = b.get(c as usize).copied().unwrap_or(DVec3::ZERO);
+                    for (a, axis) in AXES.iter().enumerate() {
+                        let along = weight * child.normal.dot(*axis).max(0.0);
+                        s[a] += value * along;
+                        w[a] += along;
+                    }
+                }
+            }
+            slot[k] = sums.len() as u32;
+            sums.push((s, w));
+        }
+        Facing { slot, sums }
+    }
+
+    /// What node `n` sends towards point `at`: a surface node's radiosity `b`, a cluster's
+    /// from its faces turned towards `at` (zero where none is; its mean where `at` is its
+    /// centre).
+    pub fn towards(&self, tree: &Tree, n: u32, b: &[DVec3], at: DVec3) -> DVec3 {
+        let k = if std::env::var_os("NO_FACING").is_some() { NONE } else { self.slot.get(n as usize).copied().unwrap_or(NONE) };
+        if k == NONE {
+            return b[n as usize];
+        }
+        let d = (at - tree.nodes[n as usize].centre).normalize_or_zero();
+        if d == DVec3::ZERO {
+            return b[n as usize];
+        }
+        let (s, w) = &self.sums[k as usize];
+        let pick = |c: f64, plus: usize| if c >= 0.0 { plus } else { plus + 1 };
+        let (mut value, mut weight) = (DVec3::ZERO, 0.0);
+        for (c, plus) in [(d.x, 0), (d.y, 2), (d.z, 4)] {
+            let a = pick(c, plus);
+            value += s[a] * (c * c);
+            weight += w[a] * (c * c);
+        }
+        if weight > 0.0 {
+            value / weight
+        } else {
+            DVec3::ZERO
+        }
+    }
+}
