@@ -6,7 +6,7 @@
 //! samples and noise in the JSON beside). Judged on 4x4 blocks outside the pixels that show an
 //! emitter (the sky box through the windows; `Frame::emitter_seen`), and on the means there.
 //!
-//! Each takes about ten minutes and 20 GB on 2 cores, more than CI can spare:
+//! Both take about 7 minutes and 2 GB on 2 cores (the living room 4.5, the classroom 2.5), more than CI can spare:
 //! `cargo test --release --test public_interiors -- --ignored --nocapture`.
 
 mod common;
@@ -41,7 +41,7 @@ fn within_reference(name: &str, measured_blocks: f64, measured_means: f64) {
 /// ones are split: sofas of ten thousand triangles, a mirror, a fireplace's glass, glossy
 /// metal, a masked plant).
 #[test]
-#[ignore = "about 7 minutes and 2 GB on 2 cores: cargo test --release --test public_interiors -- --ignored"]
+#[ignore = "about 4.5 minutes and 2 GB on 2 cores: cargo test --release --test public_interiors -- --ignored"]
 fn living_room_against_its_reference() {
     within_reference("living-room", LIVING_BLOCKS, LIVING_MEANS);
 }
@@ -49,7 +49,7 @@ fn living_room_against_its_reference() {
 /// 'Japanese Classroom' lit by a sun through its open windows and a sky box, on a 221 m ground
 /// plane (104,000 triangles).
 #[test]
-#[ignore = "about 7 minutes on 2 cores: cargo test --release --test public_interiors -- --ignored"]
+#[ignore = "about 2.5 minutes on 2 cores: cargo test --release --test public_interiors -- --ignored"]
 fn classroom_against_its_reference() {
     within_reference("classroom", CLASSROOM_BLOCKS, CLASSROOM_MEANS);
 }
