@@ -22,7 +22,7 @@ struct Case {
     means: f64,
 }
 
-const CASES: [Case; 3] = [
+const CASES: [Case; 4] = [
     // A room lit only by an emitter outside a glazed window. The final gather scaled each
     // emitter's exact unoccluded light by the ratio of its kernel-weighted rays that got
     // through, which at a pixel sample's 2 rays is biased where visibility and the kernel vary
@@ -36,6 +36,14 @@ const CASES: [Case; 3] = [
     // reference lit nothing through the holes (10.6 times off in a larger room); its path
     // tracer now sees the sun as a far disk wherever the scene has a mask.
     Case { name: "sun-mask", seed: 29, features: &["sun", "mask"], blocks: 0.0919, means: 2.5e-3 },
+    // A shelf through a partition modelled twice (two coincident double-sided quads), lit by
+    // an emitter facing away: a known limitation, kept so that it cannot get worse unseen.
+    // Patch and element is dark here (at 128x128: 11.3% on blocks, means 0.955; at 256x256
+    // against 256 samples: means 0.956, where one partition gives 1.02, and without the shelf
+    // or the duplicate 2.3% on blocks); the hierarchy gives 1.013, and halving the patch and
+    // element sizes 0.987: pass one's patches are coarse where the shelf pierces the doubled
+    // sheet.
+    Case { name: "doubled-partition-shelf", seed: 46, features: &["duplicate_partition", "shelf_through_wall", "emitter_away"], blocks: 0.1126, means: 4.54e-2 },
 ];
 
 #[test]
