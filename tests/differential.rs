@@ -22,7 +22,7 @@ struct Case {
     means: f64,
 }
 
-const CASES: [Case; 4] = [
+const CASES: [Case; 5] = [
     // A room lit only by an emitter outside a glazed window. The final gather scaled each
     // emitter's exact unoccluded light by the ratio of its kernel-weighted rays that got
     // through, which at a pixel sample's 2 rays is biased where visibility and the kernel vary
@@ -36,6 +36,11 @@ const CASES: [Case; 4] = [
     // reference lit nothing through the holes (10.6 times off in a larger room); its path
     // tracer now sees the sun as a far disk wherever the scene has a mask.
     Case { name: "sun-mask", seed: 29, features: &["sun", "mask"], blocks: 0.0919, means: 2.5e-3 },
+    // Table legs through a floor, seen from the basement below, the room above lit through a
+    // window. The legs' faces are cut at the floor, but the display averaged the radiosity at
+    // the cut's vertices with the part above, so the stubs below were 2.5-3.6 times too bright
+    // (seed 48: 58% on blocks, seed 2: 80%). Vertices on a cut are shared no more.
+    Case { name: "pierced-legs", seed: 48, features: &["pierce", "window_emitter"], blocks: 0.0704, means: 1.38e-2 },
     // A shelf through a partition modelled twice (two coincident double-sided quads), lit by
     // an emitter facing away: a known limitation, kept so that it cannot get worse unseen.
     // Patch and element is dark here (at 128x128: 11.3% on blocks, means 0.955; at 256x256

@@ -3,7 +3,8 @@
 //! (Gouraud shading of the radiosity mesh, as Cohen & Greenberg 1985 display it).
 //!
 //! Vertices are shared only within one surface, one face and one plane, so light never bleeds
-//! round a crease (the Cornell box's corners stay sharp). Where refinement leaves a vertex in the
+//! round a crease (the Cornell box's corners stay sharp), and not at all where a pierced face
+//! was cut (a leg at the floor it passes through). Where refinement leaves a vertex in the
 //! middle of a coarser neighbour's edge (a T-junction), its value is replaced by the coarse edge's
 //! interpolation, so the displayed function is continuous: no cracks.
 
@@ -19,15 +20,20 @@ struct VertexKey {
     face: Face,
     normal: [i32; 3],
     position: [i64; 3],
+    /// The polygon, at a vertex on a pierced face's cut (else `u32::MAX`): a leg's side above
+    /// a floor and below it meet there, lit by different rooms, and must not be averaged.
+    polygon: u32,
 }
 
 fn key(mesh: &Mesh, polygon: u32, p: DVec3) -> VertexKey {
     let poly = &mesh.polygons[polygon as usize];
+    let position = radray_scene::VertexKeys::new(mesh.diagonal).key(p);
     VertexKey {
         surface: poly.surface,
         face: poly.face,
         normal: (poly.normal * 1000.0).round().as_ivec3().to_array(),
-        position: radray_scene::VertexKeys::new(mesh.diagonal).key(p),
+        position,
+        polygon: if mesh.cut_points.contains(&position) { polygon } else { u32::MAX },
     }
 }
 

@@ -190,6 +190,8 @@ pub struct Mesh {
     /// Geometric polygons a directional light reaches somewhere, given patches as fine as
     /// their elements ([`sunlit`]).
     pub sunlit_polygons: usize,
+    /// Where pierced faces were cut ([`Scene::cut_points`]): the display shares no vertex there.
+    pub cut_points: std::collections::HashSet<[i64; 3]>,
 }
 
 /// Sizes of the mesh, relative to the scene's bounding-box diagonal.
@@ -226,6 +228,7 @@ impl Mesh {
             merged_quads,
             seed: 0,
             sunlit_polygons: 0,
+            cut_points: scene.cut_points.clone(),
         };
         // Only where patches are coarser than elements (patch and element) do sunlit polygons
         // need finer ones; the hierarchy starts from one patch a polygon and links as it needs.

@@ -119,6 +119,10 @@ pub struct Scene {
     pub warnings: Vec<String>,
     /// The file's `asset.generator`, where it names one.
     pub generator: Option<String>,
+    /// The vertices ([`VertexKeys`] keys) on the lines where faces that pierce others were cut
+    /// (a table leg at the floor): what lies on either side is lit apart, so the display must
+    /// not average across them.
+    pub cut_points: std::collections::HashSet<[i64; 3]>,
 }
 
 impl Scene {

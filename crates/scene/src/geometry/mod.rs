@@ -27,6 +27,8 @@ pub(crate) fn apply(scene: &mut Scene) -> Vec<String> {
     let tolerance = scene.diagonal() as f64 * SHEET_TOLERANCE;
     let name = |scene: &Scene, s: u32| scene.surfaces[s as usize].name.clone();
     let pierced = pierce::split(&mut scene.triangles, tolerance);
+    let keys = scene.vertex_keys();
+    scene.cut_points = pierced.cut_points.iter().map(|&p| keys.key(p)).collect();
     if let Some((cut, by)) = pierced.example {
         warnings.push(format!(
             "{} triangle(s) pierce others and are split where they cross them, into {} (first: surface '{}' through '{}'), so that no light passes along them from one side to the other",

@@ -21,6 +21,8 @@ pub(crate) struct Report {
     pub pieces: usize,
     /// The first triangle cut (its surface, for the message) and the first one cutting it.
     pub example: Option<(u32, u32)>,
+    /// The pieces' corners that lie on the planes they were cut by.
+    pub cut_points: Vec<DVec3>,
 }
 
 /// A plane met along a whole crossing: unit normal and offset (`n . p = d`).
@@ -55,6 +57,13 @@ pub(crate) fn split(triangles: &mut Vec<Triangle>, tolerance: f64) -> Report {
         let before = out.len();
         for p in &pieces {
             split::triangles(t, p, 1e-9, &mut out);
+        }
+        for piece in &out[before..] {
+            for c in piece.positions.map(|c| c.as_dvec3()) {
+                if cuts.iter().any(|(cut, _)| (cut.normal.dot(c) - cut.offset).abs() <= tolerance) {
+                    report.cut_points.push(c);
+                }
+            }
         }
         report.cut += 1;
         report.pieces += out.len() - before;
