@@ -476,7 +476,6 @@ fn in_front_part(tri: &radray_scene::Triangle, point: Vec3, normal: Vec3, u: gla
     Some((p * (1.0 - w.x - w.y) + q * w.x + r * w.y, (total / 0.5) as f32))
 }
 
-
 /// The irradiance the punctual lights give `point` (unit normal `normal`, on triangle `skip`):
 /// each light's by ../shared/SCENES.md ([`radray_scene::Light::irradiance_at`]) times what one
 /// shadow ray to it lets through (panes pass T'(theta)), a directional light's ray `far` long

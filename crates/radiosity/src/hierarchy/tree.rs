@@ -418,7 +418,7 @@ impl Facing {
     /// from its faces turned towards `at` (zero where none is; its mean where `at` is its
     /// centre).
     pub fn towards(&self, tree: &Tree, n: u32, b: &[DVec3], at: DVec3) -> DVec3 {
-        let k = if std::env::var_os("NO_FACING").is_some() { NONE } else { self.slot.get(n as usize).copied().unwrap_or(NONE) };
+        let k = self.slot.get(n as usize).copied().unwrap_or(NONE);
         if k == NONE {
             return b[n as usize];
         }
