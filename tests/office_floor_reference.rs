@@ -3,7 +3,7 @@
 //! solved hierarchically by default and rendered with the final gather, against its Mitsuba 3
 //! reference (reference/office-floor.exr, two runs combined, 4x4-block noise in its JSON).
 //!
-//! The target is within 6% on blocks: measured 5.39%, means 2.0 to 3.4% low (7.0% and 3
+//! The target is within 6% on blocks: measured 4.66%, means 2.1 to 3.4% low (7.0% and 3
 //! to 5% before the leaf gather). The direct light is right (the final gather's layer is within
 //! 1% of a direct-only Mitsuba render in the mean) and what is left is in the hierarchy's
 //! indirect light.
@@ -31,14 +31,16 @@ fn office_floor_matches_mitsuba_reference_within_six_percent() {
     let mask: Vec<bool> = frame.emitter_seen.iter().map(|e| !e).collect();
     let lamps = common::emitter_ratio(&frame, &reference);
     println!("office floor: the lamps' pixels' summed radiance ratio {lamps:?}");
-    // Measured 0.9972 (the lamps seen directly).
-    common::bound::exact("office floor: the lamps' pixels", (lamps - Vec3::ONE).abs().max_element() as f64, 2.8e-3);
+    // Measured 0.9983 (the lamps seen directly; 0.9972 while hierarchy links whose rays all fell
+    // behind their receiver points were taken as wholly seen).
+    common::bound::exact("office floor: the lamps' pixels", (lamps - Vec3::ONE).abs().max_element() as f64, 1.72e-3);
     let blocks = compare(&frame.combined, &reference, 4, Some(&mask)).unwrap();
     println!("office floor: relative RMSE {:.4} on {} blocks, mean ratio {:?}, {} links, {} leaves", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio, solution.stats.links, solution.leaves().len());
-    // Measured: 5.4% with means 0.966, 0.972 and 0.980 (blocks that see the lamps themselves left
-    // out; 5.3% and 0.971 to 0.984 before small receivers gathered by rays, 5.7% and 0.962 to
+    // Measured: 4.66% with means 0.966, 0.972 and 0.979 (blocks that see the lamps themselves left
+    // out; 5.4% and the same means while link pairs no ray could test were taken as wholly
+    // seen; 5.3% and 0.971 to 0.984 before small receivers gathered by rays, 5.7% and 0.962 to
     // 0.978 with a gathering ray's hit taken at nodes as large as a quarter of its distance
     // instead of a tenth).
-    common::bound::exact("office floor: blocks", blocks.relative_rmse_all as f64, 0.0539);
+    common::bound::exact("office floor: blocks", blocks.relative_rmse_all as f64, 0.0466);
     common::bound::exact("office floor: means", (blocks.mean_ratio - Vec3::ONE).abs().max_element() as f64, 0.0337);
 }
