@@ -41,7 +41,14 @@ pub const FEATURES: &[(&str, &str)] = &[
     ("tiny", "a sculpture of about 4,600 tiny triangles"),
     ("textured", "a checkered floor texture"),
     ("mask", "an alpha-masked grille (alphaMode MASK)"),
+    ("ground", "a sunlit ground 60 m across outside the open window, the room's floor the middle of its one quad (as the public classroom's floor is its 221 m ground); brings the sun unless a sky box lights it"),
+    ("sky_box", "an emissive sky box 60 m across (a half box standing on the ground, with it) seen through the open window, as converted public interiors have"),
 ];
+
+/// Features added after the harness's first rooms, each drawn (with the same probability, from
+/// a stream of its own) only for seeds from the one given, so that every earlier seed still
+/// makes the room its row in `docs/differential.md` was rendered from.
+const LATER: &[(&str, u64)] = &[("ground", 200), ("sky_box", 200)];
 
 /// The features that light a room: a scene has at least one.
 const LIGHTS: &[&str] = &["ceiling_lamp", "emitter_away", "lamp_box", "textured_emitter", "window_emitter", "sun", "point", "spot"];
@@ -58,12 +65,18 @@ pub fn is_feature(name: &str) -> bool {
     FEATURES.iter().any(|(f, _)| *f == name)
 }
 
-/// The scene of `seed`: each feature drawn with probability 0.22, then at least one light.
+/// The scene of `seed`: each feature drawn with probability 0.22, then at least one light
+/// (and the [`LATER`] features, drawn apart).
 pub fn random_scene(seed: u64) -> Generated {
     let mut rng = Rng(seed ^ 0x5eed_0f_5ce9e5);
-    let mut chosen: Vec<&'static str> = FEATURES.iter().map(|(f, _)| *f).filter(|_| rng.next() < 0.22).collect();
+    let mut chosen: Vec<&'static str> = FEATURES.iter().map(|(f, _)| *f).filter(|f| !LATER.iter().any(|(g, _)| g == f)).filter(|_| rng.next() < 0.22).collect();
     if !chosen.iter().any(|f| LIGHTS.contains(f)) {
         chosen.push(LIGHTS[(rng.next() * LIGHTS.len() as f32) as usize % LIGHTS.len()]);
+    }
+    for (k, &(f, since)) in LATER.iter().enumerate() {
+        if seed >= since && Rng(seed ^ 0x1a7e_f0_5ce9e5 ^ (k as u64) << 56).next() < 0.22 {
+            chosen.push(f);
+        }
     }
     scene_with(seed, &chosen)
 }
@@ -72,7 +85,12 @@ pub fn random_scene(seed: u64) -> Generated {
 /// ignored, and a scene with no light gets the ceiling lamp).
 pub fn scene_with(seed: u64, features: &[&str]) -> Generated {
     let mut on: Vec<&'static str> = FEATURES.iter().map(|(f, _)| *f).filter(|f| features.contains(f)).collect();
-    if !on.iter().any(|f| LIGHTS.contains(f)) {
+    // The sun that lights the ground.
+    if on.contains(&"ground") && !on.contains(&"sun") && !on.contains(&"sky_box") {
+        on.push("sun");
+        on.sort_by_key(|f| FEATURES.iter().position(|(g, _)| g == f));
+    }
+    if !on.iter().any(|f| LIGHTS.contains(f) || *f == "sky_box") {
         on.push("ceiling_lamp");
         on.sort_by_key(|f| FEATURES.iter().position(|(g, _)| g == f));
     }
@@ -84,6 +102,9 @@ pub fn scene_with(seed: u64, features: &[&str]) -> Generated {
     let builder = Room::new(seed, &on).build();
     Generated { builder, features: on }
 }
+
+/// Half the side of the `ground` feature's ground.
+const GROUND_HALF: f32 = 30.0;
 
 /// SplitMix64, floats in [0, 1).
 struct Rng(u64);
@@ -138,7 +159,7 @@ impl<'a> Room<'a> {
     }
 
     fn needs_window(&self) -> bool {
-        self.has("pane") || self.has("sun") || self.has("window_emitter")
+        self.has("pane") || self.has("sun") || self.has("window_emitter") || self.has("ground") || self.has("sky_box")
     }
 
     /// A diffuse material of a random colour (channels in `lo..hi`), double-sided where the
@@ -169,8 +190,13 @@ impl<'a> Room<'a> {
         let floor_colour = self.diffuse("floor", 0.2, 0.6);
         let ceiling = self.diffuse("ceiling", 0.6, 0.85);
         (self.floor_material, self.wall_material) = (floor_colour, wall);
-        // Floor, textured or plain.
-        let floor_quad = self.floor_quad();
+        // Floor, textured or plain: the room's own, or the ground's quad around it.
+        let floor_quad = if self.has("ground") {
+            let g = GROUND_HALF;
+            facing([[-g, 0.0, -g], [g, 0.0, -g], [g, 0.0, g], [-g, 0.0, g]], [0.0, self.h / 2.0, 0.0])
+        } else {
+            self.floor_quad()
+        };
         if self.has("textured") {
             let n = 16u32;
             let mut rgb = Vec::new();
@@ -362,6 +388,14 @@ impl<'a> Room<'a> {
             let (lo, hi) = ([-w - 1.0, -1.0, -d - 2.0], [w + 4.0, h + 1.0, d + 1.0]);
             let inward: Vec<Quad> = box_quads(lo, hi).into_iter().map(|q| [q[3], q[2], q[1], q[0]]).collect();
             self.b.quads("black_box", &inward, Some(black));
+        }
+        if self.has("sky_box") {
+            // Inward faces; standing on the ground (which is its floor), else closed below.
+            let g = GROUND_HALF;
+            let sky = self.b.material(MaterialDef { double_sided: false, ..MaterialDef::emitter("sky", [0.0; 3], [0.4, 0.55, 0.75]) });
+            let lo = if self.has("ground") { 0.0 } else { -g };
+            let inward: Vec<Quad> = box_quads([-g, lo, -g], [g, g, g]).into_iter().map(|q| [q[3], q[2], q[1], q[0]]).filter(|q| lo < 0.0 || q.iter().any(|p| p[1] > 0.0)).collect();
+            self.b.quads("sky", &inward, Some(sky));
         }
         if self.has("sun") {
             // From the north, through the window, onto the floor.
@@ -629,6 +663,14 @@ mod tests {
             assert!(g.features.iter().any(|f| LIGHTS.contains(f)), "seed {seed}: {:?}", g.features);
             let (doc, _) = g.builder.to_json_and_bin();
             assert!(doc["cameras"].as_array().is_some_and(|c| c.len() == 1));
+        }
+    }
+
+    #[test]
+    fn later_features_are_drawn_only_from_their_seed() {
+        for &(f, since) in LATER {
+            assert!((since.saturating_sub(40)..since).all(|seed| !random_scene(seed).features.contains(&f)), "{f} before seed {since}");
+            assert!((since..since + 40).any(|seed| random_scene(seed).features.contains(&f)), "{f} never drawn from seed {since}");
         }
     }
 
