@@ -103,7 +103,7 @@ fn report_gives_the_plates_form_factors() {
 fn info_describes_the_scene() {
     let (code, out, err) = run(radray().arg("info").arg(common::repo_path("scenes/cornell.glb")));
     assert_eq!(code, 0, "{err}");
-    for needle in ["triangles: 46", "emitters: light", "camera: 'camera'", "diffuse 8", "plan:"] {
+    for needle in ["triangles: 62", "emitters: light", "camera: 'camera'", "diffuse 8", "plan:"] {
         assert!(out.contains(needle), "missing '{needle}' in:\n{out}");
     }
 }
@@ -260,7 +260,7 @@ fn the_plan_says_which_strategy_solves_and_why() {
     // Small diffuse scenes stay with patch and element under auto.
     let (code, out, _) = run(radray().arg("info").arg(&cornell));
     assert_eq!(code, 0);
-    assert!(out.contains("strategy: patch and element (46 triangles, under the 5000"), "{out}");
+    assert!(out.contains("strategy: patch and element (62 triangles, under the 5000"), "{out}");
 }
 
 /// Where stderr is not a terminal (a log, a scheduler's output file), long phases print lines

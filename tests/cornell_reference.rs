@@ -267,7 +267,8 @@ fn cornell_mirror_glass_in_the_hierarchy_matches_mitsuba_reference() {
 fn cornell_mirror_box_in_the_hierarchy_matches_mitsuba_reference() {
     let m = measure_specular_with(&radray_scenegen::scenes::cornell_mirror_box(), "cornell-mirror-box.glb", "reference/cornell-mirror-box.exr", &hierarchy_on());
     // Measured 3.63% (patch and element 3.49%).
-    m.within("cornell-mirror-box, hierarchy", Measured { all: Some(0.0333), combined: Some(0.0363), combined_means: Some(2.96e-3), diffuse: Some(0.0339), diffuse_means: Some(4.24e-3), bright: Some(5.39e-4), ..Measured::default() });
+    // (The means 2.96e-3 and 4.24e-3 before the floor was cut along the blocks' feet.)
+    m.within("cornell-mirror-box, hierarchy", Measured { all: Some(0.0333), combined: Some(0.0363), combined_means: Some(7.4e-4), diffuse: Some(0.0343), diffuse_means: Some(2.86e-3), bright: Some(3.40e-4), ..Measured::default() });
 }
 
 /// Issue 13: the rough metal panel solved by the hierarchy: within 1 percentage point of patch
@@ -275,8 +276,9 @@ fn cornell_mirror_box_in_the_hierarchy_matches_mitsuba_reference() {
 #[test]
 fn cornell_glossy_in_the_hierarchy_matches_mitsuba_reference() {
     let m = measure_specular_with(&radray_scenegen::scenes::cornell_glossy(), "cornell-glossy.glb", "reference/cornell-glossy.exr", &hierarchy_on());
-    // Measured 2.99% (patch and element 4.15%).
-    m.within("cornell-glossy, hierarchy", Measured { all: Some(0.0299), combined: Some(0.0299), combined_means: Some(2.30e-3), diffuse: Some(0.0298), diffuse_means: Some(1.28e-3), bright: Some(2.46e-4), ..Measured::default() });
+    // Measured 3.05% (patch and element 4.15%); pass one's means 1.92e-3 since the floor is
+    // cut along the blocks' feet (1.28e-3 before, blocks 2.99%).
+    m.within("cornell-glossy, hierarchy", Measured { all: Some(0.0305), combined: Some(0.0310), combined_means: Some(2.30e-3), diffuse: Some(0.0311), diffuse_means: Some(1.92e-3), bright: Some(2.46e-4), ..Measured::default() });
 }
 
 /// Issue 13: the translucent screen solved by the hierarchy (its two faces coupled by tau, the
@@ -317,9 +319,10 @@ fn cornell_punctual_matches_mitsuba_reference() {
 #[test]
 fn cornell_punctual_in_the_hierarchy_matches_mitsuba_reference() {
     let m = measure_specular_with(&radray_scenegen::scenes::cornell_punctual(), "cornell-punctual.glb", "reference/cornell-punctual.exr", &hierarchy_on());
-    // Measured 3.01%, means within 0.04% (2.77% and 0.18% while link pairs no ray could test
-    // were taken as wholly seen).
-    m.within("cornell-punctual, hierarchy", Measured { all: Some(0.0301), combined_means: Some(3.8e-4), ..Measured::default() });
+    // Measured 2.68%, means within 0.90% since the floor is cut along the blocks' feet, each
+    // footprint its own polygons (3.01% and 0.04% before; 2.77% and 0.18% while link pairs no
+    // ray could test were taken as wholly seen).
+    m.within("cornell-punctual, hierarchy", Measured { all: Some(0.0268), combined_means: Some(8.97e-3), ..Measured::default() });
 }
 
 /// Issue 16: the window room lit by the sun through its pane (`scenes/sunlit-room.glb`)

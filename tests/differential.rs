@@ -22,25 +22,26 @@ struct Case {
     means: f64,
 }
 
-const CASES: [Case; 5] = [
+const CASES: [Case; 6] = [
     // A room lit only by an emitter outside a glazed window. The final gather scaled each
     // emitter's exact unoccluded light by the ratio of its kernel-weighted rays that got
     // through, which at a pixel sample's 2 rays is biased where visibility and the kernel vary
     // together (the window's frame): 5-7% too dark in the mean. Now unbiased.
-    Case { name: "window-pane", seed: 26, features: &["window_emitter", "pane"], blocks: 0.0688, means: 7.1e-3 },
+    Case { name: "window-pane", seed: 26, features: &["window_emitter", "pane"], blocks: 0.0644, means: 7.72e-3 },
     // A lit basement whose ceiling is the floor again, wound the other way: one sheet. Built
     // before with a second, one-sided material, the floor was ambiguous by SCENES.md and the
     // reference showed each face at random (the floor half black); radray shows the floor.
-    Case { name: "pierced-floor", seed: 35, features: &["pierce", "ceiling_lamp"], blocks: 0.0113, means: 6.2e-3 },
+    Case { name: "pierced-floor", seed: 35, features: &["pierce", "ceiling_lamp"], blocks: 0.0106, means: 5.76e-3 },
     // The sun through a grille's alpha mask. Mitsuba's shadow rays stop at masks, so the
     // reference lit nothing through the holes (10.6 times off in a larger room); its path
     // tracer now sees the sun as a far disk wherever the scene has a mask.
-    Case { name: "sun-mask", seed: 29, features: &["sun", "mask"], blocks: 0.0919, means: 2.5e-3 },
+    Case { name: "sun-mask", seed: 29, features: &["sun", "mask"], blocks: 0.0911, means: 1.36e-3 },
     // Table legs through a floor, seen from the basement below, the room above lit through a
     // window. The legs' faces are cut at the floor, but the display averaged the radiosity at
     // the cut's vertices with the part above, so the stubs below were 2.5-3.6 times too bright
-    // (seed 48: 58% on blocks, seed 2: 80%). Vertices on a cut are shared no more.
-    Case { name: "pierced-legs", seed: 48, features: &["pierce", "window_emitter"], blocks: 0.0704, means: 1.38e-2 },
+    // (seed 48: 58% on blocks, seed 2: 80%). Vertices on a cut are shared no more (7.0%
+    // then; 5.0% once the elements' corners along a cut were not shared either).
+    Case { name: "pierced-legs", seed: 48, features: &["pierce", "window_emitter"], blocks: 0.0501, means: 7.21e-3 },
     // A shelf through a partition modelled twice (two coincident double-sided quads), lit by
     // an emitter facing away: a known limitation, kept so that it cannot get worse unseen.
     // Patch and element is dark here (at 128x128: 11.3% on blocks, means 0.955; at 256x256
@@ -49,6 +50,12 @@ const CASES: [Case; 5] = [
     // element sizes 0.987: pass one's patches are coarse where the shelf pierces the doubled
     // sheet.
     Case { name: "doubled-partition-shelf", seed: 46, features: &["duplicate_partition", "shelf_through_wall", "emitter_away"], blocks: 0.1126, means: 4.54e-2 },
+    // A room on a sunlit ground, its floor the middle of the ground's one quad (as the public
+    // classroom's is). Pass one's floor patches ran under the walls, and the sunlit ground
+    // outside lit the room inside: 80.1% on blocks, means 1.74. The floor is now cut along
+    // the feet of the faces standing on it: 11.0%, means 1.029. What is left is smooth: the
+    // room is a tenth of the scene's diagonal, and patch and element sizes are shares of it.
+    Case { name: "sunlit-ground", seed: 301, features: &["ground"], blocks: 0.1104, means: 2.95e-2 },
 ];
 
 #[test]

@@ -169,9 +169,11 @@ fn damaged_files_are_refused() {
         }
         println!("{kind}: all {} single-bit flips refused ({n} bytes)", positions.len());
     }
-    // The first leaf's radiosity halved, in place (the leaves follow the header and the splits).
+    // The first lit leaf's radiosity halved, in place (the leaves follow the header and the
+    // splits; the floor's pieces under the blocks are black).
     let mut edited = decode(&saved).unwrap();
-    edited.radiosity[0] *= 0.5;
+    let lit = edited.radiosity.iter().position(|b| b.max_element() > 0.0).expect("a lit leaf");
+    edited.radiosity[lit] *= 0.5;
     let mut bytes = radray_radiosity::persist::encode(&edited);
     let n = saved.len();
     bytes[n - 4..].copy_from_slice(&saved[n - 4..]);

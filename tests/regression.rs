@@ -290,17 +290,20 @@ fn the_final_gather_and_pass_one_agree_on_light_through_curved_panes() {
 /// its floor and box, whichever faces of the room are double-sided.
 #[test]
 fn only_the_polygons_the_sun_reaches_get_fine_patches() {
+    // The sunlit polygons, and the polygons of the floor and the box (which the floor is cut
+    // along the feet of).
     let sunlit = |b: &GltfBuilder| {
         let scene = common::scene_from(b, "sun.glb");
         let mesh = radray_radiosity::mesh::Mesh::build(&scene, Settings::default().sizes);
-        mesh.sunlit_polygons
+        let reached = mesh.polygons.iter().filter(|p| ["floor", "box"].contains(&scene.surfaces[p.surface as usize].name.as_str())).count();
+        (mesh.sunlit_polygons, reached)
     };
     let mut closed = furnace(0.5, 0.0);
     closed.light(LightDef { name: "sun".into(), kind: "directional", color: [1.0; 3], intensity: 10.0, position: [0.0, 5.0, 0.0], direction: [0.3, -1.0, 0.2], cones: (0.0, 0.0), range: None });
-    assert_eq!(sunlit(&closed), 0, "the sun cannot reach into a closed box");
+    assert_eq!(sunlit(&closed).0, 0, "the sun cannot reach into a closed box");
     let room = radray_scenegen::scenes::sunlit_room();
-    let lit = sunlit(&room);
-    assert!((1..=6).contains(&lit), "the sun through the window reaches the floor and the box: {lit} polygons");
+    let (lit, reached) = sunlit(&room);
+    assert!(lit >= 1 && lit <= reached, "the sun through the window reaches the floor and the box: {lit} polygons of their {reached}");
 }
 
 /// A room with an open window, the whole inside a box of inward-facing emitters (a sky box, as

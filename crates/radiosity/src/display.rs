@@ -3,8 +3,8 @@
 //! (Gouraud shading of the radiosity mesh, as Cohen & Greenberg 1985 display it).
 //!
 //! Vertices are shared only within one surface, one face and one plane, so light never bleeds
-//! round a crease (the Cornell box's corners stay sharp), and not at all where a pierced face
-//! was cut (a leg at the floor it passes through). Where refinement leaves a vertex in the
+//! round a crease (the Cornell box's corners stay sharp), and not at all along a cut (a leg at
+//! the floor it passes through, a floor under the foot of a wall). Where refinement leaves a vertex in the
 //! middle of a coarser neighbour's edge (a T-junction), its value is replaced by the coarse edge's
 //! interpolation, so the displayed function is continuous: no cracks.
 
@@ -20,26 +20,60 @@ struct VertexKey {
     face: Face,
     normal: [i32; 3],
     position: [i64; 3],
-    /// The polygon, at a vertex on a pierced face's cut (else `u32::MAX`): a leg's side above
-    /// a floor and below it meet there, lit by different rooms, and must not be averaged.
+    /// The polygon, at a vertex on a cut (else `u32::MAX`): a leg's side above a floor and below
+    /// it meet there, lit by different rooms, as the ground outside a wall and the floor inside
+    /// do, and must not be averaged.
     polygon: u32,
 }
 
-fn key(mesh: &Mesh, polygon: u32, p: DVec3) -> VertexKey {
+/// Each polygon's edges that lie along a cut ([`Mesh::cut_edges`]: a pierced face's, or a
+/// floor's along the foot of a wall standing on it), as bits 0..4 for corner k to k + 1.
+fn cut_edges(mesh: &Mesh) -> Vec<u8> {
+    let keys = radray_scene::VertexKeys::new(mesh.diagonal);
+    if mesh.cut_edges.is_empty() {
+        return vec![0; mesh.polygons.len()];
+    }
+    mesh.polygons
+        .iter()
+        .map(|poly| {
+            let c = poly.corners.map(|c| keys.key(c));
+            (0..4).filter(|&k| c[k] != c[(k + 1) % 4] && mesh.cut_edges.contains(&radray_scene::edge_key(c[k], c[(k + 1) % 4]))).fold(0u8, |m, k| m | 1 << k)
+        })
+        .collect()
+}
+
+fn key(mesh: &Mesh, cuts: &[u8], polygon: u32, p: DVec3) -> VertexKey {
     let poly = &mesh.polygons[polygon as usize];
-    let position = radray_scene::VertexKeys::new(mesh.diagonal).key(p);
+    let keys = radray_scene::VertexKeys::new(mesh.diagonal);
+    let position = keys.key(p);
+    // On a cut: along one of the polygon's edges on a cut, its ends too.
+    // (From the key's position, so that every point with this key is judged alike.)
+    let on_edge = || {
+        let p = keys.position(position);
+        (0..4).any(|k| {
+            cuts[polygon as usize] & 1 << k != 0 && {
+                let (a, b) = (poly.corners[k], poly.corners[(k + 1) % 4]);
+                let d = b - a;
+                let s = ((p - a).dot(d) / d.length_squared()).clamp(0.0, 1.0);
+                p.distance(a + d * s) <= 4.0 * radray_scene::VERTEX_TOLERANCE * mesh.diagonal
+            }
+        })
+    };
+    let cut = cuts[polygon as usize] != 0 && on_edge();
     VertexKey {
         surface: poly.surface,
         face: poly.face,
         normal: (poly.normal * 1000.0).round().as_ivec3().to_array(),
         position,
-        polygon: if mesh.cut_points.contains(&position) { polygon } else { u32::MAX },
+        polygon: if cut { polygon } else { u32::MAX },
     }
 }
 
 /// Corner values `[c00, c10, c11, c01]` of every leaf (indexed like `leaves`).
 pub fn corner_values(mesh: &Mesh, leaves: &[u32], radiosity: &[DVec3]) -> Vec<[Vec3; 4]> {
     let mut sums: HashMap<VertexKey, (DVec3, f64)> = HashMap::new();
+    let cuts = cut_edges(mesh);
+    let key = |mesh: &Mesh, polygon: u32, p: DVec3| key(mesh, &cuts, polygon, p);
     let corner_keys: Vec<[VertexKey; 4]> = leaves
         .iter()
         .map(|&e| {

@@ -190,8 +190,8 @@ pub struct Mesh {
     /// Geometric polygons a directional light reaches somewhere, given patches as fine as
     /// their elements ([`sunlit`]).
     pub sunlit_polygons: usize,
-    /// Where pierced faces were cut ([`Scene::cut_points`]): the display shares no vertex there.
-    pub cut_points: std::collections::HashSet<[i64; 3]>,
+    /// Where faces were cut ([`Scene::cut_edges`]): the display shares no vertex along them.
+    pub cut_edges: std::collections::HashSet<[[i64; 3]; 2]>,
 }
 
 /// Sizes of the mesh, relative to the scene's bounding-box diagonal.
@@ -228,7 +228,7 @@ impl Mesh {
             merged_quads,
             seed: 0,
             sunlit_polygons: 0,
-            cut_points: scene.cut_points.clone(),
+            cut_edges: scene.cut_edges.clone(),
         };
         // Only where patches are coarser than elements (patch and element) do sunlit polygons
         // need finer ones; the hierarchy starts from one patch a polygon and links as it needs.
@@ -581,7 +581,10 @@ fn merge_triangles(scene: &Scene) -> Vec<GeometricPolygon> {
         let c = t[(e + 2) % 3];
         let partner = by_edge.get(&(key(b), key(a))).copied().filter(|&j| {
             let j = j as usize;
-            !used[j] && scene.triangles[j].surface == scene.triangles[i].surface && scene.triangles[j].hidden == scene.triangles[i].hidden
+            // Never across a cut (a pierced face's, or a floor's along a wall's foot): the
+            // two sides are lit apart.
+            let cut = scene.cut_edges.contains(&radray_scene::edge_key(key(a), key(b)));
+            !cut && !used[j] && scene.triangles[j].surface == scene.triangles[i].surface && scene.triangles[j].hidden == scene.triangles[i].hidden
         });
         if let Some(j) = partner {
             let u = &tris[j as usize];

@@ -56,27 +56,41 @@ fn vertices_on_a_crease_average_only_their_own_face() {
     // The floor's boundary vertices touch the walls (a crease). Their display values must be the
     // area-weighted mean of the floor's own elements there: had the walls' elements been averaged
     // in, the red wall's colour would be painted along the floor's edge.
+    // (The floor is cut along the blocks' feet into several polygons: their vertices against
+    // the walls at x = 0, z = 0 and z = 0.5592 are the crease's.)
     let (scene, sol) = cornell();
     let mesh = &sol.mesh();
-    let floor = mesh.polygons.iter().position(|p| scene.surfaces[p.surface as usize].name == "floor").unwrap() as u32;
-    let [lu, lv] = mesh.polygons[floor as usize].lattice();
-    let mut at: std::collections::HashMap<(u32, u32), Vec<(u32, usize)>> = std::collections::HashMap::new();
+    let floors: Vec<u32> = (0..mesh.polygons.len() as u32).filter(|&p| scene.surfaces[mesh.polygons[p as usize].surface as usize].name == "floor").collect();
+    let mut at: std::collections::HashMap<(u32, u32, u32), Vec<(u32, usize)>> = std::collections::HashMap::new();
     for &e in sol.leaves() {
         let el = &mesh.elements[e as usize];
-        if el.polygon != floor {
+        if !floors.contains(&el.polygon) {
             continue;
         }
         let [u0, v0, u1, v1] = el.rect;
         for (k, c) in [(u0, v0), (u1, v0), (u1, v1), (u0, v1)].into_iter().enumerate() {
-            at.entry(c).or_default().push((e, k));
+            at.entry((el.polygon, c.0, c.1)).or_default().push((e, k));
         }
     }
+    // Where two floor polygons meet, the display averages them both (one surface, one plane):
+    // such vertices are left out.
+    let key = |p: glam::DVec3| (p * 1e6).round().as_i64vec3().to_array();
+    let mut polygons_at: std::collections::HashMap<[i64; 3], std::collections::HashSet<u32>> = std::collections::HashMap::new();
+    for &(polygon, iu, iv) in at.keys() {
+        polygons_at.entry(key(mesh.lattice_point(polygon, iu, iv))).or_default().insert(polygon);
+    }
     let mut checked = 0;
-    for (&(iu, iv), sharing) in &at {
+    for (&(polygon, iu, iv), sharing) in &at {
+        if polygons_at[&key(mesh.lattice_point(polygon, iu, iv))].len() > 1 {
+            continue;
+        }
+        let [lu, lv] = mesh.polygons[polygon as usize].lattice();
         let on_boundary = iu == 0 || iv == 0 || iu == lu || iv == lv;
         let corner = (iu == 0 || iu == lu) && (iv == 0 || iv == lv);
+        let p = mesh.lattice_point(polygon, iu, iv);
+        let at_wall = p.x < 1e-4 || p.z < 1e-4 || p.z > 0.5592 - 1e-4;
         // Whole vertices only: two elements on an edge, one at a corner (not T-junctions).
-        if !on_boundary || sharing.len() != if corner { 1 } else { 2 } {
+        if !on_boundary || !at_wall || corner || sharing.len() != 2 {
             continue;
         }
         let (mut sum, mut area) = (glam::DVec3::ZERO, 0.0);

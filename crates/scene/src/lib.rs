@@ -119,10 +119,16 @@ pub struct Scene {
     pub warnings: Vec<String>,
     /// The file's `asset.generator`, where it names one.
     pub generator: Option<String>,
-    /// The vertices ([`VertexKeys`] keys) on the lines where faces that pierce others were cut
-    /// (a table leg at the floor): what lies on either side is lit apart, so the display must
-    /// not average across them.
-    pub cut_points: std::collections::HashSet<[i64; 3]>,
+    /// The triangles' edges ([`edge_key`]s) along the lines where faces were cut: where they
+    /// pierce others (a table leg at the floor) or others stand on them (a floor under the foot
+    /// of a wall). What lies on either side is lit apart, so pass one never merges across them
+    /// and the display never averages across them.
+    pub cut_edges: std::collections::HashSet<[[i64; 3]; 2]>,
+}
+
+/// An undirected edge's key: its ends' [`VertexKeys`] keys, in order.
+pub fn edge_key(a: [i64; 3], b: [i64; 3]) -> [[i64; 3]; 2] {
+    if a <= b { [a, b] } else { [b, a] }
 }
 
 impl Scene {
@@ -210,5 +216,10 @@ impl VertexKeys {
     /// The key of position `p`.
     pub fn key(&self, p: glam::DVec3) -> [i64; 3] {
         [(p.x / self.quantum).round() as i64, (p.y / self.quantum).round() as i64, (p.z / self.quantum).round() as i64]
+    }
+
+    /// The position a key stands for (to within the quantum).
+    pub fn position(&self, key: [i64; 3]) -> glam::DVec3 {
+        glam::DVec3::new(key[0] as f64, key[1] as f64, key[2] as f64) * self.quantum
     }
 }

@@ -22,7 +22,12 @@ fn err(bytes: &[u8]) -> radray_scene::Error {
 #[test]
 fn cornell_box_loads_with_names_camera_and_materials() {
     let scene = load_slice(&glb(&scenes::cornell()), "cornell.glb", None).unwrap();
-    assert_eq!(scene.triangles.len(), 46);
+    // 46 in the file; the floor's two are cut along the blocks' feet (and keep their area).
+    let (floor, rest): (Vec<_>, Vec<_>) = scene.triangles.iter().partition(|t| scene.surfaces[t.surface as usize].name == "floor");
+    assert_eq!(rest.len(), 44);
+    assert!(floor.len() > 2);
+    let area: f32 = floor.iter().map(|t: &&radray_scene::Triangle| 0.5 * t.cross().length()).sum();
+    assert!((area / (0.5 * (0.5528 + 0.5496) * 0.5592) - 1.0).abs() < 1e-5, "floor area {area}");
     let names: Vec<&str> = scene.surfaces.iter().map(|s| s.name.as_str()).collect();
     assert!(names.contains(&"red_wall") && names.contains(&"light") && names.contains(&"tall_block"));
     let cam = &scene.cameras[0];

@@ -117,3 +117,45 @@ fn a_leg_through_a_floor_is_split_at_the_floor() {
     let area: f32 = scene.triangles.iter().filter(|t| scene.surfaces[t.surface as usize].name == "leg").map(|t| 0.5 * t.cross().length()).sum();
     assert!((area - 0.4).abs() < 1e-5, "the leg's sides keep their area: {area}");
 }
+
+/// A wall standing on a floor that runs on under it (a building on its ground): the floor is
+/// cut along the wall's foot, so that no floor triangle lies on both sides of it, and keeps its
+/// area; the foot's ends are cut points (the display shares no vertex there). A leg's foot, under
+/// a thousandth of the scene's diagonal long, cuts nothing.
+#[test]
+fn a_floor_is_cut_along_the_foot_of_a_wall_standing_on_it() {
+    let mut b = GltfBuilder::new();
+    let m = b.material(MaterialDef::diffuse("concrete", [0.5; 3]));
+    b.quads("ground", &[[[-20.0, 0.0, -20.0], [-20.0, 0.0, 20.0], [20.0, 0.0, 20.0], [20.0, 0.0, -20.0]]], Some(m));
+    // A wall from z = -1 to 2 at x = 0.5, and a 2 cm leg's side at x = 5.
+    b.quads("wall", &[[[0.5, 0.0, -1.0], [0.5, 0.0, 2.0], [0.5, 2.5, 2.0], [0.5, 2.5, -1.0]]], Some(m));
+    b.quads("leg", &[[[5.0, 0.0, 0.0], [5.0, 0.0, 0.02], [5.0, 0.7, 0.02], [5.0, 0.7, 0.0]]], Some(m));
+    camera(&mut b);
+    let scene = load(&b);
+    let ground: Vec<_> = scene.triangles.iter().filter(|t| scene.surfaces[t.surface as usize].name == "ground").collect();
+    assert!(ground.len() > 2, "the ground is cut: {} triangles", ground.len());
+    let area: f32 = ground.iter().map(|t| 0.5 * t.cross().length()).sum();
+    assert!((area - 1600.0).abs() < 1e-2, "the ground keeps its area: {area}");
+    for t in &ground {
+        // No triangle reaches across the foot: where it spans x = 0.5 it lies beside the wall.
+        let (lo, hi) = t.positions.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| (lo.min(p.x), hi.max(p.x)));
+        let (zlo, zhi) = t.positions.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| (lo.min(p.z), hi.max(p.z)));
+        let beside = zhi <= -1.0 + 1e-4 || zlo >= 2.0 - 1e-4;
+        assert!(lo >= 0.5 - 1e-4 || hi <= 0.5 + 1e-4 || beside, "a ground triangle spans the wall's foot: x {lo}..{hi}, z {zlo}..{zhi}");
+        // The leg's foot cut nothing.
+        assert!(lo >= 5.0 - 1e-4 || hi <= 5.0 + 1e-4 || !(zlo < 0.01 && zhi > 0.01) || t.positions.iter().all(|p| (p.x - 5.0).abs() > 1e-4), "cut at the leg");
+    }
+    // The edges along the wall's foot (x = 0.5, over z from -1 to 2; they run on to where the
+    // line leaves the ground's pieces) are cut edges, and no others are.
+    let keys = scene.vertex_keys();
+    let mut covered = Vec::new();
+    for [a, b] in &scene.cut_edges {
+        let (a, b) = (keys.position(*a), keys.position(*b));
+        assert!((a.x - 0.5).abs() < 1e-4 && (b.x - 0.5).abs() < 1e-4 && a.z.max(b.z) > -1.0 && a.z.min(b.z) < 2.0, "a cut edge off the foot: {a} {b}");
+        covered.push((a.z.min(b.z), a.z.max(b.z)));
+    }
+    covered.sort_by(|a, b| a.0.total_cmp(&b.0));
+    assert!(!covered.is_empty() && covered[0].0 <= -1.0 && covered.iter().fold(-1.0f64, |reach, c| if c.0 <= reach + 1e-6 { reach.max(c.1) } else { reach }) >= 2.0, "the foot is covered by cut edges: {covered:?}");
+    // Standing on a floor is how rooms are built: no warning.
+    assert!(!scene.warnings.iter().any(|w| w.contains("pierce") || w.contains("split")), "{:?}", scene.warnings);
+}

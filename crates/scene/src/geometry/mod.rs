@@ -28,7 +28,7 @@ pub(crate) fn apply(scene: &mut Scene) -> Vec<String> {
     let name = |scene: &Scene, s: u32| scene.surfaces[s as usize].name.clone();
     let pierced = pierce::split(&mut scene.triangles, tolerance);
     let keys = scene.vertex_keys();
-    scene.cut_points = pierced.cut_points.iter().map(|&p| keys.key(p)).collect();
+    scene.cut_edges = pierced.cut_edges.iter().map(|&[a, b]| crate::edge_key(keys.key(a), keys.key(b))).collect();
     if let Some((cut, by)) = pierced.example {
         warnings.push(format!(
             "{} triangle(s) pierce others and are split where they cross them, into {} (first: surface '{}' through '{}'), so that no light passes along them from one side to the other",
@@ -82,6 +82,23 @@ impl Frame {
     /// A point's coordinates in the plane's basis.
     pub fn flat(&self, p: DVec3) -> DVec2 {
         DVec2::new(p.dot(self.u), p.dot(self.v))
+    }
+
+    /// The barycentric weights of vertices 0, 1, 2 of a point in the plane.
+    pub fn barycentric(&self, p: DVec3) -> DVec3 {
+        let [c0, c1, c2] = self.flat_corners;
+        let (e1, e2, d) = (c1 - c0, c2 - c0, self.flat(p) - c0);
+        let det = e1.perp_dot(e2);
+        if det == 0.0 {
+            return DVec3::X;
+        }
+        let (b1, b2) = (d.perp_dot(e2) / det, e1.perp_dot(d) / det);
+        DVec3::new(1.0 - b1 - b2, b1, b2)
+    }
+
+    /// The point of barycentric weights `b`.
+    pub fn at(&self, b: DVec3) -> DVec3 {
+        self.corners[0] * b.x + self.corners[1] * b.y + self.corners[2] * b.z
     }
 
     /// The triangle's bounding box, grown by `pad`.
