@@ -70,7 +70,7 @@ pub fn info(scene: &Scene) -> Result<()> {
     out!("closed enclosure: {}", if radray_radiosity::is_closed(scene) { "yes" } else { "no" });
     let settings = Settings::default();
     out!("{}", Prepared::new(scene, &settings)?.plan_text(scene, &settings));
-    for w in scene.warnings.iter().cloned().chain(radray_radiosity::unsupported_material_warnings(scene)) {
+    for w in scene.warnings.iter().cloned().chain(radray_radiosity::unsupported_material_warnings(scene)).chain(radray_radiosity::scale_warning(scene, &settings)) {
         out!("warning: {w}");
     }
     Ok(())

@@ -78,6 +78,9 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
     log.info(format!("scene {}: {} triangles, {} surfaces; BVH built in {:.3} s", scene.source, scene.triangles.len(), scene.surfaces.len(), t.elapsed().as_secs_f64()));
     let prepared = Prepared::new(scene, settings)?;
     log.info(prepared.plan_text(scene, settings));
+    if let Some(w) = radray_radiosity::scale_warning(scene, settings) {
+        log.warn(&w);
+    }
     let bar = progress::Bar::new(log.quiet);
     let control = checkpoint::FileControl::new(checkpoint.checkpoint.clone(), checkpoint.checkpoint_interval)?;
     let resume = match &checkpoint.checkpoint {

@@ -428,3 +428,23 @@ fn a_closed_room_of_double_sided_sheets_in_a_sky_box_stays_dark() {
         assert!(brightest <= 1e-6 * outside, "{name}: light inside a closed room, {brightest} (outside {outside})");
     }
 }
+
+/// A user is told where the light may be more than 10% off because the detail is small in the
+/// scene: the sky-box room (21% on blocks against Mitsuba, `sky_box_room_matches_mitsuba`) and
+/// the reduced case sunlit-ground (11%, tests/differential.rs) are warned of; rooms whose
+/// detail fills them are not.
+#[test]
+fn a_room_small_in_its_scene_is_warned_of() {
+    let settings = Settings::default();
+    let warned = |file: &str| {
+        let scene = radray_scene::load(&common::repo_path(file)).unwrap();
+        radray_radiosity::scale_warning(&scene, &settings)
+    };
+    for file in ["scenes/sky-box-room.glb", "scenes/differential/sunlit-ground.glb"] {
+        let w = warned(file).unwrap_or_else(|| panic!("{file}: no warning"));
+        assert!(w.contains("more than 10% off") && w.contains("--element-size"), "{file}: {w}");
+    }
+    for file in ["scenes/cornell.glb", "scenes/window-room.glb", "scenes/sunlit-room.glb", "scenes/office-floor.glb"] {
+        assert!(warned(file).is_none(), "{file}: {:?}", warned(file));
+    }
+}

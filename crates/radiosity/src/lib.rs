@@ -250,6 +250,44 @@ pub fn unsupported_material_warnings(scene: &Scene) -> Vec<String> {
         .collect()
 }
 
+/// A warning where most of the scene's triangles lie in a small part of it (a room on a wide
+/// ground, under a sky box): patch, element and leaf sizes are shares of the whole diagonal,
+/// coarse for where the detail is, and light there may be more than 10% off (a generated room
+/// on a 60 m sunlit ground: 11-16% on 4x4 blocks against Mitsuba; the public classroom, on a
+/// 221 m ground, 35%). The detail's box spans the 1st to 99th percentile of the centroids of
+/// the triangles narrower than a quarter of the scene, on each axis; the warning is given where
+/// its diagonal is under a quarter of the scene's.
+pub fn scale_warning(scene: &Scene, settings: &Settings) -> Option<String> {
+    // The triangles wider than a quarter of the scene (a ground, a sky box's faces) are not
+    // the detail.
+    let whole = scene.diagonal();
+    let centroids: Vec<Vec3> = scene
+        .triangles
+        .iter()
+        .filter(|t| (t.positions[0].max(t.positions[1]).max(t.positions[2]) - t.positions[0].min(t.positions[1]).min(t.positions[2])).length() < 0.25 * whole)
+        .map(|t| (t.positions[0] + t.positions[1] + t.positions[2]) / 3.0)
+        .collect();
+    let n = centroids.len();
+    if n < 20 {
+        return None;
+    }
+    let (mut lo, mut hi) = (Vec3::ZERO, Vec3::ZERO);
+    for axis in 0..3 {
+        let mut v: Vec<f32> = centroids.iter().map(|c| c[axis]).collect();
+        v.sort_by(f32::total_cmp);
+        (lo[axis], hi[axis]) = (v[n / 100], v[n - 1 - n / 100]);
+    }
+    let detail = (hi - lo).length();
+    (detail < 0.25 * whole).then(|| {
+        format!(
+            "the scene's detail (98% of its triangles narrower than a quarter of it) lies within {detail:.1} m ([{:.1}, {:.1}, {:.1}] to [{:.1}, {:.1}, {:.1}]) of a scene {whole:.0} m across: patch and element sizes are shares of the whole diagonal (patches {:.2} m, elements {:.2} m), coarse for the detail, where the light may be more than 10% off; give smaller --patch-size and --element-size, or leave out the far geometry (a wide ground, a sky box) that the detail does not see",
+            lo.x, lo.y, lo.z, hi.x, hi.y, hi.z,
+            settings.sizes.patch * whole as f64,
+            settings.sizes.element * whole as f64
+        )
+    })
+}
+
 /// Whether the triangles form closed, consistently oriented shells: every directed edge is
 /// matched by its reverse. Then every row of exact form factors sums to 1.
 pub fn is_closed(scene: &Scene) -> bool {
