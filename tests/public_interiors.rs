@@ -54,19 +54,26 @@ fn classroom_against_its_reference() {
     within_reference("classroom", CLASSROOM_BLOCKS, CLASSROOM_MEANS);
 }
 
-// Measured at 256x256: 12.99% on blocks, means 0.989 / 0.995 / 1.000 outside the sky's pixels
-// (13.05% and 0.984 / 0.991 / 0.995 before the display stopped averaging across pierced cuts),
+// Measured at 256x256: 13.55% on blocks, means 0.989 / 0.990 / 0.993 outside the sky's pixels
+// since floors are cut along the feet of what stands on them (12.99% and 0.989 / 0.995 / 1.000
+// before; 13.05% and 0.984 / 0.991 / 0.995 before the display stopped averaging across pierced
+// cuts),
 // since the hierarchy's link rays go to the part of a source in front of their receiver point
 // (a pair whose rays all fell behind, as a sky box straddles every face's horizon, was taken as
 // wholly seen: 39.7% and 1.249 / 1.185 / 1.155, the ceiling three times too bright in its
 // indirect light) and clusters send what their faces turned towards a receiver give. Within
 // issue 32's 3% on the means; the blocks are the final gather's noise (a sky box seen through
 // the windows by 16 shadow rays a hit, most of them blocked), not yet its 8%.
-const LIVING_BLOCKS: f64 = 0.1299;
-const LIVING_MEANS: f64 = 0.0110;
-// Measured at 256x256: 34.9% on blocks, means 0.747 / 0.982 / 1.324 (too little of the warm
+const LIVING_BLOCKS: f64 = 0.1355;
+const LIVING_MEANS: f64 = 0.0108;
+// Measured at 256x256: 33.3% on blocks, means 0.811 / 1.051 / 1.408 (too little of the warm
 // sun, too much of the blue sky, in the indirect light: the direct light agrees with Mitsuba's
-// to 0.5%). Not issue 32's 8% and 3%: a known limitation, bounded near what is measured so that
-// it cannot get worse unseen.
-const CLASSROOM_BLOCKS: f64 = 0.3492;
-const CLASSROOM_MEANS: f64 = 0.324;
+// to 0.5%). Not issue 32's 8% and 3%: a known limitation, warned of (`scale_warning`: patch,
+// element and leaf sizes are shares of a scene ten times the building; with the sky alone the
+// room is 2.8-3.8 times too bright, and a shell of its walls converges as its elements are made
+// finer, docs/differential.md), bounded near what is measured so that it cannot get worse
+// unseen. It was 34.9% and 0.747 / 0.982 / 1.324 before floors were cut along the feet of
+// what stands on them: the sun's share is nearer (its ground no longer reaches under the
+// walls), and the sky's excess shows more.
+const CLASSROOM_BLOCKS: f64 = 0.3327;
+const CLASSROOM_MEANS: f64 = 0.408;
