@@ -445,8 +445,8 @@ pub struct SolveOptions {
     #[arg(long, value_name = "FILE")]
     pub form_factor_cache: Option<PathBuf>,
     /// Which strategy solves pass one: the hierarchy (hierarchical radiosity with clustering,
-    /// for large scenes), patch and element, or auto (the hierarchy from 5000 triangles up)
-    /// [auto].
+    /// for large scenes), patch and element, or auto (the hierarchy from 5000 triangles up, and
+    /// below that where patch and element's form factors would not fit) [auto].
     #[arg(long, value_enum)]
     pub hierarchy: Option<HierarchyArg>,
     #[arg(long, help = preset_help("Hierarchy: refine a link while the power it may carry wrongly is above this share of the emitted power", "--link-threshold"))]

@@ -448,3 +448,20 @@ fn a_room_small_in_its_scene_is_warned_of() {
         assert!(warned(file).is_none(), "{file}: {:?}", warned(file));
     }
 }
+
+/// Harness seed 85 (a partition, a sun, slivers, a textured floor and a sculpture of 4,600 tiny
+/// triangles: 4,776 in all, under the 5,000 from which the hierarchy is chosen) stopped with
+/// "too large: 53960 elements x 51109 patches" at defaults. Auto now takes the hierarchy where
+/// patch and element would not fit, and says why; `--hierarchy off` still refuses it clearly.
+#[test]
+fn a_small_scene_patch_and_element_cannot_hold_takes_the_hierarchy() {
+    let built = radray_scenegen::random::scene_with(85, &["partition", "sun", "slivers", "tiny", "textured"]);
+    let scene = common::scene_from(&built.builder, "seed-85.glb");
+    assert!(scene.triangles.len() < radray_radiosity::AUTO_HIERARCHY_TRIANGLES);
+    let prepared = radray_radiosity::Prepared::new(&scene, &Settings::default()).unwrap();
+    assert!(prepared.hierarchical && prepared.strategy_line.contains("more form factors than it holds"), "{}", prepared.strategy_line);
+    let mut off = Settings::default();
+    off.hierarchy.mode = radray_radiosity::HierarchyMode::Off;
+    let err = radray_radiosity::Prepared::new(&scene, &off).err().expect("patch and element refuses it");
+    assert!(err.to_string().contains("more form factors than radray will hold"), "{err}");
+}
