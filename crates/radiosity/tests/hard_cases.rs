@@ -16,6 +16,16 @@ fn surface_of<'a>(scene: &'a radray_scene::Scene, sol: &RadiositySolution, e: u3
     &scene.surfaces[poly.surface as usize].name
 }
 
+/// The figure measured for `method` when a bound was set: `[ray casting, hemicube, analytic]`
+/// (`Method::ALL`'s order).
+fn measured(method: Method, figures: [f64; 3]) -> f64 {
+    figures[Method::ALL.iter().position(|&m| m == method).unwrap()]
+}
+
+/// The noise floor of the figures below: they are printed and were read to 6 or 7 digits, and
+/// an exact figure of 0 would leave no room for a rounding's change.
+const PRINTED: f64 = 2e-6;
+
 fn translate(q: [[f32; 3]; 4], d: [f32; 3]) -> [[f32; 3]; 4] {
     q.map(|p| [p[0] + d[0], p[1] + d[1], p[2] + d[2]])
 }
@@ -58,7 +68,10 @@ fn nearly_touching_patches_stay_finite_and_right() {
             let f = receiver_form_factor(&pair(emitter, receiver), &settings(method));
             println!("gap {gap:e}, {}: {f:.7} vs {exact:.7}", method.label());
             assert!(f.is_finite() && f <= 1.0 + 1e-6, "{}: {f}", method.label());
-            assert!(rel(f, exact) < 0.01, "{} gap {gap}: {f} vs {exact}", method.label());
+            // Measured: 2e-6 at a gap of 1e-6 (every method gives 1); 5.0e-4, 1.1e-5 and
+            // 1.85e-3 at 1e-3.
+            let figures = if gap < 1e-5 { [2.0e-6; 3] } else { [5.01e-4, 1.11e-5, 1.845e-3] };
+            bound::check(&format!("parallel squares at a gap of {gap:e}, {}", method.label()), rel(f, exact), measured(method, figures), PRINTED, bound::MARGIN);
         }
     }
     // Meeting only at a corner: perpendicular squares touching at one vertex.
@@ -84,7 +97,9 @@ fn closed_slab_of_extreme_aspect_ratio_closes() {
         assert!(sums.iter().all(|s| s.is_finite()));
         let mean = sums.iter().sum::<f64>() / sums.len() as f64;
         println!("slab {}: mean row sum {mean:.5} over {} elements", method.label(), sums.len());
-        assert!((mean - 1.0).abs() < 0.01, "{}: {mean}", method.label());
+        // Measured 0.99835 (ray casting), 1.00000 (the hemicube and the analytic method close
+        // by renormalisation).
+        bound::check(&format!("slab's mean row sum, {}", method.label()), (mean - 1.0).abs(), measured(method, [1.65e-3, 0.0, 0.0]), PRINTED * 5.0, bound::MARGIN);
     }
 }
 
@@ -108,7 +123,8 @@ fn sliver_receiver_matches_quadrature_of_the_exact_point_form_factor() {
     for method in Method::ALL {
         let f = receiver_form_factor(&pair(emitter, receiver), &settings(method));
         println!("sliver {}: {f:.6} vs {exact:.6}", method.label());
-        assert!(rel(f, exact) < 0.01, "{}: {f} vs {exact}", method.label());
+        // Measured 0.479424, 0.479711 and 0.479446 against 0.479364.
+        bound::check(&format!("sliver receiver, {}", method.label()), rel(f, exact), measured(method, [1.25e-4, 7.24e-4, 1.71e-4]), PRINTED, bound::MARGIN);
     }
 }
 
@@ -128,8 +144,8 @@ fn very_different_sizes_side_by_side() {
         // 128-pixel hemicube's pixel, from the floor's far corners a hundredth, so its estimate
         // rests on a few dozen pixel hits (Wallace et al. 1989 shoot small lights by ray casting
         // for this reason). It stays finite and unbiased on average; the others resolve it.
-        let tolerance = if method == Method::Hemicube { 0.15 } else { 0.02 };
-        assert!(rel(f, exact) < tolerance, "{}: {f} vs {exact}", method.label());
+        // Measured 9.7411e-7, 1.0295e-6 and 9.7361e-7 against 9.6834e-7.
+        bound::check(&format!("tiny lamp over a big floor, {}", method.label()), rel(f, exact), measured(method, [5.96e-3, 6.32e-2, 5.44e-3]), PRINTED, bound::MARGIN);
     }
 }
 
@@ -156,7 +172,8 @@ fn emitters_a_billion_apart_stay_bounded_and_balanced() {
         }
         let ratio = energy_ratio(&sol, r as f64);
         println!("1e6 and 1e-3 emitters, {}: energy ratio {ratio:.6}", method.label());
-        assert!((ratio - 1.0).abs() < 0.005, "{}: {ratio}", method.label());
+        // Measured 0.999868, 0.999928 and 0.999879.
+        bound::check(&format!("emitters a billion apart: energy, {}", method.label()), (ratio - 1.0).abs(), measured(method, [1.32e-4, 7.2e-5, 1.21e-4]), PRINTED, bound::MARGIN);
     }
 }
 
