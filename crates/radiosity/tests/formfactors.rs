@@ -111,14 +111,19 @@ fn errors_shrink_with_more_samples() {
     };
     let (coarse, fine) = (error(Method::RayCast, 1, 64), error(Method::RayCast, 8, 64));
     println!("raycast 1x1 {coarse:.5} -> 8x8 {fine:.5}");
-    assert!(fine < coarse && fine < 0.01);
+    // Measured 0.05301 -> 0.00459; the hemicube 0.19724 -> 0.00523, the analytic method
+    // 0.16036 -> 0.00522 (figures read to 5 digits: 1e-5 of noise).
+    assert!(fine < coarse);
+    bound::check("raycast at 8x8 points against the published factor", fine, 0.00459, 1e-5, bound::MARGIN);
     // With one element per plate the receiver quadrature (hemicubes per element) dominates.
     let (coarse, fine) = (error(Method::Hemicube, 1, 8), error(Method::Hemicube, 6, 256));
     println!("hemicube 8px x1 {coarse:.5} -> 256px x36 {fine:.5}");
-    assert!(fine < coarse && fine < 0.01);
+    assert!(fine < coarse);
+    bound::check("hemicube at 256 px and 6x6 points against the published factor", fine, 0.00523, 1e-5, bound::MARGIN);
     let (coarse, fine) = (error(Method::Analytic, 1, 64), error(Method::Analytic, 6, 64));
     println!("analytic 1x1 {coarse:.5} -> 6x6 {fine:.5}");
-    assert!(fine < coarse && fine < 0.006);
+    assert!(fine < coarse);
+    bound::check("analytic at 6x6 points against the published factor", fine, 0.00522, 1e-5, bound::MARGIN);
 }
 
 /// Patch-to-patch form factors from element rows: F_ij = sum over i's leaves of (A_e / A_i) F_ej.
@@ -157,7 +162,14 @@ fn cube_in_cube() -> GltfBuilder {
 
 #[test]
 fn rows_of_a_closed_room_sum_to_one_for_every_method() {
-    for builder in [scenes::furnace(0.5, 1.0), cube_in_cube()] {
+    // Measured (mean's distance from 1, worst row's), by method in `Method::ALL`'s order (ray
+    // casting, hemicube, analytic): the hemicube and the analytic method renormalise their rows
+    // where they close exactly. Printed to 5 digits: 1e-5 of noise.
+    let figures = [
+        ("furnace", [(5.4e-4, 0.01960), (0.0, 0.0), (0.0, 0.0)]),
+        ("cube in cube", [(4.9e-4, 0.02442), (0.0, 0.0), (1.7e-4, 0.01353)]),
+    ];
+    for (builder, (name, measured)) in [scenes::furnace(0.5, 1.0), cube_in_cube()].into_iter().zip(figures) {
         let scene = load(&builder);
         for method in Method::ALL {
             let (_, _, rows) = rows(&scene, &settings(method), MeshSizes { patch: 0.12, element: 0.05 });
@@ -165,12 +177,9 @@ fn rows_of_a_closed_room_sum_to_one_for_every_method() {
             let worst = sums.iter().map(|s| (s - 1.0).abs()).fold(0.0, f64::max);
             let mean = sums.iter().sum::<f64>() / sums.len() as f64;
             println!("{} closure: mean {mean:.5}, worst {worst:.5} over {} elements", method.label(), sums.len());
-            let (mean_tol, worst_tol) = match method {
-                Method::Analytic => (0.005, 0.03),
-                Method::Hemicube => (0.002, 0.01),
-                Method::RayCast => (0.01, 0.06),
-            };
-            assert!((mean - 1.0).abs() < mean_tol && worst < worst_tol, "{}: mean {mean}, worst {worst}", method.label());
+            let (m, w) = measured[Method::ALL.iter().position(|&k| k == method).unwrap()];
+            bound::check(&format!("{name} closure, {}: mean", method.label()), (mean - 1.0).abs(), m, 1e-5, bound::MARGIN);
+            bound::check(&format!("{name} closure, {}: worst row", method.label()), worst, w, 1e-5, bound::MARGIN);
         }
     }
 }
@@ -211,7 +220,11 @@ fn reciprocity_holds_for_every_method() {
         let (mean, worst) = reciprocity_errors(method, 2);
         let (fine_mean, fine_worst) = reciprocity_errors(method, 5);
         println!("{} reciprocity: 2x2 points mean {mean:.5} worst {worst:.4}; 5x5 points mean {fine_mean:.5} worst {fine_worst:.4}", method.label());
-        assert!(mean < 0.03 && worst < 0.2, "{}: mean {mean}, worst {worst}", method.label());
+        // Measured at 2x2 points (mean, worst): ray casting 0.02128, 0.1501; hemicube 0.01763,
+        // 0.1425; analytic 0.01815, 0.1419.
+        let (m, w) = [(0.02128, 0.1501), (0.01763, 0.1425), (0.01815, 0.1419)][Method::ALL.iter().position(|&k| k == method).unwrap()];
+        bound::check(&format!("reciprocity at 2x2 points, {}: mean", method.label()), mean, m, 1e-5, bound::MARGIN);
+        bound::check(&format!("reciprocity at 2x2 points, {}: worst", method.label()), worst, w, 1e-4, bound::MARGIN);
         assert!(fine_mean < 0.6 * mean && fine_worst < worst, "{}: more receiver points did not help: {fine_mean} {fine_worst}", method.label());
     }
 }
@@ -228,5 +241,6 @@ fn analytic_rows_keep_exact_closure_with_far_pairs_at_the_centroid() {
     assert!(mesh.diagonal * 0.3 > radray_radiosity::formfactor::ANALYTIC_FAR_RATIO * el, "the room is too small for far pairs");
     let worst = rows.iter().map(|r| (r.iter().map(|x| x.1 as f64).sum::<f64>() - 1.0).abs()).fold(0.0, f64::max);
     println!("analytic closure with far pairs: worst {worst:.2e} over {} elements", rows.len());
-    assert!(worst < 2e-5, "worst row sum off by {worst}");
+    // Measured 2.45e-8 (f32 rows; 1.1% without the far share's scaling).
+    bound::check("analytic closure with far pairs: worst row", worst, 2.45e-8, 1e-8, bound::MARGIN);
 }
