@@ -72,7 +72,8 @@ fn a_point_light_over_a_plane_gives_rho_i_cos_over_pi_r_squared_at_every_pixel()
         RHO * i * (d.y / d.length()) / (std::f32::consts::PI * d.length_squared())
     });
     println!("point light: worst pixel {:.3}%", 100.0 * worst);
-    assert!(worst < 0.005, "{worst}");
+    // Measured 0.075% (was held under 0.5%); the final gather's shadow rays are exact here.
+    common::bound::check("point light over a plane: worst pixel", worst as f64, 7.5e-4, 1e-5, common::bound::MARGIN);
 }
 
 /// Issue 16: a punctual light reaches a diffuse surface by way of a flat mirror as its mirror
@@ -94,7 +95,8 @@ fn a_point_light_in_a_mirror_lights_the_plane_as_its_image_does() {
     };
     let worst = worst_pixel_of(&b, 0.01, |f| f.direct.as_ref().expect("a direct layer"), |p| RHO * (lit(at, p) + rho_m * lit(image, p)) / std::f32::consts::PI);
     println!("point light and its mirror image: worst pixel {:.3}%", 100.0 * worst);
-    assert!(worst < 0.005, "{worst}");
+    // Measured 0.072% (was held under 0.5%).
+    common::bound::check("point light and its mirror image: worst pixel", worst as f64, 7.2e-4, 1e-5, common::bound::MARGIN);
 
     // Pass one's direct share holds the image's light too: the plane's direct power against
     // the integral of the same irradiance (a 400x400 midpoint rule).
@@ -111,7 +113,8 @@ fn a_point_light_in_a_mirror_lights_the_plane_as_its_image_does() {
         })
         .sum();
     println!("plane's direct power: pass one {solved:.5} W, exact {exact:.5} W ({:+.3}%)", 100.0 * (solved / exact - 1.0));
-    assert!((solved / exact - 1.0).abs() < 0.01, "{solved} vs {exact}");
+    // Measured +0.032% (was held under 1%).
+    common::bound::check("point light and its mirror image: pass one's direct power", (solved / exact - 1.0).abs(), 3.2e-4, 1e-5, common::bound::MARGIN);
 }
 
 /// Issue 16: sunlight through a thin pane lands with the pane's slab transmittance at the sun's
@@ -142,7 +145,8 @@ fn sunlight_through_a_pane_lands_with_the_panes_transmittance_at_the_suns_angle(
     println!("sun {:.1} degrees from the pane's normal: R {r:.4}, T' {t:.4}", cos_i.acos().to_degrees());
     let worst = worst_pixel_of(&b, 0.01, |f| f.direct.as_ref().expect("a direct layer"), |_| RHO * e * cos_i * t / std::f32::consts::PI);
     println!("sun through a pane: worst pixel {:.3}%", 100.0 * worst);
-    assert!(worst < 0.005, "{worst}");
+    // Measured 0.000% (f32 rounding; was held under 0.5%).
+    common::bound::check("sun through a pane: worst pixel", worst as f64, 0.0, 1e-5, common::bound::MARGIN);
 }
 
 #[test]
@@ -167,12 +171,13 @@ fn a_spot_and_a_directional_light_follow_their_rules() {
     // over 0.5%.
     let worst = worst_pixel(&plane_under(spot.clone()), 0.2, |p| spot_light(p) * RHO / std::f32::consts::PI);
     println!("spot: worst pixel {:.3}% (above a fifth of the peak)", 100.0 * worst);
-    assert!(worst < 0.025, "{worst}");
+    common::bound::check("spot over a plane: worst pixel above a fifth of the peak", worst as f64, 1.713e-2, 1e-5, common::bound::MARGIN);
     let sun = LightDef { kind: "directional", intensity: 2.0, direction: [0.3, -1.0, -0.2], ..point(0.0) };
     let e = Vec3::from(sun.color) * 2.0 * (1.0 / Vec3::new(0.3, -1.0, -0.2).length());
     let worst = worst_pixel(&plane_under(sun), 0.01, |_| e * RHO / std::f32::consts::PI);
     println!("directional: worst pixel {:.3}%", 100.0 * worst);
-    assert!(worst < 0.005, "{worst}");
+    // Measured 0.000% (f32 rounding; was held under 0.5%).
+    common::bound::check("directional light over a plane: worst pixel", worst as f64, 0.0, 1e-5, common::bound::MARGIN);
 }
 
 /// The point light's direct light in a closed box is counted once: pass one holds it in its
@@ -180,7 +185,7 @@ fn a_spot_and_a_directional_light_follow_their_rules() {
 /// without the final gather agree on the mean (the final gather sharpens, not adds), and the
 /// walls' power is the furnace's. Measured: patch and element, the light's direct power within
 /// 0.05% of 4 pi I, the mean radiosity within 0.06% of rho Phi / ((1 - rho) A); the hierarchy
-/// 0.45% and 0.47% (its coarser leaves' receiver points).
+/// 0.51% and 0.68% (its coarser leaves' receiver points).
 #[test]
 fn a_point_light_in_a_room_is_counted_once() {
     let mut b = radray_scenegen::scenes::furnace(0.5, 0.0);
@@ -192,7 +197,9 @@ fn a_point_light_in_a_room_is_counted_once() {
     let mean = |f: &radray_trace::Frame| f.combined.pixels.iter().map(|p| p.as_dvec3()).sum::<glam::DVec3>() / f.combined.pixels.len() as f64;
     let (a, b) = (mean(&with), mean(&without));
     println!("closed box lit by a point light: image mean {a:?} with the final gather, {b:?} without");
-    assert!(a.x > 0.0 && ((a / b) - glam::DVec3::ONE).abs().max_element() < 0.02, "{a:?} against {b:?}");
+    // Measured 1.0013 in every channel (was held within 2%).
+    assert!(a.x > 0.0);
+    common::bound::check("point light in a closed box: final gather on against off", ((a / b) - glam::DVec3::ONE).abs().max_element(), 1.33e-3, 1e-5, common::bound::MARGIN);
     // In a closed box of reflectance 0.5 every watt is reflected until absorbed: the walls'
     // mean radiosity is rho times the power over the area, times 1 / (1 - rho); in either
     // strategy.
@@ -211,8 +218,11 @@ fn a_point_light_in_a_room_is_counted_once() {
         let direct: f64 = solution.leaves().iter().map(|&e| solution.direct_irradiance()[e as usize].x as f64 * mesh.elements[e as usize].area).sum();
         let expected = emitted / (1.0 - 0.5) * 0.5 / area;
         println!("{hierarchy:?}: the light's direct power {direct:.4} of {emitted:.4}; mean radiosity {:.5}, expected rho Phi / (A (1 - rho)) = {expected:.5}", power / area);
-        assert!((direct / emitted - 1.0).abs() < 0.01, "{direct} of {emitted}");
-        assert!((power / area / expected - 1.0).abs() < 0.01, "{} against {expected}", power / area);
+        // Measured (was held within 1%): patch and element 0.050% and 0.059%, the hierarchy
+        // 0.51% and 0.68%.
+        let (d, r) = if hierarchy == radray_radiosity::HierarchyMode::Off { (5.0e-4, 5.9e-4) } else { (5.14e-3, 6.85e-3) };
+        common::bound::check(&format!("point light in a closed box, {hierarchy:?}: direct power"), (direct / emitted - 1.0).abs(), d, 1e-5, common::bound::MARGIN);
+        common::bound::check(&format!("point light in a closed box, {hierarchy:?}: the furnace's radiosity"), (power / area / expected - 1.0).abs(), r, 1e-5, common::bound::MARGIN);
     }
 }
 
