@@ -42,7 +42,9 @@ fn pixels_shaded_from_shared_corners_match_sampled_pixels() {
     }
     let (relative, mean) = ((err / norm).sqrt(), sum_a / sum_b - 1.0);
     println!("shared corners vs 8x8 samples: relative RMSE {relative:.5}, mean {mean:+.5}");
-    assert!(relative < 0.002 && mean.abs() < 2e-4, "relative RMSE {relative}, mean {mean}");
+    // Measured 0.00049 and -0.00001 (were held under 0.002 and 2e-4).
+    common::bound::check("shared corners against sampled pixels: relative RMSE", relative, 4.9e-4, 1e-5, common::bound::MARGIN);
+    common::bound::check("shared corners against sampled pixels: mean", mean.abs(), 1e-5, 1e-5, common::bound::MARGIN);
 }
 
 /// An emitter of radiance 1, 1 m square, facing down 1 m above a 4 m floor of reflectance 0.5,
@@ -104,7 +106,9 @@ fn the_final_gathers_direct_light_is_the_analytic_one() {
     println!("final gather against the analytic direct light: {count} pixels, relative RMSE {relative:.4}, mean {mean:+.5}");
     assert!(count > w * h / 2, "{count} pixels see the floor");
     // Nothing occludes the lamp: its unoccluded irradiance is exact and every ray gets through.
-    assert!(relative < 0.005 && mean.abs() < 0.002, "relative RMSE {relative}, mean {mean}");
+    // Measured 0.0011 and +0.00029 (were held under 0.005 and 0.002).
+    common::bound::check("final gather against the analytic direct light: relative RMSE", relative, 1.1e-3, 1e-4, common::bound::MARGIN);
+    common::bound::check("final gather against the analytic direct light: mean", mean.abs(), 2.9e-4, 1e-5, common::bound::MARGIN);
     // Nothing reflects light back onto the floor (the lamp is black), so the combined image is
     // the direct layer there.
     assert!((combined / sum - 1.0).abs() < 1e-4, "combined {combined} against direct {sum}");

@@ -48,7 +48,8 @@ fn texture_detail_is_reapplied_over_the_mean_reflectance() {
     }
     let mean = refl / area;
     println!("floor mean element reflectance {mean:.4}");
-    assert!((mean - 0.5).abs() < 0.01, "{mean}");
+    // Measured 0.5003 (was held within 0.01).
+    common::bound::check("textured floor's mean element reflectance", (mean - 0.5).abs(), 3.3e-4, 1e-5, common::bound::MARGIN);
 
     // The image shows the texels: points of a bright and a dark square mirrored in x differ by the
     // reflectance ratio, as their irradiance is equal by symmetry. (The lamp's black back hides
@@ -62,7 +63,9 @@ fn texture_detail_is_reapplied_over_the_mean_reflectance() {
     };
     let ratio = decode(srgb8(0.8)) / decode(srgb8(0.2));
     println!("bright {bright:.4}, dark {dark:.4}: ratio {:.3} (texels {ratio:.3})", bright / dark);
-    assert!(dark > 0.0 && (bright / dark / ratio - 1.0).abs() < 0.03, "{} vs {ratio}", bright / dark);
+    // Measured 3.966 against the texels' 3.965 (was held within 3%).
+    assert!(dark > 0.0);
+    common::bound::check("texture detail over the mean reflectance: bright over dark", (bright / dark / ratio - 1.0).abs() as f64, 4.1e-4, 1e-5, common::bound::MARGIN);
 }
 
 /// The area-weighted mean over the leaves of surface `name` of `value(element id)`.
@@ -137,11 +140,13 @@ fn an_emissive_texture_modulates_emission_in_both_passes() {
     let emitted = surface_mean(&textured, &solution, "wall", |e| solution.mesh().elements[e as usize].emission).x;
     let expected = std::f32::consts::PI * 5.0 / 16.0;
     println!("wall's mean emission {emitted:.4} (expected {expected:.4})");
-    assert!((emitted / expected - 1.0).abs() < 0.03, "{emitted} vs {expected}");
+    // Measured 0.9817 against 0.9817 (was held within 3%).
+    common::bound::check("emissive texture: the wall's mean emission", (emitted / expected - 1.0).abs() as f64, 0.0, 1e-4, common::bound::MARGIN);
     let floor = surface_mean(&textured, &solution, "floor", |e| solution.irradiance()[e as usize]).x;
     let floor_g = surface_mean(&geometric, &solution_g, "floor", |e| solution_g.irradiance()[e as usize]).x;
     println!("floor's mean irradiance {floor:.4}, with the window as geometry {floor_g:.4}");
-    assert!((floor / floor_g - 1.0).abs() < 0.03, "{floor} vs {floor_g}");
+    // Measured 0.1300 against 0.1279 with the window as geometry (was held within 3%).
+    common::bound::check("emissive texture: the floor's irradiance against the window as geometry", (floor / floor_g - 1.0).abs() as f64, 1.68e-2, 1e-4, common::bound::MARGIN);
 
     // Pass two: every wall pixel well inside the window shows L, every one well outside shows
     // nothing; the floor's pixels agree with the geometric window's within 5% on average.
@@ -173,8 +178,11 @@ fn an_emissive_texture_modulates_emission_in_both_passes() {
     let worst_out = outside.iter().fold(0.0f32, |w, v| w.max(*v));
     println!("{} pixels inside the window: worst {:.2}% from L; {} outside: brightest {worst_out:.4}; floor's pixels {:.4} vs {:.4}", inside.len(), 100.0 * worst_in, outside.len(), floor_px.0, floor_px.1);
     assert!(inside.len() > 20 && outside.len() > 500);
-    assert!(worst_in < 0.01 && worst_out < 1e-3, "inside {worst_in}, outside {worst_out}");
-    assert!((floor_px.0 / floor_px.1 - 1.0).abs() < 0.05, "{floor_px:?}");
+    // Measured 0.00% inside the window and 0 outside (were held under 1% and 1e-3); the floor's
+    // pixels 4.1977 against 4.1339 (within 5%).
+    common::bound::check("emissive texture: worst pixel inside the window", worst_in as f64, 0.0, 1e-4, common::bound::MARGIN);
+    common::bound::check("emissive texture: brightest pixel outside the window", worst_out as f64, 0.0, 1e-4, common::bound::MARGIN);
+    common::bound::check("emissive texture: the floor's pixels against the window as geometry", (floor_px.0 / floor_px.1 - 1.0).abs() as f64, 1.54e-2, 1e-4, common::bound::MARGIN);
 }
 
 /// A lamp over a grille (a double-sided quad whose alpha mask cuts half of it away in an 8x8
@@ -228,8 +236,9 @@ fn an_alpha_mask_cuts_holes_in_both_passes() {
     let unblocked = surface_mean(&open, &solution_open, "floor", |e| solution_open.direct_irradiance()[e as usize]).x;
     let grille_reflectance = surface_mean(&masked, &solution, "grille", |e| solution.mesh().elements[e as usize].reflectance).x;
     println!("floor's direct irradiance through the grille {through:.4}, open {unblocked:.4}: ratio {:.4}; grille's mean element reflectance {grille_reflectance:.4}", through / unblocked);
-    assert!((through / unblocked - 0.5).abs() < 0.03, "{}", through / unblocked);
-    assert!((grille_reflectance - 0.25).abs() < 0.01, "half of 0.5: {grille_reflectance}");
+    // Measured 0.4998 and 0.2500 (were held within 0.03 and 0.01).
+    common::bound::check("alpha mask: the floor's direct light through the grille, half", (through / unblocked - 0.5).abs() as f64, 2.2e-4, 1e-5, common::bound::MARGIN);
+    common::bound::check("alpha mask: the grille's mean reflectance, half of 0.5", (grille_reflectance - 0.25).abs() as f64, 0.0, 1e-4, common::bound::MARGIN);
 
     // Pass two, over a black floor: the holes show black; the grille's pixels show what a whole
     // grille's do there (its elements hold half the light over their whole area, shown on the
@@ -259,5 +268,6 @@ fn an_alpha_mask_cuts_holes_in_both_passes() {
     }
     println!("{holes} texel centres show the black floor through holes, {solid} the grille: worst {:.2}% from the whole grille's radiance", 100.0 * worst);
     assert!(holes == solid && holes >= 16, "{holes} holes, {solid} solid");
-    assert!(worst < 0.05, "{worst}");
+    // Measured 0.00% (was held under 5%).
+    common::bound::check("alpha mask: worst texel centre against the whole grille's radiance", worst as f64, 0.0, 1e-4, common::bound::MARGIN);
 }
