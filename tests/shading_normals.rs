@@ -62,7 +62,11 @@ fn a_coarse_sphere_with_shading_normals_renders_as_a_fine_one_does() {
         let fine = frame(64, true);
         let (smooth, flat) = (sphere_error(&frame(32, true), &fine), sphere_error(&frame(32, false), &fine));
         println!("{name}: 32 segments against 64: with shading normals {:.1}%, flat {:.1}%", 100.0 * smooth, 100.0 * flat);
-        assert!(smooth < 0.4 * flat && smooth < 0.15, "{name}: shading normals bring the coarse sphere near the fine one: {smooth} against {flat} flat");
+        assert!(smooth < 0.4 * flat, "{name}: shading normals bring the coarse sphere near the fine one: {smooth} against {flat} flat");
+        // Measured with shading normals 7.9% (mirror) and 5.6% (glass), flat 30.2% and 28.7%
+        // (were held under 15%); printed to 0.1%.
+        let measured = if name == "mirror" { 0.079 } else { 0.056 };
+        common::bound::check(&format!("{name} sphere of 32 segments with shading normals against 64"), smooth as f64, measured, 5e-4, common::bound::MARGIN);
     }
 }
 
