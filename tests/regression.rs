@@ -106,7 +106,8 @@ fn a_partition_modelled_twice_is_one_sheet() {
         let (once, twice) = (render(false), render(true));
         let ratio = mean(&twice.combined) / mean(&once.combined);
         println!("{label}: duplicated over single partition, mean ratio {ratio:?}");
-        assert!((ratio - Vec3::ONE).abs().max_element() < 0.01, "{label}: {ratio:?}");
+        // Measured 1.0 exactly: one sheet either way, the same image (was held within 1%).
+        common::bound::check(&format!("{label}: a partition modelled twice against once"), (ratio - Vec3::ONE).abs().max_element() as f64, 0.0, 1e-6, common::bound::MARGIN);
     }
 }
 
@@ -215,7 +216,8 @@ fn a_ball_of_thin_panes_is_ray_cast_and_keeps_the_furnace() {
     let off = frame.combined.pixels.iter().filter(|p| (p.x / 2.0 - 1.0).abs() > 0.03).count();
     println!("{through} pixels see the ball; mean {m:.4}; {off} pixels off by more than 3%");
     assert!(through > 100);
-    assert!((m / 2.0 - 1.0).abs() < 0.01, "mean {m}");
+    // Measured 1.9988 (was held within 1% of 2); printed to 4 digits.
+    common::bound::check("a ball of panes in the furnace: mean against 2", (m / 2.0 - 1.0).abs(), 6e-4, 1e-4, common::bound::MARGIN);
     assert!(off * 50 < frame.combined.pixels.len(), "{off} pixels off by more than 3%");
 }
 
@@ -281,7 +283,8 @@ fn the_final_gather_and_pass_one_agree_on_light_through_curved_panes() {
     let (on, off) = (image(true), image(false));
     println!("room's mean with the final gather {on:?}, without {off:?}");
     assert!(off.max_element() > 0.0);
-    assert!((on / off - Vec3::ONE).abs().max_element() < 0.03, "{on:?} against {off:?}");
+    // Measured 1.0017 in every channel (was held within 3%).
+    common::bound::check("a room behind a curved bay: the final gather on against off", (on / off - Vec3::ONE).abs().max_element() as f64, 1.71e-3, 1e-5, common::bound::MARGIN);
 }
 
 /// A directional light over a closed room reaches nothing inside, though every face of a
