@@ -23,17 +23,14 @@ use super::split::{self, Piece};
 use super::Frame;
 use crate::Triangle;
 
-/// What [`split`] did: how many triangles were cut, into how many.
+/// What [`split`] did: how many triangles were cut where they pierce others, into how many
+/// (those cut only along feet are not counted), and every cut's edges.
 #[derive(Default)]
 pub(crate) struct Report {
     pub cut: usize,
     pub pieces: usize,
     /// The first triangle cut (its surface, for the message) and the first one cutting it.
     pub example: Option<(u32, u32)>,
-    /// Triangles cut only along the feet of faces standing on them, and into how many: the
-    /// way rooms are built (a block on a floor), so no warning.
-    pub feet: usize,
-    pub feet_pieces: usize,
     /// The pieces' edges that lie along a cut: on a plane a triangle was cut by, or on the
     /// foot of a face standing on it.
     pub cut_edges: Vec<[DVec3; 2]>,
@@ -59,7 +56,8 @@ struct Contact {
 /// foot would multiply its polygons.
 const CONTACT_SHARE: f64 = 1e-3;
 
-/// Splits every triangle of `triangles` where it pierces others (see the module's docs);
+/// Splits every triangle of `triangles` where it pierces others and along the feet of faces
+/// standing on it (see the module's docs);
 /// `tolerance` is the distance (m) within which points are on a plane.
 pub(crate) fn split(triangles: &mut Vec<Triangle>, tolerance: f64) -> Report {
     let frames: Vec<Frame> = triangles.iter().map(Frame::of).collect();
@@ -123,13 +121,11 @@ pub(crate) fn split(triangles: &mut Vec<Triangle>, tolerance: f64) -> Report {
                 }
             }
         }
+        // Cut only along feet is how rooms are built (a block on a floor): no warning.
         if let Some((_, by)) = cuts.first() {
             report.cut += 1;
             report.pieces += out.len() - before;
             report.example.get_or_insert((t.surface, triangles[*by as usize].surface));
-        } else {
-            report.feet += 1;
-            report.feet_pieces += out.len() - before;
         }
     }
     *triangles = out;
