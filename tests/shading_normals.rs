@@ -66,7 +66,7 @@ fn a_coarse_sphere_with_shading_normals_renders_as_a_fine_one_does() {
         // Measured with shading normals 7.9% (mirror) and 5.6% (glass), flat 30.2% and 28.7%
         // (were held under 15%); printed to 0.1%.
         let measured = if name == "mirror" { 0.079 } else { 0.056 };
-        common::bound::check(&format!("{name} sphere of 32 segments with shading normals against 64"), smooth as f64, measured, 5e-4, common::bound::MARGIN);
+        common::bound::check(&format!("{name} sphere of 32 segments with shading normals against 64"), smooth, measured, 5e-4, common::bound::MARGIN);
     }
 }
 

@@ -182,7 +182,7 @@ fn an_emissive_texture_modulates_emission_in_both_passes() {
     // pixels 4.1977 against 4.1339 (within 5%).
     common::bound::check("emissive texture: worst pixel inside the window", worst_in as f64, 0.0, 1e-4, common::bound::MARGIN);
     common::bound::check("emissive texture: brightest pixel outside the window", worst_out as f64, 0.0, 1e-4, common::bound::MARGIN);
-    common::bound::check("emissive texture: the floor's pixels against the window as geometry", (floor_px.0 / floor_px.1 - 1.0).abs() as f64, 1.54e-2, 1e-4, common::bound::MARGIN);
+    common::bound::check("emissive texture: the floor's pixels against the window as geometry", (floor_px.0 / floor_px.1 - 1.0).abs(), 1.54e-2, 1e-4, common::bound::MARGIN);
 }
 
 /// A lamp over a grille (a double-sided quad whose alpha mask cuts half of it away in an 8x8

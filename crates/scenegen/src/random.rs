@@ -74,7 +74,7 @@ pub fn random_scene(seed: u64) -> Generated {
         chosen.push(LIGHTS[(rng.next() * LIGHTS.len() as f32) as usize % LIGHTS.len()]);
     }
     for (k, &(f, since)) in LATER.iter().enumerate() {
-        if seed >= since && Rng(seed ^ 0x1a7e_f0_5ce9e5 ^ (k as u64) << 56).next() < 0.22 {
+        if seed >= since && Rng(seed ^ 0x1a7e_f05c_e9e5 ^ (k as u64) << 56).next() < 0.22 {
             chosen.push(f);
         }
     }

@@ -132,14 +132,16 @@ pub(crate) fn split(triangles: &mut Vec<Triangle>, tolerance: f64) -> Report {
     report
 }
 
-/// The planes that cut triangle `i` and the faces that stand on it, each with one of the
-/// triangles it comes from.
-fn cuts_of(i: usize, frames: &[Frame], tree: &BoxTree, tolerance: f64) -> (Vec<(Cut, u32)>, Vec<(Contact, u32)>) {
+/// Cuts, or contacts, each with one of the triangles it comes from.
+type From<T> = Vec<(T, u32)>;
+
+/// The planes that cut triangle `i` and the faces that stand on it.
+fn cuts_of(i: usize, frames: &[Frame], tree: &BoxTree, tolerance: f64) -> (From<Cut>, From<Contact>) {
     let t = &frames[i];
     let (lo, hi) = t.bounds(tolerance);
     // Candidates that cross t's plane properly, grouped by their plane, with the part of t's
     // crossing segment each covers.
-    let mut planes: Vec<(Cut, Vec<(f64, f64)>, u32)> = Vec::new();
+    let mut planes: Vec<(Cut, Covered, u32)> = Vec::new();
     let mut contacts = Vec::new();
     let shortest = tolerance / super::SHEET_TOLERANCE * CONTACT_SHARE;
     tree.overlapping(lo, hi, |j| {
@@ -182,6 +184,9 @@ fn cuts_of(i: usize, frames: &[Frame], tree: &BoxTree, tolerance: f64) -> (Vec<(
     contacts.sort_by(|(a, _): &(Contact, u32), (b, _)| b.ends[0].distance(b.ends[1]).total_cmp(&a.ends[0].distance(a.ends[1])));
     (cuts, contacts)
 }
+
+/// The parts of a crossing segment covered, as parameter intervals.
+type Covered = Vec<(f64, f64)>;
 
 /// Where face `f` stands on triangle `t` without crossing its plane: two of `f`'s corners on
 /// `t`'s plane, the third off it, and the edge between them inside `t` for part of its length.
