@@ -62,8 +62,9 @@ fn classroom_against_its_reference() {
 // (a pair whose rays all fell behind, as a sky box straddles every face's horizon, was taken as
 // wholly seen: 39.7% and 1.249 / 1.185 / 1.155, the ceiling three times too bright in its
 // indirect light) and clusters send what their faces turned towards a receiver give. Within
-// issue 32's 3% on the means; the blocks are the final gather's noise (a sky box seen through
-// the windows by 16 shadow rays a hit, most of them blocked), not yet its 8%.
+// issue 32's 3% on the means, not yet its 8% on blocks. Those are not the final gather's noise,
+// as was thought: with 64 shadow rays a hit instead of 16 they do not change (`--direct-rays
+// 64`, 9.5 minutes); their cause is open.
 const LIVING_BLOCKS: f64 = 0.1355;
 const LIVING_MEANS: f64 = 0.0108;
 // Measured at 256x256: 33.3% on blocks, means 0.811 / 1.051 / 1.408 (too little of the warm
