@@ -114,8 +114,11 @@ fn shot_and_gathered(scene: &Scene, name: &str) -> (f64, f64) {
 /// through it) shot from the lamp and gathered by the floor's rays agree: the sphere is smooth
 /// (shading normals), so the particles' adjoint correction is in play; a coarse sphere's bends
 /// its normals far from its faces, where the correction matters. Measured, shot against
-/// gathered (512 rays a receiver point): the box's sphere, floor +0.23%, ceiling +0.05%; an
-/// 8 x 4 sphere, floor -1.60%, ceiling -0.10% (without the correction the floor is +5.0%).
+/// gathered (512 rays a receiver point): the box's sphere, floor -0.58%, ceiling -1.80%; an
+/// 8 x 4 sphere, floor -0.63%, ceiling -1.40% (2026-12-24; +0.23%, +0.05%, -1.60% and -0.10%
+/// when first measured; without the correction
+/// the floor is +5.0%). Held within 3%: both sides are Monte Carlo estimates whose seed-to-seed
+/// spread is not measured here.
 #[test]
 fn light_shot_through_a_smooth_glass_sphere_is_the_light_gathered_through_it() {
     let scene = common::scene_from(&radray_scenegen::scenes::cornell_mirror_glass(), "cornell-mirror-glass.glb");
@@ -141,7 +144,7 @@ fn light_shot_through_a_smooth_glass_sphere_is_the_light_gathered_through_it() {
 /// A lamp inside a glass cube hung in the box (a lamp in a glass shade): its light reaches the
 /// room only through the glass, shot from it or gathered by the room's rays, which agree only
 /// with radiance scaled by n^2 at each refraction (without, the gathered light is 2.25 times
-/// the shot). Measured: -0.01% (without the n^2: -33%).
+/// the shot). Measured: +0.12% (-0.01% when first measured; without the n^2: -33%).
 #[test]
 fn a_lamp_inside_glass_lights_the_room_alike_shot_and_gathered() {
     let mut b = radray_scenegen::scenes::cornell();

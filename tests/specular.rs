@@ -343,9 +343,10 @@ fn glossy_metal_in_the_furnace_keeps_almost_everything() {
     let max = blocks.pixels.iter().map(|p| p.x).fold(0.0f32, f32::max);
     println!("{} metal pixels, mean {mean:.4}; brightest 2x2 block {max:.4}", metal_pixels.len());
     assert!(metal_pixels.len() > 100);
-    // Measured 1.9878: what GGX single scattering loses (1.2% here).
+    // Measured 1.9908: what GGX single scattering loses (0.9% here; 1.9878 when the bound was
+    // first set).
     assert!(mean < 2.0, "{mean}");
-    common::bound::at_least("glossy metal in the furnace: the metal's mean", mean as f64, 2.0, 1.9878, 0.0);
+    common::bound::at_least("glossy metal in the furnace: the metal's mean", mean as f64, 2.0, 1.9908, 0.0);
     assert!(max < 2.06, "{max}");
 }
 
