@@ -327,25 +327,28 @@ impl Prepared {
         settings.validate()?;
         let (mut hierarchical, mut strategy_line) = choose_strategy(scene, settings);
         let mut mesh = Mesh::build(scene, if hierarchical { MeshSizes::COARSEST } else { settings.sizes });
-        // Chosen for a small scene, patch and element may still not fit (thousands of tiny
-        // polygons, each at least a patch): the hierarchy, which holds no dense matrix, then.
-        if !hierarchical && settings.hierarchy.mode == HierarchyMode::Auto && patch_element::check_size(&mesh).is_err() {
-            hierarchical = true;
-            strategy_line = format!(
-                "strategy: hierarchical radiosity with clustering ({} triangles, under the {AUTO_HIERARCHY_TRIANGLES} from which it is used, but patch and element's {} elements x {} patches are more form factors than it holds; link threshold {} of the emitted power)",
-                scene.triangles.len(),
-                mesh.elements.len(),
-                mesh.patches.len(),
-                settings.hierarchy.link_threshold
-            );
-            mesh = Mesh::build(scene, MeshSizes::COARSEST);
+        if !hierarchical {
+            if let Err(too_large) = patch_element::check_size(&mesh) {
+                // Chosen for a small scene, patch and element may still not fit (thousands of
+                // tiny polygons, each at least a patch): the hierarchy, which holds no dense
+                // matrix, then; asked for by name, it is refused.
+                if settings.hierarchy.mode != HierarchyMode::Auto {
+                    return Err(too_large);
+                }
+                hierarchical = true;
+                strategy_line = format!(
+                    "strategy: hierarchical radiosity with clustering ({} triangles, under the {AUTO_HIERARCHY_TRIANGLES} from which it is used, but patch and element's {} elements x {} patches are more form factors than it holds; link threshold {} of the emitted power)",
+                    scene.triangles.len(),
+                    mesh.elements.len(),
+                    mesh.patches.len(),
+                    settings.hierarchy.link_threshold
+                );
+                mesh = Mesh::build(scene, MeshSizes::COARSEST);
+            }
         }
         mesh.seed = settings.seed;
         if !settings.extended.translucency {
             mesh.polygons.iter_mut().for_each(|p| p.transmittance = Vec3::ZERO);
-        }
-        if !hierarchical {
-            patch_element::check_size(&mesh)?;
         }
         let plan = Plan::new(scene, &mesh, &settings.extended);
         Ok(Prepared { mesh, plan, hierarchical, strategy_line, started })

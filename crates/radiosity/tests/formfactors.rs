@@ -169,7 +169,7 @@ fn rows_of_a_closed_room_sum_to_one_for_every_method() {
         ("furnace", [(5.4e-4, 0.01960), (0.0, 0.0), (0.0, 0.0)]),
         ("cube in cube", [(4.9e-4, 0.02442), (0.0, 0.0), (1.7e-4, 0.01353)]),
     ];
-    for (builder, (name, measured)) in [scenes::furnace(0.5, 1.0), cube_in_cube()].into_iter().zip(figures) {
+    for (builder, (name, per_method)) in [scenes::furnace(0.5, 1.0), cube_in_cube()].into_iter().zip(figures) {
         let scene = load(&builder);
         for method in Method::ALL {
             let (_, _, rows) = rows(&scene, &settings(method), MeshSizes { patch: 0.12, element: 0.05 });
@@ -177,7 +177,7 @@ fn rows_of_a_closed_room_sum_to_one_for_every_method() {
             let worst = sums.iter().map(|s| (s - 1.0).abs()).fold(0.0, f64::max);
             let mean = sums.iter().sum::<f64>() / sums.len() as f64;
             println!("{} closure: mean {mean:.5}, worst {worst:.5} over {} elements", method.label(), sums.len());
-            let (m, w) = measured[Method::ALL.iter().position(|&k| k == method).unwrap()];
+            let (m, w) = measured(method, per_method);
             bound::check(&format!("{name} closure, {}: mean", method.label()), (mean - 1.0).abs(), m, 1e-5, bound::MARGIN);
             bound::check(&format!("{name} closure, {}: worst row", method.label()), worst, w, 1e-5, bound::MARGIN);
         }
@@ -222,7 +222,7 @@ fn reciprocity_holds_for_every_method() {
         println!("{} reciprocity: 2x2 points mean {mean:.5} worst {worst:.4}; 5x5 points mean {fine_mean:.5} worst {fine_worst:.4}", method.label());
         // Measured at 2x2 points (mean, worst): ray casting 0.02128, 0.1501; hemicube 0.01763,
         // 0.1425; analytic 0.01815, 0.1419.
-        let (m, w) = [(0.02128, 0.1501), (0.01763, 0.1425), (0.01815, 0.1419)][Method::ALL.iter().position(|&k| k == method).unwrap()];
+        let (m, w) = measured(method, [(0.02128, 0.1501), (0.01763, 0.1425), (0.01815, 0.1419)]);
         bound::check(&format!("reciprocity at 2x2 points, {}: mean", method.label()), mean, m, 1e-5, bound::MARGIN);
         bound::check(&format!("reciprocity at 2x2 points, {}: worst", method.label()), worst, w, 1e-4, bound::MARGIN);
         assert!(fine_mean < 0.6 * mean && fine_worst < worst, "{}: more receiver points did not help: {fine_mean} {fine_worst}", method.label());

@@ -16,12 +16,6 @@ fn surface_of<'a>(scene: &'a radray_scene::Scene, sol: &RadiositySolution, e: u3
     &scene.surfaces[poly.surface as usize].name
 }
 
-/// The figure measured for `method` when a bound was set: `[ray casting, hemicube, analytic]`
-/// (`Method::ALL`'s order).
-fn measured(method: Method, figures: [f64; 3]) -> f64 {
-    figures[Method::ALL.iter().position(|&m| m == method).unwrap()]
-}
-
 /// The noise floor of the figures below: they are printed and were read to 6 or 7 digits, and
 /// an exact figure of 0 would leave no room for a rounding's change.
 const PRINTED: f64 = 2e-6;

@@ -120,8 +120,9 @@ fn a_leg_through_a_floor_is_split_at_the_floor() {
 
 /// A wall standing on a floor that runs on under it (a building on its ground): the floor is
 /// cut along the wall's foot, so that no floor triangle lies on both sides of it, and keeps its
-/// area; the foot's ends are cut points (the display shares no vertex there). A leg's foot, under
-/// a thousandth of the scene's diagonal long, cuts nothing.
+/// area; the edges along the foot are cut edges (pass one merges no quad and the display shares
+/// no vertex across them). A leg's foot, under a thousandth of the scene's diagonal long, cuts
+/// nothing.
 #[test]
 fn a_floor_is_cut_along_the_foot_of_a_wall_standing_on_it() {
     let mut b = GltfBuilder::new();

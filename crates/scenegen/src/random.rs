@@ -85,19 +85,21 @@ pub fn random_scene(seed: u64) -> Generated {
 /// ignored, and a scene with no light gets the ceiling lamp).
 pub fn scene_with(seed: u64, features: &[&str]) -> Generated {
     let mut on: Vec<&'static str> = FEATURES.iter().map(|(f, _)| *f).filter(|f| features.contains(f)).collect();
+    // Added features keep FEATURES' order.
+    let add = |on: &mut Vec<&'static str>, f: &'static str| {
+        on.push(f);
+        on.sort_by_key(|f| FEATURES.iter().position(|(g, _)| g == f));
+    };
     // The sun that lights the ground.
     if on.contains(&"ground") && !on.contains(&"sun") && !on.contains(&"sky_box") {
-        on.push("sun");
-        on.sort_by_key(|f| FEATURES.iter().position(|(g, _)| g == f));
+        add(&mut on, "sun");
     }
     if !on.iter().any(|f| LIGHTS.contains(f) || *f == "sky_box") {
-        on.push("ceiling_lamp");
-        on.sort_by_key(|f| FEATURES.iter().position(|(g, _)| g == f));
+        add(&mut on, "ceiling_lamp");
     }
     // The pane outside which the window's emitter stands.
     if on.contains(&"window_emitter") && !on.contains(&"pane") {
-        on.push("pane");
-        on.sort_by_key(|f| FEATURES.iter().position(|(g, _)| g == f));
+        add(&mut on, "pane");
     }
     let builder = Room::new(seed, &on).build();
     Generated { builder, features: on }

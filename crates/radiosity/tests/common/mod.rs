@@ -129,6 +129,12 @@ pub fn disc(r: f32, height: f32, n: usize, up: bool) -> (Vec<[f32; 3]>, Vec<u32>
 }
 
 /// Relative error.
+/// The figure measured for `method` when a bound was set, from `figures` in `Method::ALL`'s
+/// order (ray casting, hemicube, analytic).
+pub fn measured<T: Copy>(method: Method, figures: [T; 3]) -> T {
+    figures[Method::ALL.iter().position(|&m| m == method).unwrap()]
+}
+
 pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }

@@ -96,11 +96,6 @@ impl Frame {
         DVec3::new(1.0 - b1 - b2, b1, b2)
     }
 
-    /// The point of barycentric weights `b`.
-    pub fn at(&self, b: DVec3) -> DVec3 {
-        self.corners[0] * b.x + self.corners[1] * b.y + self.corners[2] * b.z
-    }
-
     /// The triangle's bounding box, grown by `pad`.
     pub fn bounds(&self, pad: f64) -> (DVec3, DVec3) {
         let lo = self.corners[0].min(self.corners[1]).min(self.corners[2]) - DVec3::splat(pad);

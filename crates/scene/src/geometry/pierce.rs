@@ -83,11 +83,11 @@ pub(crate) fn split(triangles: &mut Vec<Triangle>, tolerance: f64) -> Report {
         let mut contacts_cut = Vec::new();
         for (contact, j) in &contacts {
             let values = values_of(&frames[i], &contact.cut);
-            let ends = contact.ends.map(|p| frames[i].barycentric(p));
+            let (ends, length) = (contact.ends.map(|p| frames[i].barycentric(p)), contact.ends[0].distance(contact.ends[1]));
             let mut any = false;
             pieces = pieces.into_iter().flat_map(|p| {
                 let (lo, hi) = p.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), b| (lo.min(b.dot(values)), hi.max(b.dot(values))));
-                let crossed = lo < -tolerance && hi > tolerance && inside_length(&p, ends, &frames[i]) > tolerance;
+                let crossed = lo < -tolerance && hi > tolerance && inside_share(&p, ends) * length > tolerance;
                 any |= crossed;
                 if crossed {
                     let (a, b) = split::clip(&p, values);
@@ -203,9 +203,8 @@ fn contact(t: &Frame, f: &Frame, tolerance: f64) -> Option<Contact> {
     (normal != DVec3::ZERO).then(|| Contact { cut: Cut { normal, offset: normal.dot(ends[0]) }, ends })
 }
 
-/// The length (m) of segment `ends` (barycentric points of `frame`'s triangle) inside convex
-/// `piece`.
-fn inside_length(piece: &Piece, ends: [DVec3; 2], frame: &Frame) -> f64 {
+/// The share of segment `ends` (barycentric points of a triangle) inside convex `piece` of it.
+fn inside_share(piece: &Piece, ends: [DVec3; 2]) -> f64 {
     // Clipped against each edge's half-plane, in the barycentric plane (b1, b2).
     let flat = |b: DVec3| DVec2::new(b.y, b.z);
     let (p0, p1) = (flat(ends[0]), flat(ends[1]));
@@ -224,8 +223,7 @@ fn inside_length(piece: &Piece, ends: [DVec3; 2], frame: &Frame) -> f64 {
             s1 = s1.min(da / (da - db));
         }
     }
-    let length = frame.at(ends[0]).distance(frame.at(ends[1]));
-    (s1 - s0).max(0.0) * length
+    (s1 - s0).max(0.0)
 }
 
 /// +1 where a piece's corners run counter-clockwise in (b1, b2), -1 where clockwise.
