@@ -449,7 +449,7 @@ pub struct SolveOptions {
     /// below that where patch and element's form factors would not fit) [auto].
     #[arg(long, value_enum)]
     pub hierarchy: Option<HierarchyArg>,
-    #[arg(long, help = preset_help("Hierarchy: refine a link while the power it may carry wrongly is above this share of the emitted power", "--link-threshold"))]
+    #[arg(long, help = preset_help("Hierarchy: refine a link while the power it may carry wrongly is above this share of the power the lights deliver (the emitted power; where under a tenth of it reaches surfaces that scatter it, as a sky box lights its own black faces, what does)", "--link-threshold"))]
     pub link_threshold: Option<f64>,
     #[arg(long, help = preset_help("Hierarchy: visibility rays per link along each axis of the receiver", "--link-rays"))]
     pub link_rays: Option<u32>,

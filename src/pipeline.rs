@@ -155,6 +155,11 @@ pub fn solve(scene: &Scene, settings: &Settings, form_factor_cache: Option<&Path
             s.refined_links,
             s.refinement_rounds
         ));
+        let [emitted, base] = s.threshold_power;
+        if base < emitted {
+            let what = if s.local_scope { "the power that reaches the scene's detail" } else { "the power that reaches surfaces that scatter it" };
+            log.info(format!("hierarchy: link threshold {} of {what}, {base:.4e} W ({:.1}% of the {emitted:.4e} W the lights give off)", settings.hierarchy.link_threshold, 100.0 * base / emitted));
+        }
         let [gathered, whole] = s.gathered_receivers;
         if gathered > 0 {
             log.info(format!("hierarchy: {gathered} small receivers gathered the clusters around them by rays ({whole} the whole scene, through the mirrors too)"));

@@ -29,11 +29,12 @@ fn every_pixel_of_the_furnace_is_two() {
             let (frame, _) = common::render(&scene, &s, 48, 48, &RenderSettings { samples: 2, edge_samples: 2, smooth: true, ..RenderSettings::default() });
             let (worst, _) = furnace_figures(&frame.combined);
             println!("{} {}: worst pixel deviation {worst:.2e}", method.label(), solver.label());
-            // Measured 4.95e-5 (Gauss-Seidel), 2.5e-4 (progressive: both stop at the solver's
+            // Measured 4.95e-5 (Gauss-Seidel), 1.32e-4 (progressive, 2.57e-4 before its stopping
+            // rule measured the unshot power against the scattered; both stop at the solver's
             // tolerance) and 0 (direct; held to f32 rounding, 1e-6), for every method.
             let measured = match solver {
                 Solver::GaussSeidel => 4.95e-5,
-                Solver::Progressive => 2.57e-4,
+                Solver::Progressive => 1.32e-4,
                 Solver::Direct => 1e-6,
             };
             common::bound::exact(&format!("white furnace, {} {}: worst pixel", method.label(), solver.label()), worst as f64, measured);

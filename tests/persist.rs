@@ -76,7 +76,7 @@ fn an_interrupted_solve_resumes_to_the_same_result() {
     // also with a translucent screen (whose faces' matching splits are saved with the rest) and
     // light through a pane (issue 13).
     let hierarchy = ["--hierarchy", "on"];
-    for (name, stops) in [("cornell", ["3", "11"]), ("translucent-screen", ["5", "20"]), ("window-room", ["5", "15"])] {
+    for (name, stops) in [("cornell", ["3", "11"]), ("translucent-screen", ["5", "14"]), ("window-room", ["5", "12"])] {
         let scene = common::repo_path(&format!("scenes/{name}.glb"));
         let whole = dir.join(format!("whole-hierarchy-{name}.json"));
         let (code, err) = run(radray().arg("solve").arg(&scene).args(hierarchy).arg("--report").arg(&whole));
@@ -145,7 +145,7 @@ fn damaged_files_are_refused() {
     let solution = solve_with(&scene, &accel, &s, &NoProgress, &NoControl, None, Some(&mut cache)).unwrap();
     let saved = solution.to_bytes(&scene);
     let mut checkpoint = decode(&saved).unwrap();
-    checkpoint.checkpoint = Some(radray_radiosity::persist::SolverState { round: 0, iterations: 3, unshot: None, links: Vec::new(), threshold_scale: 1.0 });
+    checkpoint.checkpoint = Some(radray_radiosity::persist::SolverState { round: 0, iterations: 3, convergence: [-1.0; 3], unshot: None, links: Vec::new(), threshold_scale: 1.0 });
     let files: [(&str, Vec<u8>); 3] = [("solution", saved.clone()), ("checkpoint", radray_radiosity::persist::encode(&checkpoint)), ("cache", cache.encode())];
     let read = |kind: &str, b: &[u8]| -> Result<(), String> {
         match kind {

@@ -6,7 +6,7 @@
 //! samples and noise in the JSON beside). Judged on 4x4 blocks outside the pixels that show an
 //! emitter (the sky box through the windows; `Frame::emitter_seen`), and on the means there.
 //!
-//! Both take about 7 minutes and 2 GB on 2 cores (the living room 4.5, the classroom 2.5), more than CI can spare:
+//! Both take about 9 minutes and 2 GB on 2 cores (measured 519 s together on a shared machine), more than CI can spare:
 //! `cargo test --release --test public_interiors -- --ignored --nocapture`.
 
 mod common;
@@ -54,8 +54,11 @@ fn classroom_against_its_reference() {
     within_reference("classroom", CLASSROOM_BLOCKS, CLASSROOM_MEANS);
 }
 
-// Measured at 256x256: 13.55% on blocks, means 0.989 / 0.990 / 0.993 outside the sky's pixels
-// since floors are cut along the feet of what stands on them (12.99% and 0.989 / 0.995 / 1.000
+// Measured at 256x256: 13.43% on blocks, means 0.996 / 0.996 / 0.999 outside the sky's pixels
+// since every solve stops by the change in the scattered light, not in all of B with the sky's
+// emission (its solve had stopped after 9 sweeps of a slow mode falling at 0.98 a sweep; now 35
+// with Aitken's extrapolation); 13.55% and 0.989 / 0.990 / 0.993 since floors are cut along
+// the feet of what stands on them (12.99% and 0.989 / 0.995 / 1.000
 // before; 13.05% and 0.984 / 0.991 / 0.995 before the display stopped averaging across pierced
 // cuts),
 // since the hierarchy's link rays go to the part of a source in front of their receiver point
@@ -65,16 +68,15 @@ fn classroom_against_its_reference() {
 // issue 32's 3% on the means, not yet its 8% on blocks. Those are not the final gather's noise,
 // as was thought: with 64 shadow rays a hit instead of 16 they do not change (`--direct-rays
 // 64`, 9.5 minutes); their cause is open.
-const LIVING_BLOCKS: f64 = 0.1355;
-const LIVING_MEANS: f64 = 0.0108;
-// Measured at 256x256: 33.3% on blocks, means 0.811 / 1.051 / 1.408 (too little of the warm
-// sun, too much of the blue sky, in the indirect light: the direct light agrees with Mitsuba's
-// to 0.5%). Not issue 32's 8% and 3%: a known limitation, warned of (`scale_warning`: patch,
-// element and leaf sizes are shares of a scene ten times the building; with the sky alone the
-// room is 2.8-3.8 times too bright, and a shell of its walls converges as its elements are made
-// finer, docs/differential.md), bounded near what is measured so that it cannot get worse
-// unseen. It was 34.9% and 0.747 / 0.982 / 1.324 before floors were cut along the feet of
-// what stands on them: the sun's share is nearer (its ground no longer reaches under the
-// walls), and the sky's excess shows more.
-const CLASSROOM_BLOCKS: f64 = 0.3327;
-const CLASSROOM_MEANS: f64 = 0.408;
+const LIVING_BLOCKS: f64 = 0.1343;
+const LIVING_MEANS: f64 = 3.95e-3;
+// Measured at 256x256: 22.6% on blocks, means 0.881 / 0.998 / 1.145 (still too little of the
+// warm sun, too much of the blue sky, in the indirect light: the direct light agrees with
+// Mitsuba's to 0.5%). Not issue 32's 8% and 3%: a known limitation, warned of
+// (`scale_warning`). It was 33.3% and 0.811 / 1.051 / 1.408 until the hierarchy solved a room
+// small in its scene at the room's own scale (`radray_radiosity::scope`: 28.7% and 0.921 /
+// 1.058 / 1.229) and every solve stopped by the change in the scattered light, not in all of B
+// with the sky's emission (22.6%); 34.9% before floors were cut along the feet of what stands
+// on them. Bounded near what is measured so that it cannot get worse unseen.
+const CLASSROOM_BLOCKS: f64 = 0.2259;
+const CLASSROOM_MEANS: f64 = 0.1448;

@@ -216,8 +216,9 @@ fn a_ball_of_thin_panes_is_ray_cast_and_keeps_the_furnace() {
     let off = frame.combined.pixels.iter().filter(|p| (p.x / 2.0 - 1.0).abs() > 0.03).count();
     println!("{through} pixels see the ball; mean {m:.4}; {off} pixels off by more than 3%");
     assert!(through > 100);
-    // Measured 1.9988 (was held within 1% of 2); printed to 4 digits.
-    common::bound::check("a ball of panes in the furnace: mean against 2", (m / 2.0 - 1.0).abs(), 6e-4, 1e-4, common::bound::MARGIN);
+    // Measured 1.99961 (1.9988 before the solvers' stopping rule measured the change against
+    // the scattered power; was held within 1% of 2).
+    common::bound::check("a ball of panes in the furnace: mean against 2", (m / 2.0 - 1.0).abs(), 1.94e-4, 1e-4, common::bound::MARGIN);
     assert!(off * 50 < frame.combined.pixels.len(), "{off} pixels off by more than 3%");
 }
 
@@ -317,7 +318,7 @@ fn only_the_polygons_the_sun_reaches_get_fine_patches() {
 /// times too bright on average at a living room's wall (measured against cosine rays), this
 /// room 3.5 times. Its rays are now drawn on the part in front of the point. Judged against
 /// Mitsuba (reference/sky-box-room.exr, 4096 spp, of scenes/sky-box-room.glb, which this
-/// builds) on 4x4 blocks outside the sky's pixels.
+/// builds) on 4x4 blocks outside the sky's pixels, solved by either strategy.
 #[test]
 fn the_final_gather_sees_a_sky_box_only_through_the_window() {
     let mut b = GltfBuilder::new();
@@ -345,18 +346,23 @@ fn the_final_gather_sees_a_sky_box_only_through_the_window() {
     assert!(std::fs::read(common::repo_path("scenes/sky-box-room.glb")).unwrap() == glb, "scenes/sky-box-room.glb is not the scene built here: make it again (RADRAY_SAVE_SCENE) and its reference");
     let scene = common::scene_from(&b, "sky-box-room.glb");
     let reference = radray_image::exr_io::read_layer(&common::repo_path("reference/sky-box-room.exr"), "").expect("reference/sky-box-room.exr");
-    let (frame, _) = common::render(&scene, &Settings::default(), 64, 64, &RenderSettings::default());
-    let not_sky: Vec<bool> = frame.emitter_seen.iter().map(|e| !e).collect();
-    let blocks = radray_image::metrics::compare(&frame.combined, &reference, 4, Some(&not_sky)).unwrap();
-    println!("sky-box room against Mitsuba: relative RMSE {:.4} on {} blocks, mean ratio {:?}", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio);
-    // Measured: 21.15% on blocks, means 0.807 (3.5 times too bright before the rays were drawn
-    // in front; 21.5% and 0.829 with the ratio estimator, since replaced by an unbiased one that
-    // agrees with cosine rays at points of a room like this one: radray-trace's
-    // direct_light_agrees_with_cosine_rays). Not yet the 8% and 3% of issue 32: what is left is
-    // pass one's indirect light from the sky through the window. A known limitation, bounded
-    // here near what is measured so that it cannot get worse unseen.
-    common::bound::check("sky-box room: blocks", blocks.relative_rmse_all as f64, 0.2115, 0.0, 0.1);
-    common::bound::check("sky-box room: means", (blocks.mean_ratio - Vec3::ONE).abs().max_element() as f64, 0.193, 0.0, 0.1);
+    for mode in [HierarchyMode::Auto, HierarchyMode::On] {
+        let settings = Settings { hierarchy: radray_radiosity::HierarchySettings { mode, ..Settings::default().hierarchy }, ..Settings::default() };
+        let (frame, solution) = common::render(&scene, &settings, 64, 64, &RenderSettings::default());
+        let not_sky: Vec<bool> = frame.emitter_seen.iter().map(|e| !e).collect();
+        let blocks = radray_image::metrics::compare(&frame.combined, &reference, 4, Some(&not_sky)).unwrap();
+        let strategy = solution.stats.strategy;
+        println!("sky-box room against Mitsuba ({strategy}): relative RMSE {:.4} on {} blocks, mean ratio {:?}", blocks.relative_rmse_all, blocks.compared, blocks.mean_ratio);
+        // Measured: patch and element (auto) 8.40% on blocks, means 0.977; the hierarchy 8.13%
+        // and 1.003. Before the solvers' stopping rule measured the change against the
+        // scattered power (`a_room_in_a_sky_box_converges_as_the_direct_solve`), 21.15% and
+        // 0.807 (patch and element): the room's light from the sky through the window stopped
+        // after a few bounces. 3.5 times too bright before the final gather's rays were drawn
+        // in front of the point.
+        let (measured_blocks, measured_means) = if mode == HierarchyMode::On { (0.0813, 3.28e-3) } else { (0.0840, 2.26e-2) };
+        common::bound::check(&format!("sky-box room ({strategy}): blocks"), blocks.relative_rmse_all as f64, measured_blocks, 0.0, common::bound::MARGIN);
+        common::bound::check(&format!("sky-box room ({strategy}): means"), (blocks.mean_ratio - Vec3::ONE).abs().max_element() as f64, measured_means, 0.0, common::bound::MARGIN);
+    }
 }
 
 /// A closed room of double-sided sheets (walls, floor and ceiling each one quad thick, as the
@@ -433,9 +439,10 @@ fn a_closed_room_of_double_sided_sheets_in_a_sky_box_stays_dark() {
 }
 
 /// A user is told where the light may be more than 10% off because the detail is small in the
-/// scene: the sky-box room (21% on blocks against Mitsuba, `sky_box_room_matches_mitsuba`) and
-/// the reduced case sunlit-ground (11%, tests/differential.rs) are warned of; rooms whose
-/// detail fills them are not.
+/// scene: the sky-box room (8.4% on blocks against Mitsuba,
+/// `the_final_gather_sees_a_sky_box_only_through_the_window`) and the reduced case sunlit-ground
+/// (11%, tests/differential.rs) are warned of, by what the strategy that solves them does;
+/// rooms whose detail fills them are not.
 #[test]
 fn a_room_small_in_its_scene_is_warned_of() {
     let settings = Settings::default();
@@ -446,6 +453,10 @@ fn a_room_small_in_its_scene_is_warned_of() {
     for file in ["scenes/sky-box-room.glb", "scenes/differential/sunlit-ground.glb"] {
         let w = warned(file).unwrap_or_else(|| panic!("{file}: no warning"));
         assert!(w.contains("more than 10% off") && w.contains("--element-size"), "{file}: {w}");
+        let scene = radray_scene::load(&common::repo_path(file)).unwrap();
+        let hierarchy = Settings { hierarchy: radray_radiosity::HierarchySettings { mode: HierarchyMode::On, ..settings.hierarchy }, ..settings };
+        let w = radray_radiosity::scale_warning(&scene, &hierarchy).unwrap_or_else(|| panic!("{file}: no warning with the hierarchy"));
+        assert!(w.contains("more than 10% off") && w.contains("at its own scale"), "{file}: {w}");
     }
     for file in ["scenes/cornell.glb", "scenes/window-room.glb", "scenes/sunlit-room.glb", "scenes/office-floor.glb"] {
         assert!(warned(file).is_none(), "{file}: {:?}", warned(file));
@@ -467,4 +478,64 @@ fn a_small_scene_patch_and_element_cannot_hold_takes_the_hierarchy() {
     off.hierarchy.mode = radray_radiosity::HierarchyMode::Off;
     let err = radray_radiosity::Prepared::new(&scene, &off).err().expect("patch and element refuses it");
     assert!(err.to_string().contains("more form factors than radray will hold"), "{err}");
+}
+
+/// A room whose window looks out at a sky box: the sky's emission is most of every sum of B,
+/// and its faces, which reflect nothing, most of the area. The iterative solvers stopped when
+/// the last sweep's change over all of B, times 1 / (1 - the mean reflectance of every
+/// surface), fell below the tolerance: after two or three sweeps here, with the room's
+/// interreflection far from converged (the hierarchy's indirect light 36% short on a window
+/// room like this one, patch and element's 3%; the sky-box room against Mitsuba 21% on blocks,
+/// now 8.4%).
+/// Judged against an exact oracle, the dense direct solve of the same form factors: Gauss-Seidel
+/// must reach it to its tolerance on every interior leaf, and the hierarchy's interior must
+/// scatter as much light as the direct solve's (its own links differ, so to what its
+/// discretisation allows).
+#[test]
+fn a_room_in_a_sky_box_converges_as_the_direct_solve() {
+    let scene = radray_scene::load(&common::repo_path("scenes/sky-box-room.glb")).expect("scenes/sky-box-room.glb");
+    let solve = |solver: radray_radiosity::solve::Solver, mode: HierarchyMode| {
+        let mut s = Settings::default();
+        s.solve.solver = solver;
+        s.hierarchy.mode = mode;
+        s.refine.threshold = 0.0;
+        // Elements of 0.04 of the diagonal: within the direct solve's 3000.
+        s.sizes.element = 0.04;
+        common::solve(&scene, &s).0
+    };
+    // The interior: faces inside the room's box turned into it; (scattered flux, per-leaf B).
+    let interior = |sol: &radray_radiosity::RadiositySolution| {
+        let mesh = sol.mesh();
+        let centre = glam::DVec3::new(0.0, 1.2, 0.0);
+        let mut leaves = Vec::new();
+        let mut flux = 0.0f64;
+        for &e in sol.leaves() {
+            let el = &mesh.elements[e as usize];
+            let poly = &mesh.polygons[el.polygon as usize];
+            let c = mesh.rect_corners(el.polygon, el.rect).iter().sum::<glam::DVec3>() / 4.0;
+            let inside = c.y > -1e-3 && c.y < 2.401 && c.x.abs() < 1.501 && c.z.abs() < 1.501;
+            if poly.emission == Vec3::ZERO && inside && poly.normal.dot(centre - c) > 0.0 {
+                let b = sol.radiosity()[e as usize];
+                flux += b.y as f64 * el.area;
+                leaves.push((e, b));
+            }
+        }
+        (flux, leaves)
+    };
+    use radray_radiosity::solve::Solver;
+    let (exact_flux, exact) = interior(&solve(Solver::Direct, HierarchyMode::Off));
+    let (gs_flux, gs) = interior(&solve(Solver::GaussSeidel, HierarchyMode::Off));
+    assert_eq!(exact.len(), gs.len());
+    let worst = exact.iter().zip(&gs).map(|((e1, a), (e2, b))| {
+        assert_eq!(e1, e2);
+        ((*b - *a).abs().max_element() / a.max_element().max(1e-6)) as f64
+    }).fold(0.0, f64::max);
+    let (h_flux, _) = interior(&solve(Solver::GaussSeidel, HierarchyMode::On));
+    println!("interior flux: direct solve {exact_flux:.4}, Gauss-Seidel {gs_flux:.4} (worst leaf {worst:.2e}), hierarchy {h_flux:.4}");
+    // Measured: Gauss-Seidel's worst interior leaf 1.04% off the direct solve (its flux 0.7%
+    // short: the tolerance is on all the light the surfaces scatter, the room's outside walls
+    // in the sky's light most of it), the hierarchy's flux 1.34% over. Before, Gauss-Seidel's
+    // interior flux was 26% short (17.85 against 24.15) and its worst leaf 39% off.
+    common::bound::exact("sky-box room: Gauss-Seidel's worst interior leaf against the direct solve", worst, 1.04e-2);
+    common::bound::exact("sky-box room: the hierarchy's interior flux against the direct solve's", (1.0 - h_flux / exact_flux).abs(), 1.34e-2);
 }

@@ -32,6 +32,7 @@ pub mod persist;
 pub mod punctual;
 pub(crate) mod quadrature;
 pub mod report;
+pub mod scope;
 mod settings;
 mod solution;
 pub mod solve;
@@ -216,6 +217,12 @@ pub struct Stats {
     pub footprint_bytes: u64,
     /// Hierarchy: the factor the memory budget raised the link threshold by (1: not at all).
     pub threshold_raised: f64,
+    /// Hierarchy: the power the emitters give off (punctual lights' as they deliver it), and
+    /// the power the link threshold is a share of: what reaches scattering surfaces where that
+    /// is under half of it, or a local scope's detail (`scope`); luminance, W.
+    pub threshold_power: [f64; 2],
+    /// Hierarchy: whether sizes and threshold referred to the detail of a local scope.
+    pub local_scope: bool,
 }
 
 /// The ray queries of `scene`, with the holes of its alpha-masked materials cut: the one
@@ -251,41 +258,33 @@ pub fn unsupported_material_warnings(scene: &Scene) -> Vec<String> {
 }
 
 /// A warning where most of the scene's triangles lie in a small part of it (a room on a wide
-/// ground, under a sky box): patch, element and leaf sizes are shares of the whole diagonal,
-/// coarse for where the detail is, and light there may be more than 10% off (a generated room
-/// on a 60 m sunlit ground: 11-16% on 4x4 blocks against Mitsuba; the public classroom, on a
-/// 221 m ground, 35%). The detail's box spans the 1st to 99th percentile of the centroids of
-/// the triangles narrower than a quarter of the scene, on each axis; the warning is given where
-/// its diagonal is under a quarter of the scene's.
+/// ground, under a sky box: [`scope::Scope`] is local). Patch and element's sizes are shares of
+/// the whole diagonal, coarse for where the detail is (a generated room on a 60 m sunlit
+/// ground: 11% on 4x4 blocks against Mitsuba, means within 3%); the hierarchy solves the
+/// detail at its own scale, but the public classroom on its 221 m ground is still 23% off on
+/// blocks (and the 60 m ground's room 7% on blocks, its means 7% low), so both are warned of. The detail's box spans the 1st to 99th percentile of the centroids of the
+/// triangles narrower than a quarter of the scene, on each axis ([`scope::detail_box`]).
 pub fn scale_warning(scene: &Scene, settings: &Settings) -> Option<String> {
-    // The triangles wider than a quarter of the scene (a ground, a sky box's faces) are not
-    // the detail.
-    let whole = scene.diagonal();
-    let centroids: Vec<Vec3> = scene
-        .triangles
-        .iter()
-        .filter(|t| (t.positions[0].max(t.positions[1]).max(t.positions[2]) - t.positions[0].min(t.positions[1]).min(t.positions[2])).length() < 0.25 * whole)
-        .map(|t| (t.positions[0] + t.positions[1] + t.positions[2]) / 3.0)
-        .collect();
-    let n = centroids.len();
-    if n < 20 {
-        return None;
-    }
-    let (mut lo, mut hi) = (Vec3::ZERO, Vec3::ZERO);
-    for axis in 0..3 {
-        let mut v: Vec<f32> = centroids.iter().map(|c| c[axis]).collect();
-        v.sort_by(f32::total_cmp);
-        (lo[axis], hi[axis]) = (v[n / 100], v[n - 1 - n / 100]);
-    }
-    let detail = (hi - lo).length();
-    (detail < 0.25 * whole).then(|| {
+    let scope = scope::Scope::of(scene);
+    let (lo, hi) = scope.region()?;
+    let (whole, detail) = (scope.diagonal, scope.length);
+    let hierarchical = choose_strategy(scene, settings).0;
+    let how = if hierarchical {
         format!(
-            "the scene's detail (98% of its triangles narrower than a quarter of it) lies within {detail:.1} m ([{:.1}, {:.1}, {:.1}] to [{:.1}, {:.1}, {:.1}]) of a scene {whole:.0} m across: patch and element sizes are shares of the whole diagonal (patches {:.2} m, elements {:.2} m), coarse for the detail, where the light may be more than 10% off; give smaller --patch-size and --element-size, or leave out the far geometry (a wide ground, a sky box) that the detail does not see",
-            lo.x, lo.y, lo.z, hi.x, hi.y, hi.z,
-            settings.sizes.patch * whole as f64,
-            settings.sizes.element * whole as f64
+            "the hierarchy solves it at its own scale (its smallest elements {:.3} m and its link threshold a share of the power that reaches it, both growing with the distance from it), but light from the far geometry may still leave it more than 10% off (the public classroom: 23% on 4x4 blocks)",
+            settings.refine.min_element_size * detail
         )
-    })
+    } else {
+        format!(
+            "patch and element sizes are shares of the whole diagonal (patches {:.2} m, elements {:.2} m), coarse for the detail, where the light may be more than 10% off; give smaller --patch-size and --element-size",
+            settings.sizes.patch * whole,
+            settings.sizes.element * whole
+        )
+    };
+    Some(format!(
+        "the scene's detail (98% of its triangles narrower than a quarter of it) lies within {detail:.1} m ([{:.1}, {:.1}, {:.1}] to [{:.1}, {:.1}, {:.1}], with a margin) of a scene {whole:.0} m across: {how}; or leave out the far geometry (a wide ground, a sky box) that the detail does not see",
+        lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+    ))
 }
 
 /// Whether the triangles form closed, consistently oriented shells: every directed edge is
@@ -337,7 +336,7 @@ impl Prepared {
                 }
                 hierarchical = true;
                 strategy_line = format!(
-                    "strategy: hierarchical radiosity with clustering ({} triangles, under the {AUTO_HIERARCHY_TRIANGLES} from which it is used, but patch and element's {} elements x {} patches are more form factors than it holds; link threshold {} of the emitted power)",
+                    "strategy: hierarchical radiosity with clustering ({} triangles, under the {AUTO_HIERARCHY_TRIANGLES} from which it is used, but patch and element's {} elements x {} patches are more form factors than it holds; link threshold {} of the power the lights deliver)",
                     scene.triangles.len(),
                     mesh.elements.len(),
                     mesh.patches.len(),
@@ -367,8 +366,8 @@ fn choose_strategy(scene: &Scene, settings: &Settings) -> (bool, String) {
     let h = &settings.hierarchy;
     match h.mode {
         HierarchyMode::Off => (false, "strategy: patch and element (--hierarchy off)".into()),
-        HierarchyMode::On => (true, format!("strategy: hierarchical radiosity with clustering (--hierarchy on; link threshold {} of the emitted power, {}x{} visibility rays per link)", h.link_threshold, h.visibility_rays, h.visibility_rays)),
-        HierarchyMode::Auto if n >= AUTO_HIERARCHY_TRIANGLES => (true, format!("strategy: hierarchical radiosity with clustering ({n} triangles, at least {AUTO_HIERARCHY_TRIANGLES}; link threshold {} of the emitted power)", h.link_threshold)),
+        HierarchyMode::On => (true, format!("strategy: hierarchical radiosity with clustering (--hierarchy on; link threshold {} of the power the lights deliver, {}x{} visibility rays per link)", h.link_threshold, h.visibility_rays, h.visibility_rays)),
+        HierarchyMode::Auto if n >= AUTO_HIERARCHY_TRIANGLES => (true, format!("strategy: hierarchical radiosity with clustering ({n} triangles, at least {AUTO_HIERARCHY_TRIANGLES}; link threshold {} of the power the lights deliver)", h.link_threshold)),
         HierarchyMode::Auto => (false, format!("strategy: patch and element ({n} triangles, under the {AUTO_HIERARCHY_TRIANGLES} from which the hierarchy is used: on small scenes patch and element is as accurate or more, and fast enough)")),
     }
 }
@@ -455,14 +454,14 @@ fn drive<S: Strategy>(mut strategy: S, inputs: &Inputs, control: &dyn Control, r
     let solution = loop {
         let t = Instant::now();
         let history = if control.keeps_checkpoints() { strategy.history() } else { strategy::History::default() };
-        let mut hook = |b: &[DVec3], unshot: Option<&[DVec3]>, iterations: usize| -> bool {
+        let mut hook = |b: &[DVec3], unshot: Option<&[DVec3]>, iterations: usize, convergence: solve::ConvergenceState| -> bool {
             let stop = control.stop_requested();
             if control.keeps_checkpoints() && (stop || control.checkpoint_due()) {
-                control.checkpoint(persist::encode(&persist::Saved::checkpoint(&history, iterations, unshot, b, scene_fp, settings_fp, inputs.settings.sizes, label)));
+                control.checkpoint(persist::encode(&persist::Saved::checkpoint(&history, (iterations, convergence), unshot, b, scene_fp, settings_fp, inputs.settings.sizes, label)));
             }
             stop
         };
-        let from = Start { radiosity: start.radiosity.as_deref(), unshot: start.unshot.as_deref(), iterations: start.iterations };
+        let from = Start { radiosity: start.radiosity.as_deref(), unshot: start.unshot.as_deref(), iterations: start.iterations, convergence: start.convergence };
         let solution = strategy.gather(inputs, from, &mut hook)?;
         stats.iterations += solution.iterations - start.iterations;
         solve_time += t.elapsed();
@@ -472,7 +471,7 @@ fn drive<S: Strategy>(mut strategy: S, inputs: &Inputs, control: &dyn Control, r
         round += 1;
         inputs.progress.round(round.min(last_round), last_round);
         match strategy.refine(inputs, &solution)? {
-            Some(next) => start = persist::Resume { radiosity: Some(next), unshot: None, iterations: 0 },
+            Some(next) => start = persist::Resume { radiosity: Some(next), ..Default::default() },
             None => break solution,
         }
     };

@@ -181,8 +181,12 @@ pub struct Mesh {
     pub geometry_hidden: Vec<[bool; 2]>,
     /// Each geometric polygon's corners and front normal.
     pub geometry_shape: Vec<([DVec3; 4], DVec3)>,
-    /// The scene's bounding-box diagonal (m): every relative size refers to it.
+    /// The scene's bounding-box diagonal (m): every relative size of patch and element refers
+    /// to it.
     pub diagonal: f64,
+    /// Where the scene's detail is, when small in it: the hierarchy's sizes and threshold
+    /// refer to it ([`crate::scope`]).
+    pub scope: crate::scope::Scope,
     /// Triangle pairs merged into quads.
     pub merged_quads: usize,
     /// The solve's seed ([`crate::Settings::seed`]), mixed into every element's random numbers.
@@ -225,6 +229,7 @@ impl Mesh {
             geometry_hidden: Vec::with_capacity(geometric.len()),
             geometry_shape: Vec::with_capacity(geometric.len()),
             diagonal,
+            scope: crate::scope::Scope::of(scene),
             merged_quads,
             seed: 0,
             sunlit_polygons: 0,

@@ -12,7 +12,8 @@
 //! scene fingerprint u64, settings fingerprint u64, patch size f64, element size f64, split
 //! count u32 and splits u32..., the strategy u8 (0 patch and element, 1 the hierarchy), leaf
 //! count u32 and per leaf radiosity, irradiance and direct irradiance as 9 f64; a checkpoint
-//! adds round u32, sweeps done u64, an unshot flag u8 with, if set, 3 f64 per patch count u32
+//! adds round u32, sweeps done u64, the stopping rule's state (the last change and two ratios of
+//! successive changes, 3 f64, -1 for none), an unshot flag u8 with, if set, 3 f64 per patch count u32
 //! entries, then the hierarchy's links (count u32, each receiver u32, source u32, factor,
 //! unoccluded factor, visibility and spread f32, then the 8 bytes of its visible shares over
 //! the source's grandchildren; none for patch and element; the hidden pairs as links of factor
@@ -28,7 +29,7 @@ use crate::{Error, Settings};
 
 const MAGIC: &[u8; 8] = b"RADRAY\0S";
 /// The format version; files of another version are refused.
-pub const VERSION: u32 = 5;
+pub const VERSION: u32 = 6;
 
 /// What a file holds.
 #[derive(Clone, Debug, PartialEq)]
@@ -58,6 +59,8 @@ pub struct SolverState {
     pub round: u32,
     /// Sweeps (or shots) done in this round.
     pub iterations: u64,
+    /// The stopping rule's memory of them ([`crate::solve::ConvergenceState`]).
+    pub convergence: crate::solve::ConvergenceState,
     /// Progressive refinement's unshot radiosity per patch.
     pub unshot: Option<Vec<DVec3>>,
     /// The hierarchy's links of the round under way, and its threshold's scale.
@@ -72,15 +75,16 @@ pub struct Resume {
     pub radiosity: Option<Vec<DVec3>>,
     pub unshot: Option<Vec<DVec3>>,
     pub iterations: usize,
+    pub convergence: Option<crate::solve::ConvergenceState>,
 }
 
 impl Saved {
     /// The checkpoint of a solve: its refinement `history`, the solver's state and per-leaf
     /// radiosity `b`, tied to the scene and settings by their fingerprints.
     #[allow(clippy::too_many_arguments)] // what a checkpoint holds, each named
-    pub fn checkpoint(history: &History, iterations: usize, unshot: Option<&[DVec3]>, b: &[DVec3], scene_fingerprint: u64, settings_fingerprint: u64, sizes: crate::mesh::MeshSizes, strategy: &str) -> Saved {
+    pub fn checkpoint(history: &History, (iterations, convergence): (usize, crate::solve::ConvergenceState), unshot: Option<&[DVec3]>, b: &[DVec3], scene_fingerprint: u64, settings_fingerprint: u64, sizes: crate::mesh::MeshSizes, strategy: &str) -> Saved {
         Saved {
-            checkpoint: Some(SolverState { round: history.round, iterations: iterations as u64, unshot: unshot.map(<[DVec3]>::to_vec), links: history.links.clone(), threshold_scale: history.threshold_scale }),
+            checkpoint: Some(SolverState { round: history.round, iterations: iterations as u64, convergence, unshot: unshot.map(<[DVec3]>::to_vec), links: history.links.clone(), threshold_scale: history.threshold_scale }),
             scene_fingerprint,
             settings_fingerprint,
             patch_size: sizes.patch,
@@ -122,7 +126,7 @@ impl Saved {
         if state.unshot.as_ref().is_some_and(|u| u.len() != patches) {
             return Err(Error::BadFile("the checkpoint's progressive state does not match the mesh".into()));
         }
-        Ok(Resume { radiosity: Some(self.radiosity), unshot: state.unshot, iterations: state.iterations as usize })
+        Ok(Resume { radiosity: Some(self.radiosity), unshot: state.unshot, iterations: state.iterations as usize, convergence: Some(state.convergence) })
     }
 }
 
@@ -205,6 +209,7 @@ pub fn encode(saved: &Saved) -> Vec<u8> {
     if let Some(state) = &saved.checkpoint {
         out.extend_from_slice(&state.round.to_le_bytes());
         out.extend_from_slice(&state.iterations.to_le_bytes());
+        state.convergence.iter().for_each(|c| out.extend_from_slice(&c.to_le_bytes()));
         match &state.unshot {
             Some(u) => {
                 out.push(1);
@@ -286,6 +291,7 @@ pub fn decode(bytes: &[u8]) -> Result<Saved, Error> {
     let checkpoint = if kind == 1 {
         let round = r.u32()?;
         let iterations = r.u64()?;
+        let convergence = [r.f64()?, r.f64()?, r.f64()?];
         let unshot = match r.u8()? {
             0 => None,
             1 => Some((0..r.count(24)?).map(|_| r.dvec3()).collect::<Result<Vec<_>, _>>()?),
@@ -303,7 +309,7 @@ pub fn decode(bytes: &[u8]) -> Result<Saved, Error> {
             })
             .collect::<Result<Vec<_>, _>>()?;
         let threshold_scale = r.f64()?;
-        Some(SolverState { round, iterations, unshot, links, threshold_scale })
+        Some(SolverState { round, iterations, convergence, unshot, links, threshold_scale })
     } else {
         None
     };

@@ -51,7 +51,8 @@ pub const AUTO_HIERARCHY_TRIANGLES: usize = 5000;
 pub struct HierarchySettings {
     pub mode: HierarchyMode,
     /// A link is refined while the power it may carry wrongly exceeds this share of the power
-    /// the emitters give off.
+    /// the emitters give off, or of what reaches surfaces that scatter it where that is under
+    /// half of it, or of what reaches a local scope's detail (`crate::scope`).
     pub link_threshold: f64,
     /// Visibility rays per link along each axis of the receiver (their square in all).
     pub visibility_rays: u32,

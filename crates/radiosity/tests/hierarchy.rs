@@ -101,9 +101,9 @@ fn no_light_leaks_through_walls() {
     assert!(dark <= 1e-4 * lit, "the dark room gets {dark} of the lit room's {lit}");
     // The legs' faces are split where they pierce the floor, so no element straddles it and is
     // lit above and shines below (2% of the room reached the cellar before); what the cellar
-    // still gets is held to what it measured: 0.144% of the lit room's mean (6.250e-3 of
-    // 4.3479).
-    bound::exact("pierced floor: the cellar's light over the lit room's", cellar / lit, 1.44e-3);
+    // still gets was 0.144% of the lit room's mean (6.250e-3 of 4.3479), and is none at all
+    // since faces are also cut along the feet of what stands on them: held to 1e-5.
+    bound::check("pierced floor: the cellar's light over the lit room's", cellar / lit, 0.0, 1e-5, bound::MARGIN);
 }
 
 #[test]

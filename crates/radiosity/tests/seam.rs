@@ -14,7 +14,7 @@ use radray_scenegen::scenes;
 fn gathered<'a>(prepared: Prepared, inputs: &Inputs<'a>) -> (PatchElement<'a>, Vec<DVec3>) {
     let mut strategy = PatchElement::new(prepared.mesh, inputs, None);
     strategy.build_interactions(inputs).unwrap();
-    let solution = strategy.gather(inputs, Start::default(), &mut |_, _, _| false).unwrap();
+    let solution = strategy.gather(inputs, Start::default(), &mut |_, _, _, _| false).unwrap();
     assert!(solution.converged && !solution.interrupted);
     assert_eq!(solution.radiosity.len(), strategy.leaves().len());
     (strategy, solution.radiosity)
@@ -35,7 +35,7 @@ fn a_gather_through_the_seam_meets_the_furnace_identity() {
     let worst = b.iter().map(|v| (v.max_element() / expected - 1.0).abs().max((v.min_element() / expected - 1.0).abs())).fold(0.0, f64::max);
     assert!(worst < 5e-3, "worst leaf off by {worst}");
     // A uniform solution has nothing to refine.
-    let solution = strategy.gather(&inputs, Start { radiosity: Some(&b), ..Start::default() }, &mut |_, _, _| false).unwrap();
+    let solution = strategy.gather(&inputs, Start { radiosity: Some(&b), ..Start::default() }, &mut |_, _, _, _| false).unwrap();
     assert!(strategy.refine(&inputs, &solution).unwrap().is_none());
 }
 
@@ -56,7 +56,7 @@ fn refinement_through_the_seam_grows_the_leaves_and_regathers_from_the_parents()
     assert_eq!(start.len(), strategy.leaves().len(), "one start value per new leaf");
     assert_eq!(strategy.history().round, 1);
     // The rounds are spent: the next refine changes nothing.
-    let again = strategy.gather(&inputs, Start { radiosity: Some(&start), ..Start::default() }, &mut |_, _, _| false).unwrap();
+    let again = strategy.gather(&inputs, Start { radiosity: Some(&start), ..Start::default() }, &mut |_, _, _, _| false).unwrap();
     assert!(strategy.refine(&inputs, &again).unwrap().is_none());
     // What finish exposes for display and persistence is what the solve through the driver gives.
     let mut stats = radray_radiosity::Stats::default();

@@ -280,7 +280,7 @@ impl Refiner<'_> {
         let open = l.factor as f64 / (l.visibility as f64).max(1e-6);
         let error = link_error(pn, qn, source_b, open, l.spread as f64);
         let partial = l.visibility < 1.0;
-        let epsilon = self.probe.epsilon;
+        let epsilon = self.probe.epsilon_at(tree, l.receiver);
         (error > epsilon || (partial && error > PARTIAL_SHARE * epsilon)) && (tree.splittable(mesh, l.receiver) || tree.splittable(mesh, l.source))
     }
 
@@ -356,6 +356,13 @@ enum Step {
 }
 
 impl Probe<'_> {
+    /// The power a link to receiver `p` may carry wrongly: the threshold, times the scope's
+    /// tolerance where `p` is far from a local scope's detail (1 elsewhere).
+    pub fn epsilon_at(&self, tree: &Tree, p: u32) -> f64 {
+        let n = &tree.nodes[p as usize];
+        self.epsilon * tree.scope.tolerance(n.centre, n.radius)
+    }
+
     /// Decides pair `p` <- `q`, reading the tree and mesh only; `within` is the shaft of the
     /// pair it was refined from, if listed.
     #[allow(clippy::too_many_arguments)]
@@ -380,6 +387,7 @@ impl Probe<'_> {
             return Step::Skip;
         }
         let contains = qn.is_cluster() && is_ancestor(tree, q, p);
+        let epsilon = self.epsilon_at(tree, p);
         let source_b = b.get(q as usize).map_or(0.0, |v| luminance(*v)).max(luminance(qn.emission)).max(self.ambient);
         let inside = qn.is_cluster() && (qn.centre - pn.centre).length() - pn.radius < qn.radius;
         // A receiver that could carry no more than the threshold wrongly whatever it saw of
@@ -387,7 +395,7 @@ impl Probe<'_> {
         // factor or shaft is computed for the pair: opening the cluster around each of them
         // cost tens of links a receiver, and a sofa of ten thousand triangles in a living
         // room of 143,000 did not finish in an hour (12 M links).
-        if (contains || inside) && luminance(pn.scattering()).max(1e-3) * source_b * pn.area <= self.epsilon {
+        if (contains || inside) && luminance(pn.scattering()).max(1e-3) * source_b * pn.area <= epsilon {
             return self.gather(tree, mesh, p, q);
         }
         // The unoccluded factor first: rays are drawn only where they decide something.
@@ -413,7 +421,7 @@ impl Probe<'_> {
         // Above the threshold the link is refined and below its partial share it is kept,
         // whatever is occluded: the first draw of rays is needed only in between.
         let partial = match &t {
-            Some(t) if error > PARTIAL_SHARE * self.epsilon && error <= self.epsilon => self.transfer(tree, mesh, p, q, Some(0), Some(t), shaft.as_deref()).clear < 1.0 - 1e-9,
+            Some(t) if error > PARTIAL_SHARE * epsilon && error <= epsilon => self.transfer(tree, mesh, p, q, Some(0), Some(t), shaft.as_deref()).clear < 1.0 - 1e-9,
             _ => false,
         };
         // A cluster is no source for a receiver within its bounding sphere, however little
@@ -421,7 +429,7 @@ impl Probe<'_> {
         // on every side of the receiver and at every distance from it. Small receivers
         // (books, a chair's parts) carry little each and stayed linked to whole rooms,
         // their light 30 to 50% low.
-        let refine = contains || inside || error > self.epsilon || (partial && error > PARTIAL_SHARE * self.epsilon);
+        let refine = contains || inside || error > epsilon || (partial && error > PARTIAL_SHARE * epsilon);
         let split = if refine { choose_split(tree, mesh, p, q, contains) } else { Split::Neither };
         // (An upper bound: the factor unoccluded.)
         let bound = t.as_ref().map_or(0.0, |t| luminance(pn.scattering()) * source_b * t.open * pn.area);

@@ -70,7 +70,13 @@ pub struct Hierarchy {
     b: Vec<DVec3>,
     /// Irradiance per node pushed down in the last gather (leaves' is their total).
     h: Vec<DVec3>,
+    /// The power a link may carry wrongly: the link threshold's share of the power that
+    /// reaches scattering surfaces (see `from_parts`).
     epsilon: f64,
+    /// How many times `epsilon` an extended row's source may bring before it is resolved
+    /// finer: the emitted power over the power `epsilon` is a share of, so that extended rows
+    /// keep the threshold of the emitted power they were measured at.
+    extended_scale: f64,
     ambient: f64,
     link_time: f64,
     refined_links: usize,
@@ -190,6 +196,13 @@ const GRADIENT_SCALE: f64 = 3.0;
 /// Leaves whose second draw of extended rows is held at once ([`Hierarchy::refine_extended`]).
 const PROBE_CHUNK: usize = 16_384;
 
+/// Where less than this share of the emitted power reaches surfaces that scatter it, the link
+/// threshold is a share of what does. A window room in a sky box (0.7% reaches its walls) had
+/// its interior's light 12% short at the emitted power's threshold, and 1% with it; the public
+/// living room (22%) was as right either way (7.9% and 7.8% on 4x4 blocks, means within 0.1%
+/// and 1.2%), in 1.45 times the time with it.
+const REACHED_SHARE: f64 = 0.1;
+
 /// The link threshold is raised at most this many times (doubling) to fit the budget.
 const MAX_COARSENINGS: u32 = 12;
 
@@ -206,7 +219,7 @@ impl Hierarchy {
                 return Err(Error::TooLarge(format!("the hierarchy's coarsest level ({polygons} polygons) needs {} MiB, over the memory budget of {} MiB (--memory-budget)", need >> 20, budget >> 20)));
             }
         }
-        let mut tree = Tree::build(&mesh, settings.refine.min_element_size * mesh.diagonal);
+        let mut tree = Tree::build(&mesh, settings.refine.min_element_size * mesh.scope.length);
         tree.measure_exposure(&mesh, inputs.accel, &inputs.plan.panes, EXPOSURE_RAYS);
         Ok(Hierarchy::from_parts(mesh, tree, inputs))
     }
@@ -236,16 +249,34 @@ impl Hierarchy {
         // Their bound (a directional light's irradiance over a disc the scene's size) would
         // overstate a sun seen through a window many times, and the threshold with it: on the
         // sunlit room 25 times, which left its walls 2.8% too bright (7.5% on 4x4 blocks).
+        let scope = mesh.scope;
+        let mut reached = scope.emitted_onto_scatterers(inputs.scene, &mesh, inputs.accel);
         if !inputs.scene.lights.is_empty() {
             let leaves = mesh.leaves();
             let given = crate::punctual::irradiance(inputs.scene, &mesh, inputs.accel, &inputs.plan.panes, &leaves, PUNCTUAL_POWER_POINTS);
-            power += leaves.iter().zip(&given).map(|(&e, h)| luminance(*h) * mesh.elements[e as usize].area).sum::<f64>();
+            for (&e, h) in leaves.iter().zip(&given) {
+                let el = &mesh.elements[e as usize];
+                let delivered = luminance(*h) * el.area;
+                power += delivered;
+                if scope.contains(mesh.rect_corners(el.polygon, el.rect).iter().sum::<DVec3>() / 4.0) {
+                    reached += delivered;
+                }
+            }
         }
+        // The threshold is a share of the power that reaches surfaces that scatter it: where
+        // less than [`REACHED_SHARE`] of the emitted power does (a sky box's faces light each
+        // other, black, far more than the room inside), that, else the emitted power, as it
+        // always was. A
+        // local scope's is what reaches its detail, by its emitters' rays and its coarsest
+        // leaves' share of the punctual lights (see `crate::scope`). Nothing reaching them:
+        // the emitted power.
+        let threshold_power = if reached > 0.0 && (scope.is_local() || reached < REACHED_SHARE * power) { power.min(reached) } else { power };
+
         let mean_rho = if area > 0.0 { (rho / area).min(0.99) } else { 0.0 };
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
         let leaves = mesh.leaves();
-        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * power, ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), mirrored: Default::default(), gathered: 0, caustic: Vec::new(), punctual: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, hidden_ranges: Vec::new(), link_cache: None, hidden: Vec::new(), leaf_gather_time: 0.0, shafts: Default::default(), concluded: None }
+        Hierarchy { mesh, tree, links: Vec::new(), ranges: Vec::new(), leaves, history: History::default(), b: Vec::new(), h: Vec::new(), epsilon: settings.hierarchy.link_threshold * threshold_power, extended_scale: power / threshold_power.max(f64::MIN_POSITIVE), ambient, link_time: 0.0, refined_links: 0, power, stopped: 0, stopped_power: 0.0, coarse, coarsened: 1.0, restored: false, twins: Vec::new(), extended: Vec::new(), mirrored: Default::default(), gathered: 0, caustic: Vec::new(), punctual: Vec::new(), extended_counters: Default::default(), extended_time: 0.0, extended_in_gather: 0.0, hidden_ranges: Vec::new(), link_cache: None, hidden: Vec::new(), leaf_gather_time: 0.0, shafts: Default::default(), concluded: None }
     }
 
     /// What deciding a pair and estimating a transfer read.
@@ -291,7 +322,7 @@ impl Hierarchy {
             for l in &self.links {
                 total[l.receiver as usize] += refiner.link_error(&self.tree, l, b);
             }
-            let over: Vec<bool> = (0..self.tree.nodes.len() as u32).map(|n| total[n as usize] > RECEIVER_FACTOR * self.epsilon && self.tree.splittable(&self.mesh, n) && !self.tree.nodes[n as usize].is_cluster()).collect();
+            let over: Vec<bool> = (0..self.tree.nodes.len() as u32).map(|n| total[n as usize] > RECEIVER_FACTOR * refiner.probe.epsilon_at(&self.tree, n) && self.tree.splittable(&self.mesh, n) && !self.tree.nodes[n as usize].is_cluster()).collect();
             if !over.iter().any(|&o| o) {
                 break;
             }
@@ -394,7 +425,7 @@ impl Hierarchy {
                     // The caustic's particles are not drawn again by a split, so the kept ones
                     // decide for them without bias.
                     let power = luminance(node.scattering()) * luminance(self.row_irradiance(row, b) + self.caustic_at(n)) * node.area;
-                    power > self.epsilon
+                    power > self.epsilon * self.extended_scale
                 }).map(|(&n, _)| n));
             }
             if over.is_empty() {
@@ -712,7 +743,7 @@ impl Hierarchy {
                 SourceNode { centre: node.centre, radius: node.radius, radiosity, kind }
             })
             .collect();
-        crate::extended::NodeSources { node_of_element: &self.tree.node_of_element, patch_node, nodes, root: self.tree.root, epsilon: self.epsilon }
+        crate::extended::NodeSources { node_of_element: &self.tree.node_of_element, patch_node, nodes, root: self.tree.root, epsilon: self.epsilon * self.extended_scale }
     }
 
     /// The caustic particles binned into the current leaves.
@@ -1094,6 +1125,11 @@ impl Strategy for Hierarchy {
             if area_total > 0.0 { (s / area_total).min(0.999_999) } else { 0.0 }
         };
         let mut iterations = start.iterations;
+        let most = self.leaves.iter().map(|&e| {
+            let el = &self.mesh.elements[e as usize];
+            (el.reflectance + self.mesh.polygons[el.polygon as usize].transmittance).max_element() as f64
+        }).fold(0.0, f64::max);
+        let mut convergence = crate::solve::Convergence::new(mean_rho, most, start.convergence);
         let (mut converged, mut interrupted, mut error) = (false, false, f64::INFINITY);
         while self.tree.root != NONE && iterations < settings.max_iterations {
             // Gather over every node's links (in parallel) and extended rows; then push-pull.
@@ -1101,26 +1137,37 @@ impl Strategy for Hierarchy {
             let mut next = vec![DVec3::ZERO; nodes];
             self.push_pull(&gathered, &mut next, &mut h);
             iterations += 1;
-            // Estimated remaining relative error: the sweep's change over the power, over 1 - rho.
-            let (mut change, mut total) = (0.0, 0.0);
+            // Estimated remaining relative error: the sweep's change over the scattered power
+            // (`crate::solve::Convergence`).
+            let (mut change, mut scattered) = (0.0, 0.0);
             for &e in &self.leaves {
                 if let Some(&n) = self.tree.node_of_element.get(e as usize).filter(|&&n| n != NONE) {
                     let a = self.mesh.elements[e as usize].area;
                     change += luminance((next[n as usize] - b[n as usize]).abs()) * a;
-                    total += luminance(next[n as usize]) * a;
+                    scattered += luminance((next[n as usize] - self.tree.nodes[n as usize].emission).abs()) * a;
                 }
+            }
+            error = convergence.error(change, scattered);
+            if error < settings.tolerance {
+                b = next;
+                converged = true;
+                break;
+            }
+            // One slow mode left: the rest of its series added at once, every node by its own
+            // last change (never below its emission), and the sweeps go on from there.
+            if let Some(r) = convergence.steady_rate() {
+                let g = r / (1.0 - r);
+                for (k, v) in next.iter_mut().enumerate() {
+                    *v = (*v + (*v - b[k]) * g).max(self.tree.nodes[k].emission);
+                }
+                convergence.restart();
             }
             b = next;
             if b.iter().any(|v| !v.is_finite()) {
                 return Err(Error::NonFinite("hierarchical radiosity produced a non-finite value".into()));
             }
-            error = if total > 0.0 { change / total / (1.0 - mean_rho) } else { 0.0 };
-            if error < settings.tolerance {
-                converged = true;
-                break;
-            }
             let leaf_b = self.leaf_values(&b);
-            if hook(&leaf_b, None, iterations) {
+            if hook(&leaf_b, None, iterations, convergence.state()) {
                 interrupted = true;
                 break;
             }
@@ -1258,6 +1305,8 @@ impl Strategy for Hierarchy {
         stats.footprint_bytes = footprint(link_equivalents(self.links.len(), self.hidden.len()), self.tree.nodes.len(), self.mesh.elements.len()) + rows;
         stats.hidden_links = self.hidden.len();
         stats.gathered_receivers = [self.gathered, self.mirrored.len()];
+        stats.threshold_power = [self.power, self.power / self.extended_scale.max(f64::MIN_POSITIVE)];
+        stats.local_scope = self.mesh.scope.is_local();
         {
             use std::sync::atomic::Ordering::Relaxed;
             let s = &self.shafts;

@@ -69,8 +69,10 @@ pub(crate) struct Tree {
     pub samples: Vec<Vec<(u32, f64)>>,
     /// Per element id: its node, or [`NONE`].
     pub node_of_element: Vec<u32>,
-    /// The smallest edge a surface node may be split to (m).
+    /// The smallest edge a surface node in the detail may be split to (m); away from it,
+    /// [`crate::scope::Scope::grade`] times that.
     pub min_edge: f64,
+    pub scope: crate::scope::Scope,
     /// Nodes below this id have their exposure measured (nodes are only ever appended; those
     /// split off since are measured before the next solve, [`Tree::measure_split_exposure`]).
     exposure_measured: usize,
@@ -101,7 +103,7 @@ impl Tree {
     /// Surface roots for every level-0 element of a non-specular polygon, and the clusters
     /// above them.
     pub fn build(mesh: &Mesh, min_edge: f64) -> Tree {
-        let mut tree = Tree { nodes: Vec::new(), root: NONE, samples: Vec::new(), node_of_element: vec![NONE; mesh.elements.len()], min_edge, exposure_measured: 0 };
+        let mut tree = Tree { nodes: Vec::new(), root: NONE, samples: Vec::new(), node_of_element: vec![NONE; mesh.elements.len()], min_edge, scope: mesh.scope, exposure_measured: 0 };
         let roots: Vec<u32> = (0..mesh.elements.len() as u32).filter(|&e| mesh.elements[e as usize].level == 0 && !mesh.polygons[mesh.elements[e as usize].polygon as usize].specular).map(|e| tree.add_surface(mesh, e, NONE)).collect();
         tree.root = if roots.is_empty() { NONE } else { tree.cluster(roots) };
         if tree.root != NONE && !tree.nodes[tree.root as usize].is_cluster() {
@@ -336,7 +338,7 @@ impl Tree {
         }
         let c = mesh.rect_corners(el.polygon, el.rect);
         let edge = (0..4).map(|k| (c[(k + 1) % 4] - c[k]).length()).fold(0.0, f64::max);
-        edge >= 2.0 * self.min_edge
+        edge >= 2.0 * self.min_edge * self.scope.grade(node.centre, node.radius)
     }
 
     /// The children of surface node `n`, splitting its element first if it has none.

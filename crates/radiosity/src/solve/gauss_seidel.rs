@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use super::{Solution, SolveSettings, Start, StepHook, System};
+use super::{Convergence, Solution, SolveSettings, Start, StepHook, System};
 
 pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Start, hook: StepHook) -> Solution {
     let mut b: Vec<DVec3> = match start.radiosity {
@@ -11,7 +11,7 @@ pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Start, hook: 
         None => sys.emission.clone(),
     };
     let mut pb = sys.patch_radiosity(&b);
-    let gain = sys.bounce_gain();
+    let mut convergence = Convergence::new(1.0 - 1.0 / sys.bounce_gain(), sys.most_scattering(), start.convergence);
     let mut error = f64::INFINITY;
     let mut iterations = start.iterations;
     let mut interrupted = false;
@@ -32,12 +32,11 @@ pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Start, hook: 
             change += delta.abs().element_sum() * sys.area[k];
             b[k] = new;
         }
-        let total = sys.total_power(&b);
-        error = if total > 0.0 { change / total * gain } else { 0.0 };
+        error = convergence.error(change, sys.scattered_power(&b));
         if error < settings.tolerance {
             break;
         }
-        if hook(&b, None, iterations) {
+        if hook(&b, None, iterations, convergence.state()) {
             interrupted = true;
             break;
         }

@@ -4,9 +4,12 @@
 //! the ambient term (`progressive.rs`, Cohen, Chen, Wallace & Greenberg 1988) and a dense direct
 //! solve for small systems, used as the tests' oracle (`direct.rs`).
 //!
-//! Iterative solvers stop when their estimate of the remaining relative error, the last sweep's
-//! relative change (or the unshot power over the total) divided by 1 - mean reflectance, is below
-//! the tolerance, so bright rooms converge as far as dark ones. All sums are in f64.
+//! Iterative solvers stop when their estimate of the remaining relative error is below the
+//! tolerance ([`Convergence`]): the last sweep's change (or the unshot power) over the power
+//! the surfaces scatter, B - E (not the emitters' own: a sky box's would swamp a room's), times
+//! how much a change grows through further bounces, from the rate the changes are seen to fall
+//! at, and at least from the mean reflectance, so bright rooms converge as far as dark ones.
+//! All sums are in f64.
 
 mod direct;
 mod gauss_seidel;
@@ -91,11 +94,19 @@ pub struct Start<'a> {
     pub unshot: Option<&'a [DVec3]>,
     /// Sweeps (or shots) already done.
     pub iterations: usize,
+    /// The stopping rule's memory of the sweeps done ([`Convergence::state`]), when resuming.
+    pub convergence: Option<ConvergenceState>,
 }
 
+/// What [`Convergence`] remembers of the sweeps done: the last change and the last two ratios
+/// of successive changes (-1 for none: all are at least 0). A checkpoint keeps it, so that a resumed solve stops
+/// and extrapolates where the uninterrupted one would.
+pub type ConvergenceState = [f64; 3];
+
 /// Called after each sweep (or batch of shots) that did not converge, with the radiosity, the
-/// unshot radiosity (progressive) and the iterations done; returns true to stop there.
-pub type StepHook<'h> = &'h mut dyn FnMut(&[DVec3], Option<&[DVec3]>, usize) -> bool;
+/// unshot radiosity (progressive), the iterations done and the stopping rule's state; returns
+/// true to stop there.
+pub type StepHook<'h> = &'h mut dyn FnMut(&[DVec3], Option<&[DVec3]>, usize, ConvergenceState) -> bool;
 
 /// What a solver returns.
 #[derive(Clone, Debug)]
@@ -232,9 +243,14 @@ impl<'a> System<'a> {
         1.0 / (1.0 - rho)
     }
 
-    /// Σ_e A_e |B_e|_1: the scale against which changes are measured.
-    pub fn total_power(&self, b: &[DVec3]) -> f64 {
-        b.iter().zip(&self.area).map(|(v, a)| v.abs().element_sum() * a).sum()
+    /// The largest reflectance plus transmittance of any leaf, in any channel.
+    pub fn most_scattering(&self) -> f64 {
+        self.reflectance.iter().zip(&self.transmittance).map(|(r, t)| (*r + *t).max_element()).fold(0.0, f64::max)
+    }
+
+    /// Σ_e A_e |B_e - E_e|_1: the power the leaves scatter, against which changes are measured.
+    pub fn scattered_power(&self, b: &[DVec3]) -> f64 {
+        b.iter().zip(&self.emission).zip(&self.area).map(|((v, e), a)| (*v - *e).abs().element_sum() * a).sum()
     }
 
     pub fn solve(&self, settings: &SolveSettings, start: Start, hook: StepHook) -> Result<Solution, crate::Error> {
@@ -247,5 +263,76 @@ impl<'a> System<'a> {
             return Err(crate::Error::NonFinite(format!("radiosity of element {} is {:?}", self.leaves[k], solution.radiosity[k])));
         }
         Ok(solution)
+    }
+}
+
+/// The stopping rule's estimate of the remaining relative error after each sweep.
+///
+/// A sweep's change shrinks by the rate r each further sweep, so what is left to come is about
+/// change / (1 - r). Measured against all of B, emitters included, and with r the mean
+/// reflectance of every surface, a room inside a sky box stopped after two sweeps: the sky's
+/// emission made the change look small, and the sky's area, which reflects nothing, made r
+/// look so; the room's interreflection came out 36% short (a window room's indirect light,
+/// `tests/regression.rs`). Now the change is over the scattered power, B - E, and r is the
+/// rate the changes are seen to fall at, at least the mean reflectance (the bound it used) and
+/// at most the largest reflectance (plus transmittance) of any leaf, which bounds the rate of
+/// B -> E + rho F B: a slow mode that carries next to nothing (the living room's mirror and
+/// fireplace glass) otherwise looked like a rate of 0.99 and took 500 sweeps.
+pub(crate) struct Convergence {
+    rho: f64,
+    most: f64,
+    last: Option<f64>,
+    /// The last two ratios of successive changes.
+    ratios: [Option<f64>; 2],
+}
+
+impl Convergence {
+    /// `rho`: the mean reflectance (the least rate assumed); `most`: the largest (the most);
+    /// `state`: what a resumed solve had seen ([`Convergence::state`]).
+    pub fn new(rho: f64, most: f64, state: Option<ConvergenceState>) -> Convergence {
+        let most = most.clamp(0.0, 0.9999);
+        let known = |v: f64| (v >= 0.0).then_some(v);
+        let [last, a, b] = state.unwrap_or([-1.0; 3]);
+        Convergence { rho: rho.clamp(0.0, most), most, last: known(last), ratios: [known(a), known(b)] }
+    }
+
+    /// What it remembers, for a checkpoint.
+    pub fn state(&self) -> ConvergenceState {
+        [self.last.unwrap_or(-1.0), self.ratios[0].unwrap_or(-1.0), self.ratios[1].unwrap_or(-1.0)]
+    }
+
+    /// The rate the changes fall at, where it has held (within 0.5%) for the last three
+    /// sweeps and is slow (above 0.5): one slow mode is then all that is left to converge, and
+    /// the rest of its geometric series, the last change times r / (1 - r), may be added at
+    /// once (Aitken's extrapolation). The living room's solve (a sofa's folds, a lamp's shade)
+    /// fell at 0.98 a sweep after its twentieth and took 500 sweeps without it.
+    pub fn steady_rate(&self) -> Option<f64> {
+        match self.ratios {
+            [Some(a), Some(b)] if (a - b).abs() < 0.005 && b > 0.5 && b <= self.most => Some(b),
+            _ => None,
+        }
+    }
+
+    /// Forgets the changes seen: after an extrapolation, the next sweep's change is not one
+    /// of the series.
+    pub fn restart(&mut self) {
+        self.last = None;
+        self.ratios = [None; 2];
+    }
+
+    /// The estimated remaining relative error after a sweep that changed the solution by
+    /// `change`, when the surfaces scatter `scattered` (in the same measure).
+    pub fn error(&mut self, change: f64, scattered: f64) -> f64 {
+        let observed = self.last.filter(|&l| l > 0.0).map(|l| change / l);
+        self.ratios = [self.ratios[1], observed];
+        let rate = observed.map_or(self.rho, |r| r.clamp(self.rho, self.most));
+        self.last = Some(change);
+        if scattered > 0.0 {
+            change / scattered / (1.0 - rate)
+        } else if change > 0.0 {
+            f64::INFINITY
+        } else {
+            0.0
+        }
     }
 }

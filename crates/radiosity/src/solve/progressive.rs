@@ -38,12 +38,14 @@ pub(super) fn solve(sys: &System, settings: &SolveSettings, start: Start, hook: 
         // Measure now and then: the full sums cost as much as a shot.
         if shots % 16 == 0 {
             let unshot_power: f64 = unshot.iter().zip(&sys.patch_area).map(|(u, a)| power(u, *a)).sum();
-            let total = sys.total_power(&b);
-            error = if total > 0.0 { unshot_power / total * gain } else { 0.0 };
+            // The unshot power over what the surfaces scatter (the emitters' own shot, the
+            // unshot power is all scattered light), times the bounces it will still make.
+            let scattered = sys.scattered_power(&b);
+            error = if scattered > 0.0 { unshot_power / scattered * gain } else if unshot_power > 0.0 { f64::INFINITY } else { 0.0 };
             if error < settings.tolerance || shots >= max_shots {
                 break;
             }
-            if shots > start.iterations && hook(&b, Some(&unshot), shots) {
+            if shots > start.iterations && hook(&b, Some(&unshot), shots, [-1.0; 3]) {
                 interrupted = true;
                 break;
             }
