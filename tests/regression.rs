@@ -358,7 +358,11 @@ fn the_final_gather_sees_a_sky_box_only_through_the_window() {
         // scattered power (`a_room_in_a_sky_box_converges_as_the_direct_solve`), 21.15% and
         // 0.807 (patch and element): the room's light from the sky through the window stopped
         // after a few bounces. 3.5 times too bright before the final gather's rays were drawn
-        // in front of the point.
+        // in front of the point. Most of what is left on blocks is the final gather's noise,
+        // which shows as speckle on the walls the window lights: its 16 shadow rays a hit are
+        // drawn over the sky box's faces and few pass the window (by an unmasked block measure
+        // 12.6% at 16 rays, 6.8% at 64, 5.7% at 256; `--direct-rays`). Sampling such an
+        // emitter by directions (cosine-weighted, with multiple importance) is the fix.
         let (measured_blocks, measured_means) = if mode == HierarchyMode::On { (0.0813, 3.28e-3) } else { (0.0840, 2.26e-2) };
         common::bound::check(&format!("sky-box room ({strategy}): blocks"), blocks.relative_rmse_all as f64, measured_blocks, 0.0, common::bound::MARGIN);
         common::bound::check(&format!("sky-box room ({strategy}): means"), (blocks.mean_ratio - Vec3::ONE).abs().max_element() as f64, measured_means, 0.0, common::bound::MARGIN);
