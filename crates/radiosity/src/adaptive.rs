@@ -5,6 +5,7 @@
 
 use glam::DVec3;
 
+use crate::luminance;
 use crate::mesh::{Mesh, MAX_LEVEL};
 
 /// When and how far to refine.
@@ -18,9 +19,6 @@ pub struct RefineSettings {
     pub max_rounds: u32,
 }
 
-fn luminance(v: DVec3) -> f64 {
-    0.2126 * v.x + 0.7152 * v.y + 0.0722 * v.z
-}
 
 /// The leaf elements to split (ids), given each leaf's radiosity and irradiance.
 pub fn select(mesh: &Mesh, leaves: &[u32], radiosity: &[DVec3], irradiance: &[DVec3], settings: &RefineSettings) -> Vec<u32> {

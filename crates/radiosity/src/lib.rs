@@ -219,7 +219,7 @@ pub struct Stats {
     pub threshold_raised: f64,
     /// Hierarchy: the power the emitters give off (punctual lights' as they deliver it), and
     /// the power the link threshold is a share of: what reaches scattering surfaces where that
-    /// is under half of it, or a local scope's detail (`scope`); luminance, W.
+    /// is under a tenth of it, or a local scope's detail (`scope`); luminance, W.
     pub threshold_power: [f64; 2],
     /// Hierarchy: whether sizes and threshold referred to the detail of a local scope.
     pub local_scope: bool,
@@ -262,8 +262,9 @@ pub fn unsupported_material_warnings(scene: &Scene) -> Vec<String> {
 /// the whole diagonal, coarse for where the detail is (a generated room on a 60 m sunlit
 /// ground: 11% on 4x4 blocks against Mitsuba, means within 3%); the hierarchy solves the
 /// detail at its own scale, but the public classroom on its 221 m ground is still 23% off on
-/// blocks (and the 60 m ground's room 7% on blocks, its means 7% low), so both are warned of. The detail's box spans the 1st to 99th percentile of the centroids of the
-/// triangles narrower than a quarter of the scene, on each axis ([`scope::detail_box`]).
+/// blocks (and the 60 m ground's room 7% on blocks, its means 7% low), so both are warned of.
+/// The detail's box spans the 1st to 99th percentile of the centroids of the triangles
+/// narrower than a quarter of the scene, on each axis ([`scope::detail_box`]).
 pub fn scale_warning(scene: &Scene, settings: &Settings) -> Option<String> {
     let scope = scope::Scope::of(scene);
     let (lo, hi) = scope.region()?;
@@ -361,6 +362,12 @@ impl Prepared {
 }
 
 /// Whether the hierarchy solves `scene`, and the plan's line saying so and why.
+/// Luminance of a linear Rec. 709 colour (W or W/m^2 as its input): what thresholds and
+/// powers are measured in.
+pub(crate) fn luminance(v: DVec3) -> f64 {
+    0.2126 * v.x + 0.7152 * v.y + 0.0722 * v.z
+}
+
 fn choose_strategy(scene: &Scene, settings: &Settings) -> (bool, String) {
     let n = scene.triangles.len();
     let h = &settings.hierarchy;

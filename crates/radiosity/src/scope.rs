@@ -20,6 +20,7 @@ use radray_accel::Accel;
 use radray_optics::{sampling::cosine_hemisphere, Rng};
 use radray_scene::{MaterialKind, Scene};
 
+use crate::luminance;
 use crate::mesh::{Face, Mesh};
 
 /// Detail within this share of the scene's diagonal makes the scope local.
@@ -99,7 +100,7 @@ impl Scope {
     /// detail anyway. What escapes the scene, or lands on a black face (a sky box's, an
     /// emitter's own), is lost: of a sky box around a room, most.
     pub fn emitted_onto_scatterers(&self, scene: &Scene, mesh: &Mesh, accel: &Accel) -> f64 {
-        let power: Vec<f64> = mesh.polygons.iter().map(|p| if p.face == Face::Front { luminance(p.emission) * p.area } else { 0.0 }).collect();
+        let power: Vec<f64> = mesh.polygons.iter().map(|p| if p.face == Face::Front { luminance(p.emission.as_dvec3()) * p.area } else { 0.0 }).collect();
         let total: f64 = power.iter().sum();
         if total <= 0.0 {
             return 0.0;
@@ -137,10 +138,6 @@ impl Scope {
         }
         reached
     }
-}
-
-fn luminance(v: Vec3) -> f64 {
-    (0.2126 * v.x + 0.7152 * v.y + 0.0722 * v.z) as f64
 }
 
 /// The box of the scene's detail: the 1st to 99th percentile, along each axis, of the

@@ -37,6 +37,7 @@ use radray_scene::Scene;
 
 use super::tree::{Tree, NONE};
 use crate::formfactor::point_polygon_form_factor;
+use crate::luminance;
 use crate::mesh::Mesh;
 use crate::persist::{Transfer, TransferKey};
 use crate::quadrature::element_seed;
@@ -113,9 +114,6 @@ pub(crate) struct Refiner<'a> {
     pub gathered: std::cell::Cell<usize>,
 }
 
-pub(crate) fn luminance(v: DVec3) -> f64 {
-    0.2126 * v.x + 0.7152 * v.y + 0.0722 * v.z
-}
 
 /// The transfers of an earlier solve of the same geometry, by node pair (see
 /// [`crate::persist::FormFactorCache`]), and those this solve uses, to be saved.

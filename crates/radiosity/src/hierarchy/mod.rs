@@ -32,7 +32,7 @@ use crate::strategy::{Finished, History, Inputs, Strategy};
 use crate::{Error, Stats};
 pub use links::Link;
 pub(crate) use links::LinkCache;
-pub(crate) use links::luminance;
+pub(crate) use crate::luminance;
 use links::Refiner;
 use tree::{Tree, NONE};
 
@@ -80,7 +80,8 @@ pub struct Hierarchy {
     ambient: f64,
     link_time: f64,
     refined_links: usize,
-    /// The emitted power (W, luminance) the threshold is relative to.
+    /// The emitted power (W, luminance; punctual lights' as they deliver it). The threshold is
+    /// relative to `power / extended_scale`.
     power: f64,
     /// Links the memory budget left coarse, and the power they carry.
     stopped: usize,
@@ -266,12 +267,10 @@ impl Hierarchy {
         // The threshold is a share of the power that reaches surfaces that scatter it: where
         // less than [`REACHED_SHARE`] of the emitted power does (a sky box's faces light each
         // other, black, far more than the room inside), that, else the emitted power, as it
-        // always was. A
-        // local scope's is what reaches its detail, by its emitters' rays and its coarsest
-        // leaves' share of the punctual lights (see `crate::scope`). Nothing reaching them:
-        // the emitted power.
+        // always was. A local scope's is what reaches its detail, by its emitters' rays and its
+        // coarsest leaves' share of the punctual lights (see `crate::scope`). Nothing reaching
+        // them: the emitted power.
         let threshold_power = if reached > 0.0 && (scope.is_local() || reached < REACHED_SHARE * power) { power.min(reached) } else { power };
-
         let mean_rho = if area > 0.0 { (rho / area).min(0.99) } else { 0.0 };
         let mean_b = if area > 0.0 { power / area / (1.0 - mean_rho) } else { 0.0 };
         let ambient = mean_b * mean_rho;
@@ -1119,16 +1118,18 @@ impl Strategy for Hierarchy {
         }
         let settings = &inputs.settings.solve;
         let area_total: f64 = self.leaves.iter().map(|&e| self.mesh.elements[e as usize].area).sum();
+        // The leaves' reflectance plus transmittance: its mean by area and its largest channel
+        // anywhere bound the rate the sweeps converge at (`crate::solve::Convergence`).
+        let scattering = |e: u32| {
+            let el = &self.mesh.elements[e as usize];
+            el.reflectance.as_dvec3() + self.mesh.polygons[el.polygon as usize].transmittance.as_dvec3()
+        };
         let mean_rho = {
-            let scattered = |e: &crate::mesh::Element| e.reflectance.as_dvec3() + self.mesh.polygons[e.polygon as usize].transmittance.as_dvec3();
-            let s: f64 = self.leaves.iter().map(|&e| luminance(scattered(&self.mesh.elements[e as usize])) * self.mesh.elements[e as usize].area).sum();
+            let s: f64 = self.leaves.iter().map(|&e| luminance(scattering(e)) * self.mesh.elements[e as usize].area).sum();
             if area_total > 0.0 { (s / area_total).min(0.999_999) } else { 0.0 }
         };
+        let most = self.leaves.iter().map(|&e| scattering(e).max_element()).fold(0.0, f64::max);
         let mut iterations = start.iterations;
-        let most = self.leaves.iter().map(|&e| {
-            let el = &self.mesh.elements[e as usize];
-            (el.reflectance + self.mesh.polygons[el.polygon as usize].transmittance).max_element() as f64
-        }).fold(0.0, f64::max);
         let mut convergence = crate::solve::Convergence::new(mean_rho, most, start.convergence);
         let (mut converged, mut interrupted, mut error) = (false, false, f64::INFINITY);
         while self.tree.root != NONE && iterations < settings.max_iterations {

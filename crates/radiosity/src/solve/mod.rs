@@ -99,8 +99,8 @@ pub struct Start<'a> {
 }
 
 /// What [`Convergence`] remembers of the sweeps done: the last change and the last two ratios
-/// of successive changes (-1 for none: all are at least 0). A checkpoint keeps it, so that a resumed solve stops
-/// and extrapolates where the uninterrupted one would.
+/// of successive changes (-1 for none: all are at least 0). A checkpoint keeps it, so that a
+/// resumed solve stops and extrapolates where the uninterrupted one would.
 pub type ConvergenceState = [f64; 3];
 
 /// Called after each sweep (or batch of shots) that did not converge, with the radiosity, the
@@ -276,8 +276,9 @@ impl<'a> System<'a> {
 /// `tests/regression.rs`). Now the change is over the scattered power, B - E, and r is the
 /// rate the changes are seen to fall at, at least the mean reflectance (the bound it used) and
 /// at most the largest reflectance (plus transmittance) of any leaf, which bounds the rate of
-/// B -> E + rho F B: a slow mode that carries next to nothing (the living room's mirror and
-/// fireplace glass) otherwise looked like a rate of 0.99 and took 500 sweeps.
+/// B -> E + rho F B. A slow mode that holds at its rate is finished by extrapolation
+/// ([`Convergence::steady_rate`]): the living room's, at 0.98 a sweep, took 506 sweeps
+/// without it and 35 with it.
 pub(crate) struct Convergence {
     rho: f64,
     most: f64,
